@@ -1,0 +1,86 @@
+cmake_minimum_required(VERSION 3.22)
+project(r2r VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(R2R_BUILD_TESTS "Build the unit tests" ON)
+option(R2R_BUILD_BENCH "Build the benchmarks" ON)
+option(R2R_NATIVE "Compile the project's own targets for the host CPU (-march=native)" ON)
+set(R2R_SANITIZE "" CACHE STRING "Sanitizers for the project's targets, e.g. address,undefined")
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_path(RANDOM123_INCLUDE_DIR Random123/philox.h REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig)
+if(PkgConfig_FOUND)
+  pkg_check_modules(IPOPT IMPORTED_TARGET ipopt)
+endif()
+
+# Warnings and CPU flags stay private to the project's own targets.
+add_library(r2r_flags INTERFACE)
+target_compile_options(r2r_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+if(R2R_NATIVE)
+  target_compile_options(r2r_flags INTERFACE -march=native)
+endif()
+if(R2R_SANITIZE)
+  target_compile_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  target_link_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE})
+endif()
+
+# Core: model, controllers, simulation, metrics. No file I/O, no CLI.
+file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
+add_library(r2r_core ${R2R_CORE_SOURCES})
+add_library(r2r::core ALIAS r2r_core)
+target_include_directories(r2r_core PUBLIC
+  $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
+target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR})
+target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:r2r_flags>)
+
+# I/O: scenario files (TOML), CSV.
+file(GLOB R2R_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
+add_library(r2r_io ${R2R_IO_SOURCES})
+add_library(r2r::io ALIAS r2r_io)
+target_link_libraries(r2r_io PUBLIC r2r_core PRIVATE tomlplusplus::tomlplusplus $<BUILD_INTERFACE:r2r_flags>)
+
+# Optional NMPC reference controller built on Ipopt (offline quality bound).
+if(IPOPT_FOUND)
+  file(GLOB R2R_NMPC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/nmpc/*.cpp)
+  if(R2R_NMPC_SOURCES)
+    add_library(r2r_nmpc ${R2R_NMPC_SOURCES})
+    add_library(r2r::nmpc ALIAS r2r_nmpc)
+    target_link_libraries(r2r_nmpc PUBLIC r2r_core PRIVATE PkgConfig::IPOPT $<BUILD_INTERFACE:r2r_flags>)
+    target_compile_definitions(r2r_nmpc PUBLIC R2R_HAVE_NMPC=1)
+  endif()
+endif()
+
+# Command-line tool.
+file(GLOB R2R_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
+add_executable(r2r ${R2R_APP_SOURCES})
+target_link_libraries(r2r PRIVATE r2r_io CLI11::CLI11 $<BUILD_INTERFACE:r2r_flags>)
+if(TARGET r2r_nmpc)
+  target_link_libraries(r2r PRIVATE r2r_nmpc)
+endif()
+
+if(R2R_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(R2R_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+
+file(GLOB R2R_EXAMPLES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.cpp)
+foreach(src ${R2R_EXAMPLES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(example_${name} ${src})
+  target_link_libraries(example_${name} PRIVATE r2r_core $<BUILD_INTERFACE:r2r_flags>)
+endforeach()

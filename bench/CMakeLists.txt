@@ -1,0 +1,6 @@
+file(GLOB R2R_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+foreach(src ${R2R_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE r2r_core benchmark::benchmark benchmark::benchmark_main $<BUILD_INTERFACE:r2r_flags>)
+endforeach()

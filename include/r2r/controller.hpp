@@ -1,0 +1,54 @@
+#pragma once
+// The interface every controller (MPPI, LMPC, PI, ...) implements, so that all run in the same
+// closed loop. Lifecycle: construct (validates settings, allocates) -> reset() -> step()*.
+// step() does not allocate and does not throw.
+#include <Eigen/Dense>
+#include <span>
+#include <string>
+
+#include "r2r/reference.hpp"
+
+namespace r2r {
+
+enum class ControlStatus {
+  kOk = 0,
+  kInvalidState,    ///< measured state NaN/inf/out of range: safe control returned
+  kSolverFailed,    ///< the optimiser failed: safe control returned
+  kMaxIterations,   ///< the optimiser stopped at its iteration limit; its iterate is used
+};
+const char* to_string(ControlStatus s);
+
+/// What a controller sees at one control instant.
+struct ControlInput {
+  double t = 0.0;                          ///< [s]
+  const Eigen::VectorXd* x = nullptr;      ///< measured state [T; v], size 2N
+  /// reference[k] is the reference at t + k dt, k = 0..size-1 (size >= horizon()). Whether the
+  /// points preview future set-point changes or hold the current one is the closed loop's choice.
+  std::span<const ReferencePoint> reference;
+};
+
+struct ControlOutput {
+  ControlStatus status = ControlStatus::kOk;
+  Eigen::VectorXd u;            ///< [N m] torque to apply from t to t + dt
+  double compute_time_s = 0.0;  ///< wall time of step()
+  int iterations = 0;           ///< solver iterations (QP) or MPPI iterations
+  double cost = 0.0;            ///< objective value of the plan (controller-specific meaning)
+};
+
+class Controller {
+ public:
+  virtual ~Controller() = default;
+  virtual std::string name() const = 0;
+  /// Number of reference points step() wants (>= 1).
+  virtual int horizon() const = 0;
+  /// Clears warm starts and internal state.
+  virtual void reset() = 0;
+  /// Computes the control. Never throws, never returns a non-finite torque.
+  virtual const ControlOutput& step(const ControlInput& in) = 0;
+};
+
+/// True when every entry is finite and tensions/speeds lie within generous physical bounds
+/// (|T| < E A, |v| < 1e3 m/s). Controllers use it to reject bad measurements.
+bool state_is_valid(const LineModel& model, const Eigen::VectorXd& x);
+
+}  // namespace r2r

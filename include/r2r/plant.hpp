@@ -1,0 +1,49 @@
+#pragma once
+// The simulated line ("plant"): integrates eqs. (1)-(2) possibly more finely than the
+// controllers' discrete model, possibly with different parameters (model mismatch).
+#include <Eigen/Dense>
+#include <cstdint>
+#include <optional>
+
+#include "r2r/line.hpp"
+
+namespace r2r {
+
+enum class Integrator {
+  kEuler,  ///< Euler-Maruyama; with substeps = 1 exactly eqs. (3)-(5)
+  kRk4,    ///< classic RK4 for the drift per sub-step, plus the additive noise increment
+};
+
+struct PlantOptions {
+  Integrator integrator = Integrator::kEuler;
+  int substeps = 1;          ///< sub-steps per control period (>= 1)
+  bool noise = true;         ///< the b_i dw_i term of eq. (2)
+  std::uint64_t seed = 1;    ///< noise seed (Philox key); same seed -> same noise, any controller
+  std::optional<LineParams> params;  ///< plant parameters if they differ from the model's
+  void validate() const;
+};
+
+/// Standard normal draws from a counter-based generator (Philox4x32-10), keyed by
+/// (seed, stream) and counted by (a, b, c): reproducible and independent of call order.
+double philox_normal(std::uint64_t seed, std::uint32_t stream, std::uint32_t a, std::uint32_t b,
+                     std::uint32_t c);
+
+class Plant {
+ public:
+  Plant(const LineParams& model_params, PlantOptions options);
+  void reset(const Eigen::VectorXd& x0);
+  const Eigen::VectorXd& state() const { return x_; }
+  /// Advances one control period dt with torque u held and unwind speed v0 held.
+  /// Step k's noise is drawn from counters (k, substep, roller).
+  void advance(const Eigen::VectorXd& u, double v0, double dt);
+  long step_index() const { return k_; }
+  const LineModel& model() const { return model_; }
+
+ private:
+  LineModel model_;
+  PlantOptions opt_;
+  Eigen::VectorXd x_, k1_, k2_, k3_, k4_, tmp_;
+  long k_ = 0;
+};
+
+}  // namespace r2r
