@@ -1,0 +1,59 @@
+// r2r run: closed-loop simulation of a scenario with a controller.
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/csv.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "summary.hpp"
+
+namespace r2r::app {
+
+void register_run(CLI::App& app) {
+  struct Opts {
+    std::string scenario, controller = "mppi", out;
+    std::optional<std::uint64_t> seed;
+    std::string noise = "on";
+    io::ControllerOverrides ov;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand(
+      "run",
+      "Closed-loop run of a scenario with a controller. Controller settings come from the scenario's\n"
+      "sections ([mppi], [cost], [lmpc], [pi]); the flags below override the common ones. Writes the\n"
+      "`simulate` CSV schema plus compute_time_s,status columns.");
+  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
+  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff")
+      ->capture_default_str();
+  sub->add_option("-o,--out", o->out, "Output CSV path")->required();
+  sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)");
+  sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
+  sub->add_option("--cost", o->ov.cost, "MPPI cost: quadratic | quadratic+l1")
+      ->check(CLI::IsMember({"quadratic", "quadratic+l1"}));
+  sub->add_option("--threads", o->ov.threads, "Controller threads")->check(CLI::Range(1, 256));
+  sub->add_option("--samples", o->ov.samples, "MPPI rollouts K")->check(CLI::Range(1, 10000000));
+  sub->add_option("--horizon", o->ov.horizon, "Horizon H (steps)")->check(CLI::Range(2, 10000));
+  sub->add_option("--iterations", o->ov.iterations, "MPPI iterations per control step")->check(CLI::Range(1, 1000));
+  sub->add_option("--lambda", o->ov.lambda, "MPPI temperature")->check(CLI::PositiveNumber);
+  sub->add_option("--nu", o->ov.nu, "MPPI exploration variance scale")->check(CLI::PositiveNumber);
+  sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(CLI::PositiveNumber);
+  sub->callback([o] {
+    io::ScenarioFile f = io::load_scenario(o->scenario);
+    if (o->seed) {
+      f.scenario.plant.seed = *o->seed;
+      o->ov.seed = *o->seed;
+    }
+    if (o->noise == "off") f.scenario.plant.noise = false;
+    auto ctrl = io::make_controller(o->controller, f, o->ov);
+    const Trajectory tr = run_closed_loop(f.scenario, *ctrl);
+    io::CsvOptions copt;
+    copt.closed_loop_columns = true;
+    io::write_trajectory_csv(o->out, tr, copt);
+    print_summary(std::cout, f.scenario, tr, ctrl->name());
+    std::cout << "wrote " << o->out << " (" << tr.steps() << " rows)\n";
+  });
+}
+
+}  // namespace r2r::app

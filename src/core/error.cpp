@@ -1,0 +1,45 @@
+#include "r2r/error.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+namespace r2r::check {
+
+std::string fmt(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  // Prefer the shortest representation that still reads back exactly.
+  for (int prec = 1; prec < 17; ++prec) {
+    char shorter[64];
+    std::snprintf(shorter, sizeof shorter, "%.*g", prec, v);
+    if (std::strtod(shorter, nullptr) == v) return shorter;
+  }
+  return buf;
+}
+
+void fail(std::string_view field, double value, std::string_view rule) {
+  throw ConfigError(std::string(field) + " = " + fmt(value) + ": " + std::string(rule));
+}
+
+void finite(std::string_view field, double v) {
+  if (!std::isfinite(v)) fail(field, v, "must be finite");
+}
+void positive(std::string_view field, double v) {
+  if (!std::isfinite(v) || !(v > 0.0)) fail(field, v, "must be > 0");
+}
+void non_negative(std::string_view field, double v) {
+  if (!std::isfinite(v) || !(v >= 0.0)) fail(field, v, "must be >= 0");
+}
+void at_least(std::string_view field, double v, double lo) {
+  if (!std::isfinite(v) || !(v >= lo)) fail(field, v, "must be >= " + fmt(lo));
+}
+void in_range(std::string_view field, double v, double lo, double hi) {
+  if (!std::isfinite(v) || v < lo || v > hi)
+    fail(field, v, "must be in [" + fmt(lo) + ", " + fmt(hi) + "]");
+}
+void at_least(std::string_view field, long v, long lo) {
+  if (v < lo) throw ConfigError(std::string(field) + " = " + std::to_string(v) + ": must be >= " + std::to_string(lo));
+}
+
+}  // namespace r2r::check
