@@ -1,0 +1,238 @@
+// Closed-loop experiment runner: a pool of std::threads pulling jobs in index order; results are
+// written to the job's own slot, so the outcome does not depend on the worker count or timing.
+#include "r2r/experiment.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <stdexcept>
+#include <thread>
+
+#include "r2r/error.hpp"
+
+namespace r2r {
+
+void ExperimentOptions::validate() const {
+  check::at_least("experiment.workers", static_cast<long>(workers), 0L);
+  metrics.validate();
+}
+
+std::vector<ExperimentJob> make_jobs(const std::vector<Scenario>& scenarios,
+                                     const std::vector<ControllerSpec>& controllers,
+                                     const std::vector<std::uint64_t>& seeds) {
+  std::vector<ExperimentJob> jobs;
+  jobs.reserve(scenarios.size() * controllers.size() * seeds.size());
+  for (const Scenario& sc : scenarios)
+    for (const ControllerSpec& c : controllers)
+      for (std::uint64_t seed : seeds) jobs.push_back(ExperimentJob{sc, c.name, c.make, seed});
+  return jobs;
+}
+
+std::vector<std::uint64_t> seed_range(int count, std::uint64_t first) {
+  check::at_least("experiment.seeds", static_cast<long>(count), 1L);
+  std::vector<std::uint64_t> s(static_cast<std::size_t>(count));
+  for (int i = 0; i < count; ++i) s[static_cast<std::size_t>(i)] = first + static_cast<std::uint64_t>(i);
+  return s;
+}
+
+int ExperimentResult::failed() const {
+  int f = 0;
+  for (const JobResult& r : runs)
+    if (!r.ok) ++f;
+  return f;
+}
+
+std::vector<ExperimentGroup> ExperimentResult::groups() const {
+  std::vector<ExperimentGroup> g;
+  for (int j = 0; j < static_cast<int>(runs.size()); ++j) {
+    const JobResult& r = runs[static_cast<std::size_t>(j)];
+    ExperimentGroup* grp = nullptr;
+    for (ExperimentGroup& e : g)
+      if (e.scenario == r.scenario && e.controller == r.controller) grp = &e;
+    if (!grp) {
+      g.push_back(ExperimentGroup{r.scenario, r.controller, {}, {}});
+      grp = &g.back();
+    }
+    grp->runs.push_back(j);
+  }
+  for (ExperimentGroup& e : g) {
+    std::vector<const RunMetrics*> ok;
+    for (int j : e.runs)
+      if (runs[static_cast<std::size_t>(j)].ok) ok.push_back(&runs[static_cast<std::size_t>(j)].metrics);
+    if (!ok.empty()) e.stats = aggregate(std::span<const RunMetrics* const>(ok));
+  }
+  return g;
+}
+
+const JobResult* ExperimentResult::find(const std::string& scenario, const std::string& controller,
+                                        std::uint64_t seed) const {
+  for (const JobResult& r : runs)
+    if (r.scenario == scenario && r.controller == controller && r.seed == seed) return &r;
+  return nullptr;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+std::string job_label(const ExperimentJob& job, std::size_t index) {
+  return "job " + std::to_string(index) + " (" + job.scenario.name + " / " + job.controller + " / seed " +
+         std::to_string(job.seed) + ")";
+}
+
+void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& r, std::exception_ptr& error) {
+  const auto t0 = Clock::now();
+  r.scenario = job.scenario.name;
+  r.controller = job.controller;
+  r.seed = job.seed;
+  r.plant_seed = plant_noise_seed(job.seed);
+  try {
+    Scenario sc = job.scenario;
+    sc.plant.seed = r.plant_seed;
+    std::unique_ptr<Controller> controller = job.make_controller(job.seed);
+    if (!controller) throw ConfigError("controller '" + job.controller + "': the factory returned no controller");
+    Trajectory tr = run_closed_loop(sc, *controller);
+    r.metrics = compute_metrics(tr, sc, opt.metrics);
+    if (opt.keep_trajectories) r.trajectory = std::move(tr);
+    r.ok = true;
+  } catch (const std::exception& e) {
+    r.ok = false;
+    r.error = e.what();
+    error = std::current_exception();
+  } catch (...) {
+    r.ok = false;
+    r.error = "unknown exception";
+    error = std::current_exception();
+  }
+  r.wall_time_s = seconds_since(t0);
+}
+
+[[noreturn]] void rethrow_with_context(const std::exception_ptr& e, const std::string& label) {
+  try {
+    std::rethrow_exception(e);
+  } catch (const ConfigError& ce) {
+    throw ConfigError(label + ": " + ce.what());
+  } catch (const std::exception& ex) {
+    throw std::runtime_error(label + ": " + ex.what());
+  } catch (...) {
+    throw std::runtime_error(label + ": unknown exception");
+  }
+}
+
+}  // namespace
+
+ExperimentResult run_experiment(const std::vector<ExperimentJob>& jobs, const ExperimentOptions& opt) {
+  opt.validate();
+  for (std::size_t j = 0; j < jobs.size(); ++j)
+    if (!jobs[j].make_controller)
+      throw ConfigError("experiment.jobs[" + std::to_string(j) + "].make_controller: is empty, must make a controller");
+
+  const int total = static_cast<int>(jobs.size());
+  ExperimentResult result;
+  result.runs.resize(jobs.size());
+  std::vector<std::exception_ptr> errors(jobs.size());
+  int workers = opt.workers > 0 ? opt.workers : static_cast<int>(std::thread::hardware_concurrency());
+  workers = std::max(1, std::min(workers, total));
+  result.workers = total > 0 ? workers : 0;
+  const auto t0 = Clock::now();
+
+  std::atomic<int> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex mu;
+  std::condition_variable cv;
+  int done = 0, failed = 0, active = workers;  // guarded by mu
+
+  auto report = [&](int d, int f) {
+    if (opt.progress) opt.progress(ExperimentProgress{d, total, seconds_since(t0), f});
+  };
+  auto work = [&] {
+    for (;;) {
+      if (stop.load()) break;
+      const int j = next.fetch_add(1);
+      if (j >= total) break;
+      const auto js = static_cast<std::size_t>(j);
+      run_job(jobs[js], opt, result.runs[js], errors[js]);
+      const bool ok = result.runs[js].ok;
+      if (!ok && opt.stop_on_error) stop.store(true);
+      {
+        std::lock_guard<std::mutex> lk(mu);
+        ++done;
+        if (!ok) ++failed;
+      }
+      cv.notify_all();
+    }
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      --active;
+    }
+    cv.notify_all();
+  };
+
+  report(0, 0);
+  if (total > 0) {
+    if (workers == 1) {
+      // Inline on the calling thread (no pool), progress after each job.
+      for (int j = 0; j < total && !stop.load(); ++j) {
+        const auto js = static_cast<std::size_t>(j);
+        run_job(jobs[js], opt, result.runs[js], errors[js]);
+        ++done;
+        if (!result.runs[js].ok) {
+          ++failed;
+          if (opt.stop_on_error) stop.store(true);
+        }
+        report(done, failed);
+      }
+    } else {
+      std::vector<std::thread> pool;
+      pool.reserve(static_cast<std::size_t>(workers));
+      for (int w = 0; w < workers; ++w) pool.emplace_back(work);
+      std::exception_ptr callback_error;
+      int reported = 0;
+      std::unique_lock<std::mutex> lk(mu);
+      for (;;) {
+        cv.wait(lk, [&] { return done != reported || active == 0; });
+        if (done != reported) {
+          reported = done;
+          const int f = failed;
+          lk.unlock();
+          try {
+            report(reported, f);
+          } catch (...) {
+            if (!callback_error) callback_error = std::current_exception();
+            stop.store(true);
+          }
+          lk.lock();
+          continue;
+        }
+        if (active == 0) break;
+      }
+      lk.unlock();
+      for (std::thread& t : pool) t.join();
+      if (callback_error) std::rethrow_exception(callback_error);
+    }
+  }
+  result.wall_time_s = seconds_since(t0);
+
+  if (opt.stop_on_error)
+    for (std::size_t j = 0; j < jobs.size(); ++j)
+      if (errors[j]) rethrow_with_context(errors[j], job_label(jobs[j], j));
+  // Jobs skipped after a stop (none when stop_on_error is false) keep ok = false with a note.
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    JobResult& r = result.runs[j];
+    if (!r.ok && r.error.empty()) {
+      r.scenario = jobs[j].scenario.name;
+      r.controller = jobs[j].controller;
+      r.seed = jobs[j].seed;
+      r.plant_seed = plant_noise_seed(jobs[j].seed);
+      r.error = "not run";
+    }
+  }
+  return result;
+}
+
+}  // namespace r2r
