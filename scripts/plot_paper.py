@@ -168,8 +168,11 @@ def plot_scenario(scenario, trajs, seed, path, args):
             for ax, (lo, hi) in ((ax_a, (0.0, t_end)), (ax_b, zoom_T), (ax_c, zoom_u)):
                 tw = ax.twinx()
                 m = window(tr, lo, hi)
-                tw.plot(t[m], tr["v0"][m], color="k", lw=1.6, ls="-.", alpha=0.6, drawstyle="steps-post")
-                tw.set_ylim(0.0, 1.15 * v0_max)
+                tw.plot(t[m], tr["v0"][m], color="0.45", lw=1.5, ls="-.", alpha=0.7, drawstyle="steps-post")
+                # v0's top at ~60 % of the height, drawn behind the tensions (which sit near the top).
+                tw.set_ylim(0.0, 1.65 * v0_max)
+                ax.set_zorder(tw.get_zorder() + 1)
+                ax.patch.set_visible(False)
                 if ax is ax_c:
                     tw.set_ylabel("unwind speed v0 [m/s]", color="0.3")
                 tw.tick_params(axis="y", colors="0.3")
@@ -186,7 +189,7 @@ def plot_scenario(scenario, trajs, seed, path, args):
                 plt.Line2D([], [], color="0.3", lw=1.0, ls="--", label="reference T_ref"),
                 plt.Line2D([], [], color="0.4", lw=0.8, ls=":", label=f"event, t = {t_e:g} s")]
     if show_v0:
-        handles.append(plt.Line2D([], [], color="k", lw=1.6, ls="-.", alpha=0.6, label="unwind speed v0 (right axis)"))
+        handles.append(plt.Line2D([], [], color="0.45", lw=1.5, ls="-.", alpha=0.7, label="unwind speed v0 (right axis)"))
     num = FIGURE_NUMBER.get(scenario)
     title = (f"Figure {num}: " if num else "") + FIGURE_TITLE.get(scenario, scenario) + f"  (noise seed {seed})"
     fig.suptitle(title, fontsize=14, fontweight="bold", y=0.995)
