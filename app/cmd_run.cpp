@@ -28,7 +28,8 @@ void register_run(CLI::App& app) {
   sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff")
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
-  sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)");
+  sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
   sub->add_option("--cost", o->ov.cost, "MPPI cost: quadratic | quadratic+l1")
       ->check(CLI::IsMember({"quadratic", "quadratic+l1"}));

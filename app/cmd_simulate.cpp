@@ -27,7 +27,8 @@ void register_simulate(CLI::App& app) {
       ->required();
   sub->add_option("--torque", o->torque, "Torque schedule CSV with header t,u1..uN");
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
-  sub->add_option("--seed", o->seed, "Plant noise seed (overrides simulation.seed)");
+  sub->add_option("--seed", o->seed, "Plant noise seed (overrides simulation.seed)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--noise", o->noise, "Plant noise on|off (overrides plant.noise)")
       ->check(CLI::IsMember({"on", "off"}));
   sub->callback([o] {

@@ -1,5 +1,6 @@
 #include "r2r/io/scenario_file.hpp"
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -12,6 +13,9 @@ namespace r2r::io {
 namespace {
 
 // Controller/cost sections are read by the controller factory (controllers.cpp), not here.
+// Upper bound on duration/dt (control periods per run).
+constexpr double kMaxSteps = 1e7;
+
 const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "paper"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
@@ -35,7 +39,10 @@ LineParams read_line(TableReader& r, int n, const LineParams* base) {
   return p;
 }
 
-Schedule read_schedule(TableReader& parent, std::string_view key, const toml::node* n, const std::string& field) {
+// field: how messages name the value ("reference.v0", "entry 3"); sched_field: the full name
+// the Schedule's own rules use (e.g. "reference.tension[3]"), so those messages name it once.
+Schedule read_schedule(TableReader& parent, std::string_view key, const toml::node* n, const std::string& field,
+                       const std::string& sched_field) {
   if (auto i = n->as_integer()) return Schedule(static_cast<double>(i->get()));
   if (auto f = n->as_floating_point()) {
     if (!std::isfinite(f->get())) parent.fail_node(n, key, field + " must be finite");
@@ -56,12 +63,45 @@ Schedule read_schedule(TableReader& parent, std::string_view key, const toml::no
     auto values = r.number_array("values");
     if (!times || !values) parent.fail_node(n, key, field + " needs both 'times' and 'values' (or step_at, from, to)");
     r.finish();
-    return Schedule(*times, *values, field);
+    return Schedule(*times, *values, sched_field);
   } catch (const ConfigError& e) {
     const std::string msg = e.what();
     if (msg.rfind(parent.file(), 0) == 0) throw;
+    if (msg.rfind(sched_field, 0) == 0) {
+      // The Schedule's message already names the field: prefix file:line only.
+      std::string where = parent.file();
+      if (n->source().begin.line > 0) where += ":" + std::to_string(n->source().begin.line);
+      throw ConfigError(where + ": " + msg);
+    }
     parent.fail_node(n, key, msg);
   }
+}
+
+// ":line" of the key a core validation message starts with ("reference.tension[3] = ...",
+// "line.J[2] = ...", "plant.line: ..."): the array entry (1-based in messages) if the file has
+// one there, else the key, else the nearest enclosing table the file has; "" if none.
+std::string source_line(const toml::table& doc, const std::string& msg) {
+  const std::size_t end = msg.find_first_of(" :=");
+  std::string key = msg.substr(0, end);
+  std::vector<std::string> paths;
+  if (const auto lb = key.find('['); lb != std::string::npos) {
+    const auto rb = key.find(']', lb);
+    long idx = 0;
+    if (rb != std::string::npos) idx = std::strtol(key.substr(lb + 1, rb - lb - 1).c_str(), nullptr, 10);
+    key.resize(lb);
+    if (idx >= 1) paths.push_back(key + "[" + std::to_string(idx - 1) + "]");
+  }
+  for (std::string k = key; !k.empty();) {
+    paths.push_back(k);
+    const auto dot = k.rfind('.');
+    if (dot == std::string::npos) break;
+    k.resize(dot);
+  }
+  for (const auto& p : paths) {
+    const toml::node_view<const toml::node> v = doc.at_path(p);
+    if (v && v.node()->source().begin.line > 0) return ":" + std::to_string(v.node()->source().begin.line);
+  }
+  return "";
 }
 
 Scenario read_document(const toml::table& doc, const std::string& file) {
@@ -90,6 +130,10 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
     sc.plant.seed = static_cast<std::uint64_t>(sim->integer("seed", 1, 0));
     sc.preview = sim->boolean("preview", false);
     if (sc.duration < sc.dt) sim->fail("duration", "must be >= dt");
+    // Scenario::steps() rounds duration/dt to an int: bound it before it can overflow.
+    if (sc.duration / sc.dt > kMaxSteps)
+      sim->fail("duration", "duration/dt = " + check::fmt(sc.duration / sc.dt) + " steps, must be <= " +
+                                check::fmt(kMaxSteps) + " (dt too small or duration too long)");
     sim->finish();
   }
 
@@ -109,16 +153,17 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   // [reference]
   sc.tension.assign(static_cast<std::size_t>(n), Schedule(30.0));
   if (auto ref = top.table("reference")) {
-    if (const toml::node* v0 = ref->node("v0")) sc.v0 = read_schedule(*ref, "v0", v0, "reference.v0");
+    if (const toml::node* v0 = ref->node("v0")) sc.v0 = read_schedule(*ref, "v0", v0, "reference.v0", "reference.v0");
     if (const toml::node* tn = ref->node("tension")) {
       if (const auto* arr = tn->as_array()) {
         if (static_cast<int>(arr->size()) != n)
           ref->fail_node(tn, "tension", "must have " + std::to_string(n) + " entries, one per span (got " +
                                              std::to_string(arr->size()) + ")");
         for (std::size_t i = 0; i < arr->size(); ++i)
-          sc.tension[i] = read_schedule(*ref, "tension", arr->get(i), "entry " + std::to_string(i + 1));
+          sc.tension[i] = read_schedule(*ref, "tension", arr->get(i), "entry " + std::to_string(i + 1),
+                                        "reference.tension[" + std::to_string(i + 1) + "]");
       } else {
-        const Schedule s = read_schedule(*ref, "tension", tn, "value");
+        const Schedule s = read_schedule(*ref, "tension", tn, "value", "reference.tension");
         sc.tension.assign(static_cast<std::size_t>(n), s);
       }
     }
@@ -148,7 +193,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   try {
     sc.validate();
   } catch (const ConfigError& e) {
-    throw ConfigError(file + ": " + e.what());
+    throw ConfigError(file + source_line(doc, e.what()) + ": " + e.what());
   }
   return sc;
 }

@@ -1,0 +1,380 @@
+// End-to-end tests of the `r2r` command-line tool (R2R_CLI_PATH), run through std::system in a
+// fresh temporary directory: help texts, `r2r simulate` on the shipped scenarios, seeds, noise off,
+// torque CSV input, the bad-input contract (exit status 2, a message naming file and key on
+// stderr, no output file left behind), and `r2r run -c ff`.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kCli = R2R_CLI_PATH;
+const std::string kTensionStep = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml";
+const std::string kSpeedUp = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-speed-up.toml";
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+struct Result {
+  int status = -1;  ///< exit status (or -1 if not exited normally)
+  std::string out, err;
+};
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() / ("r2r-cli-" + std::to_string(::getpid()) + "-" + info->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string write(const std::string& name, const std::string& text) const {
+    const std::string p = path(name);
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+  // Runs `r2r <args>` inside the temp dir; args are passed through the shell as written.
+  Result r2r(const std::string& args) const {
+    const std::string out = path(".stdout"), err = path(".stderr");
+    const std::string cmd = "cd " + quote(dir_.string()) + " && " + quote(kCli) + " " + args + " >" + quote(out) +
+                            " 2>" + quote(err);
+    const int raw = std::system(cmd.c_str());
+    Result r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    fs::remove(out);
+    fs::remove(err);
+    return r;
+  }
+  // Asserts the bad-input contract for a simulate/run invocation writing to `out`.
+  void expect_bad_input(const std::string& args, const std::string& out, const std::vector<std::string>& pieces) {
+    SCOPED_TRACE(args);
+    const Result r = r2r(args);
+    EXPECT_EQ(r.status, 2) << r.err;
+    for (const auto& p : pieces) EXPECT_NE(r.err.find(p), std::string::npos) << "missing '" << p << "' in stderr: " << r.err;
+    EXPECT_FALSE(fs::exists(out)) << out;
+    EXPECT_FALSE(fs::exists(out + ".tmp")) << out;
+    // Nothing at all was left in the temp dir besides the inputs this test wrote.
+    for (const auto& e : fs::directory_iterator(dir_)) {
+      const std::string name = e.path().filename().string();
+      EXPECT_TRUE(name.ends_with(".toml") || name.starts_with("in")) << "left behind: " << name;
+    }
+  }
+
+  fs::path dir_;
+};
+
+struct Csv {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+  std::vector<std::vector<std::string>> cells;
+  int col(const std::string& name) const {
+    for (std::size_t c = 0; c < header.size(); ++c)
+      if (header[c] == name) return static_cast<int>(c);
+    ADD_FAILURE() << "no column " << name;
+    return 0;
+  }
+};
+
+std::vector<std::string> split(const std::string& line) {
+  std::vector<std::string> out;
+  std::string cell;
+  std::istringstream ss(line);
+  while (std::getline(ss, cell, ',')) out.push_back(cell);
+  return out;
+}
+
+Csv read_csv(const std::string& path) {
+  Csv csv;
+  std::ifstream in(path);
+  std::string line;
+  if (!std::getline(in, line)) return csv;
+  csv.header = split(line);
+  while (std::getline(in, line)) {
+    csv.cells.push_back(split(line));
+    std::vector<double> row;
+    for (const auto& c : csv.cells.back()) row.push_back(std::strtod(c.c_str(), nullptr));
+    csv.rows.push_back(row);
+  }
+  return csv;
+}
+
+std::string header6(bool closed_loop) {
+  // Documented schema (docs/csv.md) written out for N = 6.
+  std::string h = "t,v0";
+  for (const char* p : {"T", "v", "u", "Tref", "vref"})
+    for (int i = 1; i <= 6; ++i) h += std::string(",") + p + std::to_string(i);
+  return closed_loop ? h + ",compute_time_s,status" : h;
+}
+
+// ------------------------------------------------------------------------------------- help
+
+TEST_F(Cli, TopLevelHelp) {
+  const Result r = r2r("--help");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("simulate"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("run"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("--help"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, SimulateHelp) {
+  const Result r = r2r("simulate --help");
+  EXPECT_EQ(r.status, 0) << r.err;
+  for (const char* flag : {"--scenario", "--torque", "--out", "--seed", "--noise"})
+    EXPECT_NE(r.out.find(flag), std::string::npos) << flag << " not in:\n" << r.out;
+  EXPECT_NE(r.out.find("t,u1..uN"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, RunHelp) {
+  const Result r = r2r("run --help");
+  EXPECT_EQ(r.status, 0) << r.err;
+  for (const char* flag : {"--scenario", "--controller", "--out", "--seed", "--noise", "--samples", "--horizon",
+                           "--threads", "--lambda"})
+    EXPECT_NE(r.out.find(flag), std::string::npos) << flag << " not in:\n" << r.out;
+  EXPECT_NE(r.out.find("compute_time_s"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, NoSubcommandIsBadInput) {
+  const Result r = r2r("");
+  EXPECT_EQ(r.status, 2);
+  const Result r2 = r2r("simulate --bogus-flag -s x -o y.csv");
+  EXPECT_EQ(r2.status, 2);
+}
+
+// ------------------------------------------------------------------------------- simulate
+
+TEST_F(Cli, SimulateShippedScenarios) {
+  for (const std::string& sc : {kTensionStep, kSpeedUp}) {
+    SCOPED_TRACE(sc);
+    const std::string out = path("out.csv");
+    const Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(out));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("wrote"), std::string::npos) << r.out;
+    const Csv csv = read_csv(out);
+    std::string header;
+    for (const auto& h : csv.header) header += (header.empty() ? "" : ",") + h;
+    EXPECT_EQ(header, header6(false));
+    // duration / dt = 3 / 0.01 = 300 rows, at t = k dt.
+    ASSERT_EQ(csv.rows.size(), 300u);
+    for (std::size_t k = 0; k < csv.rows.size(); ++k) {
+      ASSERT_EQ(csv.rows[k].size(), csv.header.size()) << k;
+      EXPECT_NEAR(csv.rows[k][0], 0.01 * static_cast<double>(k), 1e-12) << k;
+      for (double v : csv.rows[k]) EXPECT_TRUE(std::isfinite(v)) << k;
+    }
+    fs::remove(out);
+  }
+}
+
+TEST_F(Cli, NoiseOffHoldsTheEquilibriumBeforeTheEvent) {
+  // The default torque is the reference's equilibrium torque, and the initial state is the
+  // equilibrium: without noise every tension stays at its set-point (up to round-off) until the
+  // web-3 step at t = 0.5 s. After it, web 3's set-point is 44 N while the state still starts at 20 N.
+  const std::string out = path("out.csv");
+  const Result r = r2r("simulate -s " + quote(kTensionStep) + " --noise off -o " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Csv csv = read_csv(out);
+  ASSERT_EQ(csv.rows.size(), 300u);
+  const int t = csv.col("t");
+  int before = 0;
+  for (const auto& row : csv.rows) {
+    if (row[static_cast<std::size_t>(t)] >= 0.5 - 1e-12) break;
+    ++before;
+    for (int i = 1; i <= 6; ++i) {
+      const double T = row[static_cast<std::size_t>(csv.col("T" + std::to_string(i)))];
+      const double Tref = row[static_cast<std::size_t>(csv.col("Tref" + std::to_string(i)))];
+      EXPECT_NEAR(T, Tref, 1e-9) << "span " << i << " t " << row[0];
+    }
+  }
+  EXPECT_EQ(before, 50);  // t = 0, 0.01, ..., 0.49
+  // Set-points of section 5.2 before the event.
+  EXPECT_EQ(csv.rows[0][static_cast<std::size_t>(csv.col("Tref3"))], 20.0);
+  EXPECT_EQ(csv.rows[0][static_cast<std::size_t>(csv.col("Tref1"))], 28.0);
+  EXPECT_EQ(csv.rows[50][static_cast<std::size_t>(csv.col("Tref3"))], 44.0);
+  // With noise on (the scenario's default) the tensions do move.
+  const std::string noisy = path("noisy.csv");
+  ASSERT_EQ(r2r("simulate -s " + quote(kTensionStep) + " -o " + quote(noisy)).status, 0);
+  const Csv n = read_csv(noisy);
+  ASSERT_EQ(n.rows.size(), 300u);
+  double worst = 0;
+  for (int k = 0; k < 50; ++k)
+    worst = std::max(worst, std::abs(n.rows[static_cast<std::size_t>(k)][static_cast<std::size_t>(n.col("T1"))] - 28.0));
+  EXPECT_GT(worst, 1e-6);
+}
+
+TEST_F(Cli, SameSeedSameFileOtherSeedOtherFile) {
+  const std::string a = path("a.csv"), b = path("b.csv"), c = path("c.csv");
+  ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 7 -o " + quote(a)).status, 0);
+  ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 7 -o " + quote(b)).status, 0);
+  ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 8 -o " + quote(c)).status, 0);
+  const std::string fa = slurp(a), fb = slurp(b), fc = slurp(c);
+  EXPECT_FALSE(fa.empty());
+  EXPECT_EQ(fa, fb);
+  EXPECT_NE(fa, fc);
+  // The seed only changes the noise: same row count and header.
+  EXPECT_EQ(read_csv(c).rows.size(), read_csv(a).rows.size());
+}
+
+TEST_F(Cli, TorqueCsvIsAppliedAndHeldBetweenRows) {
+  // Rows at t = 0.2 and 1.005 (off the 0.01 s grid so the switch row is unambiguous): row k at
+  // t = k dt uses the first row for k <= 100 (also before 0.2: the first row applies), the second
+  // for k >= 101. The values are exactly representable, so they print and read back exactly.
+  const std::string u = write("in-torque.csv",
+                              "t,u1,u2,u3,u4,u5,u6\n"
+                              "0.2,1.5,-0.25,2,3,4,5\n"
+                              "1.005,-1,0.5,0.75,0,-2,8\n");
+  const std::string out = path("out.csv");
+  const Result r = r2r("simulate -s " + quote(kTensionStep) + " --noise off --torque " + quote(u) + " -o " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Csv csv = read_csv(out);
+  ASSERT_EQ(csv.rows.size(), 300u);
+  const std::vector<double> first = {1.5, -0.25, 2, 3, 4, 5}, second = {-1, 0.5, 0.75, 0, -2, 8};
+  for (std::size_t k = 0; k < csv.rows.size(); ++k) {
+    const auto& want = k <= 100 ? first : second;
+    for (int i = 1; i <= 6; ++i)
+      EXPECT_EQ(csv.rows[k][static_cast<std::size_t>(csv.col("u" + std::to_string(i)))], want[static_cast<std::size_t>(i - 1)])
+          << "row " << k << " u" << i;
+  }
+  // Far from the equilibrium torque, the state must leave the equilibrium.
+  EXPECT_GT(std::abs(csv.rows[299][static_cast<std::size_t>(csv.col("T1"))] - 28.0), 1.0);
+}
+
+// ------------------------------------------------------------------------------ bad input
+
+TEST_F(Cli, MissingScenarioFile) {
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(path("missing.toml")) + " -o " + quote(out), out,
+                   {"missing.toml", "cannot open"});
+}
+
+TEST_F(Cli, ScenarioSyntaxError) {
+  const std::string sc = write("bad.toml", "[line]\nn = 6\n[reference\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:3:", "TOML syntax error"});
+}
+
+TEST_F(Cli, ScenarioUnknownKey) {
+  const std::string sc = write("bad.toml", "[line]\nn = 6\nJJ = 1\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:3:", "line.JJ", "unknown key"});
+  expect_bad_input("run -c ff -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:3:", "line.JJ", "unknown key"});
+}
+
+TEST_F(Cli, ScenarioWrongType) {
+  const std::string sc = write("bad.toml", "[simulation]\ndt = \"fast\"\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:2:", "simulation.dt", "must be a number"});
+}
+
+TEST_F(Cli, ScenarioWrongArrayLength) {
+  const std::string sc = write("bad.toml", "[line]\nJ = [1, 1, 1, 1, 1]\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:2:", "line.J", "6 entries"});
+}
+
+TEST_F(Cli, ScenarioNonPositiveInertia) {
+  const std::string sc = write("bad.toml", "[line]\nJ = 0\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:2:", "line.J", "must be > 0"});
+}
+
+TEST_F(Cli, ScenarioNegativeNoise) {
+  const std::string sc = write("bad.toml", "[line]\nb = -1\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:2:", "line.b", "must be >= 0"});
+}
+
+TEST_F(Cli, ScenarioDtNotPositive) {
+  const std::string sc = write("bad.toml", "[simulation]\ndt = 0\n[reference]\nv0 = 0.01\ntension = 30\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml:2:", "simulation.dt", "must be > 0"});
+}
+
+TEST_F(Cli, ScenarioSetPointBeyondEA) {
+  const std::string sc = write("bad.toml", "[reference]\nv0 = 0.01\ntension = [30, 30, { step_at = 1, from = 30, to = 2400 }, 30, 30, 30]\n");
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(sc) + " -o " + quote(out), out, {"bad.toml", "reference.tension[3]", "E*A"});
+}
+
+TEST_F(Cli, TorqueCsvBadInput) {
+  const std::string out = path("out.csv");
+  const std::string nan = write("in-nan.csv", "t,u1,u2,u3,u4,u5,u6\n0,1,1,1,nan,1,1\n");
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --torque " + quote(nan) + " -o " + quote(out), out,
+                   {"in-nan.csv:2:", "u4", "finite number"});
+  const std::string cols = write("in-cols.csv", "t,u1,u2\n0,1,1\n");
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --torque " + quote(cols) + " -o " + quote(out), out,
+                   {"in-cols.csv:1:", "header", "t,u1,u2,u3,u4,u5,u6"});
+  const std::string dec = write("in-dec.csv", "t,u1,u2,u3,u4,u5,u6\n1,1,1,1,1,1,1\n0,1,1,1,1,1,1\n");
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --torque " + quote(dec) + " -o " + quote(out), out,
+                   {"in-dec.csv:3:", "t", "non-decreasing"});
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --torque " + quote(path("in-none.csv")) + " -o " + quote(out),
+                   out, {"in-none.csv", "cannot open"});
+}
+
+TEST_F(Cli, BadFlags) {
+  const std::string out = path("out.csv");
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --noise maybe -o " + quote(out), out, {"--noise"});
+  expect_bad_input("simulate -s " + quote(kTensionStep) + " --seed -3 -o " + quote(out), out, {"--seed"});
+  expect_bad_input("simulate -s " + quote(kTensionStep), out, {"--out"});
+  expect_bad_input("run -c nosuch -s " + quote(kTensionStep) + " -o " + quote(out), out, {"--controller", "nosuch"});
+}
+
+// ------------------------------------------------------------------------------------ run
+
+TEST_F(Cli, RunFeedForward) {
+  const std::string out = path("run.csv");
+  const Result r = r2r("run -c ff -s " + quote(kTensionStep) + " --noise off -o " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.err;
+  const Csv csv = read_csv(out);
+  std::string header;
+  for (const auto& h : csv.header) header += (header.empty() ? "" : ",") + h;
+  EXPECT_EQ(header, header6(true));
+  ASSERT_EQ(csv.rows.size(), 300u);
+  const int status = csv.col("status"), ct = csv.col("compute_time_s");
+  for (std::size_t k = 0; k < csv.rows.size(); ++k) {
+    ASSERT_EQ(csv.cells[k].size(), csv.header.size());
+    EXPECT_EQ(csv.cells[k][static_cast<std::size_t>(status)], "ok") << k;
+    EXPECT_GE(csv.rows[k][static_cast<std::size_t>(ct)], 0.0) << k;
+  }
+  // ff applies the equilibrium torque of the current set-point: identical to the open-loop
+  // `simulate` default, so before the event every tension holds its set-point.
+  for (int k = 0; k < 50; ++k)
+    for (int i = 1; i <= 6; ++i)
+      EXPECT_NEAR(csv.rows[static_cast<std::size_t>(k)][static_cast<std::size_t>(csv.col("T" + std::to_string(i)))],
+                  csv.rows[static_cast<std::size_t>(k)][static_cast<std::size_t>(csv.col("Tref" + std::to_string(i)))], 1e-9);
+  // And the state/torque columns equal those of `simulate --noise off` exactly.
+  const std::string sim = path("sim.csv");
+  ASSERT_EQ(r2r("simulate -s " + quote(kTensionStep) + " --noise off -o " + quote(sim)).status, 0);
+  const Csv s = read_csv(sim);
+  ASSERT_EQ(s.rows.size(), csv.rows.size());
+  for (std::size_t k = 0; k < s.rows.size(); ++k)
+    for (std::size_t c = 0; c < s.header.size(); ++c) EXPECT_EQ(csv.cells[k][c], s.cells[k][c]) << k << " " << s.header[c];
+}
+
+}  // namespace
