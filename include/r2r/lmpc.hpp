@@ -1,0 +1,152 @@
+#pragma once
+// Linear MPC baselines (paper section 5; docs/baselines.md): "lmpc" (quadratic cost 14.A) and
+// "lmpc-l1" (cost 14.B with the L1 tension term represented exactly by slack variables).
+//
+// At each step the discrete model of eqs. (3)-(5) is linearised about the equilibrium of the
+// current reference point (x_e, u_e, v0_e) = reference[0] (A = dx+/dx, B = dx+/du from
+// LineModel::jacobians, e = dx+/dv0), re-linearised when that reference changes. Prediction over
+// H steps, x_0 = measured state:
+//   x_{k+1} - x_e = A (x_k - x_e) + B (u_k - u_e) + e (v0_k - v0_e) + c,   k = 0..H-1
+// (c = x_e's one-step drift, zero at an exact equilibrium), with u_k = u_eq[k] + du_k where
+// u_eq[k] is reference[k]'s equilibrium torque. Decision variables du_0..du_{H-1} (N H of them).
+// Cost (the same state cost as MPPI's eq. 14.A and the same control-cost form 1/2 du'R du as
+// eq. 7 on the deviation from the equilibrium torque):
+//   J = sum_{k=1}^{H-1} ||x_k - x_ref,k||_Q + w_H ||x_H - x_ref,H||_Q + sum_{k=0}^{H-1} 1/2 du_k' R du_k
+//       [+ q_L1 sum_{k=1}^{H} w_k sum_i |T_i,k - T_ref,i,k|   (lmpc-l1; w_k = 1, w_H = terminal_weight)]
+// with ||z||_Q = z'Qz (paper's notation), x_ref,k = reference[k], subject to
+//   u_min - u_eq[k] <= du_k <= u_max - u_eq[k].
+// The condensed QP is solved by r2r::qp::DenseQpSolver (warm-started with the previous active
+// set, shifted by one step). horizon() = H + 1 reference points.
+#include <Eigen/Dense>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "r2r/controller.hpp"
+#include "r2r/line.hpp"
+#include "r2r/qp.hpp"
+#include "r2r/simulation.hpp"
+
+namespace r2r {
+
+enum class LmpcVariant {
+  kQuadratic,  ///< "lmpc": cost 14.A
+  kL1,         ///< "lmpc-l1": cost 14.B, exact L1 via slacks -s <= e <= s, cost q_L1 sum s
+};
+
+struct LmpcSettings {
+  LmpcVariant variant = LmpcVariant::kQuadratic;
+  int horizon = 9;  ///< H: control moves and predicted steps (>= 2); the paper's 9
+  /// Diagonal of Q (2N entries: tensions [1/N^2], then speeds [s^2/m^2]); empty = default_q(N).
+  std::vector<double> q;
+  double terminal_weight = 1.0;  ///< w_H: Q (and the L1 weight) at x_H is w_H times the stage one
+  /// Bryson's rule for R: R_ii = r_scale * r_weight / du_max_i^2. du_max [N m]: 1 entry (all
+  /// rollers) or N; empty = D_ii = b_i J_i / R_i (the torque-equivalent noise of eq. 9), which makes
+  /// R = G_c^2 / B_c^2, i.e. MPPI's R of eq. (8) with lambda = 1.
+  std::vector<double> du_max;
+  double r_weight = 1.0;
+  double r_scale = 1.0;  ///< the paper's calibration multiplier (calibrate_r_scale)
+  /// Torque limits [N m] (absolute torque): empty = none, 1 entry = all rollers, or N entries.
+  std::vector<double> u_min = {-50.0};
+  std::vector<double> u_max = {50.0};
+  double q_l1 = 0.0;  ///< [1/N] L1 tension weight (lmpc-l1 only; > 0 there); 0 = 100 * Q_11 (paper)
+  /// lmpc-l1: the slacks get the Hessian entry eps = l1_regularization * min_i Q_ii(tension), so
+  /// the QP stays strictly convex; the optimum keeps s = |e| exactly (adds eps/2 e^2 to the cost).
+  double l1_regularization = 1e-6;
+  bool warm_start = true;  ///< hand the previous (shifted) active set to the QP solver
+  qp::QpSettings qp;
+
+  /// Throws ConfigError naming the field (lmpc.<name>), value and rule. n = rollers.
+  void validate(int n) const;
+  /// FINDINGS.md's Q for the paper's line: w_T / 30^2 for tensions, w_v / 0.01^2 for speeds.
+  static std::vector<double> default_q(int n, double w_t = 3e5, double w_v = 1.0);
+};
+
+/// Per-step diagnostics of the last step().
+struct LmpcDiagnostics {
+  qp::QpStatus qp_status = qp::QpStatus::kUnsolved;
+  int qp_iterations = 0;
+  int active_constraints = 0;
+  double qp_solve_time_s = 0.0;   ///< QP solve only
+  double build_time_s = 0.0;      ///< linearisation, condensing and factorisation (0 if reused)
+  bool relinearized = false;      ///< the reference changed and the QP was rebuilt this step
+  Eigen::MatrixXd plan;           ///< H x N planned torques u_k [N m] (absolute)
+};
+
+class LmpcController final : public Controller {
+ public:
+  /// dt [s]: the discrete model's step (= control period). Throws ConfigError on bad settings.
+  LmpcController(const LineModel& model, double dt, LmpcSettings settings = {});
+
+  std::string name() const override { return settings_.variant == LmpcVariant::kL1 ? "lmpc-l1" : "lmpc"; }
+  int horizon() const override { return settings_.horizon + 1; }
+  void reset() override;
+  const ControlOutput& step(const ControlInput& in) override;
+
+  const LmpcSettings& settings() const { return settings_; }
+  const LmpcDiagnostics& diagnostics() const { return diag_; }
+  /// The QP of the last step (for tests against an independent solver). Variables
+  /// [du_0..du_{H-1}] (and [s_1..s_H] for lmpc-l1, N each, k-major).
+  const qp::QpProblem& last_qp() const { return qp_; }
+  const qp::DenseQpSolver& solver() const { return solver_; }
+  /// The diagonal R actually used [1/(N m)^2].
+  const Eigen::VectorXd& r_diag() const { return r_; }
+  /// Q diagonal used.
+  const Eigen::VectorXd& q_diag() const { return q_; }
+
+ private:
+  void linearize(const ReferencePoint& ref0);
+  void build_gradient_and_bounds(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref);
+  void safe_control(std::span<const ReferencePoint> ref);
+  const ReferencePoint& ref_at(std::span<const ReferencePoint> ref, int k) const;
+
+  LineModel model_;
+  double dt_;
+  LmpcSettings settings_;
+  int n_, nx_, h_, nz_, nrows_;
+  Eigen::VectorXd q_, r_, u_min_, u_max_;
+  double q_l1_ = 0.0, eps_slack_ = 0.0;
+
+  // Linearisation.
+  bool have_lin_ = false;
+  Eigen::VectorXd t_lin_, v_lin_, u_lin_;  // equilibrium of the linearisation point
+  double v0_lin_ = 0.0;
+  Eigen::MatrixXd a_, b_, gamma_, w_;      // A, B, Gamma (nx H x N H), sqrt(Qbar) Gamma
+  Eigen::VectorXd e_v0_, c_, qbar_;        // dx+/dv0, drift residual, diag Qbar (nx H)
+  // Per step.
+  Eigen::MatrixXd m_scratch_, m_next_;      // M_j recursion
+  Eigen::VectorXd xf_, dev_, tmp_nx_, tmp_nx2_, wk_, du_tmp_;
+  double plan_const_ = 0.0;                 // constant part of the plan cost
+  Eigen::MatrixXd plan_prev_;               // previous plan (H x N, absolute torques)
+  qp::QpProblem qp_;
+  qp::DenseQpSolver solver_;
+  std::vector<int> shifted_;
+  Eigen::VectorXd du_prev_;  // previous plan du (N H)
+  bool have_prev_ = false;
+  Eigen::VectorXd u_last_;   // last emitted torque
+  bool have_last_ = false;
+  ControlOutput out_;
+  LmpcDiagnostics diag_;
+};
+
+/// The largest |u_i(t) - u_eq,i(t)| over a trajectory [N m], u_eq from the trajectory's reference
+/// (LineModel::equilibrium_torque of x_ref): the "maximum control amplitude" of section 5.1.
+double max_control_amplitude(const LineModel& model, const Trajectory& tr);
+
+struct RScaleCalibration {
+  double r_scale = 1.0;     ///< the scale found
+  double amplitude = 0.0;   ///< amplitude at r_scale
+  int evaluations = 0;
+  bool bracketed = false;   ///< the target lay between the amplitudes at lo and hi
+};
+
+/// The paper's calibration (section 5.1): finds r_scale in [lo, hi] with amplitude(r_scale) =
+/// target by bisection on log(r_scale), assuming the amplitude decreases as r_scale grows
+/// (a larger control penalty gives smaller torques). Stops when hi/lo < 1 + rel_tol or after
+/// max_evaluations calls. If the target is outside the bracket the nearer end is returned with
+/// bracketed = false. Throws ConfigError for lo <= 0, hi <= lo, target <= 0.
+RScaleCalibration calibrate_r_scale(const std::function<double(double r_scale)>& amplitude, double target,
+                                    double lo = 1e-3, double hi = 1e3, double rel_tol = 1e-3,
+                                    int max_evaluations = 60);
+
+}  // namespace r2r

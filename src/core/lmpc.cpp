@@ -1,0 +1,448 @@
+// Linear MPC baselines "lmpc" and "lmpc-l1" (see include/r2r/lmpc.hpp, docs/baselines.md).
+//
+// Condensing without forming the dense prediction matrix (O(H^2 N^2 nx) instead of
+// O(H^2 nx N^2 H)): with P_m = A^m B, Q_k the state weight at step k (Q for k < H, w_H Q at H),
+//   M_{H-1} = Q_H,  M_j = Q_{j+1} + A' M_{j+1} A            (j = H-2..0)
+//   Hessian  H_{jl} = 2 B' M_j P_{j-l} (j >= l) + delta_jl R    (of 1/2 z'Hz + g'z)
+//   gradient g_j = 2 B' lambda_j,  lambda_{H-1} = Q_H e_H,  lambda_j = Q_{j+1} e_{j+1} + A' lambda_{j+1}
+// where e_k = x_free,k - x_ref,k is the free-response tracking error.
+#include "r2r/lmpc.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "r2r/error.hpp"
+
+namespace r2r {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void check_per_roller(const std::string& field, const std::vector<double>& v, int n, bool allow_empty) {
+  const auto sz = static_cast<long>(v.size());
+  if ((sz == 0 && !allow_empty) || (sz != 0 && sz != 1 && sz != n))
+    check::fail(field + " size", static_cast<double>(sz), "must have 1 or N = " + std::to_string(n) + " entries");
+}
+
+Eigen::VectorXd expand(const std::vector<double>& v, int n, double def) {
+  Eigen::VectorXd out(n);
+  for (int i = 0; i < n; ++i)
+    out(i) = v.empty() ? def : (v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)]);
+  return out;
+}
+}  // namespace
+
+std::vector<double> LmpcSettings::default_q(int n, double w_t, double w_v) {
+  std::vector<double> q(static_cast<std::size_t>(2 * n));
+  for (int i = 0; i < n; ++i) {
+    q[static_cast<std::size_t>(i)] = w_t / (30.0 * 30.0);       // [1/N^2]
+    q[static_cast<std::size_t>(n + i)] = w_v / (0.01 * 0.01);   // [s^2/m^2]
+  }
+  return q;
+}
+
+void LmpcSettings::validate(int n) const {
+  check::at_least("lmpc.horizon", static_cast<long>(horizon), 2L);
+  if (!q.empty() && static_cast<int>(q.size()) != 2 * n)
+    check::fail("lmpc.q size", static_cast<double>(q.size()), "must have 2N = " + std::to_string(2 * n) + " entries");
+  for (std::size_t i = 0; i < q.size(); ++i)
+    check::positive("lmpc.q[" + std::to_string(i) + "] (Q must be positive definite)", q[i]);
+  check::positive("lmpc.terminal_weight", terminal_weight);
+  check_per_roller("lmpc.du_max", du_max, n, true);
+  for (std::size_t i = 0; i < du_max.size(); ++i)
+    check::positive("lmpc.du_max[" + std::to_string(i) + "] (R must be positive definite)", du_max[i]);
+  check::positive("lmpc.r_weight (R must be positive definite)", r_weight);
+  check::positive("lmpc.r_scale (R must be positive definite)", r_scale);
+  check_per_roller("lmpc.u_min", u_min, n, true);
+  check_per_roller("lmpc.u_max", u_max, n, true);
+  for (std::size_t i = 0; i < u_min.size(); ++i) check::finite("lmpc.u_min[" + std::to_string(i) + "]", u_min[i]);
+  for (std::size_t i = 0; i < u_max.size(); ++i) check::finite("lmpc.u_max[" + std::to_string(i) + "]", u_max[i]);
+  if (!u_min.empty() && !u_max.empty()) {
+    const Eigen::VectorXd lo = expand(u_min, n, 0.0), hi = expand(u_max, n, 0.0);
+    for (int i = 0; i < n; ++i)
+      if (!(lo(i) < hi(i)))
+        check::fail("lmpc.u_min[" + std::to_string(i) + "]", lo(i),
+                    "must be < lmpc.u_max[" + std::to_string(i) + "] = " + check::fmt(hi(i)) + " (infeasible torque bounds)");
+  }
+  check::non_negative("lmpc.q_l1", q_l1);
+  check::positive("lmpc.l1_regularization", l1_regularization);
+  if (l1_regularization >= 1.0) check::fail("lmpc.l1_regularization", l1_regularization, "must be < 1");
+  qp.validate();
+}
+
+// ---------------------------------------------------------------------------------------------
+
+namespace {
+int rows_for(const LmpcSettings& s, int n) { return s.variant == LmpcVariant::kL1 ? 2 * n * s.horizon : 0; }
+int vars_for(const LmpcSettings& s, int n) { return (s.variant == LmpcVariant::kL1 ? 2 : 1) * n * s.horizon; }
+const LmpcSettings& validated(const LmpcSettings& s, int n, double dt) {
+  check::positive("lmpc.dt", dt);
+  s.validate(n);
+  return s;
+}
+}  // namespace
+
+LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings settings)
+    : model_(model),
+      dt_(dt),
+      settings_(validated(settings, model.n(), dt)),
+      n_(model.n()),
+      nx_(2 * model.n()),
+      h_(settings.horizon),
+      nz_(vars_for(settings, model.n())),
+      nrows_(rows_for(settings, model.n())),
+      solver_(vars_for(settings, model.n()), rows_for(settings, model.n()), settings.qp) {
+  const int n = n_, nx = nx_, H = h_;
+  const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
+  q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);
+  // Bryson's rule: R_ii = r_scale * r_weight / du_max_i^2, du_max default D_ii = b_i J_i / R_i.
+  r_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double d_ii = model.b_c()(i) / model.g_c()(i);  // [N m]
+    const double du_max = settings_.du_max.empty() ? d_ii : expand(settings_.du_max, n, 1.0)(i);
+    r_(i) = settings_.r_scale * settings_.r_weight / (du_max * du_max);
+  }
+  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand(settings_.u_min, n, 0.0);
+  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand(settings_.u_max, n, 0.0);
+  if (settings_.variant == LmpcVariant::kL1) {
+    q_l1_ = settings_.q_l1 > 0 ? settings_.q_l1 : 100.0 * q_(0);
+    eps_slack_ = settings_.l1_regularization * q_.head(n).minCoeff();
+  }
+  t_lin_.setZero(n);
+  v_lin_.setZero(n);
+  u_lin_.setZero(n);
+  a_.setZero(nx, nx);
+  b_.setZero(nx, n);
+  gamma_.setZero(nx, n * H);  // P_m = A^m B, block m
+  w_.setZero(n, nx * H);      // Y_j = B' M_j, block j
+  e_v0_.setZero(nx);
+  c_.setZero(nx);
+  qbar_.setZero(nx * H);
+  xf_.setZero(nx * (H + 1));
+  dev_.setZero(nx * (H + 1));
+  tmp_nx_.setZero(nx);
+  tmp_nx2_.setZero(nx);
+  wk_.setZero(nx);
+  qp_.H.setZero(nz_, nz_);
+  qp_.g.setZero(nz_);
+  qp_.lb.setConstant(nz_, -kInf);
+  qp_.ub.setConstant(nz_, kInf);
+  qp_.A.setZero(nrows_, nz_);
+  qp_.lA.setConstant(nrows_, -kInf);
+  qp_.uA.setConstant(nrows_, kInf);
+  shifted_.reserve(static_cast<std::size_t>(nz_));
+  du_prev_.setZero(n * H);
+  u_last_.setZero(n);
+  out_.u.setZero(n);
+  diag_.plan.setZero(H, n);
+  du_tmp_.setZero(n);
+  m_scratch_.setZero(nx, nx);
+  m_next_.setZero(nx, nx);
+  plan_prev_.setZero(H, n);
+}
+
+void LmpcController::reset() {
+  have_lin_ = false;
+  have_prev_ = false;
+  have_last_ = false;
+  solver_.reset_warm_start();
+  du_prev_.setZero();
+  out_ = ControlOutput{};
+  out_.u.setZero(n_);
+  diag_ = LmpcDiagnostics{};
+  diag_.plan.setZero(h_, n_);
+}
+
+const ReferencePoint& LmpcController::ref_at(std::span<const ReferencePoint> ref, int k) const {
+  return ref[static_cast<std::size_t>(std::min<int>(k, static_cast<int>(ref.size()) - 1))];
+}
+
+// Linearisation about the equilibrium of ref0 and the parts of the QP that depend on it only:
+// the Hessian (factorised in the solver) and, for lmpc-l1, the constraint matrix.
+void LmpcController::linearize(const ReferencePoint& ref0) {
+  const int n = n_, nx = nx_, H = h_;
+  t_lin_ = ref0.T;
+  v_lin_ = ref0.v;
+  u_lin_ = ref0.u_eq;
+  v0_lin_ = ref0.v0;
+  tmp_nx_.head(n) = ref0.T;
+  tmp_nx_.tail(n) = ref0.v;
+  model_.jacobians(tmp_nx_, ref0.v0, dt_, a_, b_);
+  // dx+/dv0 from eq. (3) with T_0 = 0: only T_1 depends on v0, dT_1+/dv0 = -E_1 A_1 / L_1 dt.
+  e_v0_.setZero();
+  e_v0_(0) = -model_.ea()(0) / model_.params().L[0] * dt_;
+  // c = one-step drift at the linearisation point (zero at an exact equilibrium).
+  model_.drift(tmp_nx_, ref0.u_eq, ref0.v0, c_);
+  c_ *= dt_;
+  // P_m = A^m B.
+  gamma_.leftCols(n) = b_;
+  for (int m = 1; m < H; ++m) gamma_.middleCols(m * n, n).noalias() = a_ * gamma_.middleCols((m - 1) * n, n);
+  for (int k = 1; k <= H; ++k) qbar_.segment((k - 1) * nx, nx) = (k == H ? settings_.terminal_weight : 1.0) * q_;
+  // M_j backwards; Y_j = B' M_j.
+  m_next_ = qbar_.segment((H - 1) * nx, nx).asDiagonal();  // M_{H-1} = Q_H
+  w_.middleCols((H - 1) * nx, nx).noalias() = b_.transpose() * m_next_;
+  for (int j = H - 2; j >= 0; --j) {
+    m_scratch_.noalias() = m_next_ * a_;
+    m_next_.noalias() = a_.transpose() * m_scratch_;
+    m_next_.diagonal() += qbar_.segment(j * nx, nx);
+    w_.middleCols(j * nx, nx).noalias() = b_.transpose() * m_next_;
+  }
+  // Hessian of the du block: H_{jl} = 2 Y_j P_{j-l} (j >= l), + R on the diagonal.
+  const int nu = n * H;
+  for (int j = 0; j < H; ++j)
+    for (int l = 0; l <= j; ++l) {
+      auto blk = qp_.H.block(j * n, l * n, n, n);
+      blk.noalias() = 2.0 * w_.middleCols(j * nx, nx) * gamma_.middleCols((j - l) * n, n);
+      if (l != j) qp_.H.block(l * n, j * n, n, n) = blk.transpose();
+    }
+  for (int j = 0; j < H; ++j) qp_.H.block(j * n, j * n, n, n).diagonal() += r_;
+  // Symmetrise the diagonal blocks against round-off.
+  for (int j = 0; j < H; ++j) {
+    auto blk = qp_.H.block(j * n, j * n, n, n);
+    for (int a = 0; a < n; ++a)
+      for (int b = a + 1; b < n; ++b) blk(a, b) = blk(b, a) = 0.5 * (blk(a, b) + blk(b, a));
+  }
+  if (settings_.variant == LmpcVariant::kL1) {
+    qp_.H.block(nu, nu, nu, nu).diagonal().setConstant(eps_slack_);
+    // Rows for step k (1..H), span i: e = sum_{j<k} P_{k-1-j}.row(i) du_j + e_free.
+    qp_.A.setZero();
+    for (int k = 1; k <= H; ++k)
+      for (int i = 0; i < n; ++i) {
+        const int blk = (k - 1) * n + i;
+        for (int j = 0; j < k; ++j) {
+          const auto prow = gamma_.block(i, (k - 1 - j) * n, 1, n);
+          qp_.A.block(2 * blk, j * n, 1, n) = prow;
+          qp_.A.block(2 * blk + 1, j * n, 1, n) = prow;
+        }
+        qp_.A(2 * blk, nu + blk) = 1.0;       // e + s >= 0
+        qp_.A(2 * blk + 1, nu + blk) = -1.0;  // e - s <= 0
+      }
+    solver_.set_constraint_matrix(qp_.A);
+  }
+  solver_.set_hessian(qp_.H);
+  have_lin_ = true;
+}
+
+// Free response, gradient and bounds for the measured state x.
+void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref) {
+  const int n = n_, nx = nx_, H = h_, nu = n * H;
+  // Free response in deviation coordinates: dx_0 = x - x_e, dx_{k+1} = A dx_k + w_k.
+  xf_.head(n) = x.head(n) - t_lin_;
+  xf_.segment(n, n) = x.tail(n) - v_lin_;
+  for (int k = 0; k < H; ++k) {
+    const ReferencePoint& rk = ref_at(ref, k);
+    du_tmp_ = rk.u_eq - u_lin_;
+    wk_.noalias() = b_ * du_tmp_;
+    wk_ += (rk.v0 - v0_lin_) * e_v0_ + c_;
+    xf_.segment((k + 1) * nx, nx).noalias() = a_ * xf_.segment(k * nx, nx);
+    xf_.segment((k + 1) * nx, nx) += wk_;
+  }
+  // Tracking error of the free response e_k = dx_k - (x_ref,k - x_e), k = 1..H.
+  double cst = 0.0;
+  for (int k = 1; k <= H; ++k) {
+    const ReferencePoint& rk = ref_at(ref, k);
+    auto e = dev_.segment(k * nx, nx);
+    e.head(n) = xf_.segment(k * nx, n) - (rk.T - t_lin_);
+    e.tail(n) = xf_.segment(k * nx + n, n) - (rk.v - v_lin_);
+    cst += e.cwiseProduct(qbar_.segment((k - 1) * nx, nx)).dot(e);
+  }
+  plan_const_ = cst;
+  // lambda backwards, g_j = 2 B' lambda_j.
+  tmp_nx_ = qbar_.segment((H - 1) * nx, nx).cwiseProduct(dev_.segment(H * nx, nx));  // lambda_{H-1}
+  qp_.g.segment((H - 1) * n, n).noalias() = 2.0 * b_.transpose() * tmp_nx_;
+  for (int j = H - 2; j >= 0; --j) {
+    tmp_nx2_.noalias() = a_.transpose() * tmp_nx_;
+    tmp_nx_ = tmp_nx2_ + qbar_.segment(j * nx, nx).cwiseProduct(dev_.segment((j + 1) * nx, nx));
+    qp_.g.segment(j * n, n).noalias() = 2.0 * b_.transpose() * tmp_nx_;
+  }
+  // Torque bounds on du_k = u_k - u_eq[k].
+  for (int k = 0; k < H; ++k) {
+    const ReferencePoint& rk = ref_at(ref, k);
+    qp_.lb.segment(k * n, n) = u_min_ - rk.u_eq;
+    qp_.ub.segment(k * n, n) = u_max_ - rk.u_eq;
+  }
+  if (settings_.variant == LmpcVariant::kL1) {
+    for (int k = 1; k <= H; ++k) {
+      const double wk = k == H ? settings_.terminal_weight : 1.0;
+      for (int i = 0; i < n; ++i) {
+        const int blk = (k - 1) * n + i;
+        const double ef = dev_(k * nx + i);  // free-response tension error
+        qp_.g(nu + blk) = q_l1_ * wk;
+        qp_.lA(2 * blk) = -ef;
+        qp_.uA(2 * blk) = kInf;
+        qp_.lA(2 * blk + 1) = -kInf;
+        qp_.uA(2 * blk + 1) = -ef;
+      }
+    }
+  }
+}
+
+void LmpcController::safe_control(std::span<const ReferencePoint> ref) {
+  const int n = n_;
+  if (have_prev_) {
+    out_.u = plan_prev_.row(std::min(1, h_ - 1)).transpose();  // previous plan, shifted by one step
+  } else if (!ref.empty() && ref[0].u_eq.size() == n && ref[0].u_eq.allFinite()) {
+    out_.u = ref[0].u_eq;
+  } else if (have_last_) {
+    out_.u = u_last_;
+  } else {
+    out_.u.setZero();
+  }
+  out_.u = out_.u.cwiseMax(u_min_).cwiseMin(u_max_);
+  if (!out_.u.allFinite()) out_.u.setZero();
+}
+
+const ControlOutput& LmpcController::step(const ControlInput& in) {
+  const auto t0 = Clock::now();
+  const int n = n_, H = h_, nu = n * H;
+  diag_.relinearized = false;
+  diag_.build_time_s = 0.0;
+  diag_.qp_solve_time_s = 0.0;
+  diag_.qp_iterations = 0;
+  out_.iterations = 0;
+  out_.cost = 0.0;
+  const bool ref_ok = !in.reference.empty() && in.reference[0].T.size() == n && in.reference[0].v.size() == n &&
+                      in.reference[0].u_eq.size() == n && in.reference[0].T.allFinite() &&
+                      in.reference[0].v.allFinite() && in.reference[0].u_eq.allFinite() &&
+                      std::isfinite(in.reference[0].v0);
+  if (in.x == nullptr || !ref_ok || !state_is_valid(model_, *in.x)) {
+    out_.status = ControlStatus::kInvalidState;
+    diag_.qp_status = qp::QpStatus::kUnsolved;
+    safe_control(in.reference);
+    out_.compute_time_s = seconds_since(t0);
+    return out_;
+  }
+  const ReferencePoint& r0 = in.reference[0];
+  if (!have_lin_ || r0.v0 != v0_lin_ || r0.T != t_lin_) {
+    const auto tb = Clock::now();
+    linearize(r0);
+    diag_.relinearized = true;
+    diag_.build_time_s = seconds_since(tb);
+  }
+  build_gradient_and_bounds(*in.x, in.reference);
+
+  // Warm start: previous active set shifted by one step (codes 2*idx + side, see qp.hpp).
+  if (settings_.warm_start) {
+    shifted_.clear();
+    for (int c : solver_.active_set()) {
+      const int idx = c >> 1, side = c & 1;
+      int nidx = -1;
+      if (idx < nu) {
+        nidx = idx >= n ? idx - n : -1;
+      } else if (idx < nz_) {
+        const int local = idx - nu;
+        nidx = local >= n ? nu + local - n : -1;
+      } else {
+        const int r = idx - nz_;
+        nidx = r >= 2 * n ? nz_ + r - 2 * n : -1;
+      }
+      if (nidx >= 0) shifted_.push_back(2 * nidx + side);
+    }
+    solver_.set_warm_start(shifted_);
+  } else {
+    solver_.reset_warm_start();
+  }
+  const qp::QpInfo& info = solver_.solve(qp_.g, qp_.lb, qp_.ub, qp_.lA, qp_.uA);
+  diag_.qp_status = info.status;
+  diag_.qp_iterations = info.iterations;
+  diag_.active_constraints = info.active_constraints;
+  diag_.qp_solve_time_s = info.solve_time_s;
+  out_.iterations = info.iterations;
+
+  const bool usable = (info.status == qp::QpStatus::kSolved || info.status == qp::QpStatus::kMaxIterations) &&
+                      solver_.x().allFinite();
+  if (!usable) {
+    out_.status = ControlStatus::kSolverFailed;
+    safe_control(in.reference);
+  } else {
+    const Eigen::VectorXd& z = solver_.x();
+    for (int k = 0; k < H; ++k) {
+      const ReferencePoint& rk = ref_at(in.reference, k);
+      diag_.plan.row(k) = (rk.u_eq + z.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
+    }
+    out_.u = diag_.plan.row(0).transpose();
+    out_.status = info.status == qp::QpStatus::kSolved ? ControlStatus::kOk : ControlStatus::kMaxIterations;
+    out_.cost = info.objective + plan_const_;
+    plan_prev_ = diag_.plan;
+    have_prev_ = true;
+  }
+  if (!out_.u.allFinite()) {
+    out_.status = ControlStatus::kSolverFailed;
+    have_prev_ = false;
+    safe_control(in.reference);
+  }
+  u_last_ = out_.u;
+  have_last_ = true;
+  out_.compute_time_s = seconds_since(t0);
+  return out_;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+double max_control_amplitude(const LineModel& model, const Trajectory& tr) {
+  const int n = tr.n;
+  double amp = 0.0;
+  Eigen::VectorXd T(n), v(n);
+  for (int k = 0; k < tr.steps(); ++k) {
+    T = tr.x_ref.row(k).head(n).transpose();
+    v = tr.x_ref.row(k).tail(n).transpose();
+    const Eigen::VectorXd ueq = model.equilibrium_torque(T, v);
+    amp = std::max(amp, (tr.u.row(k).transpose() - ueq).cwiseAbs().maxCoeff());
+  }
+  return amp;
+}
+
+RScaleCalibration calibrate_r_scale(const std::function<double(double)>& amplitude, double target, double lo,
+                                    double hi, double rel_tol, int max_evaluations) {
+  check::positive("calibration.lo", lo);
+  if (!(hi > lo)) check::fail("calibration.hi", hi, "must be > calibration.lo = " + check::fmt(lo));
+  check::positive("calibration.target", target);
+  check::positive("calibration.rel_tol", rel_tol);
+  check::at_least("calibration.max_evaluations", static_cast<long>(max_evaluations), 3L);
+  RScaleCalibration res;
+  const double a_lo = amplitude(lo), a_hi = amplitude(hi);
+  res.evaluations = 2;
+  // Amplitude decreases with r_scale: a_lo >= target >= a_hi brackets the solution.
+  if (!(a_lo >= target)) {
+    res.r_scale = lo;
+    res.amplitude = a_lo;
+    return res;
+  }
+  if (!(a_hi <= target)) {
+    res.r_scale = hi;
+    res.amplitude = a_hi;
+    return res;
+  }
+  res.bracketed = true;
+  double l = std::log(lo), h = std::log(hi), al = a_lo, ah = a_hi;
+  while (h - l > std::log1p(rel_tol) && res.evaluations < max_evaluations) {
+    const double mid = 0.5 * (l + h);
+    const double am = amplitude(std::exp(mid));
+    ++res.evaluations;
+    if (am > target) {
+      l = mid;
+      al = am;
+    } else {
+      h = mid;
+      ah = am;
+    }
+  }
+  // Return the end whose amplitude is closer to the target.
+  if (std::abs(al - target) <= std::abs(ah - target)) {
+    res.r_scale = std::exp(l);
+    res.amplitude = al;
+  } else {
+    res.r_scale = std::exp(h);
+    res.amplitude = ah;
+  }
+  return res;
+}
+
+}  // namespace r2r
