@@ -104,6 +104,8 @@ std::vector<std::string> split(const std::string& line) {
 }  // namespace
 
 TorqueTable read_torque_csv(const std::string& path, int n) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a torque CSV");
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open torque CSV (missing or unreadable)");
   std::string line;
@@ -118,6 +120,8 @@ TorqueTable read_torque_csv(const std::string& path, int n) {
   const auto where = [&](int ln) { return path + ":" + std::to_string(ln) + ": "; };
   std::string expected = "t";
   for (int i = 1; i <= n; ++i) expected += ",u" + std::to_string(i);
+  if (header.empty())
+    throw ConfigError(path + ": torque CSV is empty: needs the header '" + expected + "' and at least one row");
   if (header.size() != static_cast<std::size_t>(n + 1))
     throw ConfigError(where(lineno) + "header: must be '" + expected + "' (" + std::to_string(n + 1) +
                       " columns for N = " + std::to_string(n) + "), got " + std::to_string(header.size()) + " columns");

@@ -218,6 +218,8 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
 }
 
 ScenarioFile load_scenario(const std::string& path) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a scenario file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ConfigError(path + ": cannot open scenario file (missing or unreadable)");
   std::ostringstream ss;

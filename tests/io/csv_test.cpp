@@ -255,13 +255,16 @@ TEST(TorqueCsvBadInput, NoRows) {
   TempDir dir;
   expect_torque_error(dir.write("u.csv", "t,u1,u2\n"), 2, {"no rows"});
   expect_torque_error(dir.write("v.csv", "t,u1,u2\n\n  \n"), 2, {"no rows"});
-  // An empty file has no header.
-  expect_torque_error(dir.write("w.csv", ""), 2, {"header"});
+  // An empty (or blank) file has no header.
+  expect_torque_error(dir.write("w.csv", ""), 2, {"is empty", "header 't,u1,u2'"});
+  expect_torque_error(dir.write("y.csv", "\n \n"), 2, {"is empty"});
 }
 
-TEST(TorqueCsvBadInput, MissingFile) {
+TEST(TorqueCsvBadInput, MissingFileOrDirectory) {
   TempDir dir;
   expect_torque_error(dir.file("nope.csv"), 2, {"cannot open"});
+  fs::create_directories(dir.file("adir"));
+  expect_torque_error(dir.file("adir"), 2, {"is a directory"});
 }
 
 }  // namespace

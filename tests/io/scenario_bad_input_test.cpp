@@ -308,6 +308,20 @@ TEST(ScenarioBadInput, MissingFile) {
   }
 }
 
+TEST(ScenarioBadInput, DirectoryInsteadOfFile) {
+  const auto dir = std::filesystem::temp_directory_path() / ("r2r-io-dir-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  try {
+    (void)r2r::io::load_scenario(dir.string());
+    ADD_FAILURE() << "expected ConfigError";
+  } catch (const r2r::ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_EQ(msg.rfind(dir.string(), 0), 0u) << msg;
+    EXPECT_NE(msg.find("is a directory"), std::string::npos) << msg;
+  }
+  std::filesystem::remove_all(dir);
+}
+
 TEST(ScenarioBadInput, FileErrorsNameThePath) {
   // A real file with an error on line 3: the message starts with the path given.
   const auto dir = std::filesystem::temp_directory_path() / ("r2r-io-test-" + std::to_string(::getpid()));
