@@ -43,6 +43,11 @@ target_include_directories(r2r_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:r2r_flags>)
+if(R2R_NATIVE)
+  # Eigen's alignment (and so the ABI of every Eigen member) depends on the vector ISA: code that
+  # links r2r_core must be compiled for the same ISA, so the flag is part of the usage requirements.
+  target_compile_options(r2r_core INTERFACE -march=native)
+endif()
 
 # I/O: scenario files (TOML), CSV.
 file(GLOB R2R_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
