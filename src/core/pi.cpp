@@ -1,0 +1,138 @@
+// Decentralised PI tension control (see include/r2r/pi.hpp, docs/baselines.md).
+#include "r2r/pi.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "r2r/error.hpp"
+
+namespace r2r {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+void check_entries(const std::string& field, const std::vector<double>& v, int n, bool allow_empty) {
+  const auto sz = static_cast<long>(v.size());
+  if ((sz == 0 && !allow_empty) || (sz != 0 && sz != 1 && sz != n))
+    check::fail(field + " size", static_cast<double>(sz), "must have 1 or N = " + std::to_string(n) + " entries");
+}
+
+Eigen::VectorXd expand(const std::vector<double>& v, int n, double def) {
+  Eigen::VectorXd out(n);
+  for (int i = 0; i < n; ++i)
+    out(i) = v.empty() ? def : (v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)]);
+  return out;
+}
+
+const PiSettings& validated(const PiSettings& s, int n, double dt) {
+  check::positive("pi.dt", dt);
+  s.validate(n);
+  return s;
+}
+}  // namespace
+
+const char* to_string(AntiWindup a) {
+  switch (a) {
+    case AntiWindup::kClamping: return "clamping";
+    case AntiWindup::kBackCalculation: return "back-calculation";
+  }
+  return "unknown";
+}
+
+void PiSettings::validate(int n) const {
+  check_entries("pi.kp", kp, n, false);
+  check_entries("pi.ki", ki, n, false);
+  for (std::size_t i = 0; i < kp.size(); ++i) check::non_negative("pi.kp[" + std::to_string(i) + "]", kp[i]);
+  for (std::size_t i = 0; i < ki.size(); ++i) check::non_negative("pi.ki[" + std::to_string(i) + "]", ki[i]);
+  check_entries("pi.kv", kv, n, false);
+  for (std::size_t i = 0; i < kv.size(); ++i) check::non_negative("pi.kv[" + std::to_string(i) + "]", kv[i]);
+  check_entries("pi.u_min", u_min, n, true);
+  check_entries("pi.u_max", u_max, n, true);
+  for (std::size_t i = 0; i < u_min.size(); ++i) check::finite("pi.u_min[" + std::to_string(i) + "]", u_min[i]);
+  for (std::size_t i = 0; i < u_max.size(); ++i) check::finite("pi.u_max[" + std::to_string(i) + "]", u_max[i]);
+  if (!u_min.empty() && !u_max.empty()) {
+    const Eigen::VectorXd lo = expand(u_min, n, 0.0), hi = expand(u_max, n, 0.0);
+    for (int i = 0; i < n; ++i)
+      if (!(lo(i) < hi(i)))
+        check::fail("pi.u_min[" + std::to_string(i) + "]", lo(i),
+                    "must be < pi.u_max[" + std::to_string(i) + "] = " + check::fmt(hi(i)) + " (infeasible torque bounds)");
+  }
+  check::non_negative("pi.tracking_time", tracking_time);
+}
+
+PiController::PiController(const LineModel& model, double dt, PiSettings settings)
+    : model_(model), dt_(dt), settings_(validated(settings, model.n(), dt)), n_(model.n()) {
+  const int n = n_;
+  kp_ = expand(settings_.kp, n, 0.0);
+  ki_ = expand(settings_.ki, n, 0.0);
+  kv_ = expand(settings_.kv, n, 0.0);
+  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand(settings_.u_min, n, 0.0);
+  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand(settings_.u_max, n, 0.0);
+  tt_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    // T_t = T_i = kp / ki by default; with kp = 0 (pure I) fall back to one period.
+    const double ti = ki_(i) > 0 ? kp_(i) / ki_(i) : 0.0;
+    tt_(i) = settings_.tracking_time > 0 ? settings_.tracking_time : (ti > 0 ? ti : dt_);
+  }
+  integ_.setZero(n);
+  u_last_.setZero(n);
+  out_.u.setZero(n);
+}
+
+void PiController::reset() {
+  integ_.setZero();
+  have_last_ = false;
+  out_ = ControlOutput{};
+  out_.u.setZero(n_);
+}
+
+const ControlOutput& PiController::step(const ControlInput& in) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = n_;
+  out_.iterations = 0;
+  out_.cost = 0.0;
+  const bool ref_ok = !in.reference.empty() && in.reference[0].T.size() == n && in.reference[0].u_eq.size() == n &&
+                      in.reference[0].v.size() == n && in.reference[0].T.allFinite() &&
+                      in.reference[0].u_eq.allFinite() && in.reference[0].v.allFinite();
+  if (in.x == nullptr || !ref_ok || !state_is_valid(model_, *in.x)) {
+    // Safe control: hold the last torque, else the equilibrium torque, else zero; no integration.
+    out_.status = ControlStatus::kInvalidState;
+    if (have_last_) out_.u = u_last_;
+    else if (ref_ok) out_.u = in.reference[0].u_eq.cwiseMax(u_min_).cwiseMin(u_max_);
+    else out_.u.setZero();
+  } else {
+    const ReferencePoint& r = in.reference[0];
+    const Eigen::VectorXd& x = *in.x;
+    double cost = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double e = r.T(i) - x(i);  // [N]
+      const double ff = settings_.feed_forward ? r.u_eq(i) : 0.0;
+      const double ev = r.v(i) - x(n + i);  // [m/s]
+      const double v = ff + kp_(i) * e + integ_(i) + kv_(i) * ev;  // unsaturated torque [N m]
+      const double u = std::min(std::max(v, u_min_(i)), u_max_(i));
+      if (settings_.anti_windup == AntiWindup::kBackCalculation) {
+        integ_(i) += dt_ * (ki_(i) * e + (u - v) / tt_(i));
+      } else {
+        const bool pushing = (v > u_max_(i) && e > 0) || (v < u_min_(i) && e < 0);
+        if (!pushing) integ_(i) += dt_ * ki_(i) * e;
+      }
+      out_.u(i) = u;
+      cost += e * e;
+    }
+    out_.cost = cost;
+    out_.status = ControlStatus::kOk;
+    if (!out_.u.allFinite() || !integ_.allFinite()) {
+      out_.status = ControlStatus::kSolverFailed;
+      integ_.setZero();
+      out_.u = r.u_eq.cwiseMax(u_min_).cwiseMin(u_max_);
+    }
+  }
+  if (!out_.u.allFinite()) out_.u.setZero();
+  u_last_ = out_.u;
+  have_last_ = true;
+  out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out_;
+}
+
+}  // namespace r2r
