@@ -1,5 +1,6 @@
 #include "r2r/error.hpp"
 
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -7,15 +8,10 @@
 namespace r2r::check {
 
 std::string fmt(double v) {
+  // Shortest representation that reads back exactly (2400 -> "2400", 0.1 -> "0.1").
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  // Prefer the shortest representation that still reads back exactly.
-  for (int prec = 1; prec < 17; ++prec) {
-    char shorter[64];
-    std::snprintf(shorter, sizeof shorter, "%.*g", prec, v);
-    if (std::strtod(shorter, nullptr) == v) return shorter;
-  }
-  return buf;
+  const auto res = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, res.ptr);
 }
 
 void fail(std::string_view field, double value, std::string_view rule) {

@@ -12,6 +12,8 @@ void Scenario::validate() const {
   check::positive("simulation.dt", dt);
   check::positive("simulation.duration", duration);
   if (duration < dt) check::fail("simulation.duration", duration, "must be >= dt = " + check::fmt(dt));
+  if (duration / dt > 1e7)
+    check::fail("simulation.duration", duration, "must be at most 1e7 control periods (dt = " + check::fmt(dt) + ")");
   check::finite("simulation.event_time", event_time);
   plant.validate();
   if (plant.params && plant.params->n() != line.n())
