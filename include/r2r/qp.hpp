@@ -11,9 +11,12 @@
 // time, keeping the iterate dual feasible, so it ends at the exact optimum of the strictly convex
 // QP (or proves infeasibility) in finitely many steps. Box constraints are handled without forming
 // their unit normals. The factorisation of H is cached (set_hessian) so that an MPC loop with a
-// fixed Hessian pays O(n^2) per added constraint only. Warm start: the constraints that were
-// active at the previous solution are tried first (when violated), which avoids add/drop cycles
-// when consecutive problems have the same active set.
+// fixed Hessian pays O(n^2) per added constraint only. Hot start: the previous solution's active
+// set (or one given by set_warm_start) is installed directly, its exact minimiser and multipliers
+// computed, constraints with negative multipliers released, and the dual method continues from
+// that dual-feasible pair; when the active set has not changed no iteration is needed. The final
+// point is recomputed from the final active set ("polish") so that no error accumulates along
+// the path.
 //
 // Layout follows OSQP: settings, info (status + iterations + timings) and solution are separate;
 // the solve outcome (QpStatus) is kept apart from API errors (wrong dimensions: ConfigError).
@@ -43,7 +46,7 @@ struct QpSettings {
   /// Relative test for linear dependence of a new constraint on the active ones:
   /// ||J2' n|| <= dependency_tol * ||J' n||.
   double dependency_tol = 1e-10;
-  /// Try the previous solution's active constraints first.
+  /// Hot start from the previous solution's active set (see solve()).
   bool warm_start = true;
   /// Throws ConfigError naming the field on a bad value.
   void validate() const;
@@ -54,6 +57,8 @@ struct QpInfo {
   int iterations = 0;          ///< steps of the dual method
   int active_constraints = 0;  ///< size of the final active set
   int degenerate_steps = 0;    ///< pure dual steps (new constraint dependent on the active ones)
+  int hot_start_installed = 0; ///< constraints of the warm-start set installed before iterating
+  int hot_start_dropped = 0;   ///< of those, released again for a negative multiplier
   double objective = 0.0;      ///< 1/2 z'Hz + g'z at the returned z
   double primal_residual = 0.0;  ///< max constraint violation at the returned z
   double dual_residual = 0.0;    ///< ||H z + g + y_bounds + A' y_rows||_inf (KKT stationarity)
@@ -119,6 +124,7 @@ class DenseQpSolver {
   void add_active(int code);
   void drop_active(int pos);
   void polish();
+  void hot_start();
   void finish(QpStatus status);
 
   int n_ = 0, m_ = 0;
@@ -133,7 +139,6 @@ class DenseQpSolver {
   std::vector<int> active_;    // codes of the active constraints, by position in R
   std::vector<int> state_;     // per idx: 0 inactive, 1 lower active, 2 upper active
   std::vector<char> is_eq_;    // per idx: equality constraint
-  std::vector<char> prefer_;   // per code: active in the previous solution
   std::vector<int> prev_active_;
   int q_ = 0;                  // active-set size
 };

@@ -137,7 +137,7 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   qp_.A.setZero(nrows_, nz_);
   qp_.lA.setConstant(nrows_, -kInf);
   qp_.uA.setConstant(nrows_, kInf);
-  shifted_.reserve(static_cast<std::size_t>(nz_));
+  shifted_.reserve(static_cast<std::size_t>(2 * nz_));
   du_prev_.setZero(n * H);
   u_last_.setZero(n);
   out_.u.setZero(n);
@@ -328,22 +328,28 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
   }
   build_gradient_and_bounds(*in.x, in.reference);
 
-  // Warm start: previous active set shifted by one step (codes 2*idx + side, see qp.hpp).
+  // Warm start: the previous active set shifted by one step (codes 2*idx + side, see qp.hpp);
+  // the constraints of the last step are also kept in place as the guess for the new last step.
   if (settings_.warm_start) {
     shifted_.clear();
     for (int c : solver_.active_set()) {
       const int idx = c >> 1, side = c & 1;
       int nidx = -1;
+      bool last = false;
       if (idx < nu) {
         nidx = idx >= n ? idx - n : -1;
+        last = idx >= nu - n;
       } else if (idx < nz_) {
         const int local = idx - nu;
         nidx = local >= n ? nu + local - n : -1;
+        last = local >= nu - n;
       } else {
         const int r = idx - nz_;
         nidx = r >= 2 * n ? nz_ + r - 2 * n : -1;
+        last = r >= nrows_ - 2 * n;
       }
       if (nidx >= 0) shifted_.push_back(2 * nidx + side);
+      if (last) shifted_.push_back(c);
     }
     solver_.set_warm_start(shifted_);
   } else {

@@ -72,7 +72,6 @@ DenseQpSolver::DenseQpSolver(int n, int m, QpSettings settings) : n_(n), m_(m), 
   active_.assign(static_cast<size_t>(n) + 1, -1);
   state_.assign(static_cast<size_t>(n + m), 0);
   is_eq_.assign(static_cast<size_t>(n + m), 0);
-  prefer_.assign(static_cast<size_t>(2 * (n + m)), 0);
   prev_active_.reserve(static_cast<size_t>(n));
 }
 
@@ -248,6 +247,42 @@ void DenseQpSolver::polish() {
   if (m_ > 0) ax_.noalias() = At_.transpose() * x_;
 }
 
+// Hot start: installs the previous active set directly (Givens additions without primal steps),
+// computes the exact minimiser on that active set and its multipliers (polish), and releases
+// constraints with negative multipliers (most negative first) until the pair is dual feasible.
+// That is a valid starting S-pair for the dual method, which then only adds what is still
+// violated. Constraints that became unbounded or linearly dependent are skipped.
+void DenseQpSolver::hot_start() {
+  const double dep2 = settings_.dependency_tol * settings_.dependency_tol;
+  for (int code : prev_active_) {
+    if (q_ >= n_) break;
+    const int idx = code >> 1;
+    const bool upper = code & 1;
+    if (state_[static_cast<size_t>(idx)] != 0) continue;
+    const double bound = idx < n_ ? (upper ? ub_(idx) : lb_(idx)) : (upper ? ua_(idx - n_) : la_(idx - n_));
+    if (std::isinf(bound)) continue;
+    compute_d(code);
+    if (d_.tail(n_ - q_).squaredNorm() <= dep2 * d_.squaredNorm()) continue;
+    add_active(code);
+    ++info_.hot_start_installed;
+  }
+  if (q_ == 0) return;
+  polish();
+  for (;;) {
+    int worst = -1;
+    double u_min = 0.0;
+    for (int k = 0; k < q_; ++k) {
+      if (is_eq_[static_cast<size_t>(active_[static_cast<size_t>(k)] >> 1)]) continue;
+      if (u_(k) < u_min) u_min = u_(k), worst = k;
+    }
+    if (worst < 0) break;
+    u_(q_) = 0.0;
+    drop_active(worst);
+    ++info_.hot_start_dropped;
+    polish();
+  }
+}
+
 void DenseQpSolver::finish(QpStatus status) {
   if (status == QpStatus::kSolved) polish();
   info_.status = status;
@@ -328,12 +363,6 @@ const QpInfo& DenseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& g,
   if (m_ > 0) ax_.noalias() = At_.transpose() * x_;
   J_ = J0_;
 
-  // Warm start preference.
-  for (int c : prev_active_) prefer_[static_cast<size_t>(c)] = 1;
-  auto clear_prefer = [&]() {
-    for (int c : prev_active_) prefer_[static_cast<size_t>(c)] = 0;
-  };
-
   for (int idx = 0; idx < n_ + m_; ++idx) {
     const bool eq = idx < n_ ? lb_(idx) == ub_(idx) : la_(idx - n_) == ua_(idx - n_);
     is_eq_[static_cast<size_t>(idx)] = eq;
@@ -345,19 +374,17 @@ const QpInfo& DenseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& g,
 
   // Picks the most violated inactive constraint (equalities first, then preferred, then any);
   // returns its code or -1.
+  // Picks the most violated inactive constraint (equalities first); returns its code or -1.
   auto pick = [&]() -> int {
-    int best = -1;
-    double best_v = 0.0;
-    int best_class = 3;  // 0 equality, 1 preferred, 2 other
+    int best_eq = -1, best_any = -1;
+    double v_eq = 0.0, v_any = 0.0;
     auto consider = [&](int code, double s, double scale) {
       if (s >= -scaled_tol(code)) return;
-      const int idx = code >> 1;
-      const int cls = is_eq_[static_cast<size_t>(idx)] ? 0 : (settings_.warm_start && prefer_[static_cast<size_t>(code)] ? 1 : 2);
-      const double v = s / scale;
-      if (cls < best_class || (cls == best_class && v < best_v)) {
-        best = code;
-        best_v = v;
-        best_class = cls;
+      const double v = s / scale;  // normalised violation (< 0)
+      if (is_eq_[static_cast<size_t>(code >> 1)]) {
+        if (v < v_eq) best_eq = code, v_eq = v;
+      } else if (v < v_any) {
+        best_any = code, v_any = v;
       }
     };
     for (int i = 0; i < n_; ++i) {
@@ -371,8 +398,10 @@ const QpInfo& DenseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& g,
       if (la_(j) > -kInf) consider(2 * idx, ax_(j) - la_(j), row_norm_(j));
       if (ua_(j) < kInf) consider(2 * idx + 1, ua_(j) - ax_(j), row_norm_(j));
     }
-    return best;
+    return best_eq >= 0 ? best_eq : best_any;
   };
+
+  if (settings_.warm_start && !prev_active_.empty()) hot_start();
 
   bool done = false;
   while (!done) {
@@ -442,7 +471,6 @@ const QpInfo& DenseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& g,
       drop_active(l);  // partial step
     }
   }
-  clear_prefer();
   finish(status);
   info_.solve_time_s = seconds_since(t0);
   return info_;

@@ -346,4 +346,32 @@ TEST(Qp, WarmStartGivesTheSameSolutionAsColdStart) {
   EXPECT_LE(warm_it, cold_it);
 }
 
+TEST(Qp, HotStartFromExactAndWrongActiveSets) {
+  Rng rng{4242};
+  const int n = 20, m = 8;
+  const QpProblem p = random_qp(rng, n, m);
+  r2r::qp::QpSettings cold_settings;
+  cold_settings.warm_start = false;
+  DenseQpSolver cold(n, m, cold_settings), hot(n, m);
+  ASSERT_EQ(cold.solve(p).status, QpStatus::kSolved);
+  ASSERT_GE(cold.info().active_constraints, 2);
+  ASSERT_EQ(hot.solve(p).status, QpStatus::kSolved);
+  // The exact active set as the hint: nothing left to iterate.
+  hot.set_warm_start(cold.active_set());
+  ASSERT_EQ(hot.solve(p.g, p.lb, p.ub, p.lA, p.uA).status, QpStatus::kSolved);
+  EXPECT_EQ(hot.info().iterations, 0);
+  EXPECT_EQ(hot.info().hot_start_installed, cold.info().active_constraints);
+  EXPECT_LE((hot.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-10);
+  // A wrong hint (every finite lower bound, plus out-of-range codes that must be ignored): the
+  // negative multipliers are released and the optimum is the same.
+  std::vector<int> wrong = {-3, 1 << 30};
+  for (int i = 0; i < n; ++i)
+    if (std::isfinite(p.lb(i))) wrong.push_back(2 * i);
+  hot.set_warm_start(wrong);
+  ASSERT_EQ(hot.solve(p.g, p.lb, p.ub, p.lA, p.uA).status, QpStatus::kSolved);
+  EXPECT_GT(hot.info().hot_start_dropped, 0);
+  EXPECT_LE((hot.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-9);
+  expect_kkt(p, hot, 1e-9);
+}
+
 }  // namespace
