@@ -1,0 +1,153 @@
+#pragma once
+// Model predictive path integral control (Martin et al., sections 3-4, eqs. 7-13, Algorithm 1).
+//
+// Two implementations of the same algorithm on the same noise:
+//  * MppiController: the fast one (float32 struct-of-arrays rollouts, SIMD over samples, persistent
+//    thread pool, counter-based noise; bitwise identical results for any thread count).
+//  * MppiReferenceController: plain scalar double precision, the oracle for tests.
+// The settings, indexing and options are documented in docs/mppi.md.
+//
+// Indexing (Algorithm 1): rollout states x_{i|t}, i = 1..H, with x_{1|t} the measured state;
+// controls u_{i|t}, i = 1..H-1. The stage cost at x_{i|t} and the control u_{i|t} use
+// reference[i-1] (the reference at t + (i-1) dt); phi at x_{H|t} uses reference[H-1]. So the
+// controller asks for horizon() = H reference points (fewer are padded with the last one).
+#include <Eigen/Dense>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "r2r/controller.hpp"
+#include "r2r/cost.hpp"
+#include "r2r/line.hpp"
+
+namespace r2r {
+
+/// How the path cost S_k sums the stage costs.
+enum class CostIntegration {
+  kDt,       ///< S = phi + sum_i q~_i dt   (Williams, Aldrich & Theodorou 2017; default)
+  kLiteral,  ///< S = phi + sum_i q~_i      (eq. 12 as printed)
+};
+/// What the control cost 1/2 u^T R u of eqs. (7), (13) penalises.
+enum class ControlCostReference {
+  kDeviation,  ///< u - u_eq(reference); nominal stored as a deviation from u_eq (default)
+  kAbsolute,   ///< the absolute torque u (paper-literal); nominal stored as absolute torque
+};
+/// How Algorithm 1's Initialize() fills the last control after the shift.
+enum class FillRule { kRepeatLast, kEquilibrium, kZero };
+
+const char* to_string(CostIntegration v);
+const char* to_string(ControlCostReference v);
+const char* to_string(FillRule v);
+
+struct MppiSettings {
+  int samples = 30000;   ///< K rollouts
+  int horizon = 9;       ///< H: H-1 controls, terminal cost at x_H (>= 2)
+  double lambda = 1.0;   ///< temperature lambda; also scales R of eq. (8)
+  double nu = 1.0;       ///< exploration variance scale nu of eq. (10)
+  int iterations = 1;    ///< MPPI iterations per control step (re-sample around the update)
+  std::uint64_t seed = 1;  ///< noise seed (Philox key)
+  int threads = 1;       ///< worker threads (results do not depend on it)
+  CostIntegration cost_integration = CostIntegration::kDt;
+  ControlCostReference control_cost = ControlCostReference::kDeviation;
+  FillRule fill = FillRule::kRepeatLast;
+  /// Per-roller torque limits [N m]: empty = none, 1 entry = all rollers, or N entries.
+  std::vector<double> u_min, u_max;
+  /// > 0: choose the weight temperature each step so that the effective sample size is close
+  /// to target_ess (bisection); 0 = off (weights use lambda). R keeps using lambda.
+  double target_ess = 0.0;
+  /// Standard deviation of the applied perturbation per step [N m] (1 entry or N): decouples
+  /// exploration from R. Empty = sqrt(nu) D / sqrt(dt) (eq. 10). The importance-sampling term
+  /// of eq. (13) is generalised consistently (see docs/mppi.md).
+  std::vector<double> exploration_std;
+
+  /// Throws ConfigError naming field (mppi.<name>), value and rule. n = rollers.
+  void validate(int n) const;
+};
+
+/// Per-step diagnostics of the last step() (of its last iteration where noted).
+struct MppiDiagnostics {
+  ControlStatus status = ControlStatus::kOk;
+  int iterations = 0;
+  Eigen::MatrixXd controls;   ///< (H-1) x N nominal torque sequence after the update [N m]
+  double min_cost = 0.0;      ///< min_k S_k (last iteration)
+  double mean_cost = 0.0;     ///< mean_k S_k (last iteration)
+  double ess = 0.0;           ///< effective sample size (sum w)^2 / sum w^2 (last iteration)
+  double temperature = 0.0;   ///< temperature used in the weights (lambda unless target_ess)
+  /// Share of each cost part in the mean rollout cost (last iteration): term_names[j] are the
+  /// stage entries, then the terminal entries ("phi:<name>"), then "control" (the q~ control part).
+  std::vector<std::string> term_names;
+  std::vector<double> term_share;
+  /// Time per phase summed over workers [s] (CPU time); total is the wall time of step().
+  double time_sampling_s = 0.0, time_rollout_s = 0.0, time_update_s = 0.0, time_total_s = 0.0;
+};
+
+/// Fast CPU MPPI. Construction validates and allocates everything; step() allocates nothing and
+/// never throws.
+class MppiController final : public Controller {
+ public:
+  /// dt [s]: the discrete model's step (= control period).
+  MppiController(const LineModel& model, double dt, MppiSettings settings, CostSpec cost);
+  ~MppiController() override;
+  MppiController(const MppiController&) = delete;
+  MppiController& operator=(const MppiController&) = delete;
+
+  std::string name() const override { return "mppi"; }
+  int horizon() const override;
+  void reset() override;
+  const ControlOutput& step(const ControlInput& in) override;
+
+  const MppiDiagnostics& last_diagnostics() const;
+  const MppiSettings& settings() const;
+  /// R of eq. (8), diagonal (N): lambda (g_i / b_i)^2.
+  const Eigen::VectorXd& r_diag() const;
+  /// S_k of every sample in the last iteration of the last step (size K).
+  std::span<const float> last_costs() const;
+  /// The nominal sequence as stored: (H-1) x N, deviations from u_eq (kDeviation) or absolute.
+  Eigen::MatrixXd nominal() const;
+  /// Replaces the stored nominal sequence ((H-1) x N, same meaning as nominal()).
+  void set_nominal(const Eigen::MatrixXd& nominal);
+  /// Samples per block of the SoA layout (fixed by N and H, not by the thread count).
+  int block_size() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Scalar double-precision MPPI on the same noise: the oracle. Same settings (threads ignored).
+class MppiReferenceController final : public Controller {
+ public:
+  MppiReferenceController(const LineModel& model, double dt, MppiSettings settings, CostSpec cost);
+  ~MppiReferenceController() override;
+  std::string name() const override { return "mppi-reference"; }
+  int horizon() const override;
+  void reset() override;
+  const ControlOutput& step(const ControlInput& in) override;
+  const MppiDiagnostics& last_diagnostics() const;
+  const std::vector<double>& last_costs() const;
+  Eigen::MatrixXd nominal() const;
+  void set_nominal(const Eigen::MatrixXd& nominal);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The MPPI noise stream. Normal eps of (step, iteration, sample k, time i = 1..H-1, roller r) is
+/// Box-Muller on Philox4x32-10 (Random123) with key = seed and counter
+/// (k, g, iteration, step), g = ((i-1) N + r) / 4; word pair (0,1) or (2,3) gives the cos/sin
+/// normals of flat indices 4g..4g+3. This is the double-precision form (the oracle's).
+double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
+                   std::uint32_t flat_index);
+/// The fast float form: out[j * count + s] = normal of flat index 4 g + j (j < 4) of sample
+/// sample0 + s, s < count. Used by the fast controller; exposed for distribution tests.
+void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
+                       int count, std::uint32_t g, float* out);
+
+/// Eq. (11) weights with the minimum subtracted: w_k = exp(-(S_k - min S) / temperature).
+/// Returns the effective sample size (sum w)^2 / sum w^2.
+double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights);
+
+}  // namespace r2r

@@ -1,0 +1,146 @@
+// Shared pieces of the two MPPI implementations: settings validation, the noise stream, weights.
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <string>
+
+#include "mppi_common.hpp"
+#include "mppi_kernels.hpp"
+#include "r2r/error.hpp"
+#include "r2r/mppi.hpp"
+
+namespace r2r {
+
+const char* to_string(CostIntegration v) { return v == CostIntegration::kDt ? "dt" : "literal"; }
+const char* to_string(ControlCostReference v) {
+  return v == ControlCostReference::kDeviation ? "deviation" : "absolute";
+}
+const char* to_string(FillRule v) {
+  switch (v) {
+    case FillRule::kRepeatLast: return "repeat";
+    case FillRule::kEquilibrium: return "equilibrium";
+    case FillRule::kZero: return "zero";
+  }
+  return "?";
+}
+
+namespace {
+void check_per_roller(const std::string& field, const std::vector<double>& v, int n) {
+  if (v.empty()) return;
+  if (static_cast<int>(v.size()) != 1 && static_cast<int>(v.size()) != n)
+    check::fail(field + ".size", static_cast<double>(v.size()), "must be 0, 1 or N = " + std::to_string(n));
+  for (std::size_t i = 0; i < v.size(); ++i) check::finite(field + "[" + std::to_string(i) + "]", v[i]);
+}
+double per_roller(const std::vector<double>& v, int r) { return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(r)]; }
+}  // namespace
+
+void MppiSettings::validate(int n) const {
+  check::at_least("mppi.samples", static_cast<long>(samples), 1L);
+  check::at_least("mppi.horizon", static_cast<long>(horizon), 2L);
+  check::positive("mppi.lambda", lambda);
+  check::positive("mppi.nu", nu);
+  check::at_least("mppi.iterations", static_cast<long>(iterations), 1L);
+  check::in_range("mppi.threads", static_cast<double>(threads), 1.0, 256.0);
+  check::non_negative("mppi.target_ess", target_ess);
+  if (target_ess > static_cast<double>(samples))
+    check::fail("mppi.target_ess", target_ess, "must be <= samples = " + std::to_string(samples));
+  if (target_ess > 0.0 && target_ess < 1.0) check::fail("mppi.target_ess", target_ess, "must be 0 (off) or >= 1");
+  check_per_roller("mppi.u_min", u_min, n);
+  check_per_roller("mppi.u_max", u_max, n);
+  if (u_min.empty() != u_max.empty())
+    check::fail("mppi.u_max.size", static_cast<double>(u_max.size()), "u_min and u_max must be given together");
+  if (!u_min.empty()) {
+    for (int r = 0; r < n; ++r)
+      if (!(per_roller(u_min, r) < per_roller(u_max, r)))
+        check::fail("mppi.u_max[" + std::to_string(r) + "]", per_roller(u_max, r),
+                    "must be > u_min = " + check::fmt(per_roller(u_min, r)));
+  }
+  check_per_roller("mppi.exploration_std", exploration_std, n);
+  for (std::size_t i = 0; i < exploration_std.size(); ++i)
+    check::positive("mppi.exploration_std[" + std::to_string(i) + "]", exploration_std[i]);
+  if (static_cast<long long>(samples) * horizon * n > 4'000'000'000LL)
+    check::fail("mppi.samples", samples, "samples * horizon * N must be <= 4e9");
+}
+
+namespace mppi_detail {
+
+MppiConstants make_constants(const LineModel& model, double dt, const MppiSettings& s) {
+  check::positive("dt", dt);
+  s.validate(model.n());
+  const int n = model.n();
+  MppiConstants c;
+  c.n = n;
+  c.r.resize(n);
+  c.sigma.resize(n);
+  c.coef_is.resize(n);
+  c.lo.assign(static_cast<std::size_t>(n), -std::numeric_limits<double>::infinity());
+  c.hi.assign(static_cast<std::size_t>(n), std::numeric_limits<double>::infinity());
+  c.has_limits = !s.u_min.empty();
+  const LineParams& p = model.params();
+  for (int i = 0; i < n; ++i) {
+    const double g = model.g_c()[i], b = model.b_c()[i];
+    check::positive("line.b[" + std::to_string(i) + "]", b);  // MPPI needs noise on every channel
+    c.r[i] = s.lambda * (g / b) * (g / b);  // eq. (8), diagonal
+    const double d = b / g;                 // D = G_c^-1 B_c
+    c.sigma[i] = s.exploration_std.empty() ? std::sqrt(s.nu) * d / std::sqrt(dt) : per_roller(s.exploration_std, i);
+    // Importance-sampling quadratic coefficient of eq. (13), generalised: R - lambda / (sigma^2 dt).
+    // With sigma^2 = nu D^2 / dt this is (1 - 1/nu) R.
+    c.coef_is[i] = s.exploration_std.empty() ? (1.0 - 1.0 / s.nu) * c.r[i]
+                                             : c.r[i] - s.lambda / (c.sigma[i] * c.sigma[i] * dt);
+    if (c.has_limits) {
+      c.lo[static_cast<std::size_t>(i)] = per_roller(s.u_min, i);
+      c.hi[static_cast<std::size_t>(i)] = per_roller(s.u_max, i);
+    }
+    (void)p;
+  }
+  return c;
+}
+
+}  // namespace mppi_detail
+
+double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
+                   std::uint32_t flat_index) {
+  const std::uint32_t ctr[4] = {sample, flat_index / 4u, iteration, step};
+  std::uint32_t out[4];
+  mppi_detail::philox_scalar(ctr, static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32), out);
+  const std::uint32_t j = flat_index % 4u;
+  const std::uint32_t a = j < 2 ? out[0] : out[2];
+  const std::uint32_t b = j < 2 ? out[1] : out[3];
+  const double rad = std::sqrt(-2.0 * std::log(mppi_detail::uniform_open0_d(a)));
+  const double th = 2.0 * std::numbers::pi * mppi_detail::uniform_open1_d(b);
+  return (j % 2u == 0) ? rad * std::cos(th) : rad * std::sin(th);
+}
+
+void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
+                       int count, std::uint32_t g, float* out) {
+  // Small fixed-size lanes; callers in the controller use the same kernels on their own buffers.
+  constexpr int kLanes = 64;
+  std::uint32_t c0[kLanes], w0[kLanes], w1[kLanes], w2[kLanes], w3[kLanes];
+  for (int base = 0; base < count; base += kLanes) {
+    const int m = std::min(kLanes, count - base);
+    for (int s = 0; s < m; ++s) c0[s] = sample0 + static_cast<std::uint32_t>(base + s);
+    mppi_detail::philox_lanes(c0, m, g, iteration, step, static_cast<std::uint32_t>(seed),
+                              static_cast<std::uint32_t>(seed >> 32), w0, w1, w2, w3);
+    mppi_detail::box_muller_lanes(w0, w1, m, out + 0 * count + base, out + 1 * count + base);
+    mppi_detail::box_muller_lanes(w2, w3, m, out + 2 * count + base, out + 3 * count + base);
+  }
+}
+
+double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights) {
+  double m = std::numeric_limits<double>::infinity();
+  for (double s : costs)
+    if (s < m) m = s;
+  double sw = 0.0, sw2 = 0.0;
+  for (std::size_t k = 0; k < costs.size(); ++k) {
+    const double w = (std::isfinite(m) && costs[k] < std::numeric_limits<double>::infinity())
+                         ? std::exp(-(costs[k] - m) / temperature)
+                         : 0.0;
+    if (k < weights.size()) weights[k] = w;
+    sw += w;
+    sw2 += w * w;
+  }
+  return sw2 > 0.0 ? sw * sw / sw2 : 0.0;
+}
+
+}  // namespace r2r

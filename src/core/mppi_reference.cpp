@@ -1,0 +1,239 @@
+// The oracle: Algorithm 1 in plain scalar double precision, one sample at a time, on the same
+// noise (mppi_normal) as the fast controller. Written for clarity, not speed.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "mppi_common.hpp"
+#include "r2r/error.hpp"
+#include "r2r/mppi.hpp"
+
+namespace r2r {
+
+struct MppiReferenceController::Impl {
+  LineModel model;
+  double dt;
+  MppiSettings s;
+  CostSpec cost;
+  mppi_detail::MppiConstants c;
+  int n, h, k;
+  std::vector<double> nom;  // (H-1) x N stored nominal
+  std::vector<double> costs;
+  std::uint32_t step_count = 0;
+  bool have_good = false;
+  ControlOutput out;
+  MppiDiagnostics diag;
+
+  Impl(const LineModel& m, double dt_, MppiSettings st, CostSpec cs)
+      : model(m), dt(dt_), s(std::move(st)), cost(std::move(cs)), c(mppi_detail::make_constants(model, dt, s)) {
+    cost.validate(model.n());
+    n = model.n();
+    h = s.horizon;
+    k = s.samples;
+    nom.assign(static_cast<std::size_t>((h - 1) * n), 0.0);
+    costs.assign(static_cast<std::size_t>(k), 0.0);
+    out.u = Eigen::VectorXd::Zero(n);
+    diag.controls = Eigen::MatrixXd::Zero(h - 1, n);
+  }
+
+  // Eq. (3)-(4) without the noise term, with control u (the rollout model, eq. 10).
+  void model_step(std::vector<double>& x, const std::vector<double>& u, double v0) const {
+    const LineParams& p = model.params();
+    std::vector<double> xn(x.size());
+    for (int i = 0; i < n; ++i) {
+      const auto a = static_cast<std::size_t>(i);
+      const double vprev = i == 0 ? v0 : x[static_cast<std::size_t>(n + i - 1)];
+      const double tprev = i == 0 ? 0.0 : x[a - 1];
+      const double T = x[a], v = x[static_cast<std::size_t>(n + i)];
+      const double tnext = i == n - 1 ? 0.0 : x[a + 1];
+      xn[a] = T + dt * (p.E[a] * p.A[a] / p.L[a] * (v - vprev) + (tprev * vprev - T * v) / p.L[a]);
+      xn[static_cast<std::size_t>(n + i)] =
+          v + dt * (p.R[a] * p.R[a] / p.J[a] * (tnext - T) - p.f[a] / p.J[a] * v + p.R[a] / p.J[a] * u[a]);
+    }
+    x = xn;
+  }
+
+  double state_cost(const std::vector<CostEntry>& entries, double mult, const std::vector<double>& x,
+                    const ReferencePoint& rp, const double* du, const double* u_nom, int i, bool terminal) const {
+    std::vector<double> xr(static_cast<std::size_t>(2 * n));
+    for (int r = 0; r < n; ++r) {
+      xr[static_cast<std::size_t>(r)] = rp.T[r];
+      xr[static_cast<std::size_t>(n + r)] = rp.v[r];
+    }
+    std::vector<double> ueq(rp.u_eq.data(), rp.u_eq.data() + n);
+    double q = 0.0;
+    for (const auto& e : entries)
+      q += e.weight * mult * e.term->evaluate_reference(n, x.data(), xr.data(), du, u_nom, ueq.data(), i, terminal, dt);
+    return q;
+  }
+
+  const ControlOutput& step(const ControlInput& in) {
+    const auto t0 = std::chrono::steady_clock::now();
+    bool valid = in.x && in.x->size() == 2 * n && !in.reference.empty() && state_is_valid(model, *in.x);
+    if (!valid) {
+      out.status = ControlStatus::kInvalidState;
+      if (!have_good) {
+        if (!in.reference.empty() && in.reference[0].u_eq.size() == n && in.reference[0].u_eq.allFinite())
+          out.u = in.reference[0].u_eq;
+        else
+          out.u.setZero();
+      }
+      for (int r = 0; r < n; ++r) out.u[r] = std::clamp(out.u[r], c.lo[static_cast<std::size_t>(r)], c.hi[static_cast<std::size_t>(r)]);
+      diag.status = out.status;
+      ++step_count;
+      return out;
+    }
+    auto ref = [&](int i) -> const ReferencePoint& {
+      return in.reference[std::min<std::size_t>(static_cast<std::size_t>(i), in.reference.size() - 1)];
+    };
+    const bool dev = s.control_cost == ControlCostReference::kDeviation;
+    const double scale = s.cost_integration == CostIntegration::kDt ? dt : 1.0;
+    ControlStatus status = ControlStatus::kOk;
+    std::vector<double> du(static_cast<std::size_t>((h - 1) * n));
+    std::vector<double> sum_we(du.size());
+    for (int it = 0; it < s.iterations; ++it) {
+      // Absolute nominal and control-cost reference per (i, r).
+      std::vector<double> ua(du.size()), ub(du.size());
+      for (int i = 0; i < h - 1; ++i)
+        for (int r = 0; r < n; ++r) {
+          const auto j = static_cast<std::size_t>(i * n + r);
+          ua[j] = (dev ? ref(i).u_eq[r] : 0.0) + nom[j];
+          ub[j] = nom[j];
+        }
+      auto perturbation = [&](int kk, std::vector<double>& d) {
+        for (int j = 0; j < (h - 1) * n; ++j) {
+          const int r = j % n;
+          const double e = c.sigma[r] * mppi_normal(s.seed, step_count, static_cast<std::uint32_t>(it),
+                                                      static_cast<std::uint32_t>(kk), static_cast<std::uint32_t>(j));
+          const double v = std::clamp(ua[static_cast<std::size_t>(j)] + e, c.lo[static_cast<std::size_t>(r)],
+                                      c.hi[static_cast<std::size_t>(r)]);
+          d[static_cast<std::size_t>(j)] = c.has_limits ? v - ua[static_cast<std::size_t>(j)] : e;
+        }
+      };
+      std::vector<double> parts(diag.term_share.size(), 0.0);
+      for (int kk = 0; kk < k; ++kk) {
+        perturbation(kk, du);
+        std::vector<double> x(in.x->data(), in.x->data() + 2 * n);
+        double S = 0.0;
+        for (int i = 1; i <= h - 1; ++i) {
+          const ReferencePoint& rp = ref(i - 1);
+          const double* d = &du[static_cast<std::size_t>((i - 1) * n)];
+          const double* un = &ua[static_cast<std::size_t>((i - 1) * n)];
+          double q = state_cost(cost.stage, 1.0, x, rp, d, un, i, false);
+          // Eq. (13): q + (1 - 1/nu)/2 du^T R du + ubar^T R du + 1/2 ubar^T R ubar (diagonal R).
+          double qc = 0.0;
+          for (int r = 0; r < n; ++r) {
+            const double ubar = ub[static_cast<std::size_t>((i - 1) * n + r)];
+            qc += 0.5 * c.coef_is[r] * d[r] * d[r] + c.r[r] * ubar * d[r] + 0.5 * c.r[r] * ubar * ubar;
+          }
+          S += (q + qc) * scale;
+          std::vector<double> u(static_cast<std::size_t>(n));
+          for (int r = 0; r < n; ++r) u[static_cast<std::size_t>(r)] = un[r] + d[r];
+          model_step(x, u, rp.v0);
+        }
+        const auto& term = cost.terminal.empty() ? cost.stage : cost.terminal;
+        S += state_cost(term, cost.terminal_weight, x, ref(h - 1), nullptr, nullptr, h, true) * scale;
+        costs[static_cast<std::size_t>(kk)] = std::isnan(S) ? std::numeric_limits<double>::infinity() : S;
+      }
+      double temperature = s.lambda;
+      std::vector<double> w(static_cast<std::size_t>(k));
+      if (s.target_ess > 0.0) {
+        double m = std::numeric_limits<double>::infinity(), sum = 0.0;
+        long cnt = 0;
+        for (double v : costs)
+          if (std::isfinite(v)) {
+            m = std::min(m, v);
+            sum += v;
+            ++cnt;
+          }
+        if (cnt > 0)
+          temperature = mppi_detail::temperature_for_ess(s.target_ess, sum / static_cast<double>(cnt) - m,
+                                                         [&](double tmp) { return mppi_weights(costs, tmp, w); });
+      }
+      const double ess = mppi_weights(costs, temperature, w);
+      double sw = 0.0, m = std::numeric_limits<double>::infinity(), sum = 0.0;
+      long cnt = 0;
+      std::fill(sum_we.begin(), sum_we.end(), 0.0);
+      for (int kk = 0; kk < k; ++kk) {
+        const double wk = w[static_cast<std::size_t>(kk)];
+        if (std::isfinite(costs[static_cast<std::size_t>(kk)])) {
+          m = std::min(m, costs[static_cast<std::size_t>(kk)]);
+          sum += costs[static_cast<std::size_t>(kk)];
+          ++cnt;
+        }
+        if (wk == 0.0) continue;
+        perturbation(kk, du);
+        sw += wk;
+        for (std::size_t j = 0; j < du.size(); ++j) sum_we[j] += wk * du[j];
+      }
+      diag.min_cost = m;
+      diag.mean_cost = cnt > 0 ? sum / static_cast<double>(cnt) : std::numeric_limits<double>::infinity();
+      diag.ess = ess;
+      diag.temperature = temperature;
+      if (!(sw > 0.0)) {
+        status = ControlStatus::kSolverFailed;
+        break;
+      }
+      // Update (11), clamped to the torque limits.
+      for (int j = 0; j < (h - 1) * n; ++j) {
+        const int r = j % n;
+        const double base = dev ? ref(j / n).u_eq[r] : 0.0;
+        const double u = std::clamp(base + nom[static_cast<std::size_t>(j)] + sum_we[static_cast<std::size_t>(j)] / sw,
+                                    c.lo[static_cast<std::size_t>(r)], c.hi[static_cast<std::size_t>(r)]);
+        nom[static_cast<std::size_t>(j)] = u - base;
+      }
+      out.iterations = it + 1;
+    }
+    for (int i = 0; i < h - 1; ++i)
+      for (int r = 0; r < n; ++r)
+        diag.controls(i, r) = (dev ? ref(i).u_eq[r] : 0.0) + nom[static_cast<std::size_t>(i * n + r)];
+    for (int r = 0; r < n; ++r) out.u[r] = diag.controls(0, r);
+    have_good = true;
+    out.status = status;
+    out.cost = diag.min_cost;
+    for (int i = 0; i + 1 < h - 1; ++i)
+      for (int r = 0; r < n; ++r) nom[static_cast<std::size_t>(i * n + r)] = nom[static_cast<std::size_t>((i + 1) * n + r)];
+    const auto last = static_cast<std::size_t>((h - 2) * n);
+    for (int r = 0; r < n; ++r) {
+      const double ueq_end = ref(h - 1).u_eq[r];
+      if (s.fill == FillRule::kEquilibrium) nom[last + static_cast<std::size_t>(r)] = dev ? 0.0 : ueq_end;
+      if (s.fill == FillRule::kZero) nom[last + static_cast<std::size_t>(r)] = dev ? -ueq_end : 0.0;
+    }
+    ++step_count;
+    diag.status = status;
+    diag.iterations = out.iterations;
+    out.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    diag.time_total_s = out.compute_time_s;
+    return out;
+  }
+};
+
+MppiReferenceController::MppiReferenceController(const LineModel& model, double dt, MppiSettings settings,
+                                                 CostSpec cost)
+    : impl_(std::make_unique<Impl>(model, dt, std::move(settings), std::move(cost))) {}
+MppiReferenceController::~MppiReferenceController() = default;
+int MppiReferenceController::horizon() const { return impl_->h; }
+void MppiReferenceController::reset() {
+  std::fill(impl_->nom.begin(), impl_->nom.end(), 0.0);
+  impl_->step_count = 0;
+  impl_->have_good = false;
+  impl_->out.u.setZero();
+}
+const ControlOutput& MppiReferenceController::step(const ControlInput& in) { return impl_->step(in); }
+const MppiDiagnostics& MppiReferenceController::last_diagnostics() const { return impl_->diag; }
+const std::vector<double>& MppiReferenceController::last_costs() const { return impl_->costs; }
+Eigen::MatrixXd MppiReferenceController::nominal() const {
+  Eigen::MatrixXd m(impl_->h - 1, impl_->n);
+  for (int i = 0; i < impl_->h - 1; ++i)
+    for (int r = 0; r < impl_->n; ++r) m(i, r) = impl_->nom[static_cast<std::size_t>(i * impl_->n + r)];
+  return m;
+}
+void MppiReferenceController::set_nominal(const Eigen::MatrixXd& nominal) {
+  if (nominal.rows() != impl_->h - 1 || nominal.cols() != impl_->n || !nominal.allFinite())
+    throw ConfigError("mppi.nominal: must be a finite (H-1) x N matrix");
+  for (int i = 0; i < impl_->h - 1; ++i)
+    for (int r = 0; r < impl_->n; ++r) impl_->nom[static_cast<std::size_t>(i * impl_->n + r)] = nominal(i, r);
+}
+
+}  // namespace r2r
