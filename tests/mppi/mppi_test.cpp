@@ -249,25 +249,24 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
   in.x = &pc.x;
   in.reference = refs;
   for (int step = 0; step < 3; ++step) {
+    // Both start each step from the oracle's nominal, so every step compares the same problem
+    // (otherwise the float error of one update, ~1e-4 N m, feeds the next step's costs).
+    fast.set_nominal(oracle.nominal());
     const Eigen::VectorXd uf = fast.step(in).u;
     const Eigen::VectorXd ur = oracle.step(in).u;
     ASSERT_EQ(fast.last_diagnostics().status, ControlStatus::kOk);
     const auto Sf = fast.last_costs();
     const auto& Sr = oracle.last_costs();
-    // Step 0: same nominal, so the costs agree to float round-off. Later steps start from
-    // nominals that differ by the float error of the previous update (~1e-4 N m), which the
-    // literal form (no dt) multiplies by ~R sum |du|.
-    const double rel = step == 0 ? 1e-4 : 1e-3;
     for (std::size_t k = 0; k < Sf.size(); ++k)
-      ASSERT_NEAR(Sf[k], Sr[k], rel * std::abs(Sr[k]) + 1e-4) << v.name << " step " << step << " k " << k;
+      ASSERT_NEAR(Sf[k], Sr[k], 1e-4 * std::abs(Sr[k]) + 1e-4) << v.name << " step " << step << " k " << k;
     for (int r = 0; r < 6; ++r) EXPECT_NEAR(uf[r], ur[r], 2e-3 * (1.0 + std::abs(ur[r]))) << v.name << " step " << step << " r " << r;
     EXPECT_NEAR(fast.last_diagnostics().ess, oracle.last_diagnostics().ess, 1e-3 * oracle.last_diagnostics().ess + 1e-3);
     EXPECT_NEAR(fast.last_diagnostics().min_cost, oracle.last_diagnostics().min_cost,
                 1e-4 * std::abs(oracle.last_diagnostics().min_cost));
     if (v.target_ess > 0.0) EXPECT_NEAR(fast.last_diagnostics().ess, v.target_ess, 0.02 * v.target_ess);
     if (v.limits) EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
+    EXPECT_LT((fast.nominal() - oracle.nominal()).cwiseAbs().maxCoeff(), 5e-3);
   }
-  EXPECT_LT((fast.nominal() - oracle.nominal()).cwiseAbs().maxCoeff(), 5e-3);
 }
 
 INSTANTIATE_TEST_SUITE_P(
