@@ -121,6 +121,25 @@ LmpcSettings parse_lmpc_settings(const std::string& toml_text, const std::string
   return lmpc_from_doc(doc, name, n, variant);
 }
 
+std::vector<std::string> baseline_controller_kinds() { return {"lmpc", "lmpc-l1", "pi"}; }
+
+std::unique_ptr<Controller> make_baseline_controller(const std::string& kind, const ScenarioFile& file,
+                                                     std::optional<double> r_scale, std::optional<long> horizon) {
+  const LineModel model(file.scenario.line);
+  const double dt = file.scenario.dt;
+  if (kind == "lmpc" || kind == "lmpc-l1") {
+    LmpcSettings s = read_lmpc_settings(file, kind == "lmpc" ? LmpcVariant::kQuadratic : LmpcVariant::kL1);
+    if (r_scale) s.r_scale = *r_scale;
+    if (horizon) {
+      check::at_least("--horizon", *horizon, 2L);
+      s.horizon = static_cast<int>(*horizon);
+    }
+    return std::make_unique<LmpcController>(model, dt, s);
+  }
+  if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));
+  return nullptr;
+}
+
 PiSettings parse_pi_settings(const std::string& toml_text, const std::string& name, int n) {
   const toml::table doc = parse_text(toml_text, name);
   return pi_from_doc(doc, name, n);

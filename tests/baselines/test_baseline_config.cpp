@@ -113,3 +113,24 @@ TEST(BaselineConfig, ShippedScenariosReadWithDefaults) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(BaselineConfig, FactoryBuildsTheBaselines) {
+  const auto f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml");
+  for (const auto& kind : r2r::io::baseline_controller_kinds()) {
+    const auto c = r2r::io::make_baseline_controller(kind, f);
+    ASSERT_NE(c, nullptr) << kind;
+    EXPECT_EQ(c->name(), kind);
+  }
+  EXPECT_EQ(r2r::io::make_baseline_controller("mppi", f), nullptr);
+  const auto c = r2r::io::make_baseline_controller("lmpc", f, 2.0, 5L);
+  auto* l = dynamic_cast<r2r::LmpcController*>(c.get());
+  ASSERT_NE(l, nullptr);
+  EXPECT_EQ(l->settings().horizon, 5);
+  EXPECT_EQ(l->settings().r_scale, 2.0);
+  EXPECT_THROW(r2r::io::make_baseline_controller("lmpc", f, -1.0), r2r::ConfigError);
+  EXPECT_THROW(r2r::io::make_baseline_controller("lmpc-l1", f, std::nullopt, 1L), r2r::ConfigError);
+}
+
+}  // namespace
