@@ -5,6 +5,9 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+#if defined(__AVX512F__)
+#include <immintrin.h>
+#endif
 
 namespace r2r::mppi_detail {
 
@@ -49,9 +52,8 @@ inline float fast_log(float x) {
 /// -fno-math-errno). Relative error ~1e-7; sqrt(0) = 0.
 inline float fast_sqrt(float y) {
   float r = std::bit_cast<float>(0x5f3759dfu - (std::bit_cast<std::uint32_t>(y) >> 1));
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
+  r = r * (1.5f - 0.5f * y * r * r);  // 3.4e-3 -> 1.7e-5
+  r = r * (1.5f - 0.5f * y * r * r);  // -> 4.5e-10 (then float-limited, ~1e-7)
   return y * r;
 }
 
@@ -105,7 +107,41 @@ inline void philox_lanes(const std::uint32_t* __restrict c0, int count, std::uin
                          std::uint32_t c3, std::uint32_t k0, std::uint32_t k1, std::uint32_t* __restrict o0,
                          std::uint32_t* __restrict o1, std::uint32_t* __restrict o2,
                          std::uint32_t* __restrict o3) {
-  for (int s = 0; s < count; ++s) {
+  int s = 0;
+#if defined(__AVX512F__)
+  // 16 lanes per iteration; mulhilo via even/odd vpmuludq (bit-identical to the scalar loop).
+  {
+    const __m512i m0 = _mm512_set1_epi64(kPhiloxM0), m1 = _mm512_set1_epi64(kPhiloxM1);
+    const __m512i v1 = _mm512_set1_epi32(static_cast<int>(c1)), v3 = _mm512_set1_epi32(static_cast<int>(c3));
+    const __m512i v2 = _mm512_set1_epi32(static_cast<int>(c2));
+    const __mmask16 odd = 0xAAAA;
+    for (; s + 16 <= count; s += 16) {
+      __m512i x0 = _mm512_loadu_si512(c0 + s), x1 = v1, x2 = v2, x3 = v3;
+      std::uint32_t ka = k0, kb = k1;
+      for (int r = 0; r < kPhiloxRounds; ++r) {
+        const __m512i e0 = _mm512_mul_epu32(x0, m0);
+        const __m512i d0 = _mm512_mul_epu32(_mm512_srli_epi64(x0, 32), m0);
+        const __m512i e1 = _mm512_mul_epu32(x2, m1);
+        const __m512i d1 = _mm512_mul_epu32(_mm512_srli_epi64(x2, 32), m1);
+        const __m512i hi0 = _mm512_mask_blend_epi32(odd, _mm512_srli_epi64(e0, 32), d0);
+        const __m512i lo0 = _mm512_mask_blend_epi32(odd, e0, _mm512_slli_epi64(d0, 32));
+        const __m512i hi1 = _mm512_mask_blend_epi32(odd, _mm512_srli_epi64(e1, 32), d1);
+        const __m512i lo1 = _mm512_mask_blend_epi32(odd, e1, _mm512_slli_epi64(d1, 32));
+        x0 = _mm512_ternarylogic_epi32(hi1, x1, _mm512_set1_epi32(static_cast<int>(ka)), 0x96);
+        x1 = lo1;
+        x2 = _mm512_ternarylogic_epi32(hi0, x3, _mm512_set1_epi32(static_cast<int>(kb)), 0x96);
+        x3 = lo0;
+        ka += kPhiloxW0;
+        kb += kPhiloxW1;
+      }
+      _mm512_storeu_si512(o0 + s, x0);
+      _mm512_storeu_si512(o1 + s, x1);
+      _mm512_storeu_si512(o2 + s, x2);
+      _mm512_storeu_si512(o3 + s, x3);
+    }
+  }
+#endif
+  for (; s < count; ++s) {
     std::uint32_t x0 = c0[s], x1 = c1, x2 = c2, x3 = c3;
     std::uint32_t ka = k0, kb = k1;
     for (int r = 0; r < kPhiloxRounds; ++r) {

@@ -1,0 +1,137 @@
+// r2r bench: time per MPPI control step on this machine, and the largest K that fits a budget.
+#include <algorithm>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <vector>
+
+#include "commands.hpp"
+#include "r2r/cost.hpp"
+#include "r2r/mppi.hpp"
+
+namespace r2r::app {
+
+namespace {
+
+struct BenchResult {
+  double median_s = 0.0, p99_s = 0.0, mean_s = 0.0;
+  double sampling_s = 0.0, rollout_s = 0.0, update_s = 0.0;  // per step, summed over workers
+  double ess = 0.0;
+};
+
+/// Times `steps` control steps (after `warmup`) of MPPI on a uniform Table 2 line of n rollers,
+/// 30 N everywhere, started 2 N off its set-point on span 1 (closed loop on the model itself).
+BenchResult bench_once(int k, int h, int n, int threads, int steps, int warmup) {
+  const LineModel model(LineParams::paper(n));
+  MppiSettings s;
+  s.samples = k;
+  s.horizon = h;
+  s.threads = threads;
+  MppiController c(model, 0.01, s, CostSpec::quadratic(bryson_q(n, 30.0, 3e5, 0.01, 1.0)));
+  const Eigen::VectorXd t_ref = Eigen::VectorXd::Constant(n, 30.0);
+  const Equilibrium eq = model.equilibrium(t_ref, 0.01);
+  ReferencePoint rp;
+  rp.v0 = 0.01;
+  rp.T = eq.T;
+  rp.v = eq.v;
+  rp.u_eq = eq.u;
+  const std::vector<ReferencePoint> refs(static_cast<std::size_t>(h), rp);
+  Eigen::VectorXd x = eq.x();
+  x[0] += 2.0;
+  ControlInput in;
+  in.x = &x;
+  in.reference = refs;
+  std::vector<double> t;
+  t.reserve(static_cast<std::size_t>(steps));
+  BenchResult r;
+  for (int i = 0; i < warmup + steps; ++i) {
+    const ControlOutput& o = c.step(in);
+    x = model.step(x, o.u, rp.v0, 0.01);  // follow the plan so the costs stay realistic
+    if (i < warmup) continue;
+    t.push_back(o.compute_time_s);
+    const MppiDiagnostics& d = c.last_diagnostics();
+    r.sampling_s += d.time_sampling_s;
+    r.rollout_s += d.time_rollout_s;
+    r.update_s += d.time_update_s;
+    r.ess += d.ess;
+  }
+  std::sort(t.begin(), t.end());
+  const auto m = t.size();
+  r.median_s = m % 2 ? t[m / 2] : 0.5 * (t[m / 2 - 1] + t[m / 2]);
+  r.p99_s = t[std::min(m - 1, static_cast<std::size_t>(0.99 * static_cast<double>(m)))];
+  for (double v : t) r.mean_s += v / static_cast<double>(m);
+  r.sampling_s /= static_cast<double>(m);
+  r.rollout_s /= static_cast<double>(m);
+  r.update_s /= static_cast<double>(m);
+  r.ess /= static_cast<double>(m);
+  return r;
+}
+
+void print(const BenchResult& r, int k, int h, int n, int threads) {
+  const double rollout_steps = static_cast<double>(k) * (h - 1);
+  std::printf("K=%d H=%d N=%d threads=%d: median %.3f ms  p99 %.3f ms  mean %.3f ms\n", k, h, n, threads,
+              1e3 * r.median_s, 1e3 * r.p99_s, 1e3 * r.mean_s);
+  std::printf("  rollout-steps/s %.3g  (%.2f ns per rollout-roller-step)\n", rollout_steps / r.median_s,
+              1e9 * r.median_s / (rollout_steps * n));
+  std::printf("  per step (CPU, all workers): sampling %.3f ms  rollouts %.3f ms  update %.3f ms;  mean ESS %.0f\n",
+              1e3 * r.sampling_s, 1e3 * r.rollout_s, 1e3 * r.update_s, r.ess);
+}
+
+}  // namespace
+
+void register_bench(CLI::App& app) {
+  struct Opts {
+    int samples = 30000, horizon = 9, rollers = 6, threads = 1, steps = 200, warmup = 20;
+    double budget_ms = 0.0;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand(
+      "bench",
+      "Time MPPI control steps on this machine (a uniform Table 2 line, quadratic cost): median and\n"
+      "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 fits\n"
+      "B (how the paper chose K = 30 000 for its 10 ms period).");
+  sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(CLI::Range(1, 10000000))->capture_default_str();
+  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(CLI::Range(2, 10000))->capture_default_str();
+  sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(CLI::Range(1, 10000))->capture_default_str();
+  sub->add_option("-t,--threads", o->threads, "Worker threads")->check(CLI::Range(1, 256))->capture_default_str();
+  sub->add_option("--steps", o->steps, "Timed control steps")->check(CLI::Range(1, 1000000))->capture_default_str();
+  sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(CLI::Range(0, 1000000))->capture_default_str();
+  sub->add_option("--budget-ms", o->budget_ms, "Find the largest K whose p99 fits this budget [ms]")
+      ->check(CLI::PositiveNumber);
+  sub->callback([o] {
+    if (o->budget_ms <= 0.0) {
+      const BenchResult r = bench_once(o->samples, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
+      print(r, o->samples, o->horizon, o->rollers, o->threads);
+      return;
+    }
+    // Doubling, then bisection on K (to 1 %), each probe with a shorter run.
+    const double budget = o->budget_ms * 1e-3;
+    const int probe_steps = std::max(20, o->steps / 4);
+    auto fits = [&](int k) {
+      const BenchResult r = bench_once(k, o->horizon, o->rollers, o->threads, probe_steps, 5);
+      std::printf("  K=%-8d p99 %.3f ms  median %.3f ms  %s\n", k, 1e3 * r.p99_s, 1e3 * r.median_s,
+                  r.p99_s <= budget ? "fits" : "too slow");
+      return r.p99_s <= budget;
+    };
+    int lo = 0, hi = 1000;
+    while (hi <= 50'000'000 && fits(hi)) {
+      lo = hi;
+      hi *= 2;
+    }
+    while (hi - lo > std::max(100, lo / 100)) {
+      const int mid = lo + (hi - lo) / 2;
+      if (fits(mid)) lo = mid; else hi = mid;
+    }
+    if (lo == 0) {
+      std::printf("no K >= 1000 fits p99 <= %.3f ms (H=%d N=%d threads=%d)\n", o->budget_ms, o->horizon, o->rollers,
+                  o->threads);
+      return;
+    }
+    std::printf("largest K with p99 <= %.3f ms: %d (H=%d N=%d threads=%d)\n", o->budget_ms, lo, o->horizon,
+                o->rollers, o->threads);
+    const BenchResult r = bench_once(lo, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
+    print(r, lo, o->horizon, o->rollers, o->threads);
+  });
+}
+
+}  // namespace r2r::app
