@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   app.fallthrough(false);
   r2r::app::register_simulate(app);
   r2r::app::register_run(app);
+  r2r::app::register_bench(app);
   r2r::app::register_paper(app);
   try {
     app.parse(argc, argv);
