@@ -72,10 +72,10 @@ inline float lane_min(const float* __restrict x, int count) {
 }
 
 int choose_block(int n, int h, int k) {
-  // Keep the block's perturbations and two state buffers within ~96 KiB (L2-resident, mostly L1).
+  // Keep the block's perturbations and two state buffers within ~384 KiB (L2-resident).
   const long per_lane = (static_cast<long>(h - 1) * n + 4L * n + 8) * 4;
   int b = 256;
-  while (b > 16 && per_lane * b > 96 * 1024) b /= 2;
+  while (b > 16 && per_lane * b > 384 * 1024) b /= 2;
   const int k16 = (k + 15) / 16 * 16;
   while (b > 16 && b / 2 >= k16) b /= 2;
   return b;

@@ -48,12 +48,14 @@ inline float fast_log(float x) {
   return m + y + 0.693359375f * e;
 }
 
-/// sqrt(y) for y >= 0 via two Newton steps on the reciprocal square root (vectorises without
+/// sqrt(y) for y >= 0 via three Newton steps on the reciprocal square root (vectorises without
 /// -fno-math-errno). Relative error ~1e-7; sqrt(0) = 0.
 inline float fast_sqrt(float y) {
   float r = std::bit_cast<float>(0x5f3759dfu - (std::bit_cast<std::uint32_t>(y) >> 1));
-  r = r * (1.5f - 0.5f * y * r * r);  // 3.4e-3 -> 1.7e-5
-  r = r * (1.5f - 0.5f * y * r * r);  // -> 4.5e-10 (then float-limited, ~1e-7)
+  // Relative error of the initial guess up to 3.4e-2 -> 1.7e-3 -> 4.5e-6 -> 3e-11 (float-limited).
+  r = r * (1.5f - 0.5f * y * r * r);
+  r = r * (1.5f - 0.5f * y * r * r);
+  r = r * (1.5f - 0.5f * y * r * r);
   return y * r;
 }
 

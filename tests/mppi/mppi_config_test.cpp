@@ -1,0 +1,122 @@
+// [mppi] and [cost] sections of a scenario file -> MppiSettings / CostSpec.
+#include <gtest/gtest.h>
+
+#include <string>
+
+#include "../../src/io/toml_reader.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/mppi_config.hpp"
+#include "r2r/io/scenario_file.hpp"
+
+namespace r2r::io {
+namespace {
+
+const char* kBase = R"(
+[line]
+n = 2
+[reference]
+v0 = 0.01
+tension = [30, 20]
+)";
+
+void read(const std::string& extra, MppiSettings& s, CostSpec& c) {
+  const ScenarioFile f = parse_scenario(std::string(kBase) + extra, "test.toml");
+  const auto& doc = *static_cast<const toml::table*>(f.document.get());
+  const LineModel model(f.scenario.line);
+  std::optional<TableReader> m, cost;
+  if (const auto* t = doc["mppi"].as_table()) m.emplace(*t, "test.toml", "mppi");
+  if (const auto* t = doc["cost"].as_table()) cost.emplace(*t, "test.toml", "cost");
+  read_mppi_config(m ? &*m : nullptr, cost ? &*cost : nullptr, model, s, c);
+}
+
+TEST(MppiConfig, ReadsEveryKey) {
+  MppiSettings s;
+  CostSpec c;
+  read(R"(
+[mppi]
+samples = 500
+horizon = 5
+lambda = 2.0
+nu = 1.5
+iterations = 2
+seed = 9
+threads = 2
+cost_integration = "literal"
+control_cost = "absolute"
+fill = "zero"
+u_min = -10
+u_max = [10, 12]
+target_ess = 50
+exploration_std = [1.0, 2.0]
+[cost]
+tension_max = 10
+tension_weight = 100
+velocity_max = 0.1
+velocity_weight = 1
+l1 = true
+q_l1_factor = 3
+band = 0.5
+band_weight = 7
+t_min = 5
+t_max = 60
+limits_weight = 1e5
+terminal_weight = 2
+)", s, c);
+  EXPECT_EQ(s.samples, 500);
+  EXPECT_EQ(s.horizon, 5);
+  EXPECT_EQ(s.lambda, 2.0);
+  EXPECT_EQ(s.nu, 1.5);
+  EXPECT_EQ(s.iterations, 2);
+  EXPECT_EQ(s.seed, 9u);
+  EXPECT_EQ(s.threads, 2);
+  EXPECT_EQ(s.cost_integration, CostIntegration::kLiteral);
+  EXPECT_EQ(s.control_cost, ControlCostReference::kAbsolute);
+  EXPECT_EQ(s.fill, FillRule::kZero);
+  EXPECT_EQ(s.u_min, (std::vector<double>{-10, -10}));
+  EXPECT_EQ(s.u_max, (std::vector<double>{10, 12}));
+  EXPECT_EQ(s.target_ess, 50.0);
+  EXPECT_EQ(s.exploration_std, (std::vector<double>{1.0, 2.0}));
+  ASSERT_EQ(c.stage.size(), 4u);  // quadratic, l1, band, limits
+  const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
+  ASSERT_NE(q, nullptr);
+  EXPECT_DOUBLE_EQ(q->q()[0], 100.0 / 100.0);  // Bryson: 100 / 10^2
+  EXPECT_DOUBLE_EQ(q->q()[3], 1.0 / 0.01);     // 1 / 0.1^2
+  EXPECT_DOUBLE_EQ(c.stage[1].weight, 3.0);    // 3 * Q_11
+  EXPECT_EQ(c.stage[2].term->name(), "band");
+  EXPECT_DOUBLE_EQ(c.stage[2].weight, 7.0);
+  EXPECT_EQ(c.stage[3].term->name(), "limits");
+  EXPECT_DOUBLE_EQ(c.stage[3].weight, 1e5);
+  EXPECT_DOUBLE_EQ(c.terminal_weight, 2.0);
+}
+
+TEST(MppiConfig, DefaultsAndErrors) {
+  MppiSettings s;
+  CostSpec c;
+  read("", s, c);
+  EXPECT_EQ(s.samples, 30000);
+  ASSERT_EQ(c.stage.size(), 1u);
+  const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
+  ASSERT_NE(q, nullptr);
+  EXPECT_NEAR(q->q()[0], 3e5 / 900.0, 1e-9);
+  EXPECT_NEAR(q->q()[2], 1e4, 1e-6);
+  auto expect_error = [](const std::string& extra, const std::string& what) {
+    MppiSettings s2;
+    CostSpec c2;
+    try {
+      read(extra, s2, c2);
+      ADD_FAILURE() << "no error for " << extra;
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_error("[mppi]\nsamples = 0\n", "mppi.samples");
+  expect_error("[mppi]\nsampels = 10\n", "sampels");
+  expect_error("[mppi]\nfill = \"last\"\n", "mppi.fill");
+  expect_error("[mppi]\nu_min = 1\n", "u_max");
+  expect_error("[mppi]\nu_min = 1\nu_max = 0\n", "u_max");
+  expect_error("[cost]\ntension_max = -1\n", "cost.tension_max");
+  expect_error("[cost]\nfoo = 1\n", "foo");
+}
+
+}  // namespace
+}  // namespace r2r::io
