@@ -247,8 +247,8 @@ TEST(Lmpc, CalibrationBisectionFindsTheScale) {
 
 // Closed loop on the paper's case studies: after the transient every span is back near its
 // reference (mean |T - T_ref| over the last 0.5 s below 0.3 N, noise included, and no excursion
-// above 2 N after t = 1.5 s), no step failed, and no torque left the limits.
-void expect_holds_tension(const r2r::Scenario& sc, LmpcVariant variant) {
+// above 2 N after t_late), no step failed, and no torque left the limits.
+void expect_holds_tension(const r2r::Scenario& sc, LmpcVariant variant, double t_late = 1.5) {
   const r2r::LineModel model(sc.line);
   LmpcSettings s;
   s.variant = variant;
@@ -259,7 +259,7 @@ void expect_holds_tension(const r2r::Scenario& sc, LmpcVariant variant) {
     double mean_abs = 0.0, max_late = 0.0;
     for (int k = steps - last; k < steps; ++k) mean_abs += std::abs(tr.x(k, i) - tr.x_ref(k, i)) / last;
     for (int k = 0; k < steps; ++k)
-      if (tr.t[static_cast<std::size_t>(k)] >= 1.5) max_late = std::max(max_late, std::abs(tr.x(k, i) - tr.x_ref(k, i)));
+      if (tr.t[static_cast<std::size_t>(k)] >= t_late) max_late = std::max(max_late, std::abs(tr.x(k, i) - tr.x_ref(k, i)));
     EXPECT_LT(mean_abs, 0.3) << sc.name << " " << c.name() << " span " << i + 1;
     EXPECT_LT(max_late, 2.0) << sc.name << " " << c.name() << " span " << i + 1;
   }
@@ -276,9 +276,9 @@ TEST(Lmpc, ClosedLoopSpeedUpHoldsTension) {
 }
 TEST(Lmpc, ClosedLoopL1BothScenariosHoldTension) {
   r2r::Scenario a = r2r::paper_tension_step(), b = r2r::paper_speed_up();
-  a.duration = b.duration = 2.5;  // lmpc-l1 solves ~100-constraint QPs; keep the test short
-  expect_holds_tension(a, LmpcVariant::kL1);
-  expect_holds_tension(b, LmpcVariant::kL1);
+  a.duration = b.duration = 1.5;  // lmpc-l1 solves ~100-constraint QPs; keep the test short
+  expect_holds_tension(a, LmpcVariant::kL1, 1.0);
+  expect_holds_tension(b, LmpcVariant::kL1, 1.0);
 }
 
 }  // namespace

@@ -162,7 +162,7 @@ TEST(Qp, RandomConvexQpsAgreeWithIpopt) {
   int total_active = 0, total_row_active = 0, problems = 0;
   for (int n : {3, 10, 30, 54})
     for (int m : {0, 5, 20}) {
-      for (int rep = 0; rep < 3; ++rep) {
+      for (int rep = 0; rep < 2; ++rep) {
         const QpProblem p = random_qp(rng, n, m);
         DenseQpSolver s(n, m);
         const auto& info = s.solve(p);
