@@ -273,6 +273,7 @@ void register_paper(CLI::App& app) {
     io::write_file_atomic((out / "tables.md").string(), md.str());
     std::cout << md.str();
 
+    std::cout.flush();
     if (!o->no_plots) {
       const std::string cmd = "/usr/bin/python3 scripts/plot_paper.py --runs '" + (out / "runs").string() +
                               "' --out '" + out.string() + "'";

@@ -1,22 +1,30 @@
 #include "summary.hpp"
 
-#include <cmath>
 #include <cstdio>
+
+#include "r2r/metrics.hpp"
 
 namespace r2r::app {
 
 void print_summary(std::ostream& os, const Scenario& sc, const Trajectory& tr, const std::string& label) {
-  const int n = tr.n;
   char buf[256];
   os << sc.name << " (" << label << "), " << tr.steps() << " steps of " << sc.dt << " s\n";
-  os << "span  T_ref_end[N]  T_end[N]  max|T-T_ref|[N]\n";
-  for (int i = 0; i < n; ++i) {
-    double worst = 0;
-    for (int k = 0; k < tr.steps(); ++k) worst = std::max(worst, std::abs(tr.x(k, i) - tr.x_ref(k, i)));
-    const int last = tr.steps() - 1;
-    std::snprintf(buf, sizeof buf, "%4d  %12.3f  %8.3f  %15.3f\n", i + 1, tr.x_ref(last, i), tr.x(last, i), worst);
+  if (sc.event_time >= tr.t.back()) return;
+  const RunMetrics m = compute_metrics(tr, sc);
+  os << "span  convergence[s]  max_dev[%]  IAE[N s]  max|u-u_eq|[N m]   (after the event at t = " << m.event_time
+     << " s, band +/-" << m.band << " N)\n";
+  for (const auto& s : m.spans) {
+    std::snprintf(buf, sizeof buf, "%4d  %14.2f%s %10.2f  %8.3f  %16.2f\n", s.span, s.convergence_time,
+                  s.settled ? " " : "*", s.max_deviation_pct, s.iae, s.effort_max);
     os << buf;
   }
+  std::snprintf(buf, sizeof buf, " avg  %14.2f  %10.2f  %8.3f  %16.2f\n", m.mean_convergence_time, m.mean_max_deviation_pct,
+                m.mean_iae, m.effort_max);
+  os << buf;
+  if (m.unsettled_spans > 0) os << "(* never settled within the run)\n";
+  std::snprintf(buf, sizeof buf, "step time: median %.3f ms, p99 %.3f ms, %d deadline misses, %d non-ok steps\n",
+                1e3 * m.compute.median, 1e3 * m.compute.p99, m.compute.deadline_misses, m.compute.non_ok_status);
+  os << buf;
 }
 
 }  // namespace r2r::app
