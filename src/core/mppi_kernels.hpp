@@ -111,6 +111,10 @@ inline void philox_lanes(const std::uint32_t* __restrict c0, int count, std::uin
                          std::uint32_t* __restrict o3) {
   int s = 0;
 #if defined(__AVX512F__)
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 false positive inside avx512fintrin.h
+#endif
   // 16 lanes per iteration; mulhilo via even/odd vpmuludq (bit-identical to the scalar loop).
   {
     const __m512i m0 = _mm512_set1_epi64(kPhiloxM0), m1 = _mm512_set1_epi64(kPhiloxM1);
@@ -142,6 +146,9 @@ inline void philox_lanes(const std::uint32_t* __restrict c0, int count, std::uin
       _mm512_storeu_si512(o3 + s, x3);
     }
   }
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic pop
+#endif
 #endif
   for (; s < count; ++s) {
     std::uint32_t x0 = c0[s], x1 = c1, x2 = c2, x3 = c3;
