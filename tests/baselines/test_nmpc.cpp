@@ -33,13 +33,21 @@ TEST(Nmpc, MatchesLmpcForASmallDeviation) {
   EXPECT_LE((un - ul).lpNorm<Eigen::Infinity>(), 1e-2 * (ul - ueq).lpNorm<Eigen::Infinity>() + 1e-9);
 }
 
-TEST(Nmpc, ClosedLoopHoldsTension) {
+TEST(Nmpc, ClosedLoopRecoversFromADisturbedStart) {
+  // Constant set-points (web 3 held at 20 N), start with web 3 at 23 N and web 1 at 26 N; 0.8 s
+  // (Ipopt at every step is slow under the sanitizers). The LMPC with the same cost settles such
+  // a disturbance in about 0.4 s.
   r2r::Scenario sc = r2r::paper_tension_step();
-  sc.duration = 1.5;
+  sc.tension[2] = r2r::Schedule(20.0);
+  Eigen::VectorXd x0 = sc.initial_state();
+  x0(2) += 3.0;
+  x0(0) -= 2.0;
+  sc.x0 = x0;
+  sc.duration = 0.8;
   const r2r::LineModel model(sc.line);
   r2r::NmpcController c(model, sc.dt, {});
   const r2r::Trajectory tr = r2r::run_closed_loop(sc, c);
-  const int steps = tr.steps(), last = 30;
+  const int steps = tr.steps(), last = 20;
   for (int i = 0; i < 6; ++i) {
     double mean_abs = 0.0;
     for (int k = steps - last; k < steps; ++k) mean_abs += std::abs(tr.x(k, i) - tr.x_ref(k, i)) / last;
