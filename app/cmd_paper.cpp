@@ -32,6 +32,8 @@ struct PaperOptions {
   std::optional<long> samples;
   bool no_plots = false;
   bool all_runs = true;
+  int ess_iterations = 3;
+  double target_ess = 300;
 };
 
 /// One controller configuration of the study.
@@ -48,6 +50,14 @@ std::string fmt(const char* f, double v) {
   return buf;
 }
 std::string pm(const Stat& s, const char* f = "%.2f") { return fmt(f, s.mean) + " ± " + fmt(f, s.std); }
+
+// The paper's row a variant is compared with: "mppi_l1_ess" -> "mppi_l1".
+std::string paper_label(const std::string& label) {
+  const std::string suffix = "_ess";
+  if (label.size() > suffix.size() && label.compare(label.size() - suffix.size(), suffix.size(), suffix) == 0)
+    return label.substr(0, label.size() - suffix.size());
+  return label;
+}
 
 ControllerFactory factory_for(const io::ScenarioFile& file, const Variant& v) {
   return [file, v](std::uint64_t seed) {
@@ -113,6 +123,10 @@ void register_paper(CLI::App& app) {
   sub->add_option("--workers", o->workers, "Parallel runs (0: all cores)")->check(CLI::Range(0, 256));
   sub->add_option("--samples", o->samples, "Override MPPI's K (default: the scenario's, 30000)")
       ->check(CLI::Range(1, 10000000));
+  sub->add_option("--ess-iterations", o->ess_iterations, "Iterations per step of the *_ess MPPI variants")
+      ->check(CLI::Range(1, 100))->capture_default_str();
+  sub->add_option("--target-ess", o->target_ess, "Target effective sample size of the *_ess MPPI variants")
+      ->check(CLI::PositiveNumber)->capture_default_str();
   sub->add_flag("--no-plots", o->no_plots, "Do not call the plotting script");
   sub->callback([o] {
     namespace fs = std::filesystem;
@@ -130,6 +144,17 @@ void register_paper(CLI::App& app) {
     };
     mppi_variants[0].ov.cost = "quadratic";
     mppi_variants[1].ov.cost = "quadratic+l1";
+    // The MPPI this project recommends on this plant (docs/results.md): several iterations per step
+    // and the temperature set each step for a target effective sample size.
+    for (int k = 0; k < 2; ++k) {
+      Variant v = mppi_variants[static_cast<std::size_t>(k)];
+      v.label += "_ess";
+      v.ov.iterations = o->ess_iterations;
+      v.ov.target_ess = o->target_ess;
+      v.description += ", " + std::to_string(o->ess_iterations) + " iterations/step, temperature for ESS = " +
+                       fmt("%.0f", o->target_ess);
+      mppi_variants.push_back(v);
+    }
 
     // Phase 1: MPPI controllers.
     std::vector<ExperimentJob> jobs;
@@ -234,7 +259,7 @@ void register_paper(CLI::App& app) {
           md << "| " << (which == 0 ? "convergence time (s)" : "max tension deviation (%)") << " | " << v.label << " |";
           const PaperRow* prow = nullptr;
           for (const auto& r : pt.rows)
-            if (v.label == r.controller) prow = &r;
+            if (paper_label(v.label) == r.controller) prow = &r;
           for (std::size_t i = 0; i < st.spans.size(); ++i) {
             const auto& sp = st.spans[i];
             md << ' ' << pm(which == 0 ? sp.convergence_time : sp.max_deviation_pct);
@@ -245,18 +270,22 @@ void register_paper(CLI::App& app) {
           }
           md << ' ' << pm(which == 0 ? st.mean_convergence_time : st.mean_max_deviation_pct);
           if (v.label == "lmpc") md << " [" << fmt("%.2f", which == 0 ? pt.lmpc_avg_conv : pt.lmpc_avg_dev) << "]";
-          if (v.label == "mppi_l1") md << " [" << fmt("%.2f", which == 0 ? pt.l1_avg_conv : pt.l1_avg_dev) << "]";
+          if (v.label == "mppi_l1" || v.label == "mppi_l1_ess") md << " [" << fmt("%.2f", which == 0 ? pt.l1_avg_conv : pt.l1_avg_dev) << "]";
           md << " |\n";
         }
       }
       const auto& l = stats.at({sc, "lmpc"});
-      const auto& m1 = stats.at({sc, "mppi_l1"});
-      md << "\nMPPI with L1 versus the paper's LMPC: average convergence time "
-         << fmt("%.0f", reduction_pct(m1.mean_convergence_time.mean, l.mean_convergence_time.mean))
-         << " % lower, average maximum deviation "
-         << fmt("%.0f", reduction_pct(m1.mean_max_deviation_pct.mean, l.mean_max_deviation_pct.mean))
-         << " % lower (paper: " << fmt("%.0f", reduction_pct(pt.l1_avg_conv, pt.lmpc_avg_conv)) << " % and "
-         << fmt("%.0f", reduction_pct(pt.l1_avg_dev, pt.lmpc_avg_dev)) << " %; negative = worse).\n\n";
+      md << "\nReductions versus the paper's LMPC (`lmpc`) of the average convergence time / average maximum "
+            "deviation (paper, MPPI with L1: "
+         << fmt("%.0f", reduction_pct(pt.l1_avg_conv, pt.lmpc_avg_conv)) << " % / "
+         << fmt("%.0f", reduction_pct(pt.l1_avg_dev, pt.lmpc_avg_dev)) << " %; negative = worse):\n\n";
+      for (const auto& v : all_variants) {
+        if (v.label == "lmpc") continue;
+        const auto& m1 = stats.at({sc, v.label});
+        md << "- `" << v.label << "`: " << fmt("%.0f", reduction_pct(m1.mean_convergence_time.mean, l.mean_convergence_time.mean))
+           << " % / " << fmt("%.0f", reduction_pct(m1.mean_max_deviation_pct.mean, l.mean_max_deviation_pct.mean)) << " %\n";
+      }
+      md << "\n";
       md << "| controller | IAE (N s) | RMS dev. (N) | time outside band (s) | max amplitude (N m) | step time median (ms) | p99 (ms) | deadline misses |\n"
             "|---|---|---|---|---|---|---|---|\n";
       for (const auto& v : all_variants) {

@@ -39,6 +39,8 @@ void register_run(CLI::App& app) {
   sub->add_option("--iterations", o->ov.iterations, "MPPI iterations per control step")->check(CLI::Range(1, 1000));
   sub->add_option("--lambda", o->ov.lambda, "MPPI temperature")->check(CLI::PositiveNumber);
   sub->add_option("--nu", o->ov.nu, "MPPI exploration variance scale")->check(CLI::PositiveNumber);
+  sub->add_option("--target-ess", o->ov.target_ess, "MPPI: choose the temperature each step for this effective sample size (0 = off)")
+      ->check(CLI::NonNegativeNumber);
   sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(CLI::PositiveNumber);
   sub->callback([o] {
     io::ScenarioFile f = io::load_scenario(o->scenario);

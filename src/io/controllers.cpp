@@ -56,6 +56,7 @@ void mppi_config(const ScenarioFile& f, const ControllerOverrides& o, MppiSettin
   if (o.iterations) s.iterations = static_cast<int>(*o.iterations);
   if (o.lambda) s.lambda = *o.lambda;
   if (o.nu) s.nu = *o.nu;
+  if (o.target_ess) s.target_ess = *o.target_ess;
   // The run seed keys the controller's sampling unless [mppi] fixes its own seed.
   if (o.seed && !section_has(f, "mppi", "seed")) s.seed = *o.seed * 0x9E3779B97F4A7C15ull + 1;
   s.validate(model.n());
@@ -98,7 +99,9 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
     Eigen::VectorXd q;
     double q_l1 = 0.0;
     cost_weights(cost, q, q_l1);
-    if (!section_has(file, "lmpc", "q") && q.size() == model.nx()) s.q.assign(q.data(), q.data() + q.size());
+    const bool own_q = section_has(file, "lmpc", "q_tension") || section_has(file, "lmpc", "q_speed") ||
+                       section_has(file, "lmpc_l1", "q_tension") || section_has(file, "lmpc_l1", "q_speed");
+    if (!own_q && q.size() == model.nx()) s.q.assign(q.data(), q.data() + q.size());
     if (l1 && !section_has(file, "lmpc", "q_l1") && !section_has(file, "lmpc_l1", "q_l1") && q_l1 > 0) s.q_l1 = q_l1;
     if (o.r_scale) s.r_scale = *o.r_scale;
     if (o.horizon) s.horizon = static_cast<int>(*o.horizon);

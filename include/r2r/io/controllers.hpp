@@ -15,6 +15,7 @@ namespace r2r::io {
 struct ControllerOverrides {
   std::optional<long> samples, horizon, threads, iterations;
   std::optional<double> lambda, nu;
+  std::optional<double> target_ess;    ///< MPPI: temperature per step for this effective sample size (0 = off)
   std::optional<std::uint64_t> seed;   ///< controller seed (MPPI sampling)
   std::optional<std::string> cost;     ///< MPPI cost: "quadratic" | "quadratic+l1"
   std::optional<double> r_scale;       ///< LMPC control-penalty multiplier
