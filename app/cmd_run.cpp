@@ -4,12 +4,42 @@
 #include <string>
 
 #include "commands.hpp"
+#include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/lmpc.hpp"
 #include "summary.hpp"
+#ifdef R2R_HAVE_NMPC
+#include "r2r/nmpc.hpp"
+#endif
 
 namespace r2r::app {
+
+namespace {
+/// The controller of `kind`; "nmpc" (Ipopt, offline quality bound) takes the LMPC's settings
+/// (same Q, R, torque bounds and horizon) and exists only when Ipopt was found at build time.
+std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& f,
+                                             const io::ControllerOverrides& ov) {
+  if (kind != "nmpc") return io::make_controller(kind, f, ov);
+#ifdef R2R_HAVE_NMPC
+  const auto lmpc = io::make_controller("lmpc", f, ov);
+  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
+  NmpcSettings ns;
+  ns.horizon = l.settings().horizon;
+  ns.q.assign(l.q_diag().data(), l.q_diag().data() + l.q_diag().size());
+  ns.terminal_weight = l.settings().terminal_weight;
+  ns.du_max = l.settings().du_max;
+  ns.r_weight = l.settings().r_weight;
+  ns.r_scale = l.settings().r_scale;
+  ns.u_min = l.settings().u_min;
+  ns.u_max = l.settings().u_max;
+  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, ns);
+#else
+  throw ConfigError("--controller = nmpc: not built (Ipopt was not found at configure time)");
+#endif
+}
+}  // namespace
 
 void register_run(CLI::App& app) {
   struct Opts {
@@ -25,7 +55,7 @@ void register_run(CLI::App& app) {
       "sections ([mppi], [cost], [lmpc], [pi]); the flags below override the common ones. Writes the\n"
       "`simulate` CSV schema plus compute_time_s,status columns.");
   sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
-  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff")
+  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound)")
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
@@ -49,7 +79,7 @@ void register_run(CLI::App& app) {
       o->ov.seed = *o->seed;
     }
     if (o->noise == "off") f.scenario.plant.noise = false;
-    auto ctrl = io::make_controller(o->controller, f, o->ov);
+    auto ctrl = build_controller(o->controller, f, o->ov);
     const Trajectory tr = run_closed_loop(f.scenario, *ctrl);
     io::CsvOptions copt;
     copt.closed_loop_columns = true;
