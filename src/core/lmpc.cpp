@@ -15,6 +15,7 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "r2r/per_roller.hpp"
 
 namespace r2r {
 
@@ -25,18 +26,6 @@ double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
-void check_per_roller(const std::string& field, const std::vector<double>& v, int n, bool allow_empty) {
-  const auto sz = static_cast<long>(v.size());
-  if ((sz == 0 && !allow_empty) || (sz != 0 && sz != 1 && sz != n))
-    check::fail(field + " size", static_cast<double>(sz), "must have 1 or N = " + std::to_string(n) + " entries");
-}
-
-Eigen::VectorXd expand(const std::vector<double>& v, int n, double def) {
-  Eigen::VectorXd out(n);
-  for (int i = 0; i < n; ++i)
-    out(i) = v.empty() ? def : (v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)]);
-  return out;
-}
 }  // namespace
 
 std::vector<double> LmpcSettings::default_q(int n, double w_t, double w_v) {
@@ -55,22 +44,12 @@ void LmpcSettings::validate(int n) const {
   for (std::size_t i = 0; i < q.size(); ++i)
     check::positive("lmpc.q[" + std::to_string(i) + "] (Q must be positive definite)", q[i]);
   check::positive("lmpc.terminal_weight", terminal_weight);
-  check_per_roller("lmpc.du_max", du_max, n, true);
+  check::per_roller_size("lmpc.du_max", du_max, n, true);
   for (std::size_t i = 0; i < du_max.size(); ++i)
     check::positive("lmpc.du_max[" + std::to_string(i) + "] (R must be positive definite)", du_max[i]);
   check::positive("lmpc.r_weight (R must be positive definite)", r_weight);
   check::positive("lmpc.r_scale (R must be positive definite)", r_scale);
-  check_per_roller("lmpc.u_min", u_min, n, true);
-  check_per_roller("lmpc.u_max", u_max, n, true);
-  for (std::size_t i = 0; i < u_min.size(); ++i) check::finite("lmpc.u_min[" + std::to_string(i) + "]", u_min[i]);
-  for (std::size_t i = 0; i < u_max.size(); ++i) check::finite("lmpc.u_max[" + std::to_string(i) + "]", u_max[i]);
-  if (!u_min.empty() && !u_max.empty()) {
-    const Eigen::VectorXd lo = expand(u_min, n, 0.0), hi = expand(u_max, n, 0.0);
-    for (int i = 0; i < n; ++i)
-      if (!(lo(i) < hi(i)))
-        check::fail("lmpc.u_min[" + std::to_string(i) + "]", lo(i),
-                    "must be < lmpc.u_max[" + std::to_string(i) + "] = " + check::fmt(hi(i)) + " (infeasible torque bounds)");
-  }
+  check::torque_bounds("lmpc", u_min, u_max, n);
   check::non_negative("lmpc.q_l1", q_l1);
   check::positive("lmpc.l1_regularization", l1_regularization);
   if (l1_regularization >= 1.0) check::fail("lmpc.l1_regularization", l1_regularization, "must be < 1");
@@ -106,11 +85,11 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   r_.resize(n);
   for (int i = 0; i < n; ++i) {
     const double d_ii = model.b_c()(i) / model.g_c()(i);  // [N m]
-    const double du_max = settings_.du_max.empty() ? d_ii : expand(settings_.du_max, n, 1.0)(i);
+    const double du_max = settings_.du_max.empty() ? d_ii : expand_per_roller(settings_.du_max, n, 1.0)(i);
     r_(i) = settings_.r_scale * settings_.r_weight / (du_max * du_max);
   }
-  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand(settings_.u_min, n, 0.0);
-  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand(settings_.u_max, n, 0.0);
+  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand_per_roller(settings_.u_min, n, 0.0);
+  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand_per_roller(settings_.u_max, n, 0.0);
   if (settings_.variant == LmpcVariant::kL1) {
     q_l1_ = settings_.q_l1 > 0 ? settings_.q_l1 : 100.0 * q_(0);
     eps_slack_ = settings_.l1_regularization * q_.head(n).minCoeff();

@@ -6,24 +6,13 @@
 #include <limits>
 
 #include "r2r/error.hpp"
+#include "r2r/per_roller.hpp"
 
 namespace r2r {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-void check_entries(const std::string& field, const std::vector<double>& v, int n, bool allow_empty) {
-  const auto sz = static_cast<long>(v.size());
-  if ((sz == 0 && !allow_empty) || (sz != 0 && sz != 1 && sz != n))
-    check::fail(field + " size", static_cast<double>(sz), "must have 1 or N = " + std::to_string(n) + " entries");
-}
-
-Eigen::VectorXd expand(const std::vector<double>& v, int n, double def) {
-  Eigen::VectorXd out(n);
-  for (int i = 0; i < n; ++i)
-    out(i) = v.empty() ? def : (v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)]);
-  return out;
-}
 
 const PiSettings& validated(const PiSettings& s, int n, double dt) {
   check::positive("pi.dt", dt);
@@ -41,34 +30,24 @@ const char* to_string(AntiWindup a) {
 }
 
 void PiSettings::validate(int n) const {
-  check_entries("pi.kp", kp, n, false);
-  check_entries("pi.ki", ki, n, false);
+  check::per_roller_size("pi.kp", kp, n, false);
+  check::per_roller_size("pi.ki", ki, n, false);
   for (std::size_t i = 0; i < kp.size(); ++i) check::non_negative("pi.kp[" + std::to_string(i) + "]", kp[i]);
   for (std::size_t i = 0; i < ki.size(); ++i) check::non_negative("pi.ki[" + std::to_string(i) + "]", ki[i]);
-  check_entries("pi.kv", kv, n, false);
+  check::per_roller_size("pi.kv", kv, n, false);
   for (std::size_t i = 0; i < kv.size(); ++i) check::non_negative("pi.kv[" + std::to_string(i) + "]", kv[i]);
-  check_entries("pi.u_min", u_min, n, true);
-  check_entries("pi.u_max", u_max, n, true);
-  for (std::size_t i = 0; i < u_min.size(); ++i) check::finite("pi.u_min[" + std::to_string(i) + "]", u_min[i]);
-  for (std::size_t i = 0; i < u_max.size(); ++i) check::finite("pi.u_max[" + std::to_string(i) + "]", u_max[i]);
-  if (!u_min.empty() && !u_max.empty()) {
-    const Eigen::VectorXd lo = expand(u_min, n, 0.0), hi = expand(u_max, n, 0.0);
-    for (int i = 0; i < n; ++i)
-      if (!(lo(i) < hi(i)))
-        check::fail("pi.u_min[" + std::to_string(i) + "]", lo(i),
-                    "must be < pi.u_max[" + std::to_string(i) + "] = " + check::fmt(hi(i)) + " (infeasible torque bounds)");
-  }
+  check::torque_bounds("pi", u_min, u_max, n);
   check::non_negative("pi.tracking_time", tracking_time);
 }
 
 PiController::PiController(const LineModel& model, double dt, PiSettings settings)
     : model_(model), dt_(dt), settings_(validated(settings, model.n(), dt)), n_(model.n()) {
   const int n = n_;
-  kp_ = expand(settings_.kp, n, 0.0);
-  ki_ = expand(settings_.ki, n, 0.0);
-  kv_ = expand(settings_.kv, n, 0.0);
-  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand(settings_.u_min, n, 0.0);
-  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand(settings_.u_max, n, 0.0);
+  kp_ = expand_per_roller(settings_.kp, n, 0.0);
+  ki_ = expand_per_roller(settings_.ki, n, 0.0);
+  kv_ = expand_per_roller(settings_.kv, n, 0.0);
+  u_min_ = settings_.u_min.empty() ? Eigen::VectorXd::Constant(n, -kInf) : expand_per_roller(settings_.u_min, n, 0.0);
+  u_max_ = settings_.u_max.empty() ? Eigen::VectorXd::Constant(n, kInf) : expand_per_roller(settings_.u_max, n, 0.0);
   tt_.resize(n);
   for (int i = 0; i < n; ++i) {
     // T_t = T_i = kp / ki by default; with kp = 0 (pure I) fall back to one period.

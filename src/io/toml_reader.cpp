@@ -124,15 +124,7 @@ std::vector<double> TableReader::numbers(std::string_view key, int n, double def
   if (static_cast<int>(arr->size()) != n)
     fail_node(node, key, "must have " + std::to_string(n) + " entries, one per span/roller (got " +
                              std::to_string(arr->size()) + ")");
-  std::vector<double> out;
-  for (std::size_t k = 0; k < arr->size(); ++k) {
-    const auto v = as_number(*arr->get(k));
-    const std::string what = "entry " + std::to_string(k + 1) + " ";
-    if (!v) fail_node(arr->get(k), key, what + "must be a number (got " + type_name(*arr->get(k)) + ")");
-    apply_rule(*this, arr->get(k), key, *v, rule, what);
-    out.push_back(*v);
-  }
-  return out;
+  return array_values(*arr, key, rule);
 }
 
 std::optional<std::vector<double>> TableReader::number_array(std::string_view key, Rule rule) {
@@ -141,12 +133,16 @@ std::optional<std::vector<double>> TableReader::number_array(std::string_view ke
   if (!node) return std::nullopt;
   const auto* arr = node->as_array();
   if (!arr) fail_node(node, key, "must be an array of numbers (got " + type_name(*node) + ")");
+  return array_values(*arr, key, rule);
+}
+
+std::vector<double> TableReader::array_values(const toml::array& arr, std::string_view key, Rule rule) const {
   std::vector<double> out;
-  for (std::size_t k = 0; k < arr->size(); ++k) {
-    const auto v = as_number(*arr->get(k));
+  for (std::size_t k = 0; k < arr.size(); ++k) {
+    const auto v = as_number(*arr.get(k));
     const std::string what = "entry " + std::to_string(k + 1) + " ";
-    if (!v) fail_node(arr->get(k), key, what + "must be a number (got " + type_name(*arr->get(k)) + ")");
-    apply_rule(*this, arr->get(k), key, *v, rule, what);
+    if (!v) fail_node(arr.get(k), key, what + "must be a number (got " + type_name(*arr.get(k)) + ")");
+    apply_rule(*this, arr.get(k), key, *v, rule, what);
     out.push_back(*v);
   }
   return out;

@@ -45,6 +45,7 @@ class TableReader {
   [[noreturn]] void fail_node(const toml::node* n, std::string_view key, std::string_view rule) const;
 
  private:
+  std::vector<double> array_values(const toml::array& arr, std::string_view key, Rule rule) const;
   const toml::table* t_;
   std::string file_, prefix_;
   std::set<std::string, std::less<>> read_;

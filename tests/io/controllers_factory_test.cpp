@@ -30,7 +30,9 @@ TEST(ControllerFactory, LmpcTakesTheStateWeightsOfCost) {
   EXPECT_NEAR(lmpc->q_diag()[6], 1e4, 1e-6);
   // The exact-L1 LMPC gets q_L1 = q_l1_factor (100) * Q_11 from [cost]; its R matches MPPI's eq. (8).
   auto c1 = make_controller("lmpc-l1", f);
-  auto m = make_controller("mppi", f, ControllerOverrides{.samples = 64});
+  ControllerOverrides small;
+  small.samples = 64;
+  auto m = make_controller("mppi", f, small);
   const auto* lmpc_l1 = dynamic_cast<const LmpcController*>(c1.get());
   const auto* mppi = dynamic_cast<const MppiController*>(m.get());
   ASSERT_NE(lmpc_l1, nullptr);
