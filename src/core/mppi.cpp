@@ -3,13 +3,13 @@
 //
 // Work decomposition (fixed by K, N and H only, never by the thread count, so results are
 // bitwise identical for any number of threads):
-//  * samples are split into blocks of B lanes (B a power of two >= 16);
-//  * blocks are grouped into at most kMaxChunks contiguous chunks; a task is one chunk; its
-//    blocks are processed in order and their weighted sums merged with a running minimum
-//    (log-sum-exp rescaling), in double;
-//  * chunks are combined serially in index order.
-// Per block: sampling (Philox -> Box-Muller -> scale -> clamp into the block's perturbation
-// buffer), rollouts with the stage/terminal costs, then the block's weighted sums (update).
+//  * samples are split into blocks of B lanes (B a power of two >= 16); a task is one block;
+//  * each block writes its own record (its minimum cost, weighted sums relative to it, per-part
+//    cost sums); the records are combined serially in block order (log-sum-exp rescaling to
+//    the global minimum, in double).
+// Per block: sampling (Philox -> Box-Muller -> scale -> clamp, 16 lanes in registers, straight
+// into the block's L1/L2-resident perturbation buffer), rollouts with the stage/terminal costs,
+// then the block's weighted sums (update) while the perturbations are still in cache.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -22,14 +22,19 @@
 #include "r2r/mppi.hpp"
 #include "r2r/thread_pool.hpp"
 
+#if defined(R2R_MPPI_AVX512) && defined(__GNUC__) && !defined(__clang__)
+// GCC 12 false positive inside avx512fintrin.h (_mm512_min_ps/_max_ps use _mm512_undefined_ps).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 namespace r2r {
 
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr int kMaxChunks = 64;
 constexpr int kLanes = 16;  // lane accumulators for deterministic float reductions
 constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr int kMaxFused = 4;  // built-in cost terms inlined in the fused rollout pass, per list
 
 inline double seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
@@ -101,29 +106,48 @@ struct FBuf {
   float& operator[](std::size_t i) const { return p[i]; }
 };
 
-struct Worker {
+struct alignas(64) Worker {
   FBuf x0, x1;          // 2N x B states
   FBuf pert;            // G*4 x B perturbations (flat (i-1)N + r), padded to whole Philox groups
   FBuf z;               // 4 x B normals
   FBuf s_block, out, w; // B
+  FBuf pacc;            // nparts x 16 lane partial sums of the cost parts (one block)
   std::vector<std::uint32_t> c0, w0, w1, w2, w3;  // B
-  std::vector<double> blk;                         // (H-1)N weighted sums of one block
+  std::vector<std::uint8_t> need;                  // B/16: 16-lane group has a nonzero weight
   double t_sampling = 0.0, t_rollout = 0.0, t_update = 0.0;
 };
 
-struct Chunk {
-  double m = std::numeric_limits<double>::infinity();  // running min of S in this chunk
+/// Per-block results, combined in block order (one record per block, cache-line aligned).
+struct BlockRecord {
+  double m = std::numeric_limits<double>::infinity();  // reference minimum of the weights
   double sw = 0.0, sw2 = 0.0;                           // sums of exp(-(S - m)/T) and squared
   double sum_s = 0.0;                                   // plain sum of finite S
   long finite = 0;                                      // number of finite S
-  std::vector<double> swe;                              // (H-1)N weighted perturbation sums
-  std::vector<double> terms;                            // per cost part plain sums
 };
+
+/// How the fast rollout evaluates a cost entry: built-in terms inline in the fused dynamics
+/// pass (AVX-512 build), everything else through the batched CostTerm interface.
+enum class TermKind { kGeneric, kQuadratic, kL1 };
 
 struct Entry {
   const CostTerm* term;
   float weight;
+  TermKind kind = TermKind::kGeneric;
+  std::vector<float> q;  // kQuadratic: 2N diagonal weights (zero-padded)
 };
+
+Entry make_entry(const CostTerm* t, double weight, int n) {
+  Entry e{t, static_cast<float>(weight), TermKind::kGeneric, {}};
+  if (const auto* qt = dynamic_cast<const QuadraticTracking*>(t)) {
+    e.kind = TermKind::kQuadratic;
+    e.q.assign(static_cast<std::size_t>(2 * n), 0.f);
+    for (int c = 0; c < std::min<int>(2 * n, static_cast<int>(qt->q().size())); ++c)
+      e.q[static_cast<std::size_t>(c)] = static_cast<float>(qt->q()[c]);
+  } else if (dynamic_cast<const L1Tension*>(t) != nullptr) {
+    e.kind = TermKind::kL1;
+  }
+  return e;
+}
 
 }  // namespace
 
@@ -133,7 +157,7 @@ struct MppiController::Impl {
   MppiSettings s;
   CostSpec cost;
   mppi_detail::MppiConstants c;
-  int n, h, k, b, nblocks, nchunks, groups, nflat;
+  int n, h, k, b, nblocks, groups, nflat, rec_stride;
   std::vector<Entry> stage, terminal;  // terminal: weights already multiplied by terminal_weight
   bool terminal_uses_stage = true;
   int nparts = 0;  // stage + terminal + control
@@ -141,6 +165,11 @@ struct MppiController::Impl {
 
   // Model constants (float) per span/roller.
   std::vector<float> ea_l, inv_l, r2j, fj, rj, lo_f, hi_f, sigma_f, half_coef_f, r_f;
+  // Fused rollout: per roller dt-scaled model constants [eal dt, dt/L, R^2/J dt, 1 - f/J dt, R/J dt],
+  // per step and roller the nominal's drive term R/J dt u_nom, per step sum_r 1/2 R ubar^2.
+  std::vector<float> modc, drive_f, ksum_f;
+  // Per flat row (i-1)N + r, padded to whole Philox groups: sigma, lower/upper limits.
+  std::vector<float> sg_row, lo_row, hi_row;
 
   // Stored nominal, (H-1) x N row-major [i][r] (deviation or absolute).
   std::vector<double> nom;
@@ -152,7 +181,8 @@ struct MppiController::Impl {
   std::vector<double> ueq_d;                       // H x N
   FBuf s_all;                                      // K padded
   std::vector<Worker> workers;
-  std::vector<Chunk> chunks;
+  std::vector<BlockRecord> recs;  // nblocks
+  std::vector<double> rec_swe;    // nblocks x rec_stride: (H-1)N weighted sums, then the part sums
   std::vector<double> update;  // (H-1)N
   std::uint32_t step_count = 0;
   bool have_good = false;
@@ -170,17 +200,24 @@ struct MppiController::Impl {
     groups = (nflat + 3) / 4;
     b = choose_block(n, h, k);
     nblocks = (k + b - 1) / b;
-    nchunks = std::min(nblocks, kMaxChunks);
-    for (const auto& e : cost.stage) stage.push_back({e.term.get(), static_cast<float>(e.weight)});
+    rec_stride = (nflat + nparts_estimate() + 7) / 8 * 8;
+    for (const auto& e : cost.stage) stage.push_back(make_entry(e.term.get(), e.weight, m.n()));
     terminal_uses_stage = cost.terminal.empty();
     if (terminal_uses_stage) {
       for (const auto& e : cost.stage)
-        terminal.push_back({e.term.get(), static_cast<float>(e.weight * cost.terminal_weight)});
+        terminal.push_back(make_entry(e.term.get(), e.weight * cost.terminal_weight, m.n()));
     } else {
       for (const auto& e : cost.terminal)
-        terminal.push_back({e.term.get(), static_cast<float>(e.weight * cost.terminal_weight)});
+        terminal.push_back(make_entry(e.term.get(), e.weight * cost.terminal_weight, m.n()));
     }
     nparts = static_cast<int>(stage.size() + (terminal_uses_stage ? 0 : terminal.size())) + 1;
+    // The fused pass inlines at most kMaxFused built-in terms per list; any further ones go
+    // through the batched interface like user terms.
+    for (auto* list : {&stage, &terminal}) {
+      int fused = 0;
+      for (auto& e : *list)
+        if (e.kind != TermKind::kGeneric && ++fused > kMaxFused) e.kind = TermKind::kGeneric;
+    }
 
     const LineParams& p = model.params();
     for (int i = 0; i < n; ++i) {
@@ -196,12 +233,28 @@ struct MppiController::Impl {
       half_coef_f.push_back(static_cast<float>(0.5 * c.coef_is[i]));
       r_f.push_back(static_cast<float>(c.r[i]));
     }
+    for (int i = 0; i < n; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      const float fdt = static_cast<float>(dt);
+      modc.insert(modc.end(), {ea_l[u] * fdt, inv_l[u] * fdt, r2j[u] * fdt, 1.0f - fj[u] * fdt, rj[u] * fdt});
+    }
+    drive_f.assign(static_cast<std::size_t>(nflat), 0.f);
+    ksum_f.assign(static_cast<std::size_t>(h), 0.f);
     nom.assign(static_cast<std::size_t>(nflat), 0.0);
     xref_f.assign(static_cast<std::size_t>(h * 2 * n), 0.f);
     ueq_f.assign(static_cast<std::size_t>(h * n), 0.f);
     ueq_d.assign(static_cast<std::size_t>(h * n), 0.0);
     v0_f.assign(static_cast<std::size_t>(h), 0.f);
-    unom_f.assign(static_cast<std::size_t>(nflat), 0.f);
+    unom_f.assign(static_cast<std::size_t>(groups) * 4, 0.f);
+    sg_row.assign(static_cast<std::size_t>(groups) * 4, 0.f);
+    lo_row.assign(static_cast<std::size_t>(groups) * 4, -kInf);
+    hi_row.assign(static_cast<std::size_t>(groups) * 4, kInf);
+    for (int j = 0; j < nflat; ++j) {
+      const auto r = static_cast<std::size_t>(j % n);
+      sg_row[static_cast<std::size_t>(j)] = sigma_f[r];
+      lo_row[static_cast<std::size_t>(j)] = lo_f[r];
+      hi_row[static_cast<std::size_t>(j)] = hi_f[r];
+    }
     ubar_f.assign(static_cast<std::size_t>(nflat), 0.f);
     ca_f.assign(static_cast<std::size_t>(nflat), 0.f);
     ck_f.assign(static_cast<std::size_t>(nflat), 0.f);
@@ -216,19 +269,17 @@ struct MppiController::Impl {
       w.z.alloc(4 * ub);
       w.s_block.alloc(ub);
       w.out.alloc(ub);
+      w.pacc.alloc(static_cast<std::size_t>(nparts) * 16);
       w.w.alloc(ub);
       w.c0.assign(ub, 0u);
       w.w0.assign(ub, 0u);
       w.w1.assign(ub, 0u);
       w.w2.assign(ub, 0u);
       w.w3.assign(ub, 0u);
-      w.blk.assign(static_cast<std::size_t>(nflat), 0.0);
+      w.need.assign(ub / 16, 1u);
     }
-    chunks.resize(static_cast<std::size_t>(nchunks));
-    for (auto& ch : chunks) {
-      ch.swe.assign(static_cast<std::size_t>(nflat), 0.0);
-      ch.terms.assign(static_cast<std::size_t>(nparts), 0.0);
-    }
+    recs.resize(static_cast<std::size_t>(nblocks));
+    rec_swe.assign(static_cast<std::size_t>(nblocks) * static_cast<std::size_t>(rec_stride), 0.0);
     update.assign(static_cast<std::size_t>(nflat), 0.0);
     out.u = Eigen::VectorXd::Zero(n);
     diag.controls = Eigen::MatrixXd::Zero(h - 1, n);
@@ -239,13 +290,80 @@ struct MppiController::Impl {
     diag.term_share.assign(diag.term_names.size(), 0.0);
   }
 
-  int chunk_begin(int ci) const { return static_cast<int>(static_cast<long>(ci) * nblocks / nchunks); }
+  int nparts_estimate() const {
+    return static_cast<int>(cost.stage.size() + (cost.terminal.empty() ? 0 : cost.terminal.size())) + 1;
+  }
+  double* rec_sums(int blk) { return &rec_swe[static_cast<std::size_t>(blk) * static_cast<std::size_t>(rec_stride)]; }
 
   // ---- sampling: the block's clamped perturbations du[(i-1)N + r][s] ----
-  void sample_block(Worker& w, int blk, std::uint32_t iteration) const {
+  // need (nullable): per 16-lane group, whether it is used (target_ess's second pass skips
+  // groups whose weights are all exactly zero; their stale, finite values get weight 0).
+  template <bool kLimits>
+  void sample_block_impl(Worker& w, int blk, std::uint32_t iteration, const std::uint8_t* need) const {
     const auto ub = static_cast<std::size_t>(b);
     const std::uint32_t k0 = static_cast<std::uint32_t>(s.seed), k1 = static_cast<std::uint32_t>(s.seed >> 32);
     const std::uint32_t base = static_cast<std::uint32_t>(blk) * static_cast<std::uint32_t>(b);
+#if defined(R2R_MPPI_AVX512)
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    const __m512i vi = _mm512_set1_epi32(static_cast<int>(iteration)), vs = _mm512_set1_epi32(static_cast<int>(step_count));
+    for (int g = 0; g < groups; ++g) {
+      float* dst = w.pert + static_cast<std::size_t>(g) * 4 * ub;
+      const std::size_t j0 = static_cast<std::size_t>(g) * 4;
+      __m512 sg[4], un[4], lo[4], hi[4];
+      for (int j = 0; j < 4; ++j) {
+        sg[j] = _mm512_set1_ps(sg_row[j0 + static_cast<std::size_t>(j)]);
+        un[j] = _mm512_set1_ps(unom_f[j0 + static_cast<std::size_t>(j)]);
+        lo[j] = _mm512_set1_ps(lo_row[j0 + static_cast<std::size_t>(j)]);
+        hi[j] = _mm512_set1_ps(hi_row[j0 + static_cast<std::size_t>(j)]);
+      }
+      const __m512i vg = _mm512_set1_epi32(g);
+      // Lanes [l0, l0 + 16 Q): Q interleaved Philox calls and 2Q Box-Muller transforms.
+      auto do_lanes = [&]<int Q>(int l0) {
+        __m512i x[4][Q];
+        for (int q = 0; q < Q; ++q) {
+          x[0][q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
+          x[1][q] = vg;
+          x[2][q] = vi;
+          x[3][q] = vs;
+        }
+        mppi_detail::philox16xq<Q>(x, k0, k1);
+        __m512i wa[Q], wb[Q];
+        __m512 z[4][Q];
+        for (int q = 0; q < Q; ++q) {
+          wa[q] = x[0][q];
+          wb[q] = x[1][q];
+        }
+        mppi_detail::box_muller16xq<Q>(wa, wb, z[0], z[1]);
+        for (int q = 0; q < Q; ++q) {
+          wa[q] = x[2][q];
+          wb[q] = x[3][q];
+        }
+        mppi_detail::box_muller16xq<Q>(wa, wb, z[2], z[3]);
+        for (int j = 0; j < 4; ++j)
+          for (int q = 0; q < Q; ++q) {
+            __m512 v;
+            if constexpr (kLimits) {
+              v = _mm512_add_ps(un[j], _mm512_mul_ps(sg[j], z[j][q]));
+              v = _mm512_min_ps(_mm512_max_ps(v, lo[j]), hi[j]);
+              v = _mm512_sub_ps(v, un[j]);
+            } else {
+              v = _mm512_mul_ps(sg[j], z[j][q]);
+            }
+            _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
+          }
+      };
+      int l0 = 0;
+      for (; l0 + 64 <= b; l0 += 64) {
+        if (need != nullptr && (need[l0 / 16] | need[l0 / 16 + 1] | need[l0 / 16 + 2] | need[l0 / 16 + 3]) == 0) continue;
+        do_lanes.template operator()<4>(l0);
+      }
+      for (; l0 < b; l0 += 16) {
+        if (need != nullptr && need[l0 / 16] == 0) continue;
+        do_lanes.template operator()<1>(l0);
+      }
+    }
+#else
+    (void)need;
     for (int l = 0; l < b; ++l) w.c0[static_cast<std::size_t>(l)] = base + static_cast<std::uint32_t>(l);
     for (int g = 0; g < groups; ++g) {
       mppi_detail::philox_lanes(w.c0.data(), b, static_cast<std::uint32_t>(g), iteration, step_count, k0, k1,
@@ -254,13 +372,12 @@ struct MppiController::Impl {
       mppi_detail::box_muller_lanes(w.w0.data(), w.w1.data(), b, dst, dst + ub);
       mppi_detail::box_muller_lanes(w.w2.data(), w.w3.data(), b, dst + 2 * ub, dst + 3 * ub);
     }
-    for (int j = 0; j < nflat; ++j) {
-      const int r = j % n;
+    for (int j = 0; j < groups * 4; ++j) {
       float* __restrict e = w.pert + static_cast<std::size_t>(j) * ub;
-      const float sg = sigma_f[static_cast<std::size_t>(r)];
-      if (c.has_limits) {
+      const float sg = sg_row[static_cast<std::size_t>(j)];
+      if constexpr (kLimits) {
         const float un = unom_f[static_cast<std::size_t>(j)];
-        const float lo = lo_f[static_cast<std::size_t>(r)], hi = hi_f[static_cast<std::size_t>(r)];
+        const float lo = lo_row[static_cast<std::size_t>(j)], hi = hi_row[static_cast<std::size_t>(j)];
         for (int l = 0; l < b; ++l) {
           float v = un + sg * e[l];
           v = v < lo ? lo : v;
@@ -271,6 +388,11 @@ struct MppiController::Impl {
         for (int l = 0; l < b; ++l) e[l] = sg * e[l];
       }
     }
+#endif
+  }
+  void sample_block(Worker& w, int blk, std::uint32_t iteration, const std::uint8_t* need = nullptr) const {
+    if (c.has_limits) sample_block_impl<true>(w, blk, iteration, need);
+    else sample_block_impl<false>(w, blk, iteration, need);
   }
 
   // Adds weight * term over the entries into S and the per-part sums.
@@ -291,6 +413,188 @@ struct MppiController::Impl {
 
   // ---- rollouts: S of each lane of the block (eqs. 10, 12, 13) ----
   void rollout_block(Worker& w, int blk, double* part_sums) const {
+#if defined(R2R_MPPI_AVX512)
+    rollout_block_fused(w, blk, part_sums);
+#else
+    rollout_block_generic(w, blk, part_sums);
+#endif
+  }
+
+#if defined(R2R_MPPI_AVX512)
+  // Generic (user) entries of `entries` through the batched interface: S += f out, parts += f out.
+  void add_generic_terms(Worker& w, const std::vector<Entry>& entries, CostBatch& batch, float scale, int valid,
+                         int part0) const {
+    float* __restrict sb = w.s_block.p;
+    float* __restrict o = w.out.p;
+    for (std::size_t j = 0; j < entries.size(); ++j) {
+      if (entries[j].kind != TermKind::kGeneric) continue;
+      entries[j].term->evaluate(batch, o);
+      const __m512 f = _mm512_set1_ps(entries[j].weight * scale);
+      float* pa = w.pacc + static_cast<std::size_t>(part0 + static_cast<int>(j)) * 16;
+      __m512 acc = _mm512_load_ps(pa);
+      for (int l0 = 0; l0 < b; l0 += 16) {
+        const __m512 v = _mm512_mul_ps(_mm512_load_ps(o + l0), f);
+        _mm512_store_ps(sb + l0, _mm512_add_ps(_mm512_load_ps(sb + l0), v));
+        acc = _mm512_mask_add_ps(acc, lane_mask(valid, l0), acc, v);
+      }
+      _mm512_store_ps(pa, acc);
+    }
+  }
+  static __mmask16 lane_mask(int valid, int l0) {
+    const int m = valid - l0;
+    return m >= 16 ? static_cast<__mmask16>(0xFFFF) : (m <= 0 ? static_cast<__mmask16>(0) : static_cast<__mmask16>((1u << m) - 1u));
+  }
+
+  // One fused pass over the lanes at time index ti (reference index ri = ti - 1): the built-in
+  // stage terms (quadratic 14.A, L1 14.B) and, unless terminal, the control part of q~ (eq. 13)
+  // and the dynamics x_{i+1} = x_i + (f(x_i) + G (u_nom + du)) dt (eq. 10) into xb; the states
+  // stay in registers from one roller to the next.
+  template <bool kTerminal>
+  void fused_pass(Worker& w, const std::vector<Entry>& entries, int part0, const float* xa, float* xb,
+                  const float* du, int ri, float scale, int valid) const {
+    const auto ub = static_cast<std::size_t>(b);
+    int fe[kMaxFused];
+    int nfe = 0;
+    for (int j = 0; j < static_cast<int>(entries.size()) && nfe < kMaxFused; ++j)
+      if (entries[static_cast<std::size_t>(j)].kind != TermKind::kGeneric) fe[nfe++] = j;
+    const float* xr = &xref_f[static_cast<std::size_t>(ri) * 2 * static_cast<std::size_t>(n)];
+    float* __restrict sb = w.s_block.p;
+    const __m512 vscale = _mm512_set1_ps(scale);
+    const __m512 absmask = _mm512_castsi512_ps(_mm512_set1_epi32(0x7fffffff));
+    for (int l0 = 0; l0 < b; l0 += 16) {
+      const __mmask16 vm = lane_mask(valid, l0);
+      __m512 acc[kMaxFused];
+      for (int e = 0; e < kMaxFused; ++e) acc[e] = _mm512_setzero_ps();
+      __m512 ctrl = _mm512_setzero_ps();
+      __m512 T = _mm512_load_ps(xa + l0), v = _mm512_load_ps(xa + static_cast<std::size_t>(n) * ub + l0);
+      __m512 vp, tvp;
+      if constexpr (!kTerminal) {
+        vp = _mm512_set1_ps(v0_f[static_cast<std::size_t>(ri)]);
+        tvp = _mm512_setzero_ps();
+      }
+      for (int r = 0; r < n; ++r) {
+        const auto u = static_cast<std::size_t>(r);
+        // Built-in stage terms at x_i.
+        const __m512 eT = _mm512_sub_ps(T, _mm512_set1_ps(xr[u]));
+        const __m512 ev = _mm512_sub_ps(v, _mm512_set1_ps(xr[static_cast<std::size_t>(n) + u]));
+        for (int e = 0; e < nfe; ++e) {
+          const Entry& en = entries[static_cast<std::size_t>(fe[e])];
+          if (en.kind == TermKind::kQuadratic) {
+            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), _mm512_set1_ps(en.q[u]), acc[e]);
+            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(en.q[static_cast<std::size_t>(n) + u]), acc[e]);
+          } else {
+            acc[e] = _mm512_add_ps(acc[e], _mm512_and_ps(eT, absmask));
+          }
+        }
+        __m512 Tq, vq;
+        if (r + 1 < n) {
+          Tq = _mm512_load_ps(xa + (u + 1) * ub + l0);
+          vq = _mm512_load_ps(xa + (static_cast<std::size_t>(n) + u + 1) * ub + l0);
+        } else {
+          Tq = _mm512_setzero_ps();
+          vq = _mm512_setzero_ps();
+        }
+        if constexpr (!kTerminal) {
+          const std::size_t j = static_cast<std::size_t>(ri) * static_cast<std::size_t>(n) + u;
+          const __m512 d = _mm512_load_ps(du + u * ub + l0);
+          // Control part: du (1/2 coef du + R ubar); sum_r 1/2 R ubar^2 is added once below.
+          ctrl = _mm512_fmadd_ps(_mm512_fmadd_ps(_mm512_set1_ps(half_coef_f[u]), d, _mm512_set1_ps(ca_f[j])), d, ctrl);
+          const float* mc = &modc[u * 5];
+          const __m512 tv = _mm512_mul_ps(T, v);
+          // T_n = T + dt (EA/L (v - v_prev) + (T_prev v_prev - T v) / L)
+          __m512 Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc[0]), _mm512_sub_ps(v, vp), T);
+          Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc[1]), _mm512_sub_ps(tvp, tv), Tn);
+          // v_n = v (1 - f/J dt) + R^2/J dt (T_next - T) + R/J dt (u_nom + du)
+          __m512 vn = _mm512_fmadd_ps(v, _mm512_set1_ps(mc[3]), _mm512_set1_ps(drive_f[j]));
+          vn = _mm512_fmadd_ps(_mm512_set1_ps(mc[2]), _mm512_sub_ps(Tq, T), vn);
+          vn = _mm512_fmadd_ps(_mm512_set1_ps(mc[4]), d, vn);
+          _mm512_store_ps(xb + u * ub + l0, Tn);
+          _mm512_store_ps(xb + (static_cast<std::size_t>(n) + u) * ub + l0, vn);
+          vp = v;
+          tvp = tv;
+        }
+        T = Tq;
+        v = vq;
+      }
+      __m512 S = _mm512_load_ps(sb + l0);
+      for (int e = 0; e < nfe; ++e) {
+        const Entry& en = entries[static_cast<std::size_t>(fe[e])];
+        const __m512 val = _mm512_mul_ps(acc[e], _mm512_set1_ps(en.weight * scale));
+        S = _mm512_add_ps(S, val);
+        float* pa = w.pacc + static_cast<std::size_t>(part0 + fe[e]) * 16;
+        _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
+      }
+      if constexpr (!kTerminal) {
+        const __m512 val = _mm512_mul_ps(_mm512_add_ps(ctrl, _mm512_set1_ps(ksum_f[static_cast<std::size_t>(ri)])), vscale);
+        S = _mm512_add_ps(S, val);
+        float* pa = w.pacc + static_cast<std::size_t>(nparts - 1) * 16;
+        _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
+      }
+      _mm512_store_ps(sb + l0, S);
+    }
+  }
+
+  void rollout_block_fused(Worker& w, int blk, double* part_sums) const {
+    const auto ub = static_cast<std::size_t>(b);
+    const int valid = std::min(b, k - blk * b);
+    float* xa = w.x0.p;
+    float* xb = w.x1.p;
+    for (int ch = 0; ch < 2 * n; ++ch) {
+      const float v = x_meas[static_cast<std::size_t>(ch)];
+      float* __restrict d = xa + static_cast<std::size_t>(ch) * ub;
+      for (int l = 0; l < b; ++l) d[l] = v;
+    }
+    float* __restrict sb = w.s_block.p;
+    for (int l = 0; l < b; ++l) sb[l] = 0.f;
+    for (int q = 0; q < nparts * 16; ++q) w.pacc[static_cast<std::size_t>(q)] = 0.f;
+    const float scale = s.cost_integration == CostIntegration::kDt ? static_cast<float>(dt) : 1.0f;
+    const bool any_generic_stage = std::any_of(stage.begin(), stage.end(), [](const Entry& e) { return e.kind == TermKind::kGeneric; });
+    const bool any_generic_term = std::any_of(terminal.begin(), terminal.end(), [](const Entry& e) { return e.kind == TermKind::kGeneric; });
+    CostBatch batch;
+    batch.n = n;
+    batch.count = b;
+    batch.stride = b;
+    batch.dt = dt;
+    for (int i = 1; i <= h - 1; ++i) {
+      const std::size_t ri = static_cast<std::size_t>(i - 1);
+      const float* du = w.pert + static_cast<std::size_t>((i - 1) * n) * ub;
+      if (any_generic_stage) {
+        batch.time_index = i;
+        batch.terminal = false;
+        batch.x = xa;
+        batch.x_ref = &xref_f[ri * 2 * n];
+        batch.du = du;
+        batch.u_nom = &unom_f[ri * n];
+        batch.u_eq = &ueq_f[ri * n];
+        add_generic_terms(w, stage, batch, scale, valid, 0);
+      }
+      fused_pass<false>(w, stage, 0, xa, xb, du, static_cast<int>(ri), scale, valid);
+      std::swap(xa, xb);
+    }
+    const int tpart0 = terminal_uses_stage ? 0 : static_cast<int>(stage.size());
+    if (any_generic_term) {
+      batch.time_index = h;
+      batch.terminal = true;
+      batch.x = xa;
+      batch.x_ref = &xref_f[static_cast<std::size_t>(h - 1) * 2 * n];
+      batch.du = nullptr;
+      batch.u_nom = nullptr;
+      batch.u_eq = &ueq_f[static_cast<std::size_t>(h - 1) * n];
+      add_generic_terms(w, terminal, batch, scale, valid, tpart0);
+    }
+    fused_pass<true>(w, terminal, tpart0, xa, nullptr, nullptr, h - 1, scale, valid);
+    for (int l = 0; l < b; ++l) sb[l] = (sb[l] == sb[l]) ? sb[l] : kInf;
+    for (int l = valid; l < b; ++l) sb[l] = kInf;
+    std::memcpy(s_all + static_cast<std::size_t>(blk) * ub, sb, ub * sizeof(float));
+    for (int q = 0; q < nparts; ++q) {
+      double acc = 0.0;
+      for (int l = 0; l < 16; ++l) acc += w.pacc[static_cast<std::size_t>(q * 16 + l)];
+      part_sums[q] += acc;
+    }
+  }
+#endif
+
+  void rollout_block_generic(Worker& w, int blk, double* part_sums) const {
     const auto ub = static_cast<std::size_t>(b);
     const int valid = std::min(b, k - blk * b);
     float* xa = w.x0.p;
@@ -386,56 +690,59 @@ struct MppiController::Impl {
     std::memcpy(s_all + static_cast<std::size_t>(blk) * ub, sb, ub * sizeof(float));
   }
 
-  // ---- update: merge the block's weighted sums into its chunk (running minimum) ----
-  void accumulate_block(Worker& w, Chunk& ch, int blk, double temperature) const {
-    const auto ub = static_cast<std::size_t>(b);
-    const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * ub;
-    const int valid = std::min(b, k - blk * b);
-    const float mb = lane_min(sb, b);
-    if (!(mb < kInf)) return;  // no finite cost in this block
-    // Plain statistics.
-    {
-      float acc[kLanes] = {};
-      float cnt[kLanes] = {};
-      for (int s0 = 0; s0 < b; s0 += kLanes)
-        for (int l = 0; l < kLanes; ++l) {
-          const float x = sb[s0 + l];
-          const bool fin = x < kInf;
-          acc[l] += fin ? x : 0.f;
-          cnt[l] += fin ? 1.f : 0.f;
-        }
+  // ---- update: the block's record (eq. 11 sums relative to the reference minimum ref_m;
+  // ref_m = the block's own minimum when < 0 is passed as `global`) ----
+  // Plain statistics of the block's costs (finite count and sum).
+  void block_stats(int blk, BlockRecord& rec) const {
+    const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
+    float acc[kLanes] = {};
+    float cnt[kLanes] = {};
+    for (int s0 = 0; s0 < b; s0 += kLanes)
       for (int l = 0; l < kLanes; ++l) {
-        ch.sum_s += acc[l];
-        ch.finite += static_cast<long>(cnt[l]);
+        const float x = sb[s0 + l];
+        const bool fin = x < kInf;
+        acc[l] += fin ? x : 0.f;
+        cnt[l] += fin ? 1.f : 0.f;
       }
+    rec.sum_s = 0.0;
+    rec.finite = 0;
+    for (int l = 0; l < kLanes; ++l) {
+      rec.sum_s += acc[l];
+      rec.finite += static_cast<long>(cnt[l]);
     }
-    (void)valid;
-    float* __restrict wt = w.w.p;
-    const float inv_t = static_cast<float>(1.0 / temperature);
-    for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - mb) * inv_t);
-    const double sw = lane_sum(wt, b);
-    const double sw2 = lane_dot(wt, wt, b);
-    for (int j = 0; j < nflat; ++j)
-      w.blk[static_cast<std::size_t>(j)] = lane_dot(wt, w.pert + static_cast<std::size_t>(j) * ub, b);
-    double fc = 1.0, fb = 1.0;  // rescale factors for the chunk and the block
-    if (mb < ch.m) {
-      fc = std::isfinite(ch.m) ? std::exp(-(ch.m - mb) / temperature) : 0.0;
-      ch.m = mb;
-    } else {
-      fb = std::exp(-(mb - ch.m) / temperature);
-    }
-    ch.sw = ch.sw * fc + sw * fb;
-    ch.sw2 = ch.sw2 * fc * fc + sw2 * fb * fb;
-    for (int j = 0; j < nflat; ++j)
-      ch.swe[static_cast<std::size_t>(j)] = ch.swe[static_cast<std::size_t>(j)] * fc + w.blk[static_cast<std::size_t>(j)] * fb;
   }
 
-  void reset_chunk(Chunk& ch) const {
-    ch.m = std::numeric_limits<double>::infinity();
-    ch.sw = ch.sw2 = ch.sum_s = 0.0;
-    ch.finite = 0;
-    std::fill(ch.swe.begin(), ch.swe.end(), 0.0);
-    std::fill(ch.terms.begin(), ch.terms.end(), 0.0);
+  /// Weights w = exp(-(S - ref_m) / T) of the block into w.w (float).
+  void block_weights(Worker& w, int blk, float ref_m, float inv_t) const {
+    const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
+    float* __restrict wt = w.w.p;
+    for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - ref_m) * inv_t);
+  }
+
+  /// The weighted sums of the block (weights already in w.w, perturbations in w.pert).
+  void block_sums(Worker& w, int blk, double ref_m, BlockRecord& rec) {
+    const auto ub = static_cast<std::size_t>(b);
+    const float* __restrict wt = w.w.p;
+    rec.m = ref_m;
+    rec.sw = lane_sum(wt, b);
+    rec.sw2 = lane_dot(wt, wt, b);
+    double* swe = rec_sums(blk);
+    for (int j = 0; j < nflat; ++j) swe[j] = lane_dot(wt, w.pert + static_cast<std::size_t>(j) * ub, b);
+  }
+
+  // Fused path: the block's own minimum is the reference.
+  void accumulate_block(Worker& w, int blk, double temperature) {
+    BlockRecord& rec = recs[static_cast<std::size_t>(blk)];
+    block_stats(blk, rec);
+    const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
+    const float mb = lane_min(sb, b);
+    if (!(mb < kInf)) {  // no finite cost in this block
+      rec.m = std::numeric_limits<double>::infinity();
+      rec.sw = rec.sw2 = 0.0;
+      return;
+    }
+    block_weights(w, blk, mb, static_cast<float>(1.0 / temperature));
+    block_sums(w, blk, mb, rec);
   }
 
   // Fills the per-step float arrays from the reference and the stored nominal.
@@ -456,7 +763,13 @@ struct MppiController::Impl {
         ubar_f[j] = static_cast<float>(ub);
         ca_f[j] = static_cast<float>(c.r[r] * ub);
         ck_f[j] = static_cast<float>(0.5 * c.r[r] * ub * ub);
+        drive_f[j] = modc[static_cast<std::size_t>(r) * 5 + 4] * unom_f[j];
       }
+    for (int i = 0; i < h - 1; ++i) {
+      float acc = 0.f;
+      for (int r = 0; r < n; ++r) acc += ck_f[static_cast<std::size_t>(i * n + r)];
+      ksum_f[static_cast<std::size_t>(i)] = acc;
+    }
   }
 
   bool input_valid(const ControlInput& in) const {
@@ -515,86 +828,109 @@ struct MppiController::Impl {
       const auto iter = static_cast<std::uint32_t>(it);
       const bool fused = !(s.target_ess > 0.0);
       const double lam = s.lambda;
-      pool.parallel_for(nchunks, [&](int ci, int wi) {
+      // Pass 1 (one task per block): sample, roll out, and (fused) the block's weighted sums.
+      pool.parallel_for(nblocks, [&](int blk, int wi) {
         Worker& w = workers[static_cast<std::size_t>(wi)];
-        Chunk& ch = chunks[static_cast<std::size_t>(ci)];
-        reset_chunk(ch);
-        for (int blk = chunk_begin(ci); blk < chunk_begin(ci + 1); ++blk) {
-          const auto a = Clock::now();
-          sample_block(w, blk, iter);
-          const auto bt = Clock::now();
-          rollout_block(w, blk, ch.terms.data());
-          const auto ct = Clock::now();
-          w.t_sampling += seconds(a, bt);
-          w.t_rollout += seconds(bt, ct);
-          if (fused) {
-            accumulate_block(w, ch, blk, lam);
-            w.t_update += seconds(ct, Clock::now());
-          }
+        double* parts = rec_sums(blk) + nflat;
+        for (int q = 0; q < nparts; ++q) parts[q] = 0.0;
+        const auto a = Clock::now();
+        sample_block(w, blk, iter);
+        const auto bt = Clock::now();
+        rollout_block(w, blk, parts);
+        const auto ct = Clock::now();
+        w.t_sampling += seconds(a, bt);
+        w.t_rollout += seconds(bt, ct);
+        if (fused) {
+          accumulate_block(w, blk, lam);
+          w.t_update += seconds(ct, Clock::now());
         }
       });
       double temperature = lam;
       if (!fused) {
         const auto a = Clock::now();
         // Temperature for the target ESS from all costs (serial, deterministic).
-        double m = std::numeric_limits<double>::infinity(), sum = 0.0;
+        double gm = std::numeric_limits<double>::infinity(), sum = 0.0;
         long cnt = 0;
-        const long total = static_cast<long>(nblocks) * b;
-        for (long q = 0; q < total; ++q) {
-          const float x = s_all[static_cast<std::size_t>(q)];
-          if (x < kInf) {
-            m = std::min<double>(m, x);
-            sum += x;
-            ++cnt;
-          }
+        for (int blk = 0; blk < nblocks; ++blk) {
+          BlockRecord& rec = recs[static_cast<std::size_t>(blk)];
+          block_stats(blk, rec);
+          sum += rec.sum_s;
+          cnt += rec.finite;
+          if (rec.finite > 0) gm = std::min<double>(gm, lane_min(s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b), b));
         }
+        const float mf = static_cast<float>(gm);
         if (cnt > 0) {
-          const float mf = static_cast<float>(m);
+          const long total = static_cast<long>(nblocks) * b;
+          float* __restrict wt = workers[0].w.p;
           auto ess_of = [&](double tmp) {
             const float it_f = static_cast<float>(1.0 / tmp);
             double sw = 0.0, sw2 = 0.0;
-            for (int blk = 0; blk < nblocks; ++blk) {
-              float* __restrict wt = workers[0].w.p;
-              const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * b;
+            for (long q0 = 0; q0 < total; q0 += b) {
+              const float* __restrict sb = s_all + static_cast<std::size_t>(q0);
               for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - mf) * it_f);
               sw += lane_sum(wt, b);
               sw2 += lane_dot(wt, wt, b);
             }
             return sw2 > 0.0 ? sw * sw / sw2 : 0.0;
           };
-          temperature = mppi_detail::temperature_for_ess(s.target_ess, sum / static_cast<double>(cnt) - m, ess_of);
+          temperature = mppi_detail::temperature_for_ess(s.target_ess, sum / static_cast<double>(cnt) - gm, ess_of);
         }
         workers[0].t_update += seconds(a, Clock::now());
-        pool.parallel_for(nchunks, [&](int ci, int wi) {
+        // Pass 2: weights relative to the global minimum; regenerate the (counter-based)
+        // perturbations only for 16-lane groups with a nonzero weight.
+        const float inv_t = static_cast<float>(1.0 / temperature);
+        pool.parallel_for(nblocks, [&](int blk, int wi) {
           Worker& w = workers[static_cast<std::size_t>(wi)];
-          Chunk& ch = chunks[static_cast<std::size_t>(ci)];
-          for (int blk = chunk_begin(ci); blk < chunk_begin(ci + 1); ++blk) {
-            const auto a2 = Clock::now();
-            sample_block(w, blk, iter);
-            const auto b2 = Clock::now();
-            accumulate_block(w, ch, blk, temperature);
-            w.t_sampling += seconds(a2, b2);
-            w.t_update += seconds(b2, Clock::now());
+          BlockRecord& rec = recs[static_cast<std::size_t>(blk)];
+          const auto a2 = Clock::now();
+          if (rec.finite == 0) {
+            rec.m = std::numeric_limits<double>::infinity();
+            rec.sw = rec.sw2 = 0.0;
+            return;
           }
+          block_weights(w, blk, mf, inv_t);
+          bool any = false;
+          for (int l0 = 0; l0 < b; l0 += 16) {
+            bool nz = false;
+            for (int l = 0; l < 16; ++l) nz |= w.w[static_cast<std::size_t>(l0 + l)] != 0.0f;
+            w.need[static_cast<std::size_t>(l0 / 16)] = nz ? 1u : 0u;
+            any = any || nz;
+          }
+          if (!any) {
+            rec.m = gm;
+            rec.sw = rec.sw2 = 0.0;
+            double* swe = rec_sums(blk);
+            for (int j = 0; j < nflat; ++j) swe[j] = 0.0;
+            w.t_update += seconds(a2, Clock::now());
+            return;
+          }
+          const auto b2 = Clock::now();
+          sample_block(w, blk, iter, w.need.data());
+          const auto c2 = Clock::now();
+          block_sums(w, blk, gm, rec);
+          w.t_sampling += seconds(b2, c2);
+          w.t_update += seconds(a2, b2) + seconds(c2, Clock::now());
         });
       }
-      // Combine the chunks in index order (eq. 11).
+      // Combine the block records in index order (eq. 11).
       const auto a = Clock::now();
       double m = std::numeric_limits<double>::infinity();
-      for (const auto& ch : chunks) m = std::min(m, ch.m);
+      for (const auto& rec : recs) m = std::min(m, rec.m);
       double sw = 0.0, sw2 = 0.0, sum_s = 0.0;
       long finite = 0;
       std::fill(update.begin(), update.end(), 0.0);
       std::fill(diag.term_share.begin(), diag.term_share.end(), 0.0);
-      for (const auto& ch : chunks) {
-        sum_s += ch.sum_s;
-        finite += ch.finite;
-        for (int q = 0; q < nparts; ++q) diag.term_share[static_cast<std::size_t>(q)] += ch.terms[static_cast<std::size_t>(q)];
-        if (!std::isfinite(ch.m)) continue;
-        const double f = std::exp(-(ch.m - m) / temperature);
-        sw += ch.sw * f;
-        sw2 += ch.sw2 * f * f;
-        for (int j = 0; j < nflat; ++j) update[static_cast<std::size_t>(j)] += ch.swe[static_cast<std::size_t>(j)] * f;
+      for (int blk = 0; blk < nblocks; ++blk) {
+        const BlockRecord& rec = recs[static_cast<std::size_t>(blk)];
+        const double* swe = rec_sums(blk);
+        sum_s += rec.sum_s;
+        finite += rec.finite;
+        for (int q = 0; q < nparts; ++q) diag.term_share[static_cast<std::size_t>(q)] += swe[nflat + q];
+        if (!std::isfinite(rec.m) || rec.sw == 0.0) continue;
+        const double f = std::exp(-(rec.m - m) / temperature);
+        sw += rec.sw * f;
+        sw2 += rec.sw2 * f * f;
+        for (int j = 0; j < nflat; ++j) update[static_cast<std::size_t>(j)] += swe[j] * f;
       }
       bool ok = std::isfinite(m) && sw > 0.0 && std::isfinite(sw);
       for (int j = 0; ok && j < nflat; ++j) ok = std::isfinite(update[static_cast<std::size_t>(j)]);

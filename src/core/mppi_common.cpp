@@ -10,6 +10,11 @@
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 
+#if defined(R2R_MPPI_AVX512) && defined(__GNUC__) && !defined(__clang__)
+// GCC 12 false positive inside avx512fintrin.h (intrinsics built on _mm512_undefined_*).
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
+
 namespace r2r {
 
 const char* to_string(CostIntegration v) { return v == CostIntegration::kDt ? "dt" : "literal"; }
@@ -114,17 +119,39 @@ double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iterati
 
 void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
                        int count, std::uint32_t g, float* out) {
-  // Small fixed-size lanes; callers in the controller use the same kernels on their own buffers.
+  const auto k0 = static_cast<std::uint32_t>(seed), k1 = static_cast<std::uint32_t>(seed >> 32);
+#if defined(R2R_MPPI_AVX512)
+  // The controller's kernels: Philox and Box-Muller on 16 lanes in registers.
+  const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  const __m512i vg = _mm512_set1_epi32(static_cast<int>(g)), vi = _mm512_set1_epi32(static_cast<int>(iteration));
+  const __m512i vs = _mm512_set1_epi32(static_cast<int>(step));
+  alignas(64) float tmp[4][16];
+  for (int base = 0; base < count; base += 16) {
+    const __m512i c0 = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(sample0 + static_cast<std::uint32_t>(base))), iota);
+    __m512i w0, w1, w2, w3;
+    mppi_detail::philox16(c0, vg, vi, vs, k0, k1, w0, w1, w2, w3);
+    __m512 z0, z1, z2, z3;
+    mppi_detail::box_muller16(w0, w1, z0, z1);
+    mppi_detail::box_muller16(w2, w3, z2, z3);
+    _mm512_store_ps(tmp[0], z0);
+    _mm512_store_ps(tmp[1], z1);
+    _mm512_store_ps(tmp[2], z2);
+    _mm512_store_ps(tmp[3], z3);
+    const int m = std::min(16, count - base);
+    for (int j = 0; j < 4; ++j)
+      for (int s = 0; s < m; ++s) out[static_cast<std::size_t>(j) * static_cast<std::size_t>(count) + static_cast<std::size_t>(base + s)] = tmp[j][s];
+  }
+#else
   constexpr int kLanes = 64;
   std::uint32_t c0[kLanes], w0[kLanes], w1[kLanes], w2[kLanes], w3[kLanes];
   for (int base = 0; base < count; base += kLanes) {
     const int m = std::min(kLanes, count - base);
     for (int s = 0; s < m; ++s) c0[s] = sample0 + static_cast<std::uint32_t>(base + s);
-    mppi_detail::philox_lanes(c0, m, g, iteration, step, static_cast<std::uint32_t>(seed),
-                              static_cast<std::uint32_t>(seed >> 32), w0, w1, w2, w3);
+    mppi_detail::philox_lanes(c0, m, g, iteration, step, k0, k1, w0, w1, w2, w3);
     mppi_detail::box_muller_lanes(w0, w1, m, out + 0 * count + base, out + 1 * count + base);
     mppi_detail::box_muller_lanes(w2, w3, m, out + 2 * count + base, out + 3 * count + base);
   }
+#endif
 }
 
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights) {

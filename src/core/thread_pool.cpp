@@ -5,7 +5,10 @@
 namespace r2r {
 
 namespace {
-constexpr int kSpinIterations = 20000;  // ~ tens of microseconds before sleeping
+// Spin budget before sleeping: ~2000 x pause (~20-60 cycles each on current x86) is a few tens of
+// microseconds: long enough to bridge the serial gaps inside one control step, short enough not
+// to burn a shared core between steps.
+constexpr int kSpinIterations = 2000;
 inline void cpu_relax() {
 #if defined(__x86_64__) || defined(__i386__)
   __builtin_ia32_pause();
@@ -22,16 +25,25 @@ ThreadPool::ThreadPool(int threads) {
 
 ThreadPool::~ThreadPool() {
   stop_.store(true);
-  generation_.fetch_add(1);
-  generation_.notify_all();
+  epoch_.fetch_add(1);
+  epoch_.notify_all();
   for (auto& t : threads_) t.join();
 }
 
-void ThreadPool::drain(int worker) {
+void ThreadPool::work(std::uint32_t generation, int worker) {
+  const std::uint64_t tag = static_cast<std::uint64_t>(generation) << 32;
+  std::uint64_t v = claim_.load(std::memory_order_acquire);
   for (;;) {
-    const int task = next_task_.fetch_add(1);
-    if (task >= tasks_) break;
+    if ((v & ~0xffffffffull) != tag) return;  // a later (or earlier) call: not ours
+    const int task = static_cast<int>(v & 0xffffffffull);
+    if (task >= tasks_.load(std::memory_order_relaxed)) return;
+    if (!claim_.compare_exchange_weak(v, v + 1, std::memory_order_acq_rel, std::memory_order_acquire)) continue;
+    // The claim succeeded in this generation: fn_/ctx_ are this call's, and stay so until every
+    // claimed task has reported done.
     fn_(ctx_, task, worker);
+    if (done_.fetch_add(1, std::memory_order_acq_rel) + 1 == tasks_.load(std::memory_order_relaxed))
+      done_.notify_one();
+    v = claim_.load(std::memory_order_acquire);
   }
 }
 
@@ -41,43 +53,43 @@ void ThreadPool::run(int tasks, Fn fn, void* ctx) {
     for (int t = 0; t < tasks; ++t) fn(ctx, t, 0);
     return;
   }
-  tasks_ = tasks;
+  ++generation_;
   fn_ = fn;
   ctx_ = ctx;
-  next_task_.store(0);
-  busy_.store(size_ - 1);
-  generation_.fetch_add(1);
-  generation_.notify_all();
-  drain(0);
-  // Wait for the background workers to finish their tasks.
+  tasks_.store(tasks, std::memory_order_relaxed);
+  done_.store(0, std::memory_order_relaxed);
+  claim_.store(static_cast<std::uint64_t>(generation_) << 32, std::memory_order_release);
+  epoch_.store(generation_, std::memory_order_release);
+  epoch_.notify_all();
+  work(generation_, 0);
+  // Every task is claimed; wait for those still running on other threads.
   int spins = 0;
   for (;;) {
-    const int b = busy_.load();
-    if (b == 0) break;
+    const int d = done_.load(std::memory_order_acquire);
+    if (d == tasks) break;
     if (++spins < kSpinIterations) {
       cpu_relax();
     } else {
-      busy_.wait(b);
+      done_.wait(d, std::memory_order_acquire);
     }
   }
 }
 
 void ThreadPool::worker_loop(int worker) {
-  unsigned seen = 0;  // the generation at construction (a worker may start after the first run())
+  std::uint32_t seen = 0;  // the epoch at construction (a worker may start after the first run())
   for (;;) {
     int spins = 0;
-    unsigned g;
-    while ((g = generation_.load()) == seen) {
+    std::uint32_t g;
+    while ((g = epoch_.load(std::memory_order_acquire)) == seen) {
       if (++spins < kSpinIterations) {
         cpu_relax();
       } else {
-        generation_.wait(seen);
+        epoch_.wait(seen, std::memory_order_acquire);
       }
     }
     seen = g;
     if (stop_.load()) return;
-    drain(worker);
-    if (busy_.fetch_sub(1) == 1) busy_.notify_one();
+    work(g, worker);
   }
 }
 
