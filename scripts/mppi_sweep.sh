@@ -6,7 +6,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seeds=${1:-3}
-r2r=build/release/r2r
+r2r=${R2R_BIN:-build/release/r2r}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 echo "| scenario | cost | iterations | target ESS | conv. time [s] | max dev. [%] | step median [ms] |"

@@ -32,12 +32,16 @@ FIGURE_TITLE = {
     "paper-tension-step": "Tension control: set-point of span 3 steps from 20 N to 44 N",
     "paper-speed-up": "Speed-up: unwind speed v0 steps from 0.01 m/s to 0.10 m/s",
 }
-PAPER_CONTROLLERS = ["lmpc", "mppi", "mppi_l1"]
-CONTROLLER_ORDER = ["lmpc", "mppi", "mppi_l1", "lmpc_same_q", "lmpc_l1", "pi"]
+# The main figure: the paper's LMPC, both MPPIs as this project runs them (*_ess: iterations and an
+# ESS temperature, docs/results.md) and the paper-literal MPPI with L1 (lambda = 1), which fails.
+PAPER_CONTROLLERS = ["lmpc", "mppi_ess", "mppi_l1_ess", "mppi_l1"]
+CONTROLLER_ORDER = ["lmpc", "mppi", "mppi_l1", "mppi_ess", "mppi_l1_ess", "lmpc_same_q", "lmpc_l1", "pi"]
 DISPLAY = {
     "lmpc": "LMPC (R amplitude-matched)",
-    "mppi": "MPPI without L1",
-    "mppi_l1": "MPPI with L1",
+    "mppi": "MPPI without L1\n(paper-literal, λ = 1)",
+    "mppi_l1": "MPPI with L1\n(paper-literal, λ = 1)",
+    "mppi_ess": "MPPI without L1\n(3 iterations, ESS temp.)",
+    "mppi_l1_ess": "MPPI with L1\n(3 iterations, ESS temp.)",
     "lmpc_same_q": "LMPC (same Q, Bryson R)",
     "lmpc_l1": "LMPC with exact L1",
     "pi": "decentralized PI",
@@ -126,6 +130,14 @@ def plot_scenario(scenario, trajs, seed, path, args):
                 vals.append(tr["Tref"][m])
         v = np.concatenate([x.ravel() for x in vals])
         a, b = float(np.min(v)), float(np.max(v))
+        # A diverging run must not squash the others: clip the axis to a window around the
+        # references (tensions) or the torque limits (+-60 N m); the clipped curves leave the axis.
+        if with_ref:
+            r = np.concatenate([tr["Tref"][window(tr, lo, hi)].ravel() for tr in trajs.values()])
+            margin = max(15.0, 0.6 * float(np.max(r) - np.min(r)))
+            a, b = max(a, float(np.min(r)) - margin), min(b, float(np.max(r)) + margin)
+        else:
+            a, b = max(a, -60.0), min(b, 60.0)
         d = (b - a) or 1.0
         return a - pad * d, b + pad * d
 
