@@ -395,6 +395,102 @@ struct MppiController::Impl {
     else sample_block_impl<false>(w, blk, iteration, need);
   }
 
+#if defined(R2R_MPPI_AVX512)
+  // target_ess's second pass: the weighted perturbation sums of the block from only the samples
+  // with a nonzero weight (weights in w.w). Their lane indices are compacted (vpcompressd), the
+  // counter-based noise is regenerated for exactly those samples (Philox counters need not be
+  // consecutive), clamped as in sample_block, and summed as w du per flat row in compacted
+  // order (deterministic); no perturbation buffer is written.
+  void weighted_sums_compacted(Worker& w, int blk, std::uint32_t iteration, double ref_m, BlockRecord& rec) {
+    const std::uint32_t k0 = static_cast<std::uint32_t>(s.seed), k1 = static_cast<std::uint32_t>(s.seed >> 32);
+    const std::uint32_t base = static_cast<std::uint32_t>(blk) * static_cast<std::uint32_t>(b);
+    const float* __restrict wt = w.w.p;
+    auto* idx = reinterpret_cast<std::uint32_t*>(w.out.p);  // B lanes of scratch (reused)
+    float* wc = w.s_block.p;                                  // compacted weights
+    const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+    int cnt = 0;
+    for (int l0 = 0; l0 < b; l0 += 16) {
+      const __m512 wv = _mm512_load_ps(wt + l0);
+      const __mmask16 nz = _mm512_cmp_ps_mask(wv, _mm512_setzero_ps(), _CMP_GT_OQ);
+      const __m512i lanes = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base) + l0), iota);
+      _mm512_mask_compressstoreu_epi32(idx + cnt, nz, lanes);
+      _mm512_mask_compressstoreu_ps(wc + cnt, nz, wv);
+      cnt += __builtin_popcount(static_cast<unsigned>(nz));
+    }
+    const int padded = (cnt + 15) / 16 * 16;
+    for (int q = cnt; q < padded; ++q) {
+      idx[q] = base;  // any valid counter; weight 0
+      wc[q] = 0.0f;
+    }
+    rec.m = ref_m;
+    rec.sw = lane_sum(wt, b);
+    rec.sw2 = lane_dot(wt, wt, b);
+    double* swe = rec_sums(blk);
+    const __m512i vi = _mm512_set1_epi32(static_cast<int>(iteration)), vs = _mm512_set1_epi32(static_cast<int>(step_count));
+    for (int g = 0; g < groups; ++g) {
+      const std::size_t j0 = static_cast<std::size_t>(g) * 4;
+      __m512 sg[4], un[4], lo[4], hi[4], acc[4];
+      for (int j = 0; j < 4; ++j) {
+        sg[j] = _mm512_set1_ps(sg_row[j0 + static_cast<std::size_t>(j)]);
+        un[j] = _mm512_set1_ps(unom_f[j0 + static_cast<std::size_t>(j)]);
+        lo[j] = _mm512_set1_ps(lo_row[j0 + static_cast<std::size_t>(j)]);
+        hi[j] = _mm512_set1_ps(hi_row[j0 + static_cast<std::size_t>(j)]);
+        acc[j] = _mm512_setzero_ps();
+      }
+      const __m512i vg = _mm512_set1_epi32(g);
+      auto do_lanes = [&]<int Q>(int q0) {
+        __m512i x[4][Q];
+        for (int q = 0; q < Q; ++q) {
+          x[0][q] = _mm512_loadu_si512(idx + q0 + 16 * q);
+          x[1][q] = vg;
+          x[2][q] = vi;
+          x[3][q] = vs;
+        }
+        mppi_detail::philox16xq<Q>(x, k0, k1);
+        __m512i wa[Q], wb[Q];
+        __m512 z[4][Q];
+        for (int q = 0; q < Q; ++q) {
+          wa[q] = x[0][q];
+          wb[q] = x[1][q];
+        }
+        mppi_detail::box_muller16xq<Q>(wa, wb, z[0], z[1]);
+        for (int q = 0; q < Q; ++q) {
+          wa[q] = x[2][q];
+          wb[q] = x[3][q];
+        }
+        mppi_detail::box_muller16xq<Q>(wa, wb, z[2], z[3]);
+        for (int q = 0; q < Q; ++q) {
+          const __m512 wq = _mm512_loadu_ps(wc + q0 + 16 * q);
+          for (int j = 0; j < 4; ++j) {
+            __m512 v;
+            if (c.has_limits) {
+              v = _mm512_add_ps(un[j], _mm512_mul_ps(sg[j], z[j][q]));
+              v = _mm512_min_ps(_mm512_max_ps(v, lo[j]), hi[j]);
+              v = _mm512_sub_ps(v, un[j]);
+            } else {
+              v = _mm512_mul_ps(sg[j], z[j][q]);
+            }
+            acc[j] = _mm512_fmadd_ps(wq, v, acc[j]);
+          }
+        }
+      };
+      int q0 = 0;
+      for (; q0 + 64 <= padded; q0 += 64) do_lanes.template operator()<4>(q0);
+      for (; q0 < padded; q0 += 16) do_lanes.template operator()<1>(q0);
+      for (int j = 0; j < 4; ++j) {
+        const int flat = g * 4 + j;
+        if (flat < nflat) {
+          alignas(64) float lanes[16];
+          _mm512_store_ps(lanes, acc[j]);
+          double t = 0.0;
+          for (int l = 0; l < 16; ++l) t += lanes[l];
+          swe[flat] = t;
+        }
+      }
+    }
+  }
+#endif
+
   // Adds weight * term over the entries into S and the per-part sums.
   void add_terms(Worker& w, const std::vector<Entry>& entries, CostBatch& batch, float scale, int valid,
                  double* part_sums, int part0) const {
@@ -692,6 +788,51 @@ struct MppiController::Impl {
 
   // ---- update: the block's record (eq. 11 sums relative to the reference minimum ref_m;
   // ref_m = the block's own minimum when < 0 is passed as `global`) ----
+  /// ESS (sum w)^2 / sum w^2 of all costs at temperature tmp, w = exp(-(S - m) / tmp) (one
+  /// pass; float lanes, double per 1024 samples; fixed order). wt: B floats of scratch.
+  double ess_at(float m, double tmp, float* __restrict wt) const {
+    const long total = static_cast<long>(nblocks) * b;
+    double sw = 0.0, sw2 = 0.0;
+#if defined(R2R_MPPI_AVX512)
+    (void)wt;
+    // exp(-(S - m)/T) = 2^x, x = -(S - m) log2(e) / T: 2^(x - n) by its degree-6 Taylor polynomial
+    // (rel. error < 2e-7 on [-1/2, 1/2]), scaled by 2^n with vscalef; x is clamped at -200 (weight 0).
+    const __m512 mv = _mm512_set1_ps(m), sc = _mm512_set1_ps(static_cast<float>(-1.4426950408889634 / tmp));
+    const __m512 lo = _mm512_set1_ps(-200.0f);
+    for (long q0 = 0; q0 < total; q0 += 1024) {
+      __m512 a1 = _mm512_setzero_ps(), a2 = _mm512_setzero_ps();
+      const long q1 = std::min(total, q0 + 1024);
+      for (long q = q0; q < q1; q += 16) {
+        __m512 x = _mm512_mul_ps(_mm512_sub_ps(_mm512_load_ps(s_all + static_cast<std::size_t>(q)), mv), sc);
+        x = _mm512_max_ps(x, lo);  // also +inf costs: -inf -> -200; NaN never stored
+        const __m512 nn = _mm512_roundscale_ps(x, _MM_FROUND_TO_NEAREST_INT | _MM_FROUND_NO_EXC);
+        const __m512 f = _mm512_sub_ps(x, nn);  // [-0.5, 0.5]
+        __m512 p = _mm512_set1_ps(1.5403530393e-04f);
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.3333558146e-03f));
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(9.6181291076e-03f));
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(5.5504108665e-02f));
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(2.4022650696e-01f));
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(6.9314718056e-01f));
+        p = _mm512_fmadd_ps(p, f, _mm512_set1_ps(1.0f));
+        const __m512 w = _mm512_scalef_ps(p, nn);
+        a1 = _mm512_add_ps(a1, w);
+        a2 = _mm512_fmadd_ps(w, w, a2);
+      }
+      sw += static_cast<double>(_mm512_reduce_add_ps(a1));
+      sw2 += static_cast<double>(_mm512_reduce_add_ps(a2));
+    }
+#else
+    const float it_f = static_cast<float>(1.0 / tmp);
+    for (long q0 = 0; q0 < total; q0 += b) {
+      const float* __restrict sb = s_all + static_cast<std::size_t>(q0);
+      for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - m) * it_f);
+      sw += lane_sum(wt, b);
+      sw2 += lane_dot(wt, wt, b);
+    }
+#endif
+    return sw2 > 0.0 ? sw * sw / sw2 : 0.0;
+  }
+
   // Plain statistics of the block's costs (finite count and sum).
   void block_stats(int blk, BlockRecord& rec) const {
     const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
@@ -860,19 +1001,8 @@ struct MppiController::Impl {
         }
         const float mf = static_cast<float>(gm);
         if (cnt > 0) {
-          const long total = static_cast<long>(nblocks) * b;
           float* __restrict wt = workers[0].w.p;
-          auto ess_of = [&](double tmp) {
-            const float it_f = static_cast<float>(1.0 / tmp);
-            double sw = 0.0, sw2 = 0.0;
-            for (long q0 = 0; q0 < total; q0 += b) {
-              const float* __restrict sb = s_all + static_cast<std::size_t>(q0);
-              for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - mf) * it_f);
-              sw += lane_sum(wt, b);
-              sw2 += lane_dot(wt, wt, b);
-            }
-            return sw2 > 0.0 ? sw * sw / sw2 : 0.0;
-          };
+          auto ess_of = [&](double tmp) { return ess_at(mf, tmp, wt); };
           temperature = mppi_detail::temperature_for_ess(s.target_ess, sum / static_cast<double>(cnt) - gm, ess_of);
         }
         workers[0].t_update += seconds(a, Clock::now());
@@ -889,6 +1019,15 @@ struct MppiController::Impl {
             return;
           }
           block_weights(w, blk, mf, inv_t);
+          // Weights below e^-27.6 = 1e-12 (of the best sample's 1) are set to exactly 0: all K
+          // of them together change sum w by < 3e-8 relative (below float rounding), and their
+          // perturbations need not be regenerated.
+          {
+            const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
+            const float cut = mf + 27.631021f * static_cast<float>(temperature);
+            float* __restrict wt = w.w.p;
+            for (int l = 0; l < b; ++l) wt[l] = sb[l] > cut ? 0.0f : wt[l];
+          }
           bool any = false;
           for (int l0 = 0; l0 < b; l0 += 16) {
             bool nz = false;
@@ -905,11 +1044,17 @@ struct MppiController::Impl {
             return;
           }
           const auto b2 = Clock::now();
+#if defined(R2R_MPPI_AVX512)
+          weighted_sums_compacted(w, blk, iter, gm, rec);
+          w.t_sampling += seconds(b2, Clock::now());
+          w.t_update += seconds(a2, b2);
+#else
           sample_block(w, blk, iter, w.need.data());
           const auto c2 = Clock::now();
           block_sums(w, blk, gm, rec);
           w.t_sampling += seconds(b2, c2);
           w.t_update += seconds(a2, b2) + seconds(c2, Clock::now());
+#endif
         });
       }
       // Combine the block records in index order (eq. 11).

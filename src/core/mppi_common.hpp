@@ -27,8 +27,10 @@ MppiConstants make_constants(const LineModel& model, double dt, const MppiSettin
 /// by the Illinois variant of regula falsi on y = ln T: started at T = spread, bracketed by
 /// steps of x10, x100, ... within [spread 1e-6, spread 1e6]; typically 6-12 ESS evaluations
 /// (each one pass over the K costs) instead of 48 bisection halvings. Deterministic: the same
-/// costs give the same sequence of evaluations. Stops when |f| < 1e-7 (ESS within 1e-7
-/// relative) or the bracket is below 1e-12 in ln T; at most 60 evaluations.
+/// costs give the same sequence of evaluations. Stops when |f| < kEssTol (ESS within 1e-4
+/// relative of the target) or the bracket is below 1e-7 in ln T; at most 40 evaluations.
+inline constexpr double kEssTol = 1e-4;
+
 template <class EssOf>
 double temperature_for_ess(double target, double spread, EssOf&& ess_of) {
   if (!(spread > 0.0) || !std::isfinite(spread)) return 1.0;
@@ -85,12 +87,12 @@ double temperature_for_ess(double target, double spread, EssOf&& ess_of) {
   // Illinois: regula falsi, halving the stale end's value when the same end is kept twice.
   int side = 0;
   double y = 0.5 * (a + b);
-  while (evals < 60) {
+  while (evals < 40) {
     y = (fa * b - fb * a) / (fa - fb);
     if (!(y > a && y < b)) y = 0.5 * (a + b);
     const double fy = f(y);
     ++evals;
-    if (std::abs(fy) < 1e-7 || b - a < 1e-12) break;
+    if (std::abs(fy) < kEssTol || b - a < 1e-7) break;
     if ((fy < 0.0) == (fa < 0.0)) {
       a = y;
       fa = fy;
