@@ -4,11 +4,14 @@
 
 #include <Random123/philox.h>
 
+#include <atomic>
 #include <cmath>
 #include <numbers>
 #include <vector>
 
+#include "../../src/core/mppi_common.hpp"
 #include "../../src/core/mppi_kernels.hpp"
+#include "r2r/thread_pool.hpp"
 #include "r2r/mppi.hpp"
 
 namespace r2r {
@@ -109,6 +112,86 @@ TEST(MppiKernels, FastMathAgainstLibm) {
   EXPECT_EQ(mppi_detail::fast_exp_neg(-1000.0f), 0.0f);
   EXPECT_EQ(mppi_detail::fast_exp_neg(-INFINITY), 0.0f);
   EXPECT_EQ(mppi_detail::fast_exp_neg(0.0f), 1.0f);
+}
+
+
+TEST(MppiNoise, PhiloxVectorLanesMatchRandom123BitForBit) {
+  // 37 lanes: two 16-lane vector calls (AVX-512 builds) and a scalar tail of 5.
+  r123::Philox4x32 rng;
+  const int count = 37;
+  std::vector<std::uint32_t> c0(count), o0(count), o1(count), o2(count), o3(count);
+  for (int s = 0; s < count; ++s) c0[static_cast<std::size_t>(s)] = 0xfffffff0u + static_cast<std::uint32_t>(s) * 977u;
+  mppi_detail::philox_lanes(c0.data(), count, 11u, 3u, 0x80000001u, 0xdeadbeefu, 0x01234567u, o0.data(), o1.data(),
+                            o2.data(), o3.data());
+  for (int s = 0; s < count; ++s) {
+    const auto u = static_cast<std::size_t>(s);
+    const auto ref = rng({{c0[u], 11u, 3u, 0x80000001u}}, {{0xdeadbeefu, 0x01234567u}});
+    EXPECT_EQ(o0[u], ref.v[0]) << s;
+    EXPECT_EQ(o1[u], ref.v[1]) << s;
+    EXPECT_EQ(o2[u], ref.v[2]) << s;
+    EXPECT_EQ(o3[u], ref.v[3]) << s;
+  }
+}
+
+#if defined(R2R_MPPI_AVX512)
+TEST(MppiKernels, VectorBoxMullerEdgeWordsAgainstDouble) {
+  // Words at the ends of the uniform ranges and at the sincos quadrant boundaries
+  // (b >> 8 = m 2^22 +- 2^21 switches the quadrant); a = ~0 gives u1 = 1, radius exactly 0.
+  const std::uint32_t as[16] = {0xffffffffu, 0u, 0xffu, 0x7fffffffu, 0x80000000u, 0xffffff00u, 0x12345678u, 0x100u,
+                                0xfffffeffu, 0x3fffffffu, 0xc0000000u, 0x000001ffu, 0xdeadbeefu, 0x55555555u, 0xaaaaaaaau, 0x1u};
+  const std::uint32_t bs[16] = {0u, 0xffffffffu, 0x20000000u, 0x1fffffffu, 0x40000000u, 0x60000000u, 0x5fffff00u, 0xa0000000u,
+                                0x9fffffffu, 0xe0000000u, 0xdfffffffu, 0x80000000u, 0xffffff00u, 0x00000100u, 0x3fffff00u, 0xc0000100u};
+  __m512i a[1] = {_mm512_loadu_si512(as)}, b[1] = {_mm512_loadu_si512(bs)};
+  __m512 zc[1], zs[1];
+  mppi_detail::box_muller16xq<1>(a, b, zc, zs);
+  alignas(64) float c[16], s[16];
+  _mm512_store_ps(c, zc[0]);
+  _mm512_store_ps(s, zs[0]);
+  for (int l = 0; l < 16; ++l) {
+    const double rad = std::sqrt(-2.0 * std::log(mppi_detail::uniform_open0_d(as[l])));
+    const double th = 2.0 * std::numbers::pi * mppi_detail::uniform_open1_d(bs[l]);
+    EXPECT_NEAR(c[l], rad * std::cos(th), 1e-6 * (1.0 + rad)) << l;
+    EXPECT_NEAR(s[l], rad * std::sin(th), 1e-6 * (1.0 + rad)) << l;
+  }
+  EXPECT_EQ(c[0], 0.0f);
+  EXPECT_EQ(s[0], 0.0f);
+}
+#endif
+
+TEST(MppiWeights, TemperatureSearchHitsTheClosedFormOnTwoCostLevels) {
+  // n1 = 10 samples at cost 0, n2 = 990 at cost D = 5: with x = exp(-D/T), ESS = (n1 + n2 x)^2 /
+  // (n1 + n2 x^2). ESS = E <=> (n2^2 - E n2) x^2 + 2 n1 n2 x + (n1^2 - E n1) = 0, so for E = 100
+  // x = (-19800 + sqrt(19800^2 + 4 * 881100 * 900)) / (2 * 881100) = 0.0226418 and T = -D / ln x.
+  std::vector<double> costs(1000, 5.0);
+  for (int i = 0; i < 10; ++i) costs[static_cast<std::size_t>(i * 97)] = 0.0;
+  std::vector<double> w(costs.size());
+  int evals = 0;
+  const double t = mppi_detail::temperature_for_ess(100.0, 4.95, [&](double tmp) {
+    ++evals;
+    return mppi_weights(costs, tmp, w);
+  });
+  const double x = (-19800.0 + std::sqrt(19800.0 * 19800.0 + 4.0 * 881100.0 * 900.0)) / (2.0 * 881100.0);
+  EXPECT_NEAR(t, -5.0 / std::log(x), 2e-4 * t);
+  EXPECT_NEAR(mppi_weights(costs, t, w), 100.0, 100.0 * mppi_detail::kEssTol * 1.01);
+  EXPECT_LE(evals, 20);  // the old bisection needed 48
+}
+
+TEST(ThreadPool, EveryTaskRunsExactlyOnceOnValidWorkers) {
+  for (int threads : {1, 2, 3}) {
+    ThreadPool pool(threads);
+    std::vector<std::atomic<int>> hits(200);
+    std::atomic<int> bad_worker{0};
+    for (int call = 0; call < 300; ++call) {
+      const int tasks = 1 + (call * 37) % 200;
+      for (auto& h : hits) h.store(0);
+      pool.parallel_for(tasks, [&](int task, int worker) {
+        hits[static_cast<std::size_t>(task)].fetch_add(1);
+        if (worker < 0 || worker >= threads) bad_worker.fetch_add(1);
+      });
+      for (int t = 0; t < 200; ++t) ASSERT_EQ(hits[static_cast<std::size_t>(t)].load(), t < tasks ? 1 : 0) << threads << " " << call;
+    }
+    EXPECT_EQ(bad_worker.load(), 0);
+  }
 }
 
 }  // namespace
