@@ -5,6 +5,8 @@
 // N in {6, 24, 100}, threads in {1, 2} is registered when R2R_BENCH_FULL=1 is set.
 // Counters per benchmark: median_ms and p99_ms of the step time, rollout-steps/s and
 // ns per rollout-roller-step (the per-roller cost that should stay flat in N).
+// Also the paper study's setting: target_ess = 300, quadratic + L1 (q_L1 = 100 Q_11), iterations
+// 1, 3, 5 (mppi_step_ess300/...).
 //   ./build/<dir>/bench/bench_mppi --benchmark_filter='K:30000/H:9/N:6'
 #include <benchmark/benchmark.h>
 
@@ -18,13 +20,18 @@
 
 namespace {
 
-void bm_step(benchmark::State& state, int k, int h, int n, int threads) {
+void bm_step(benchmark::State& state, int k, int h, int n, int threads, double target_ess = 0.0, int iterations = 1) {
   const r2r::LineModel model(r2r::LineParams::paper(n));
   r2r::MppiSettings s;
   s.samples = k;
   s.horizon = h;
   s.threads = threads;
-  r2r::MppiController c(model, 0.01, s, r2r::CostSpec::quadratic(r2r::bryson_q(n, 30.0, 3e5, 0.01, 1.0)));
+  s.target_ess = target_ess;
+  s.iterations = iterations;
+  const Eigen::VectorXd q = r2r::bryson_q(n, 30.0, 3e5, 0.01, 1.0);
+  // The paper study's setting (target_ess, iterations) uses the L1 cost at q_L1 = 100 Q_11.
+  r2r::MppiController c(model, 0.01, s,
+                        target_ess > 0.0 ? r2r::CostSpec::quadratic_l1(q, 100.0 * q[0]) : r2r::CostSpec::quadratic(q));
   const r2r::Equilibrium eq = model.equilibrium(Eigen::VectorXd::Constant(n, 30.0), 0.01);
   r2r::ReferencePoint rp;
   rp.v0 = 0.01;
@@ -66,6 +73,14 @@ void add(int k, int h, int n, int threads) {
   if (work > 5e7) b->Iterations(5); else if (work > 5e6) b->MinTime(0.3); else b->MinTime(0.5);
 }
 
+// target_ess = 300 with quadratic + L1 (q_L1 = 100 Q_11), the setting of the paper study.
+void add_ess(int iterations, int threads) {
+  const std::string name = "mppi_step_ess300/iterations:" + std::to_string(iterations) +
+                           "/K:30000/H:9/N:6/threads:" + std::to_string(threads);
+  auto* b = benchmark::RegisterBenchmark(name.c_str(), [=](benchmark::State& st) { bm_step(st, 30000, 9, 6, threads, 300.0, iterations); });
+  b->UseManualTime()->Unit(benchmark::kMillisecond)->MinTime(0.5);
+}
+
 const bool kRegistered = [] {
   const char* full = std::getenv("R2R_BENCH_FULL");
   if (full && std::string(full) == "1") {
@@ -80,6 +95,8 @@ const bool kRegistered = [] {
   for (int k : {1000, 10000, 100000}) add(k, 9, 6, 1);
   for (int n : {24, 100}) add(30000, 9, n, 1);
   add(30000, 20, 6, 1);
+  for (int it : {1, 3, 5}) add_ess(it, 1);
+  add_ess(3, 2);
   return true;
 }();
 
