@@ -55,7 +55,8 @@ struct MppiSettings {
   /// Per-roller torque limits [N m]: empty = none, 1 entry = all rollers, or N entries.
   std::vector<double> u_min, u_max;
   /// > 0: choose the weight temperature each step so that the effective sample size is close
-  /// to target_ess (bisection); 0 = off (weights use lambda). R keeps using lambda.
+  /// to target_ess (safeguarded regula falsi on ln T, ESS within 1e-4 relative); 0 = off
+  /// (weights use lambda). R keeps using lambda.
   double target_ess = 0.0;
   /// Standard deviation of the applied perturbation per step [N m] (1 entry or N): decouples
   /// exploration from R. Empty = sqrt(nu) D / sqrt(dt) (eq. 10). The importance-sampling term
