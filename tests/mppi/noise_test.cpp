@@ -2,6 +2,10 @@
 // against the double one, its moments, and the fast math kernels.
 #include <gtest/gtest.h>
 
+#if defined(__GNUC__) && !defined(__clang__)
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 false positive inside avx512fintrin.h
+#endif
+
 #include <Random123/philox.h>
 
 #include <atomic>
@@ -134,9 +138,6 @@ TEST(MppiNoise, PhiloxVectorLanesMatchRandom123BitForBit) {
 }
 
 #if defined(R2R_MPPI_AVX512)
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 false positive inside avx512fintrin.h
-#endif
 TEST(MppiKernels, VectorBoxMullerEdgeWordsAgainstDouble) {
   // Words at the ends of the uniform ranges and at the sincos quadrant boundaries
   // (b >> 8 = m 2^22 +- 2^21 switches the quadrant); a = ~0 gives u1 = 1, radius exactly 0.
