@@ -319,26 +319,11 @@ struct MppiController::Impl {
       const __m512i vg = _mm512_set1_epi32(g);
       // Lanes [l0, l0 + 16 Q): Q interleaved Philox calls and 2Q Box-Muller transforms.
       auto do_lanes = [&]<int Q>(int l0) {
-        __m512i x[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          x[0][q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
-          x[1][q] = vg;
-          x[2][q] = vi;
-          x[3][q] = vs;
-        }
-        mppi_detail::philox16xq<Q>(x, k0, k1);
-        __m512i wa[Q], wb[Q];
+        __m512i c0[Q];
+        for (int q = 0; q < Q; ++q)
+          c0[q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
         __m512 z[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          wa[q] = x[0][q];
-          wb[q] = x[1][q];
-        }
-        mppi_detail::box_muller16xq<Q>(wa, wb, z[0], z[1]);
-        for (int q = 0; q < Q; ++q) {
-          wa[q] = x[2][q];
-          wb[q] = x[3][q];
-        }
-        mppi_detail::box_muller16xq<Q>(wa, wb, z[2], z[3]);
+        mppi_detail::philox_normals16xq<Q>(c0, vg, vi, vs, k0, k1, z);
         for (int j = 0; j < 4; ++j)
           for (int q = 0; q < Q; ++q) {
             __m512 v;
@@ -439,26 +424,10 @@ struct MppiController::Impl {
       }
       const __m512i vg = _mm512_set1_epi32(g);
       auto do_lanes = [&]<int Q>(int q0) {
-        __m512i x[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          x[0][q] = _mm512_loadu_si512(idx + q0 + 16 * q);
-          x[1][q] = vg;
-          x[2][q] = vi;
-          x[3][q] = vs;
-        }
-        mppi_detail::philox16xq<Q>(x, k0, k1);
-        __m512i wa[Q], wb[Q];
+        __m512i c0[Q];
+        for (int q = 0; q < Q; ++q) c0[q] = _mm512_loadu_si512(idx + q0 + 16 * q);
         __m512 z[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          wa[q] = x[0][q];
-          wb[q] = x[1][q];
-        }
-        mppi_detail::box_muller16xq<Q>(wa, wb, z[0], z[1]);
-        for (int q = 0; q < Q; ++q) {
-          wa[q] = x[2][q];
-          wb[q] = x[3][q];
-        }
-        mppi_detail::box_muller16xq<Q>(wa, wb, z[2], z[3]);
+        mppi_detail::philox_normals16xq<Q>(c0, vg, vi, vs, k0, k1, z);
         for (int q = 0; q < Q; ++q) {
           const __m512 wq = _mm512_loadu_ps(wc + q0 + 16 * q);
           for (int j = 0; j < 4; ++j) {

@@ -283,6 +283,23 @@ inline void box_muller16xq(const __m512i (&a)[Q], const __m512i (&b)[Q], __m512 
     zs[q] = _mm512_mul_ps(rad[q], sn);
   }
 }
+
+/// 4 x Q x 16 normals of the MPPI stream: Philox counters (c0[q], g, i, s) -> words -> two
+/// Box-Muller transforms per call; z[j][q] holds the normals of flat index 4 g + j.
+template <int Q>
+inline void philox_normals16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, __m512i vs, std::uint32_t k0,
+                               std::uint32_t k1, __m512 (&z)[4][Q]) {
+  __m512i x[4][Q];
+  for (int q = 0; q < Q; ++q) {
+    x[0][q] = c0[q];
+    x[1][q] = vg;
+    x[2][q] = vi;
+    x[3][q] = vs;
+  }
+  philox16xq<Q>(x, k0, k1);
+  box_muller16xq<Q>(x[0], x[1], z[0], z[1]);
+  box_muller16xq<Q>(x[2], x[3], z[2], z[3]);
+}
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
