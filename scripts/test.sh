@@ -14,5 +14,6 @@ for preset in release asan; do
 done
 echo "== examples"
 ./build/release/example_01_closed_loop >/dev/null
-[ -x ./build/release/example_02_custom_cost ] && ./build/release/example_02_custom_cost >/dev/null
+./build/release/example_02_custom_cost >/dev/null
+./build/release/example_03_mppi_l1
 echo "all tests passed"
