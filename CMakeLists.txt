@@ -89,3 +89,28 @@ foreach(src ${R2R_EXAMPLES})
   add_executable(example_${name} ${src})
   target_link_libraries(example_${name} PRIVATE r2r_core $<BUILD_INTERFACE:r2r_flags>)
 endforeach()
+
+# Installation: headers, libraries, the CLI and a CMake package (find_package(r2r) -> r2r::core,
+# r2r::io). Consumers inherit -march=native when R2R_NATIVE is on (see r2r_core above).
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+set_target_properties(r2r_core PROPERTIES EXPORT_NAME core)
+set_target_properties(r2r_io PROPERTIES EXPORT_NAME io)
+install(TARGETS r2r_core r2r_io EXPORT r2rTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS r2r RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY include/r2r DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT r2rTargets NAMESPACE r2r:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)
+file(WRITE ${PROJECT_BINARY_DIR}/r2rConfig.cmake.in [=[
+@PACKAGE_INIT@
+include(CMakeFindDependencyMacro)
+find_dependency(Eigen3 3.3 NO_MODULE)
+find_dependency(Threads)
+find_dependency(tomlplusplus)
+include("${CMAKE_CURRENT_LIST_DIR}/r2rTargets.cmake")
+]=])
+configure_package_config_file(${PROJECT_BINARY_DIR}/r2rConfig.cmake.in ${PROJECT_BINARY_DIR}/r2rConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/r2rConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/r2rConfig.cmake ${PROJECT_BINARY_DIR}/r2rConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)

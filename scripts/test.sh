@@ -16,4 +16,11 @@ echo "== examples"
 ./build/release/example_01_closed_loop >/dev/null
 ./build/release/example_02_custom_cost >/dev/null
 ./build/release/example_03_mppi_l1
+echo "== installed package: install to a temporary prefix, build and run a consumer project"
+prefix=$(mktemp -d)
+trap 'rm -rf "$prefix"' EXIT
+cmake --install build/release --prefix "$prefix/usr" >/dev/null
+cmake -S examples/installed_package -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" >/dev/null
+cmake --build "$prefix/build" >/dev/null
+"$prefix/build/consumer" scenarios/paper-tension-step.toml
 echo "all tests passed"
