@@ -514,22 +514,49 @@ struct MppiController::Impl {
   // stage terms (quadratic 14.A, L1 14.B) and, unless terminal, the control part of q~ (eq. 13)
   // and the dynamics x_{i+1} = x_i + (f(x_i) + G (u_nom + du)) dt (eq. 10) into xb; the states
   // stay in registers from one roller to the next.
+  // Dispatch on the number of built-in terms, so that their accumulators live in registers
+  // (a runtime-indexed array of them is kept on the stack). Same operations in the same order.
   template <bool kTerminal>
   void fused_pass(Worker& w, const std::vector<Entry>& entries, int part0, const float* xa, float* xb,
                   const float* du, int ri, float scale, int valid) const {
-    const auto ub = static_cast<std::size_t>(b);
     int fe[kMaxFused];
     int nfe = 0;
     for (int j = 0; j < static_cast<int>(entries.size()) && nfe < kMaxFused; ++j)
       if (entries[static_cast<std::size_t>(j)].kind != TermKind::kGeneric) fe[nfe++] = j;
+    switch (nfe) {
+      case 0: fused_pass_n<kTerminal, 0>(w, entries, fe, part0, xa, xb, du, ri, scale, valid); break;
+      case 1: fused_pass_n<kTerminal, 1>(w, entries, fe, part0, xa, xb, du, ri, scale, valid); break;
+      case 2: fused_pass_n<kTerminal, 2>(w, entries, fe, part0, xa, xb, du, ri, scale, valid); break;
+      case 3: fused_pass_n<kTerminal, 3>(w, entries, fe, part0, xa, xb, du, ri, scale, valid); break;
+      default: fused_pass_n<kTerminal, 4>(w, entries, fe, part0, xa, xb, du, ri, scale, valid); break;
+    }
+  }
+  template <bool kTerminal, int kNfe>
+  void fused_pass_n(Worker& w, const std::vector<Entry>& entries, const int* fe, int part0, const float* xa,
+                    float* xb, const float* du, int ri, float scale, int valid) const {
+    static_assert(kNfe <= kMaxFused);
+    const auto ub = static_cast<std::size_t>(b);
+    constexpr int nfe = kNfe;
+    bool isq[kMaxFused + 1] = {};
+    const float* qv[kMaxFused + 1] = {};
+    float wsc[kMaxFused + 1] = {};
+    float* pae[kMaxFused + 1] = {};
+    for (int e = 0; e < nfe; ++e) {
+      const Entry& en = entries[static_cast<std::size_t>(fe[e])];
+      isq[e] = en.kind == TermKind::kQuadratic;
+      qv[e] = en.q.data();
+      wsc[e] = en.weight * scale;
+      pae[e] = w.pacc + static_cast<std::size_t>(part0 + fe[e]) * 16;
+    }
     const float* xr = &xref_f[static_cast<std::size_t>(ri) * 2 * static_cast<std::size_t>(n)];
     float* __restrict sb = w.s_block.p;
     const __m512 vscale = _mm512_set1_ps(scale);
     const __m512 absmask = _mm512_castsi512_ps(_mm512_set1_epi32(0x7fffffff));
     for (int l0 = 0; l0 < b; l0 += 16) {
       const __mmask16 vm = lane_mask(valid, l0);
-      __m512 acc[kMaxFused];
-      for (int e = 0; e < kMaxFused; ++e) acc[e] = _mm512_setzero_ps();
+      __m512 acc[kMaxFused + 1];
+#pragma GCC unroll 5
+      for (int e = 0; e <= kMaxFused; ++e) acc[e] = _mm512_setzero_ps();
       __m512 ctrl = _mm512_setzero_ps();
       __m512 T = _mm512_load_ps(xa + l0), v = _mm512_load_ps(xa + static_cast<std::size_t>(n) * ub + l0);
       __m512 vp, tvp;
@@ -542,11 +569,11 @@ struct MppiController::Impl {
         // Built-in stage terms at x_i.
         const __m512 eT = _mm512_sub_ps(T, _mm512_set1_ps(xr[u]));
         const __m512 ev = _mm512_sub_ps(v, _mm512_set1_ps(xr[static_cast<std::size_t>(n) + u]));
+#pragma GCC unroll 4
         for (int e = 0; e < nfe; ++e) {
-          const Entry& en = entries[static_cast<std::size_t>(fe[e])];
-          if (en.kind == TermKind::kQuadratic) {
-            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), _mm512_set1_ps(en.q[u]), acc[e]);
-            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(en.q[static_cast<std::size_t>(n) + u]), acc[e]);
+          if (isq[e]) {
+            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), _mm512_set1_ps(qv[e][u]), acc[e]);
+            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(qv[e][static_cast<std::size_t>(n) + u]), acc[e]);
           } else {
             acc[e] = _mm512_add_ps(acc[e], _mm512_and_ps(eT, absmask));
           }
@@ -582,11 +609,11 @@ struct MppiController::Impl {
         v = vq;
       }
       __m512 S = _mm512_load_ps(sb + l0);
+#pragma GCC unroll 4
       for (int e = 0; e < nfe; ++e) {
-        const Entry& en = entries[static_cast<std::size_t>(fe[e])];
-        const __m512 val = _mm512_mul_ps(acc[e], _mm512_set1_ps(en.weight * scale));
+        const __m512 val = _mm512_mul_ps(acc[e], _mm512_set1_ps(wsc[e]));
         S = _mm512_add_ps(S, val);
-        float* pa = w.pacc + static_cast<std::size_t>(part0 + fe[e]) * 16;
+        float* pa = pae[e];
         _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
       }
       if constexpr (!kTerminal) {
