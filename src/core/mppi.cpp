@@ -52,6 +52,18 @@ inline double lane_sum(const float* __restrict x, int count) {
   return total;
 }
 
+/// The 16 lane partials of lane_sum / lane_dot (count a multiple of kLanes), into acc.
+inline void lane_sum_partials(const float* __restrict x, int count, float* __restrict acc) {
+  for (int l = 0; l < kLanes; ++l) acc[l] = 0.f;
+  for (int s = 0; s < count; s += kLanes)
+    for (int l = 0; l < kLanes; ++l) acc[l] += x[s + l];
+}
+inline void lane_dot_partials(const float* __restrict w, const float* __restrict x, int count, float* __restrict acc) {
+  for (int l = 0; l < kLanes; ++l) acc[l] = 0.f;
+  for (int s = 0; s < count; s += kLanes)
+    for (int l = 0; l < kLanes; ++l) acc[l] += w[s + l] * x[s + l];
+}
+
 /// Dot product of w and x over count lanes, same fixed order.
 inline double lane_dot(const float* __restrict w, const float* __restrict x, int count) {
   float acc[kLanes] = {};
@@ -112,6 +124,7 @@ struct alignas(64) Worker {
   FBuf z;               // 4 x B normals
   FBuf s_block, out, w; // B
   FBuf pacc;            // nparts x 16 lane partial sums of the cost parts (one block)
+  FBuf racc;            // (nflat + 2) x 16 lane partials of the block's weighted sums
   std::vector<std::uint32_t> c0, w0, w1, w2, w3;  // B
   std::vector<std::uint8_t> need;                  // B/16: 16-lane group has a nonzero weight
   double t_sampling = 0.0, t_rollout = 0.0, t_update = 0.0;
@@ -271,6 +284,7 @@ struct MppiController::Impl {
       w.out.alloc(ub);
       w.pacc.alloc(static_cast<std::size_t>(nparts) * 16);
       w.w.alloc(ub);
+      w.racc.alloc(static_cast<std::size_t>(nflat + 2) * kLanes);
       w.c0.assign(ub, 0u);
       w.w0.assign(ub, 0u);
       w.w1.assign(ub, 0u);
@@ -853,7 +867,33 @@ struct MppiController::Impl {
   void block_weights(Worker& w, int blk, float ref_m, float inv_t) const {
     const float* __restrict sb = s_all + static_cast<std::size_t>(blk) * static_cast<std::size_t>(b);
     float* __restrict wt = w.w.p;
+#if defined(R2R_MPPI_AVX512)
+    // fast_exp_neg(-(S - ref_m) inv_t) on 16 lanes with the same operations (and the same
+    // contractions GCC makes in the scalar loop): bitwise the same weights.
+    const __m512 vm = _mm512_set1_ps(ref_m), vit = _mm512_set1_ps(inv_t);
+    const __m512 sign = _mm512_castsi512_ps(_mm512_set1_epi32(static_cast<int>(0x80000000u)));
+    for (int l0 = 0; l0 < b; l0 += 16) {
+      __m512 x = _mm512_mul_ps(_mm512_xor_ps(_mm512_sub_ps(_mm512_load_ps(sb + l0), vm), sign), vit);
+      const __mmask16 ok = _mm512_cmp_ps_mask(x, _mm512_set1_ps(-87.0f), _CMP_GE_OQ);
+      x = _mm512_maskz_mov_ps(ok, x);
+      const __m512 nn = _mm512_roundscale_ps(_mm512_fmadd_ps(x, _mm512_set1_ps(1.44269504088896341f), _mm512_set1_ps(0.5f)),
+                                             _MM_FROUND_TO_NEG_INF | _MM_FROUND_NO_EXC);
+      __m512 r = _mm512_fnmadd_ps(nn, _mm512_set1_ps(0.693359375f), x);
+      r = _mm512_fmadd_ps(nn, _mm512_set1_ps(2.12194440e-4f), r);
+      const __m512 z = _mm512_mul_ps(r, r);
+      __m512 p = _mm512_fmadd_ps(r, _mm512_set1_ps(1.9875691500e-4f), _mm512_set1_ps(1.3981999507e-3f));
+      p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(8.3334519073e-3f));
+      p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(4.1665795894e-2f));
+      p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(1.6666665459e-1f));
+      p = _mm512_fmadd_ps(p, r, _mm512_set1_ps(5.0000001201e-1f));
+      p = _mm512_add_ps(_mm512_fmadd_ps(p, z, r), _mm512_set1_ps(1.0f));
+      const __m512 scale = _mm512_castsi512_ps(
+          _mm512_slli_epi32(_mm512_add_epi32(_mm512_cvttps_epi32(nn), _mm512_set1_epi32(127)), 23));
+      _mm512_store_ps(wt + l0, _mm512_maskz_mul_ps(ok, p, scale));
+    }
+#else
     for (int l = 0; l < b; ++l) wt[l] = mppi_detail::fast_exp_neg(-(sb[l] - ref_m) * inv_t);
+#endif
   }
 
   /// The weighted sums of the block (weights already in w.w, perturbations in w.pert).
@@ -861,10 +901,24 @@ struct MppiController::Impl {
     const auto ub = static_cast<std::size_t>(b);
     const float* __restrict wt = w.w.p;
     rec.m = ref_m;
-    rec.sw = lane_sum(wt, b);
-    rec.sw2 = lane_dot(wt, wt, b);
+    // Same values as lane_sum / lane_dot per row (b is a multiple of kLanes): first every row's
+    // 16 float partials, then their double sums in lane order, rows interleaved (the serial
+    // chains of the rows are independent, so they overlap instead of running one after another).
+    float* __restrict ra = w.racc.p;
+    for (int j = 0; j < nflat; ++j)
+      lane_dot_partials(wt, w.pert + static_cast<std::size_t>(j) * ub, b, ra + static_cast<std::size_t>(j) * kLanes);
+    lane_sum_partials(wt, b, ra + static_cast<std::size_t>(nflat) * kLanes);
+    lane_dot_partials(wt, wt, b, ra + static_cast<std::size_t>(nflat + 1) * kLanes);
     double* swe = rec_sums(blk);
-    for (int j = 0; j < nflat; ++j) swe[j] = lane_dot(wt, w.pert + static_cast<std::size_t>(j) * ub, b);
+    double tot_sw = 0.0, tot_sw2 = 0.0;
+    for (int j = 0; j < nflat; ++j) swe[j] = 0.0;
+    for (int l = 0; l < kLanes; ++l) {
+      for (int j = 0; j < nflat; ++j) swe[j] += static_cast<double>(ra[static_cast<std::size_t>(j) * kLanes + static_cast<std::size_t>(l)]);
+      tot_sw += static_cast<double>(ra[static_cast<std::size_t>(nflat) * kLanes + static_cast<std::size_t>(l)]);
+      tot_sw2 += static_cast<double>(ra[static_cast<std::size_t>(nflat + 1) * kLanes + static_cast<std::size_t>(l)]);
+    }
+    rec.sw = tot_sw;
+    rec.sw2 = tot_sw2;
   }
 
   // Fused path: the block's own minimum is the reference.
