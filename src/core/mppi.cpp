@@ -551,6 +551,18 @@ struct MppiController::Impl {
     static_assert(kNfe <= kMaxFused);
     const auto ub = static_cast<std::size_t>(b);
     constexpr int nfe = kNfe;
+    // Members into locals: the intrinsic stores may alias anything, so members read in the
+    // loops would otherwise be reloaded from `this` after every store.
+    const int nn = n, bb = b;
+    const auto sn = static_cast<std::size_t>(n);
+    const float* __restrict modp = modc.data();
+    const float* __restrict hcp = half_coef_f.data();
+    const float* __restrict cap = ca_f.data();
+    const float* __restrict drvp = drive_f.data();
+    const float v0r = v0_f[static_cast<std::size_t>(ri)];
+    const float ksr = kTerminal ? 0.0f : ksum_f[static_cast<std::size_t>(ri)];
+    float* const pctl = w.pacc + static_cast<std::size_t>(nparts - 1) * 16;
+    float* const sbp = w.s_block.p;
     bool isq[kMaxFused + 1] = {};
     const float* qv[kMaxFused + 1] = {};
     float wsc[kMaxFused + 1] = {};
@@ -562,60 +574,60 @@ struct MppiController::Impl {
       wsc[e] = en.weight * scale;
       pae[e] = w.pacc + static_cast<std::size_t>(part0 + fe[e]) * 16;
     }
-    const float* xr = &xref_f[static_cast<std::size_t>(ri) * 2 * static_cast<std::size_t>(n)];
-    float* __restrict sb = w.s_block.p;
+    const float* xr = &xref_f[static_cast<std::size_t>(ri) * 2 * sn];
+    float* __restrict sb = sbp;
     const __m512 vscale = _mm512_set1_ps(scale);
     const __m512 absmask = _mm512_castsi512_ps(_mm512_set1_epi32(0x7fffffff));
-    for (int l0 = 0; l0 < b; l0 += 16) {
+    for (int l0 = 0; l0 < bb; l0 += 16) {
       const __mmask16 vm = lane_mask(valid, l0);
       __m512 acc[kMaxFused + 1];
 #pragma GCC unroll 5
       for (int e = 0; e <= kMaxFused; ++e) acc[e] = _mm512_setzero_ps();
       __m512 ctrl = _mm512_setzero_ps();
-      __m512 T = _mm512_load_ps(xa + l0), v = _mm512_load_ps(xa + static_cast<std::size_t>(n) * ub + l0);
+      __m512 T = _mm512_load_ps(xa + l0), v = _mm512_load_ps(xa + sn * ub + l0);
       __m512 vp, tvp;
       if constexpr (!kTerminal) {
-        vp = _mm512_set1_ps(v0_f[static_cast<std::size_t>(ri)]);
+        vp = _mm512_set1_ps(v0r);
         tvp = _mm512_setzero_ps();
       }
-      for (int r = 0; r < n; ++r) {
+      for (int r = 0; r < nn; ++r) {
         const auto u = static_cast<std::size_t>(r);
         // Built-in stage terms at x_i.
         const __m512 eT = _mm512_sub_ps(T, _mm512_set1_ps(xr[u]));
-        const __m512 ev = _mm512_sub_ps(v, _mm512_set1_ps(xr[static_cast<std::size_t>(n) + u]));
+        const __m512 ev = _mm512_sub_ps(v, _mm512_set1_ps(xr[sn + u]));
 #pragma GCC unroll 4
         for (int e = 0; e < nfe; ++e) {
           if (isq[e]) {
             acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), _mm512_set1_ps(qv[e][u]), acc[e]);
-            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(qv[e][static_cast<std::size_t>(n) + u]), acc[e]);
+            acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(qv[e][sn + u]), acc[e]);
           } else {
             acc[e] = _mm512_add_ps(acc[e], _mm512_and_ps(eT, absmask));
           }
         }
         __m512 Tq, vq;
-        if (r + 1 < n) {
+        if (r + 1 < nn) {
           Tq = _mm512_load_ps(xa + (u + 1) * ub + l0);
-          vq = _mm512_load_ps(xa + (static_cast<std::size_t>(n) + u + 1) * ub + l0);
+          vq = _mm512_load_ps(xa + (sn + u + 1) * ub + l0);
         } else {
           Tq = _mm512_setzero_ps();
           vq = _mm512_setzero_ps();
         }
         if constexpr (!kTerminal) {
-          const std::size_t j = static_cast<std::size_t>(ri) * static_cast<std::size_t>(n) + u;
+          const std::size_t j = static_cast<std::size_t>(ri) * sn + u;
           const __m512 d = _mm512_load_ps(du + u * ub + l0);
           // Control part: du (1/2 coef du + R ubar); sum_r 1/2 R ubar^2 is added once below.
-          ctrl = _mm512_fmadd_ps(_mm512_fmadd_ps(_mm512_set1_ps(half_coef_f[u]), d, _mm512_set1_ps(ca_f[j])), d, ctrl);
-          const float* mc = &modc[u * 5];
+          ctrl = _mm512_fmadd_ps(_mm512_fmadd_ps(_mm512_set1_ps(hcp[u]), d, _mm512_set1_ps(cap[j])), d, ctrl);
+          const float* mc = modp + u * 5;
           const __m512 tv = _mm512_mul_ps(T, v);
           // T_n = T + dt (EA/L (v - v_prev) + (T_prev v_prev - T v) / L)
           __m512 Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc[0]), _mm512_sub_ps(v, vp), T);
           Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc[1]), _mm512_sub_ps(tvp, tv), Tn);
           // v_n = v (1 - f/J dt) + R^2/J dt (T_next - T) + R/J dt (u_nom + du)
-          __m512 vn = _mm512_fmadd_ps(v, _mm512_set1_ps(mc[3]), _mm512_set1_ps(drive_f[j]));
+          __m512 vn = _mm512_fmadd_ps(v, _mm512_set1_ps(mc[3]), _mm512_set1_ps(drvp[j]));
           vn = _mm512_fmadd_ps(_mm512_set1_ps(mc[2]), _mm512_sub_ps(Tq, T), vn);
           vn = _mm512_fmadd_ps(_mm512_set1_ps(mc[4]), d, vn);
           _mm512_store_ps(xb + u * ub + l0, Tn);
-          _mm512_store_ps(xb + (static_cast<std::size_t>(n) + u) * ub + l0, vn);
+          _mm512_store_ps(xb + (sn + u) * ub + l0, vn);
           vp = v;
           tvp = tv;
         }
@@ -631,9 +643,9 @@ struct MppiController::Impl {
         _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
       }
       if constexpr (!kTerminal) {
-        const __m512 val = _mm512_mul_ps(_mm512_add_ps(ctrl, _mm512_set1_ps(ksum_f[static_cast<std::size_t>(ri)])), vscale);
+        const __m512 val = _mm512_mul_ps(_mm512_add_ps(ctrl, _mm512_set1_ps(ksr)), vscale);
         S = _mm512_add_ps(S, val);
-        float* pa = w.pacc + static_cast<std::size_t>(nparts - 1) * 16;
+        float* pa = pctl;
         _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
       }
       _mm512_store_ps(sb + l0, S);
