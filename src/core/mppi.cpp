@@ -499,6 +499,57 @@ struct MppiController::Impl {
 #endif
   }
 
+  // ---- per-block helpers shared by the fused (AVX-512) and generic rollouts ----
+  /// Every sample of the block starts at the measured state x_{1|t}; its cost S at 0.
+  void begin_block(Worker& w) const {
+    const auto ub = static_cast<std::size_t>(b);
+    for (int ch = 0; ch < 2 * n; ++ch) {
+      const float v = x_meas[static_cast<std::size_t>(ch)];
+      float* __restrict d = w.x0.p + static_cast<std::size_t>(ch) * ub;
+      for (int l = 0; l < b; ++l) d[l] = v;
+    }
+    float* __restrict sb = w.s_block.p;
+    for (int l = 0; l < b; ++l) sb[l] = 0.f;
+  }
+  /// Non-finite costs (a diverged rollout) get no weight; padded lanes neither. Stores the
+  /// block's costs into s_all.
+  void end_block(Worker& w, int blk, int valid) const {
+    const auto ub = static_cast<std::size_t>(b);
+    float* __restrict sb = w.s_block.p;
+    for (int l = 0; l < b; ++l) sb[l] = (sb[l] == sb[l]) ? sb[l] : kInf;
+    for (int l = valid; l < b; ++l) sb[l] = kInf;
+    std::memcpy(s_all + static_cast<std::size_t>(blk) * ub, sb, ub * sizeof(float));
+  }
+  CostBatch block_batch() const {
+    CostBatch batch;
+    batch.n = n;
+    batch.count = b;
+    batch.stride = b;
+    batch.dt = dt;
+    return batch;
+  }
+  /// The stage-cost view of rollout time i (states x, perturbations du; reference[i-1]).
+  void set_stage(CostBatch& batch, int i, const float* x, const float* du) const {
+    const std::size_t ri = static_cast<std::size_t>(i - 1);
+    batch.time_index = i;
+    batch.terminal = false;
+    batch.x = x;
+    batch.x_ref = &xref_f[ri * 2 * n];
+    batch.du = du;
+    batch.u_nom = &unom_f[ri * n];
+    batch.u_eq = &ueq_f[ri * n];
+  }
+  /// The terminal-cost view at x_H (reference[H-1]).
+  void set_terminal(CostBatch& batch, const float* x) const {
+    batch.time_index = h;
+    batch.terminal = true;
+    batch.x = x;
+    batch.x_ref = &xref_f[static_cast<std::size_t>(h - 1) * 2 * n];
+    batch.du = nullptr;
+    batch.u_nom = nullptr;
+    batch.u_eq = &ueq_f[static_cast<std::size_t>(h - 1) * n];
+  }
+
 #if defined(R2R_MPPI_AVX512)
   // Generic (user) entries of `entries` through the batched interface: S += f out, parts += f out.
   void add_generic_terms(Worker& w, const std::vector<Entry>& entries, CostBatch& batch, float scale, int valid,
@@ -657,33 +708,17 @@ struct MppiController::Impl {
     const int valid = std::min(b, k - blk * b);
     float* xa = w.x0.p;
     float* xb = w.x1.p;
-    for (int ch = 0; ch < 2 * n; ++ch) {
-      const float v = x_meas[static_cast<std::size_t>(ch)];
-      float* __restrict d = xa + static_cast<std::size_t>(ch) * ub;
-      for (int l = 0; l < b; ++l) d[l] = v;
-    }
-    float* __restrict sb = w.s_block.p;
-    for (int l = 0; l < b; ++l) sb[l] = 0.f;
+    begin_block(w);
     for (int q = 0; q < nparts * 16; ++q) w.pacc[static_cast<std::size_t>(q)] = 0.f;
     const float scale = s.cost_integration == CostIntegration::kDt ? static_cast<float>(dt) : 1.0f;
     const bool any_generic_stage = std::any_of(stage.begin(), stage.end(), [](const Entry& e) { return e.kind == TermKind::kGeneric; });
     const bool any_generic_term = std::any_of(terminal.begin(), terminal.end(), [](const Entry& e) { return e.kind == TermKind::kGeneric; });
-    CostBatch batch;
-    batch.n = n;
-    batch.count = b;
-    batch.stride = b;
-    batch.dt = dt;
+    CostBatch batch = block_batch();
     for (int i = 1; i <= h - 1; ++i) {
       const std::size_t ri = static_cast<std::size_t>(i - 1);
       const float* du = w.pert + static_cast<std::size_t>((i - 1) * n) * ub;
       if (any_generic_stage) {
-        batch.time_index = i;
-        batch.terminal = false;
-        batch.x = xa;
-        batch.x_ref = &xref_f[ri * 2 * n];
-        batch.du = du;
-        batch.u_nom = &unom_f[ri * n];
-        batch.u_eq = &ueq_f[ri * n];
+        set_stage(batch, i, xa, du);
         add_generic_terms(w, stage, batch, scale, valid, 0);
       }
       fused_pass<false>(w, stage, 0, xa, xb, du, static_cast<int>(ri), scale, valid);
@@ -691,19 +726,11 @@ struct MppiController::Impl {
     }
     const int tpart0 = terminal_uses_stage ? 0 : static_cast<int>(stage.size());
     if (any_generic_term) {
-      batch.time_index = h;
-      batch.terminal = true;
-      batch.x = xa;
-      batch.x_ref = &xref_f[static_cast<std::size_t>(h - 1) * 2 * n];
-      batch.du = nullptr;
-      batch.u_nom = nullptr;
-      batch.u_eq = &ueq_f[static_cast<std::size_t>(h - 1) * n];
+      set_terminal(batch, xa);
       add_generic_terms(w, terminal, batch, scale, valid, tpart0);
     }
     fused_pass<true>(w, terminal, tpart0, xa, nullptr, nullptr, h - 1, scale, valid);
-    for (int l = 0; l < b; ++l) sb[l] = (sb[l] == sb[l]) ? sb[l] : kInf;
-    for (int l = valid; l < b; ++l) sb[l] = kInf;
-    std::memcpy(s_all + static_cast<std::size_t>(blk) * ub, sb, ub * sizeof(float));
+    end_block(w, blk, valid);
     for (int q = 0; q < nparts; ++q) {
       double acc = 0.0;
       for (int l = 0; l < 16; ++l) acc += w.pacc[static_cast<std::size_t>(q * 16 + l)];
@@ -717,31 +744,16 @@ struct MppiController::Impl {
     const int valid = std::min(b, k - blk * b);
     float* xa = w.x0.p;
     float* xb = w.x1.p;
-    for (int ch = 0; ch < 2 * n; ++ch) {
-      const float v = x_meas[static_cast<std::size_t>(ch)];
-      float* __restrict d = xa + static_cast<std::size_t>(ch) * ub;
-      for (int l = 0; l < b; ++l) d[l] = v;
-    }
     float* __restrict sb = w.s_block.p;
-    for (int l = 0; l < b; ++l) sb[l] = 0.f;
+    begin_block(w);
     const float scale = s.cost_integration == CostIntegration::kDt ? static_cast<float>(dt) : 1.0f;
     const float fdt = static_cast<float>(dt);
-    CostBatch batch;
-    batch.n = n;
-    batch.count = b;
-    batch.stride = b;
-    batch.dt = dt;
+    CostBatch batch = block_batch();
     const int ctrl_part = nparts - 1;
     for (int i = 1; i <= h - 1; ++i) {
       const std::size_t ri = static_cast<std::size_t>(i - 1);  // reference index
       const float* du = w.pert + static_cast<std::size_t>((i - 1) * n) * ub;
-      batch.time_index = i;
-      batch.terminal = false;
-      batch.x = xa;
-      batch.x_ref = &xref_f[ri * 2 * n];
-      batch.du = du;
-      batch.u_nom = &unom_f[ri * n];
-      batch.u_eq = &ueq_f[ri * n];
+      set_stage(batch, i, xa, du);
       add_terms(w, stage, batch, scale, valid, part_sums, 0);
       // Control part of q~ (eq. 13): 1/2 coef du^2 + (R ubar) du + 1/2 R ubar^2.
       {
@@ -793,19 +805,10 @@ struct MppiController::Impl {
       std::swap(xa, xb);
     }
     // Terminal cost phi at x_H (reference[H-1]).
-    batch.time_index = h;
-    batch.terminal = true;
-    batch.x = xa;
-    batch.x_ref = &xref_f[static_cast<std::size_t>(h - 1) * 2 * n];
-    batch.du = nullptr;
-    batch.u_nom = nullptr;
-    batch.u_eq = &ueq_f[static_cast<std::size_t>(h - 1) * n];
+    set_terminal(batch, xa);
     add_terms(w, terminal, batch, scale, valid, part_sums,
               terminal_uses_stage ? 0 : static_cast<int>(stage.size()));
-    // Non-finite costs (a diverged rollout) get no weight; padded lanes neither.
-    for (int l = 0; l < b; ++l) sb[l] = (sb[l] == sb[l]) ? sb[l] : kInf;
-    for (int l = valid; l < b; ++l) sb[l] = kInf;
-    std::memcpy(s_all + static_cast<std::size_t>(blk) * ub, sb, ub * sizeof(float));
+    end_block(w, blk, valid);
   }
 
   // ---- update: the block's record (eq. 11 sums relative to the reference minimum ref_m;
