@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include "csv_cells.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -103,22 +105,16 @@ struct Csv {
   }
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream ss(line);
-  while (std::getline(ss, cell, ',')) out.push_back(cell);
-  return out;
-}
+using r2r::test::split_csv_line;
 
 Csv read_csv(const std::string& path) {
   Csv csv;
   std::ifstream in(path);
   std::string line;
   if (!std::getline(in, line)) return csv;
-  csv.header = split(line);
+  csv.header = split_csv_line(line);
   while (std::getline(in, line)) {
-    csv.cells.push_back(split(line));
+    csv.cells.push_back(split_csv_line(line));
     std::vector<double> row;
     for (const auto& c : csv.cells.back()) row.push_back(std::strtod(c.c_str(), nullptr));
     csv.rows.push_back(row);

@@ -20,6 +20,7 @@
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/simulation.hpp"
+#include "csv_cells.hpp"
 
 namespace {
 
@@ -49,13 +50,7 @@ class TempDir {
   fs::path path_;
 };
 
-std::vector<std::string> split(const std::string& line) {
-  std::vector<std::string> out;
-  std::string cell;
-  std::istringstream ss(line);
-  while (std::getline(ss, cell, ',')) out.push_back(cell);
-  return out;
-}
+using r2r::test::split_csv_line;
 
 // Parses a cell with strtod (an oracle independent of the writer's std::to_chars) and requires
 // the whole cell to be consumed.
@@ -112,7 +107,7 @@ void expect_bit_identical(const std::string& csv, const r2r::Trajectory& tr, boo
   int k = 0;
   while (std::getline(in, line)) {
     ASSERT_LT(k, tr.steps());
-    const auto cells = split(line);
+    const auto cells = split_csv_line(line);
     ASSERT_EQ(cells.size(), cols) << line;
     std::vector<double> want = {tr.t[static_cast<std::size_t>(k)], tr.v0[static_cast<std::size_t>(k)]};
     for (int j = 0; j < 2 * n; ++j) want.push_back(tr.x(k, j));
