@@ -73,6 +73,13 @@ target_link_libraries(r2r PRIVATE r2r_io CLI11::CLI11 $<BUILD_INTERFACE:r2r_flag
 if(TARGET r2r_nmpc)
   target_link_libraries(r2r PRIVATE r2r_nmpc)
 endif()
+# Data files (scenarios/, suites/, scripts/plot_paper.py): found relative to the executable, in
+# <prefix>/share/r2r when installed, in the source tree when run from the build tree.
+include(GNUInstallDirs)
+file(RELATIVE_PATH R2R_APP_DATA_REL ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_BINDIR}
+     ${CMAKE_INSTALL_PREFIX}/${CMAKE_INSTALL_DATADIR}/r2r)
+target_compile_definitions(r2r PRIVATE R2R_APP_DATA_REL="${R2R_APP_DATA_REL}"
+  R2R_APP_BUILD_DIR="$<TARGET_FILE_DIR:r2r>" R2R_APP_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(R2R_BUILD_TESTS)
   enable_testing()
@@ -99,6 +106,8 @@ set_target_properties(r2r_io PROPERTIES EXPORT_NAME io)
 install(TARGETS r2r_core r2r_io EXPORT r2rTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS r2r RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY scenarios suites DESTINATION ${CMAKE_INSTALL_DATADIR}/r2r)
+install(PROGRAMS scripts/plot_paper.py DESTINATION ${CMAKE_INSTALL_DATADIR}/r2r/scripts)
 install(DIRECTORY include/r2r DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(EXPORT r2rTargets NAMESPACE r2r:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)
 file(WRITE ${PROJECT_BINARY_DIR}/r2rConfig.cmake.in [=[

@@ -9,4 +9,6 @@ void register_simulate(CLI::App& app);
 void register_run(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_paper(CLI::App& app);
+void register_study(CLI::App& app);
+void register_merge(CLI::App& app);
 }  // namespace r2r::app

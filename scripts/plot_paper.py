@@ -33,13 +33,14 @@ FIGURE_TITLE = {
     "paper-speed-up": "Speed-up: unwind speed v0 steps from 0.01 m/s to 0.10 m/s",
 }
 # The main figure: the paper's LMPC, both MPPIs as this project runs them (*_ess: iterations and an
-# ESS temperature, docs/results.md) and the paper-literal MPPI with L1 (lambda = 1), which fails.
+# ESS temperature, docs/results.md) and MPPI with L1 at the paper's settings (lambda = 1, one
+# iteration per step), which fails.
 PAPER_CONTROLLERS = ["lmpc", "mppi_ess", "mppi_l1_ess", "mppi_l1"]
 CONTROLLER_ORDER = ["lmpc", "mppi", "mppi_l1", "mppi_ess", "mppi_l1_ess", "lmpc_same_q", "lmpc_l1", "pi"]
 DISPLAY = {
     "lmpc": "LMPC (R amplitude-matched)",
-    "mppi": "MPPI without L1\n(paper-literal, λ = 1)",
-    "mppi_l1": "MPPI with L1\n(paper-literal, λ = 1)",
+    "mppi": "MPPI without L1\n(λ = 1, 1 iteration)",
+    "mppi_l1": "MPPI with L1\n(λ = 1, 1 iteration)",
     "mppi_ess": "MPPI without L1\n(3 iterations, ESS temp.)",
     "mppi_l1_ess": "MPPI with L1\n(3 iterations, ESS temp.)",
     "lmpc_same_q": "LMPC (same Q, Bryson R)",
@@ -212,7 +213,8 @@ def plot_scenario(scenario, trajs, seed, path, args):
     fig.tight_layout(rect=(0, 0, 1, top))
     fig.savefig(path, dpi=args.dpi)
     plt.close(fig)
-    print(f"wrote {path}")
+    if not args.quiet:
+        print(f"wrote {path}")
 
 
 def main(argv=None):
@@ -230,6 +232,7 @@ def main(argv=None):
     p.add_argument("--zoom-effort", type=float, default=0.4, help="[s] length of the torque zoom after the event")
     p.add_argument("--band", type=float, default=0.5, help="[N] convergence band shown in (b)")
     p.add_argument("--dpi", type=int, default=110)
+    p.add_argument("--quiet", action="store_true", help="do not print the names of the figures written")
     args = p.parse_args(argv)
 
     if not os.path.isdir(args.runs):

@@ -1,0 +1,114 @@
+#pragma once
+// The study engine behind `r2r study`, `r2r paper` and `r2r merge` (docs/study.md): a suite's jobs
+// (scenario x row x seed, in that order) are dealt round-robin to shards; each shard writes its run
+// CSVs and a manifest with its runs' metrics; the report (summary.csv, tables.md) is computed from
+// manifests only, so a merge of all shards reports exactly what one unsharded run reports.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "r2r/io/suite.hpp"
+#include "r2r/metrics.hpp"
+
+namespace r2r::app {
+
+/// One finished run, as the report needs it.
+struct RunRecord {
+  std::string scenario, row;
+  std::uint64_t seed = 0;
+  bool diverged = false;  ///< non-finite states somewhere in the run
+  RunMetrics metrics;
+};
+
+/// The r_scale a calibrated row (match_amplitude) uses on one scenario.
+struct Calibration {
+  std::string scenario, row;
+  double r_scale = 0, target_amplitude = 0, matched_amplitude = 0;
+};
+
+struct ManifestRow {
+  std::string label, description, paper_row, match_amplitude;
+};
+
+/// Everything the report needs, independent of the suite file and of the machine that ran it.
+struct StudyManifest {
+  std::string suite, title, layout, plots, baseline;
+  std::string fingerprint;  ///< hash of the suite, its scenario files and the command-line overrides
+  int seeds = 0;
+  io::Shard shard;
+  std::size_t total_jobs = 0;
+  std::vector<std::string> scenarios;
+  std::vector<ManifestRow> rows;
+  std::vector<Calibration> calibrations;  ///< those this shard computed (all, when unsharded)
+  std::vector<RunRecord> runs;            ///< this shard's runs, in job order
+};
+
+struct StudyOptions {
+  std::string out;
+  int workers = 0;
+  std::optional<int> seeds;  ///< replaces [suite] seeds
+  io::Shard shard;
+  bool no_plots = false;
+  std::string overrides_note;  ///< command-line overrides, part of the fingerprint
+};
+
+/// Command-line adjustments `r2r paper` applies to the shipped suite before running it.
+struct PaperAdjustments {
+  std::optional<long> samples;            ///< K of every mppi row
+  std::optional<long> ess_iterations;     ///< iterations of rows with target_ess
+  std::optional<double> target_ess;       ///< target_ess of rows with target_ess
+};
+/// Applies the adjustments and fills the description placeholders ({iterations}, {target_ess},
+/// {samples}) from each row's settings; returns a note for the fingerprint.
+std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj);
+
+/// Runs the suite (this shard's part) into a staging directory beside opt.out and moves it into
+/// place. Throws ConfigError for bad input before writing anything.
+void run_study(const io::Suite& suite, const StudyOptions& opt);
+
+/// Merges shard directories into out (exactly one of each shard 1..N of the same study).
+void merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots);
+
+// ---- pieces (study_*.cpp) ----
+std::string manifest_text(const StudyManifest& m);
+StudyManifest parse_manifest(const std::string& text, const std::string& path);
+inline constexpr const char* kManifestName = "manifest.txt";
+
+std::string summary_csv(const StudyManifest& m);
+std::string tables_md(const StudyManifest& m);
+
+/// Run CSV name of a job: <scenario>__<row>__seed<k>.csv
+std::string run_file_name(const std::string& scenario, const std::string& row, std::uint64_t seed);
+/// Whether a file name is one a study writes (run CSVs in runs/; top-level outputs).
+bool owned_run_file(const std::string& name);
+bool owned_top_file(const std::string& name);
+
+/// A directory beside `out` that becomes `out` on commit(); removed if never committed.
+class StagingDir {
+ public:
+  explicit StagingDir(const std::string& out);  ///< throws ConfigError if out is not usable
+  ~StagingDir();
+  StagingDir(const StagingDir&) = delete;
+  StagingDir& operator=(const StagingDir&) = delete;
+  const std::string& path() const { return tmp_; }
+  /// Moves every file into out, replacing and removing what a study owns there (stale run CSVs
+  /// and outputs); summary.csv and tables.md last, after the old ones were removed first.
+  void commit();
+
+ private:
+  std::string out_, tmp_;
+  bool committed_ = false;
+};
+
+/// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.
+bool run_plot_script(const std::string& script, const std::string& dir);
+/// The plot step of a study written to dir (suite option plots = "paper"), with warnings on failure.
+void plot_study(const std::string& dir);
+
+/// The data directory of the installed tool (holding scenarios/, suites/, scripts/), found from
+/// the executable's location: <prefix>/share/r2r beside <prefix>/bin, or the source tree of a
+/// build-tree executable. "" when neither exists.
+std::string data_dir();
+
+}  // namespace r2r::app

@@ -1,0 +1,115 @@
+// `r2r merge`: combines the shard outputs of one study into the output one unsharded run writes.
+#include <algorithm>
+#include <cstring>
+#include <tuple>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <sstream>
+
+#include "r2r/error.hpp"
+#include "r2r/io/csv.hpp"
+#include "study.hpp"
+
+namespace r2r::app {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+StudyManifest read_manifest(const std::string& dir) {
+  const fs::path p = fs::path(dir) / kManifestName;
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw ConfigError(dir + ": no " + std::string(kManifestName) + " (not the output of r2r study/paper)");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return parse_manifest(ss.str(), p.string());
+}
+
+bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
+
+}  // namespace
+
+void merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots) {
+  if (dirs.empty()) throw ConfigError("merge: needs at least one shard directory");
+  std::vector<StudyManifest> parts;
+  std::error_code ec;
+  for (const auto& d : dirs) {
+    if (fs::exists(out, ec) && fs::equivalent(d, out, ec))
+      throw ConfigError("--out = " + out + ": is one of the shard directories; merge into a new directory");
+    parts.push_back(read_manifest(d));
+  }
+  const StudyManifest& first = parts.front();
+  std::vector<int> seen(static_cast<std::size_t>(first.shard.count), -1);
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const StudyManifest& p = parts[k];
+    if (p.fingerprint != first.fingerprint || p.suite != first.suite || p.total_jobs != first.total_jobs)
+      throw ConfigError(dirs[k] + ": is from a different study than " + dirs[0] + " (suite \"" + p.suite +
+                        "\", fingerprint " + p.fingerprint + " vs \"" + first.suite + "\", " + first.fingerprint + ")");
+    if (p.shard.count != first.shard.count)
+      throw ConfigError(dirs[k] + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
+                        " does not match " + dirs[0] + "'s split into " + std::to_string(first.shard.count));
+    int& s = seen[static_cast<std::size_t>(p.shard.index - 1)];
+    if (s >= 0)
+      throw ConfigError(dirs[k] + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
+                        " is given twice (also " + dirs[static_cast<std::size_t>(s)] + ")");
+    s = static_cast<int>(k);
+  }
+  for (std::size_t i = 0; i < seen.size(); ++i)
+    if (seen[i] < 0)
+      throw ConfigError("merge: shard " + std::to_string(i + 1) + "/" + std::to_string(seen.size()) + " is missing");
+
+  StudyManifest m = first;
+  m.shard = io::Shard{};
+  m.runs.clear();
+  m.calibrations.clear();
+  auto index_of = [](const std::vector<std::string>& v, const std::string& s) {
+    return static_cast<std::size_t>(std::find(v.begin(), v.end(), s) - v.begin());
+  };
+  std::vector<std::string> labels;
+  for (const auto& r : m.rows) labels.push_back(r.label);
+  std::map<std::tuple<std::size_t, std::size_t, std::uint64_t>, std::pair<RunRecord, std::size_t>> runs;
+  std::map<std::pair<std::size_t, std::size_t>, Calibration> cals;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    for (auto& r : parts[k].runs) {
+      const auto key = std::make_tuple(index_of(m.scenarios, r.scenario), index_of(labels, r.row), r.seed);
+      if (!runs.emplace(key, std::make_pair(r, k)).second)
+        throw ConfigError(dirs[k] + ": run " + run_file_name(r.scenario, r.row, r.seed) + " is in two shards");
+    }
+    for (const auto& c : parts[k].calibrations) {
+      const auto key = std::make_pair(index_of(m.scenarios, c.scenario), index_of(labels, c.row));
+      const auto [it, fresh] = cals.emplace(key, c);
+      if (!fresh && !(same_bits(it->second.r_scale, c.r_scale) && same_bits(it->second.target_amplitude, c.target_amplitude) &&
+                      same_bits(it->second.matched_amplitude, c.matched_amplitude)))
+        throw ConfigError(dirs[k] + ": calibration of " + c.row + " on " + c.scenario +
+                          " differs from another shard's (the shards did not run the same build or inputs)");
+    }
+  }
+  if (runs.size() != m.total_jobs)
+    throw ConfigError("merge: the shards hold " + std::to_string(runs.size()) + " runs, the study has " +
+                      std::to_string(m.total_jobs));
+  for (auto& [key, c] : cals) m.calibrations.push_back(c);
+
+  StagingDir stage(out);
+  const fs::path runs_dir = fs::path(stage.path()) / "runs";
+  fs::create_directories(runs_dir);
+  for (auto& [key, rec] : runs) {
+    const std::string name = run_file_name(rec.first.scenario, rec.first.row, rec.first.seed);
+    const fs::path src = fs::path(dirs[rec.second]) / "runs" / name;
+    if (!fs::is_regular_file(src, ec)) throw ConfigError(src.string() + ": missing (listed in the shard's manifest)");
+    fs::copy_file(src, runs_dir / name);
+    m.runs.push_back(std::move(rec.first));
+  }
+  io::write_file_atomic((fs::path(stage.path()) / kManifestName).string(), manifest_text(m));
+  io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
+  const std::string md = tables_md(m);
+  io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
+  std::cout << md;
+  std::cout.flush();
+  if (m.plots == "paper" && !no_plots) plot_study(stage.path());
+  stage.commit();
+  std::cout << "merged " << parts.size() << " shards (" << m.runs.size() << " runs) into " << out << "\n";
+}
+
+}  // namespace r2r::app

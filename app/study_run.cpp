@@ -1,0 +1,326 @@
+// Running a suite (or one shard of it): plan, validate, run, calibrate, write (docs/study.md).
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+#include "paper_values.hpp"
+#include "r2r/error.hpp"
+#include "r2r/experiment.hpp"
+#include "r2r/io/csv.hpp"
+#include "study.hpp"
+
+namespace r2r::app {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+void replace_all(std::string& s, const std::string& from, const std::string& to) {
+  for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);
+}
+
+/// FNV-1a 64 of the study's inputs: the same on every machine that runs the same files.
+struct Fingerprint {
+  std::uint64_t h = 1469598103934665603ull;
+  void add(const std::string& s) {
+    for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+    h = (h ^ 0xffu) * 1099511628211ull;  // separator
+  }
+  std::string hex() const {
+    char b[32];
+    std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+    return b;
+  }
+};
+
+std::string file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+/// A run with non-finite states. (Local check until the core metrics carry a diverged flag.)
+bool diverged(const Trajectory& tr) { return !tr.x.allFinite(); }
+
+class Progress {
+ public:
+  explicit Progress(std::string phase) : phase_(std::move(phase)), tty_(isatty(STDERR_FILENO) != 0) {}
+  void operator()(const ExperimentProgress& p) {
+    if (p.total == 0) return;
+    const int pct = 100 * p.done / p.total;
+    if (tty_) {
+      std::fprintf(stderr, "\r%s: %d/%d runs, %.0f s", phase_.c_str(), p.done, p.total, p.elapsed_s);
+      if (p.done == p.total) std::fprintf(stderr, "\n");
+    } else if (p.done == p.total || pct >= last_ + 25) {
+      std::fprintf(stderr, "%s: %d/%d runs, %.0f s\n", phase_.c_str(), p.done, p.total, p.elapsed_s);
+      last_ = pct;
+    }
+  }
+
+ private:
+  std::string phase_;
+  bool tty_;
+  int last_ = -100;
+};
+
+/// One job of the canonical list (scenario-major, then row, then seed).
+struct Job {
+  std::size_t index = 0, scenario = 0, row = 0;
+  std::uint64_t seed = 0;
+};
+
+struct Plan {
+  const io::Suite* suite = nullptr;
+  std::vector<std::uint64_t> seeds;
+  std::vector<std::vector<io::ScenarioFile>> files;  ///< [scenario][row]: the scenario as the row sees it
+  std::vector<Job> jobs;
+
+  ControllerFactory factory(std::size_t sc, std::size_t row, std::optional<double> r_scale) const {
+    const io::ScenarioFile& f = files[sc][row];
+    io::ControllerOverrides ov = suite->rows[row].ov;
+    if (r_scale) ov.r_scale = *r_scale;
+    const std::string kind = suite->rows[row].kind;
+    return [f, ov, kind](std::uint64_t seed) {
+      io::ControllerOverrides o = ov;
+      o.seed = seed;
+      return io::make_controller(kind, f, o);
+    };
+  }
+};
+
+Plan make_plan(const io::Suite& suite, const StudyOptions& opt) {
+  Plan p;
+  p.suite = &suite;
+  p.seeds = seed_range(opt.seeds.value_or(suite.seeds));
+  if (suite.layout == "paper")
+    for (const auto& sc : suite.scenarios) {
+      bool known = false;
+      std::string names;
+      for (const auto& t : paper_tables()) {
+        known = known || sc.file.scenario.name == t.scenario;
+        names += (names.empty() ? "\"" : ", \"") + std::string(t.scenario) + "\"";
+      }
+      if (!known)
+        throw ConfigError(sc.where + ": scenario: layout = \"paper\" compares with the paper's tables, which cover only " +
+                          names + " (got \"" + sc.file.scenario.name + "\"); use layout = \"plain\"");
+    }
+  // Every row on every scenario is built once up front: a bad setting fails before any output.
+  for (std::size_t s = 0; s < suite.scenarios.size(); ++s) {
+    p.files.emplace_back();
+    for (std::size_t r = 0; r < suite.rows.size(); ++r) {
+      const io::SuiteRow& row = suite.rows[r];
+      p.files.back().push_back(io::scenario_for_row(suite.scenarios[s].file, row));
+      try {
+        (void)p.factory(s, r, std::nullopt)(p.seeds.front());
+      } catch (const ConfigError& e) {
+        throw ConfigError(row.where + ": controller \"" + row.label + "\" on scenario \"" +
+                          suite.scenarios[s].file.scenario.name + "\": " + e.what());
+      }
+    }
+  }
+  for (std::size_t s = 0; s < suite.scenarios.size(); ++s)
+    for (std::size_t r = 0; r < suite.rows.size(); ++r)
+      for (std::uint64_t seed : p.seeds) p.jobs.push_back(Job{p.jobs.size(), s, r, seed});
+  return p;
+}
+
+/// Runs jobs in chunks (bounded memory); owned runs are written to runs_dir and recorded.
+void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::size_t, double>& r_scale_of_scenario,
+              const io::Shard& shard, const std::string& runs_dir, const std::string& phase, int workers,
+              std::map<std::size_t, RunRecord>& records) {
+  if (jobs.empty()) return;
+  constexpr std::size_t kChunk = 256;
+  auto prog = std::make_shared<Progress>(phase);
+  const auto t0 = std::chrono::steady_clock::now();
+  io::CsvOptions copt;
+  copt.closed_loop_columns = true;
+  for (std::size_t a = 0; a < jobs.size(); a += kChunk) {
+    const std::size_t b = std::min(jobs.size(), a + kChunk);
+    std::vector<ExperimentJob> ej;
+    for (std::size_t k = a; k < b; ++k) {
+      const Job& j = jobs[k];
+      std::optional<double> rs;
+      if (const auto it = r_scale_of_scenario.find(j.scenario); it != r_scale_of_scenario.end()) rs = it->second;
+      ej.push_back({p.suite->scenarios[j.scenario].file.scenario, p.suite->rows[j.row].label, p.factory(j.scenario, j.row, rs),
+                    j.seed});
+    }
+    ExperimentOptions eo;
+    eo.workers = workers;
+    eo.progress = [prog, a, n = jobs.size(), t0](const ExperimentProgress& e) {
+      ExperimentProgress g = e;
+      g.done = static_cast<int>(a) + e.done;
+      g.total = static_cast<int>(n);
+      g.elapsed_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (e.done > 0 || a == 0) (*prog)(g);
+    };
+    ExperimentResult res = run_experiment(ej, eo);
+    for (std::size_t k = a; k < b; ++k) {
+      const Job& j = jobs[k];
+      JobResult& jr = res.runs[k - a];
+      RunRecord rec{jr.scenario, jr.controller, jr.seed, diverged(jr.trajectory), jr.metrics};
+      if (shard.owns(j.index))
+        io::write_trajectory_csv((fs::path(runs_dir) / run_file_name(jr.scenario, jr.controller, jr.seed)).string(),
+                                 jr.trajectory, copt);
+      jr.trajectory = Trajectory{};
+      records[j.index] = std::move(rec);
+    }
+  }
+}
+
+}  // namespace
+
+std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
+  std::string note;
+  for (auto& row : suite.rows) {
+    if (adj.samples && row.kind == "mppi") row.ov.samples = adj.samples;
+    if (row.ov.target_ess) {
+      if (adj.ess_iterations) row.ov.iterations = adj.ess_iterations;
+      if (adj.target_ess) row.ov.target_ess = adj.target_ess;
+    }
+    if (row.ov.iterations) replace_all(row.description, "{iterations}", std::to_string(*row.ov.iterations));
+    if (row.ov.target_ess) replace_all(row.description, "{target_ess}", fmt("%.0f", *row.ov.target_ess));
+    if (row.ov.samples) replace_all(row.description, "{samples}", std::to_string(*row.ov.samples));
+  }
+  if (adj.samples) note += " samples=" + std::to_string(*adj.samples);
+  if (adj.ess_iterations) note += " ess_iterations=" + std::to_string(*adj.ess_iterations);
+  if (adj.target_ess) note += " target_ess=" + fmt("%.17g", *adj.target_ess);
+  return note;
+}
+
+void run_study(const io::Suite& suite, const StudyOptions& opt) {
+  const auto t_start = std::chrono::steady_clock::now();
+  const Plan p = make_plan(suite, opt);
+  const io::Shard shard = opt.shard;
+
+  StudyManifest m;
+  m.suite = suite.name;
+  m.title = suite.title;
+  m.layout = suite.layout;
+  m.plots = suite.plots;
+  m.baseline = suite.baseline;
+  m.seeds = static_cast<int>(p.seeds.size());
+  m.shard = shard;
+  m.total_jobs = p.jobs.size();
+  Fingerprint fp;
+  fp.add(file_bytes(suite.path));
+  for (const auto& sc : suite.scenarios) {
+    m.scenarios.push_back(sc.file.scenario.name);
+    fp.add(sc.path.empty() ? sc.file.scenario.name : file_bytes(sc.path));
+  }
+  for (const auto& r : suite.rows) {
+    m.rows.push_back({r.label, r.description, r.paper_row, r.match_amplitude});
+    fp.add(r.label + "\n" + r.description);
+  }
+  fp.add("seeds=" + std::to_string(m.seeds) + opt.overrides_note);
+  m.fingerprint = fp.hex();
+
+  StagingDir stage(opt.out);
+  const std::string runs_dir = (fs::path(stage.path()) / "runs").string();
+  fs::create_directories(runs_dir);
+
+  // Phase 1: every owned job of an uncalibrated row, plus (unowned) runs of the reference rows that
+  // this shard's calibrations need.
+  auto row_index = [&](const std::string& label) {
+    for (std::size_t r = 0; r < suite.rows.size(); ++r)
+      if (suite.rows[r].label == label) return r;
+    return suite.rows.size();
+  };
+  std::map<std::pair<std::size_t, std::size_t>, bool> needs_cal;  // (scenario, calibrated row)
+  for (const Job& j : p.jobs)
+    if (shard.owns(j.index) && !suite.rows[j.row].match_amplitude.empty()) needs_cal[{j.scenario, j.row}] = true;
+  std::vector<Job> phase1;
+  for (const Job& j : p.jobs) {
+    const io::SuiteRow& row = suite.rows[j.row];
+    if (!row.match_amplitude.empty()) continue;
+    bool needed = shard.owns(j.index);
+    for (const auto& [key, yes] : needs_cal)
+      needed = needed || (key.first == j.scenario && row_index(suite.rows[key.second].match_amplitude) == j.row);
+    if (needed) phase1.push_back(j);
+  }
+  std::map<std::size_t, RunRecord> records;  // by job index (owned and reference runs)
+  run_jobs(p, phase1, {}, shard, runs_dir, "runs", opt.workers, records);
+
+  // Phase 2: calibrations (paper, 5.1): bisection on log(r_scale) so that the calibrated row's mean
+  // maximum amplitude over its first calibration seeds equals the reference row's over all seeds.
+  std::map<std::size_t, std::map<std::size_t, double>> r_scale;  // [row][scenario]
+  for (const auto& [key, yes] : needs_cal) {
+    const auto [sc, r] = key;
+    const io::SuiteRow& row = suite.rows[r];
+    const std::size_t ref = row_index(row.match_amplitude);
+    std::vector<const RunMetrics*> ref_runs;
+    for (const Job& j : p.jobs)
+      if (j.scenario == sc && j.row == ref) ref_runs.push_back(&records.at(j.index).metrics);
+    const double target = aggregate(std::span<const RunMetrics* const>(ref_runs)).effort_max.mean;
+    const std::size_t ncal = std::min<std::size_t>(static_cast<std::size_t>(row.calibration_seeds), p.seeds.size());
+    auto amplitude_at = [&](double scale) {
+      std::vector<ExperimentJob> cj;
+      for (std::size_t k = 0; k < ncal; ++k)
+        cj.push_back({suite.scenarios[sc].file.scenario, row.label, p.factory(sc, r, scale), p.seeds[k]});
+      ExperimentOptions eo;
+      eo.workers = opt.workers;
+      eo.keep_trajectories = false;
+      return run_experiment(cj, eo).groups().front().stats.effort_max.mean;
+    };
+    double lo = std::log(1e-4), hi = std::log(1e4);  // amplitude falls as r_scale grows
+    for (int it = 0; it < 30; ++it) {
+      const double mid = 0.5 * (lo + hi);
+      if (amplitude_at(std::exp(mid)) > target) lo = mid; else hi = mid;
+      if (hi - lo < 1e-3) break;
+    }
+    Calibration c{suite.scenarios[sc].file.scenario.name, row.label, std::exp(0.5 * (lo + hi)), target, 0.0};
+    c.matched_amplitude = amplitude_at(c.r_scale);
+    r_scale[r][sc] = c.r_scale;
+    std::fprintf(stderr, "%s: %s R scaled by %.4g -> max amplitude %.2f N m (%s: %.2f N m)\n", c.scenario.c_str(),
+                 row.label.c_str(), c.r_scale, c.matched_amplitude, row.match_amplitude.c_str(), target);
+    m.calibrations.push_back(c);
+  }
+
+  // Phase 3: the calibrated rows' owned jobs, one row at a time (each has its own r_scale).
+  for (std::size_t r = 0; r < suite.rows.size(); ++r) {
+    if (suite.rows[r].match_amplitude.empty()) continue;
+    std::vector<Job> phase3;
+    for (const Job& j : p.jobs)
+      if (j.row == r && shard.owns(j.index)) phase3.push_back(j);
+    run_jobs(p, phase3, r_scale[r], shard, runs_dir, "calibrated runs (" + suite.rows[r].label + ")", opt.workers,
+             records);
+  }
+
+  for (auto& [index, rec] : records)
+    if (shard.owns(index)) m.runs.push_back(std::move(rec));
+  io::write_file_atomic((fs::path(stage.path()) / kManifestName).string(), manifest_text(m));
+  const fs::path out(opt.out);
+  if (shard.count == 1) {
+    const std::string md = tables_md(m);
+    io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
+    io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
+    std::cout << md;
+    std::cout.flush();
+    if (suite.plots == "paper" && !opt.no_plots) plot_study(stage.path());
+  }
+  stage.commit();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  if (shard.count == 1)
+    std::cout << "wrote " << (out / "tables.md").string() << ", " << (out / "summary.csv").string() << ", "
+              << (out / "runs").string() << "/ in " << fmt("%.0f", wall) << " s\n";
+  else
+    std::cout << "shard " << shard.index << "/" << shard.count << ": wrote " << m.runs.size() << " of " << m.total_jobs
+              << " runs to " << (out / "runs").string() << "/ and " << (out / kManifestName).string() << " in "
+              << fmt("%.0f", wall) << " s; combine all shards with `r2r merge`\n";
+}
+
+}  // namespace r2r::app

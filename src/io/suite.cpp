@@ -1,0 +1,262 @@
+// Study suite files: strict reading and validation (schema in docs/study.md).
+#include "r2r/io/suite.hpp"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "r2r/error.hpp"
+#include "toml_reader.hpp"
+
+namespace r2r::io {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr std::size_t kMaxSuiteBytes = 4u << 20;
+constexpr std::int64_t kMaxSeeds = 100000;
+const std::vector<std::string> kSections = {"mppi", "cost", "lmpc", "lmpc_l1", "pi"};
+
+std::string at_line(const std::string& file, const toml::node* n) {
+  if (n != nullptr && n->source().begin.line > 0) return file + ":" + std::to_string(n->source().begin.line);
+  return file;
+}
+
+std::string read_text(const std::string& path) {
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a suite file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open suite file (missing or unreadable)");
+  std::string text(kMaxSuiteBytes + 1, '\0');
+  in.read(text.data(), static_cast<std::streamsize>(text.size()));
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  if (text.size() > kMaxSuiteBytes)
+    throw ConfigError(path + ": suite file larger than " + std::to_string(kMaxSuiteBytes) + " bytes");
+  return text;
+}
+
+std::int64_t bounded(TableReader& r, std::string_view key, std::int64_t def, std::int64_t lo, std::int64_t hi) {
+  const std::int64_t v = r.integer(key, def, lo);
+  if (v > hi) r.fail(key, "must be <= " + std::to_string(hi) + " (got " + std::to_string(v) + ")");
+  return v;
+}
+
+std::optional<long> opt_int(TableReader& r, std::string_view key, std::int64_t hi) {
+  if (!r.has(key)) return std::nullopt;
+  return static_cast<long>(bounded(r, key, 1, 1, hi));
+}
+
+std::optional<double> opt_num(TableReader& r, std::string_view key, Rule rule) {
+  if (!r.has(key)) return std::nullopt;
+  return r.number(key, rule);
+}
+
+/// The array of tables `key` ([[key]]); fails unless every entry is a table.
+const toml::array* table_array(const toml::table& doc, TableReader& top, const char* key) {
+  const toml::node* n = top.node(key);
+  if (n == nullptr) top.fail(key, "is required (at least one [[" + std::string(key) + "]] entry)");
+  const auto* arr = n->as_array();
+  if (arr == nullptr || arr->empty() || !arr->is_array_of_tables())
+    top.fail(key, "must be an array of tables ([[" + std::string(key) + "]] entries, at least one)");
+  (void)doc;
+  return arr;
+}
+
+SuiteScenario read_scenario(const toml::table& t, const std::string& file, const fs::path& base, std::size_t k) {
+  TableReader r(t, file, "scenario[" + std::to_string(k + 1) + "]");
+  SuiteScenario s;
+  s.where = at_line(file, &t);
+  if (r.has("file") == r.has("generate")) r.fail("file", "each [[scenario]] needs exactly one of file or generate");
+  if (r.has("file")) {
+    const std::string rel = r.string("file", "", {});
+    if (rel.empty()) r.fail("file", "must not be empty");
+    const fs::path p = fs::path(rel).is_absolute() ? fs::path(rel) : base / rel;
+    std::error_code ec;
+    if (!fs::is_regular_file(p, ec)) r.fail("file", "no such scenario file: " + p.string());
+    s.path = p.lexically_normal().string();
+    r.finish();
+    s.file = load_scenario(s.path);
+    return s;
+  }
+  std::optional<TableReader> g = r.table("generate");
+  GeneratedLineSpec spec;
+  spec.spans = static_cast<long>(bounded(*g, "spans", 0, 1, 100000));
+  if (!g->has("spans")) g->fail("spans", "is required");
+  spec.event = g->string("event", "", {"tension-step", "speed-ramp"});
+  if (spec.event.empty()) g->fail("event", "is required (\"tension-step\" or \"speed-ramp\")");
+  spec.seed = static_cast<std::uint64_t>(g->integer("seed", 1, 0));
+  g->finish();
+  r.finish();
+  s.generate = spec;
+  s.file = generated_scenario(spec, at_line(file, t.get("generate")));
+  return s;
+}
+
+SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) {
+  TableReader r(t, file, "controller[" + std::to_string(k + 1) + "]");
+  SuiteRow row;
+  row.where = at_line(file, &t);
+  row.label = r.string("label", "", {});
+  if (!r.has("label")) r.fail("label", "is required");
+  if (const std::string rule = file_component_rule(row.label); !rule.empty()) r.fail("label", rule);
+  row.kind = r.string("kind", "", controller_kinds());
+  if (!r.has("kind")) r.fail("kind", "is required");
+  row.description = r.string("description", "", {});
+  row.ov.samples = opt_int(r, "samples", 100000000);
+  row.ov.horizon = opt_int(r, "horizon", 100000);
+  row.ov.threads = opt_int(r, "threads", 1024);
+  row.ov.iterations = opt_int(r, "iterations", 100000);
+  row.ov.lambda = opt_num(r, "lambda", Rule::kPositive);
+  row.ov.nu = opt_num(r, "nu", Rule::kPositive);
+  row.ov.target_ess = opt_num(r, "target_ess", Rule::kNonNegative);
+  row.ov.r_scale = opt_num(r, "r_scale", Rule::kPositive);
+  if (r.has("cost")) row.ov.cost = r.string("cost", "", {"quadratic", "quadratic+l1"});
+  row.match_amplitude = r.string("match_amplitude", "", {});
+  row.calibration_seeds = static_cast<int>(bounded(r, "calibration_seeds", 3, 1, kMaxSeeds));
+  row.paper_row = r.string("paper_row", "", {"lmpc", "mppi", "mppi_l1"});
+  if (!row.match_amplitude.empty() && row.kind != "lmpc" && row.kind != "lmpc-l1")
+    r.fail("match_amplitude", "calibrates the LMPC's r_scale: needs kind = \"lmpc\" or \"lmpc-l1\" (got \"" +
+                                  row.kind + "\")");
+  if (!row.match_amplitude.empty() && row.ov.r_scale) r.fail("r_scale", "cannot be combined with match_amplitude");
+  auto sections = std::make_shared<toml::table>();
+  if (std::optional<TableReader> st = r.table("sections")) {
+    for (const auto& [key, node] : *t.get("sections")->as_table()) {
+      const std::string k(key.str());
+      if (std::find(kSections.begin(), kSections.end(), k) == kSections.end())
+        st->fail(k, "unknown section (one of mppi, cost, lmpc, lmpc_l1, pi)");
+      std::optional<TableReader> one = st->table(k);  // checks that it is a table
+      sections->insert_or_assign(k, *node.as_table());
+    }
+  }
+  if (!sections->empty()) row.sections = sections;
+  r.finish();
+  return row;
+}
+
+/// The source line of the scenario's `name` (or its first line).
+std::string name_where(const ScenarioFile& f) {
+  const auto* doc = static_cast<const toml::table*>(f.document.get());
+  const toml::node* n = doc ? doc->get("name") : nullptr;
+  return at_line(f.path, n);
+}
+
+}  // namespace
+
+std::string file_component_rule(const std::string& name) {
+  if (name.empty()) return "must not be empty (used as a file-name component)";
+  if (name.size() > 64) return "must be at most 64 characters (used as a file-name component)";
+  for (const char c : name) {
+    const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
+                    c == '-' || c == '.';
+    if (!ok) return "may hold only letters, digits, '_', '-' and '.' (used as a file-name component)";
+  }
+  if (name.front() == '.') return "must not start with '.' (used as a file-name component)";
+  if (name.find("__") != std::string::npos) return "must not contain \"__\" (the run-file separator)";
+  return "";
+}
+
+ScenarioFile generated_scenario(const GeneratedLineSpec& spec, const std::string& where) {
+  // The line generator (r2r::generate_line, include/r2r/line_generator.hpp) is not part of this
+  // build yet; once it is, build the ScenarioFile from spec here.
+  throw ConfigError(where + ": generate: generated lines (spans = " + std::to_string(spec.spans) + ", event = \"" +
+                    spec.event + "\") are not available in this build; list a scenario file instead");
+}
+
+ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row) {
+  if (!row.sections) return file;
+  const auto& doc = *static_cast<const toml::table*>(file.document.get());
+  const auto& over = *static_cast<const toml::table*>(row.sections.get());
+  auto merged = std::make_shared<toml::table>(doc);
+  for (const auto& [sec, node] : over) {
+    toml::table* target = (*merged)[sec].as_table();
+    if (target == nullptr) {
+      merged->insert_or_assign(sec, toml::table{});
+      target = (*merged)[sec].as_table();
+    }
+    for (const auto& [key, value] : *node.as_table()) target->insert_or_assign(key, value);
+  }
+  ScenarioFile out = file;
+  out.document = merged;
+  return out;
+}
+
+Shard parse_shard(const std::string& text) {
+  const auto fail = [&](const std::string& rule) -> Shard {
+    throw ConfigError("--shard = \"" + text.substr(0, 40) + "\": " + rule);
+  };
+  const auto slash = text.find('/');
+  if (slash == std::string::npos || slash == 0 || slash + 1 == text.size()) return fail("must be I/N, e.g. 1/4");
+  const auto parse = [&](const std::string& s) -> long {
+    if (s.size() > 6 || !std::all_of(s.begin(), s.end(), [](char c) { return c >= '0' && c <= '9'; }))
+      fail("must be I/N with whole numbers 1 <= I <= N <= 100000");
+    return std::stol(s);
+  };
+  const long i = parse(text.substr(0, slash)), n = parse(text.substr(slash + 1));
+  if (n < 1 || n > 100000) return fail("N must be in 1..100000");
+  if (i < 1 || i > n) return fail("I must be in 1..N");
+  return Shard{static_cast<int>(i), static_cast<int>(n)};
+}
+
+Suite load_suite(const std::string& path) {
+  const std::string text = read_text(path);
+  toml::table doc;
+  try {
+    doc = toml::parse(text, path);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << path << ":" << e.source().begin.line << ":" << e.source().begin.column << ": TOML syntax error: "
+       << e.description();
+    throw ConfigError(os.str());
+  }
+  Suite s;
+  s.path = path;
+  const fs::path base = fs::path(path).parent_path();
+  TableReader top(doc, path, "");
+  std::optional<TableReader> head = top.table("suite");
+  if (!head) top.fail("suite", "is required ([suite] with name, seeds, ...)");
+  s.name = head->string("name", "", {});
+  if (!head->has("name")) head->fail("name", "is required");
+  if (const std::string rule = file_component_rule(s.name); !rule.empty()) head->fail("name", rule);
+  s.title = head->string("title", s.name, {});
+  s.seeds = static_cast<int>(bounded(*head, "seeds", 10, 1, kMaxSeeds));
+  s.layout = head->string("layout", "plain", {"plain", "paper"});
+  s.plots = head->string("plots", "none", {"none", "paper"});
+  s.baseline = head->string("baseline", "", {});
+
+  const toml::array* scen = table_array(doc, top, "scenario");
+  for (std::size_t k = 0; k < scen->size(); ++k)
+    s.scenarios.push_back(read_scenario(*scen->get(k)->as_table(), path, base, k));
+  const toml::array* rows = table_array(doc, top, "controller");
+  for (std::size_t k = 0; k < rows->size(); ++k) s.rows.push_back(read_row(*rows->get(k)->as_table(), path, k));
+  top.finish();
+  head->finish();
+
+  std::set<std::string> names, labels;
+  for (const auto& sc : s.scenarios) {
+    const std::string& nm = sc.file.scenario.name;
+    if (const std::string rule = file_component_rule(nm); !rule.empty())
+      throw ConfigError(name_where(sc.file) + ": name: " + rule + " (got \"" + nm.substr(0, 64) + "\")");
+    if (!names.insert(nm).second)
+      throw ConfigError(sc.where + ": scenario: two scenarios are named \"" + nm + "\", names must be unique");
+  }
+  for (const auto& r : s.rows)
+    if (!labels.insert(r.label).second)
+      throw ConfigError(r.where + ": label: \"" + r.label + "\" is used by two rows, labels must be unique");
+  for (const auto& r : s.rows) {
+    if (r.match_amplitude.empty()) continue;
+    const auto it = std::find_if(s.rows.begin(), s.rows.end(), [&](const SuiteRow& o) { return o.label == r.match_amplitude; });
+    if (it == s.rows.end())
+      throw ConfigError(r.where + ": match_amplitude: no row is labelled \"" + r.match_amplitude + "\"");
+    if (!it->match_amplitude.empty())
+      throw ConfigError(r.where + ": match_amplitude: row \"" + it->label + "\" is itself calibrated, must name an "
+                        "uncalibrated row");
+  }
+  if (!s.baseline.empty() && !labels.count(s.baseline))
+    head->fail("baseline", "no row is labelled \"" + s.baseline + "\"");
+  return s;
+}
+
+}  // namespace r2r::io
