@@ -1,0 +1,277 @@
+// End-to-end tests of `r2r study`, `r2r merge` and `r2r paper` (R2R_CLI_PATH) on the tiny suite
+// tests/study/data/tiny.toml (two 0.8 s scenarios x 4 rows x 3 seeds: about a second per run):
+//  - shards 1/2 + 2/2 (and 1/3..3/3, merged in shuffled order) give summary.csv byte for byte,
+//  - the summary matches the checked-in golden tests/study/data/tiny-summary.csv (tolerance below),
+//  - bad input exits 2 with file/line/key and writes nothing; stale run files are removed,
+//  - the plot step runs without a shell; `r2r paper` finds its suite from any working directory.
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "csv_cells.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::string kCli = R2R_CLI_PATH;
+const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
+const std::string kTiny = kData + "/tiny.toml";
+
+std::string quote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+std::string slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> lines(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) out.push_back(l);
+  return out;
+}
+
+struct Result {
+  int status = -1;
+  std::string out, err;
+};
+
+class Study : public ::testing::Test {
+ protected:
+  static fs::path base() { return fs::temp_directory_path() / ("r2r-study-" + std::to_string(::getpid())); }
+  // One unsharded run of the tiny suite, shared by the tests of this fixture.
+  static void SetUpTestSuite() {
+    fs::remove_all(base());
+    fs::create_directories(base());
+    const Result r = run("study " + quote(kTiny) + " --out " + quote((base() / "full").string()) + " --workers 2", base());
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    std::error_code ec;
+    fs::remove_all(base(), ec);
+  }
+  static Result run(const std::string& args, const fs::path& cwd) {
+    const fs::path out = cwd / ".stdout", err = cwd / ".stderr";
+    const std::string cmd = "cd " + quote(cwd.string()) + " && " + quote(kCli) + " " + args + " >" +
+                            quote(out.string()) + " 2>" + quote(err.string());
+    const int raw = std::system(cmd.c_str());
+    Result r;
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    fs::remove(out);
+    fs::remove(err);
+    return r;
+  }
+  void SetUp() override {
+    dir_ = base() / ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    fs::create_directories(dir_);
+  }
+  Result r2r(const std::string& args) const { return run(args, dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  static fs::path full() { return base() / "full"; }
+  fs::path dir_;
+};
+
+// Drops the compute_time_s column (a wall time: differs between any two runs).
+std::string without_compute_time(const std::string& csv) {
+  std::string out;
+  int col = -1;
+  for (const auto& l : lines(csv)) {
+    auto cells = r2r::test::split_csv_line(l);
+    if (col < 0)
+      for (std::size_t i = 0; i < cells.size(); ++i)
+        if (cells[i] == "compute_time_s") col = static_cast<int>(i);
+    if (col >= 0 && col < static_cast<int>(cells.size())) cells.erase(cells.begin() + col);
+    for (const auto& c : cells) out += c + ",";
+    out += "\n";
+  }
+  return out;
+}
+
+// Drops the step-time columns of tables.md (median, p99, deadline misses: wall times).
+std::string without_step_times(const std::string& md) {
+  std::string out;
+  for (const auto& l : lines(md)) {
+    std::string k = l;
+    if (l.rfind("| ", 0) == 0 && std::count(l.begin(), l.end(), '|') == 9 && l.find("IAE") == std::string::npos) {
+      std::size_t pos = 0;
+      for (int pipe = 0; pipe < 6; ++pipe) pos = l.find('|', pos) + 1;
+      k = l.substr(0, pos);  // through the max-amplitude cell
+    }
+    out += k + "\n";
+  }
+  return out;
+}
+
+void expect_same_runs(const fs::path& a, const fs::path& b) {
+  std::set<std::string> na, nb;
+  for (const auto& e : fs::directory_iterator(a / "runs")) na.insert(e.path().filename().string());
+  for (const auto& e : fs::directory_iterator(b / "runs")) nb.insert(e.path().filename().string());
+  EXPECT_EQ(na, nb);
+  EXPECT_EQ(na.size(), 24u);
+  for (const auto& n : na)
+    if (nb.count(n)) {
+      EXPECT_EQ(without_compute_time(slurp(a / "runs" / n)), without_compute_time(slurp(b / "runs" / n))) << n;
+    }
+}
+
+TEST_F(Study, TwoShardsMergedEqualTheUnshardedRunByteForByte) {
+  for (const char* s : {"1/2", "2/2"}) {
+    const std::string tag = std::string("s") + s[0];
+    const Result r = r2r("study " + quote(kTiny) + " --out " + tag + " --shard " + s + " --workers 2");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / tag / "summary.csv")) << "a shard writes no summary";
+  }
+  const Result m = r2r("merge s1 s2 --out merged");
+  ASSERT_EQ(m.status, 0) << m.err;
+  EXPECT_EQ(slurp(dir_ / "merged" / "summary.csv"), slurp(full() / "summary.csv"));
+  EXPECT_EQ(without_step_times(slurp(dir_ / "merged" / "tables.md")), without_step_times(slurp(full() / "tables.md")));
+  expect_same_runs(dir_ / "merged", full());
+}
+
+TEST_F(Study, ThreeShardsMergedInAnyOrderEqualTheUnshardedRun) {
+  for (const char* s : {"1/3", "2/3", "3/3"}) {
+    const Result r = r2r("study " + quote(kTiny) + " --out t" + std::string(1, s[0]) + " --shard " + s + " --workers 2");
+    ASSERT_EQ(r.status, 0) << r.err;
+  }
+  const Result m = r2r("merge t3 t1 t2 --out merged");
+  ASSERT_EQ(m.status, 0) << m.err;
+  EXPECT_EQ(slurp(dir_ / "merged" / "summary.csv"), slurp(full() / "summary.csv"));
+  // Incomplete, duplicated or foreign shards are refused.
+  const Result missing = r2r("merge t1 t2 --out m2");
+  EXPECT_EQ(missing.status, 2);
+  EXPECT_NE(missing.err.find("shard 3/3 is missing"), std::string::npos) << missing.err;
+  const Result twice = r2r("merge t1 t1 t2 --out m2");
+  EXPECT_EQ(twice.status, 2);
+  EXPECT_NE(twice.err.find("given twice"), std::string::npos) << twice.err;
+  const Result foreign = r2r("merge t1 t2 t3 " + quote(full().string()) + " --out m2");
+  EXPECT_EQ(foreign.status, 2) << foreign.err;
+  EXPECT_FALSE(fs::exists(dir_ / "m2"));
+}
+
+// The golden summary was written by this build's `r2r study tests/study/data/tiny.toml` (AVX-512
+// path). Tolerance: labels and counts exact; numbers within 1e-6 relative + 1e-9 absolute, which
+// allows for a different floating-point backend but not for a change of model, metric or seed use.
+TEST_F(Study, SummaryMatchesTheCheckedInGolden) {
+  const auto got = lines(slurp(full() / "summary.csv"));
+  const auto want = lines(slurp(kData + "/tiny-summary.csv"));
+  ASSERT_EQ(got.size(), want.size());
+  ASSERT_EQ(got.size(), 1u + 2 * 4 * 6);
+  EXPECT_EQ(got[0], want[0]);
+  for (std::size_t i = 1; i < got.size(); ++i) {
+    const auto g = r2r::test::split_csv_line(got[i]), w = r2r::test::split_csv_line(want[i]);
+    ASSERT_EQ(g.size(), w.size()) << got[i];
+    for (std::size_t c = 0; c < g.size(); ++c) {
+      char* end = nullptr;
+      const double wv = std::strtod(w[c].c_str(), &end);
+      if (c < 3 || *end != '\0' || w[c].find_first_not_of("0123456789") == std::string::npos) {
+        EXPECT_EQ(g[c], w[c]) << "line " << i + 1 << " column " << c + 1;
+      } else {
+        EXPECT_NEAR(std::strtod(g[c].c_str(), nullptr), wv, 1e-9 + 1e-6 * std::abs(wv))
+            << "line " << i + 1 << " column " << c + 1;
+      }
+    }
+  }
+}
+
+TEST_F(Study, BadInputExitsTwoAndWritesNothing) {
+  for (const char* f : {"tiny-step.toml", "tiny-speed-up.toml"}) fs::copy_file(kData + "/" + f, dir_ / f);
+  std::ofstream(path("unknown.toml")) << slurp(kTiny) << "\n[[controller]]\nlabel = \"x\"\nkind = \"pi\"\nspeed = 1\n";
+  struct Case {
+    std::string args, piece;
+  } cases[] = {
+      {"study " + quote(kTiny) + " --out o --shard 3/2", "--shard = \"3/2\": I must be in 1..N"},
+      {"study " + quote(kTiny) + " --out o --shard x", "--shard"},
+      {"study nope.toml --out o", "nope.toml: cannot open suite file"},
+      {"study unknown.toml --out o", "unknown.toml:45: controller[5].speed: unknown key"},
+      {"study " + quote(kTiny) + " --out o/sub", ""},  // fine: parents are created (checked below)
+  };
+  for (std::size_t k = 0; k + 1 < std::size(cases); ++k) {
+    SCOPED_TRACE(cases[k].args);
+    const Result r = r2r(cases[k].args);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(cases[k].piece), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+    EXPECT_FALSE(fs::exists(dir_ / "o"));
+  }
+  // --out naming a file.
+  std::ofstream(path("afile")) << "keep";
+  const Result f = r2r("study " + quote(kTiny) + " --out afile");
+  EXPECT_EQ(f.status, 2);
+  EXPECT_NE(f.err.find("exists and is not a directory"), std::string::npos) << f.err;
+  EXPECT_EQ(slurp(dir_ / "afile"), "keep");
+  // A paper-layout suite with other scenarios fails before any output (no map::at after a partial write).
+  std::string text = slurp(kTiny);
+  text.replace(text.find("[suite]\n"), 8, "[suite]\nlayout = \"paper\"\n");
+  std::ofstream(path("paperish.toml")) << text;
+  const Result p = r2r("study paperish.toml --out o");
+  EXPECT_EQ(p.status, 2);
+  EXPECT_NE(p.err.find("paperish.toml:9: scenario: layout = \"paper\""), std::string::npos) << p.err;
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().filename().string().find(".o.tmp"), std::string::npos) << "staging dir left behind";
+  EXPECT_FALSE(fs::exists(dir_ / "o"));
+}
+
+TEST_F(Study, RerunRemovesStaleRunFilesItOwnsAndKeepsOthers) {
+  fs::create_directories(dir_ / "o" / "runs");
+  std::ofstream(path("o/runs/old-scenario__gone__seed7.csv")) << "stale";
+  std::ofstream(path("o/runs/notes.txt")) << "mine";
+  std::ofstream(path("o/figure9.png")) << "stale figure";
+  std::ofstream(path("o/summary.csv")) << "stale summary";
+  const Result r = r2r("study " + quote(kTiny) + " --out o --seeds 1 --workers 2");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dir_ / "o/runs/old-scenario__gone__seed7.csv"));
+  EXPECT_FALSE(fs::exists(dir_ / "o/figure9.png"));
+  EXPECT_EQ(slurp(dir_ / "o/runs/notes.txt"), "mine");
+  EXPECT_TRUE(fs::exists(dir_ / "o/runs/tiny-step__pi__seed1.csv"));
+  EXPECT_NE(slurp(dir_ / "o/summary.csv").find("tiny-step,pi,1,"), std::string::npos);
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "staging dir left behind";
+}
+
+TEST_F(Study, PlotStepRunsWithoutAShell) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib/numpy (scripts/install-deps.sh)";
+  fs::copy_file(kData + "/tiny-step.toml", dir_ / "tiny-step.toml");
+  std::ofstream(path("plots.toml")) << "[suite]\nname = \"plots\"\nseeds = 1\nplots = \"paper\"\n"
+                                       "[[scenario]]\nfile = \"tiny-step.toml\"\n"
+                                       "[[controller]]\nlabel = \"pi\"\nkind = \"pi\"\n";
+  const std::string out = "o'; touch pwned; '";
+  const Result r = r2r("study plots.toml --out " + quote(out) + " --workers 2");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::exists(dir_ / out / "figure_tiny-step.png"));
+  EXPECT_FALSE(fs::exists(dir_ / "pwned"));
+}
+
+TEST_F(Study, PaperFindsItsSuiteFromAnyWorkingDirectory) {
+  // A bad shard spec is rejected; a one-job slice runs from a directory without scenarios/ or suites/.
+  const Result r = r2r("paper --out o --shard 2/1");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("--shard"), std::string::npos) << r.err;
+  const Result h = r2r("paper --seeds 1 --samples 400 --ess-iterations 1 --out o --no-plots --shard 1/40 --workers 2");
+  ASSERT_EQ(h.status, 0) << h.err;
+  EXPECT_TRUE(fs::exists(dir_ / "o" / "manifest.txt"));
+  EXPECT_NE(slurp(dir_ / "o" / "manifest.txt").find("suite\tpaper"), std::string::npos);
+}
+
+}  // namespace

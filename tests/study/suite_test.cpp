@@ -1,0 +1,153 @@
+// Suite files (src/io/suite.cpp): shard specs, file-name rules and the strict reader, in process.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "r2r/error.hpp"
+#include "r2r/io/suite.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using r2r::ConfigError;
+
+const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Shard, ParsesAndDealsJobsRoundRobin) {
+  const auto s = r2r::io::parse_shard("2/3");
+  EXPECT_EQ(s.index, 2);
+  EXPECT_EQ(s.count, 3);
+  EXPECT_FALSE(s.owns(0));
+  EXPECT_TRUE(s.owns(1));
+  EXPECT_TRUE(s.owns(4));
+  // Every job belongs to exactly one shard.
+  for (std::size_t j = 0; j < 50; ++j) {
+    int owners = 0;
+    for (int i = 1; i <= 7; ++i) owners += r2r::io::Shard{i, 7}.owns(j) ? 1 : 0;
+    EXPECT_EQ(owners, 1) << j;
+  }
+}
+
+TEST(Shard, RejectsMalformedSpecs) {
+  for (const char* bad : {"", "1", "/2", "1/", "0/2", "3/2", "1/0", "-1/2", "1/2/3", "a/b", "1 /2", "1/1000001"}) {
+    const std::string msg = error_of([&] { r2r::io::parse_shard(bad); });
+    EXPECT_NE(msg.find("--shard"), std::string::npos) << "accepted \"" << bad << "\"";
+  }
+}
+
+TEST(FileComponent, RejectsPathsAndControlCharacters) {
+  EXPECT_EQ(r2r::io::file_component_rule("paper-tension-step"), "");
+  EXPECT_EQ(r2r::io::file_component_rule("mppi_l1_ess"), "");
+  const std::vector<std::string> bad_names = {"", "a/b", "..", ".hidden", "../x", "a b", "tab\there", "nl\n", "a__b",
+                                             "quote'", std::string(65, 'x')};
+  for (const std::string& bad : bad_names)
+    EXPECT_NE(r2r::io::file_component_rule(bad), "") << "accepted \"" << bad << "\"";
+}
+
+class SuiteFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("r2r-suite-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    for (const char* f : {"tiny-step.toml", "tiny-speed-up.toml"}) fs::copy_file(kData + "/" + f, dir_ / f);
+  }
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  std::string write(const std::string& text) const {
+    const std::string p = (dir_ / "s.toml").string();
+    std::ofstream(p) << text;
+    return p;
+  }
+  fs::path dir_;
+};
+
+const std::string kHead = "[suite]\nname = \"t\"\nseeds = 2\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n\n";
+const std::string kRow = "[[controller]]\nlabel = \"pi\"\nkind = \"pi\"\n";
+
+TEST_F(SuiteFile, ReadsTheTinySuite) {
+  const auto s = r2r::io::load_suite(kData + "/tiny.toml");
+  EXPECT_EQ(s.name, "tiny");
+  EXPECT_EQ(s.seeds, 3);
+  ASSERT_EQ(s.scenarios.size(), 2u);
+  EXPECT_EQ(s.scenarios[1].file.scenario.name, "tiny-speed-up");
+  ASSERT_EQ(s.rows.size(), 4u);
+  EXPECT_EQ(s.rows[0].match_amplitude, "mppi");
+  EXPECT_EQ(s.rows[1].ov.samples.value_or(0), 300);
+  EXPECT_EQ(s.rows[2].ov.cost.value_or(""), "quadratic+l1");
+  EXPECT_TRUE(s.rows[2].sections != nullptr);
+}
+
+TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
+  const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/paper.toml");
+  EXPECT_EQ(s.layout, "paper");
+  EXPECT_EQ(s.rows.size(), 8u);
+  EXPECT_EQ(s.rows.front().label, "lmpc");
+}
+
+TEST_F(SuiteFile, RowSectionsReplaceScenarioKeys) {
+  const auto s = r2r::io::load_suite(kData + "/tiny.toml");
+  const auto f = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[2]);
+  EXPECT_NE(f.document, s.scenarios[0].file.document);
+  const auto g = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[3]);
+  EXPECT_EQ(g.document, s.scenarios[0].file.document);
+}
+
+TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {
+  struct Case {
+    std::string text, piece;
+  };
+  const std::vector<Case> cases = {
+      {kHead + kRow + "colour = \"red\"\n", "s.toml:11: controller[1].colour: unknown key"},
+      {kHead + kRow + "samples = 0\n", "controller[1].samples: must be >= 1"},
+      {kHead + "[[controller]]\nlabel = \"a/b\"\nkind = \"pi\"\n", "controller[1].label: may hold only"},
+      {kHead + "[[controller]]\nlabel = \"x\"\nkind = \"nmpc9\"\n", "controller[1].kind: must be one of"},
+      {kHead + kRow + kRow, "label: \"pi\" is used by two rows"},
+      {kHead + kRow + "match_amplitude = \"mppi\"\n", "match_amplitude: calibrates the LMPC"},
+      {"[suite]\nname = \"t\"\n[[scenario]]\nfile = \"nope.toml\"\n" + kRow, "scenario[1].file: no such scenario file"},
+      {"[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 12, event = \"tension-step\", seed = 3 }\n" + kRow,
+       "s.toml:4: generate: generated lines (spans = 12, event = \"tension-step\") are not available in this build"},
+      {"[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 12, event = \"jump\" }\n" + kRow,
+       "scenario[1].generate.event: must be one of"},
+      {"[suite]\nname = \"t\"\nseeds = 0\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + kRow, "suite.seeds: must be >= 1"},
+      {"[suite]\nname = \"t\"\nlayout = \"fancy\"\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + kRow, "suite.layout"},
+      {kHead + kRow + "sections = { mpc = { horizon = 3 } }\n", "controller[1].sections.mpc: unknown section"},
+      {kHead, "controller: is required"},
+      {kHead + kRow + "[extra]\n", "extra: unknown key"},
+  };
+  for (const auto& c : cases) {
+    const std::string msg = error_of([&] { r2r::io::load_suite(write(c.text)); });
+    EXPECT_NE(msg.find(c.piece), std::string::npos) << "got \"" << msg << "\" for\n" << c.text;
+  }
+}
+
+TEST_F(SuiteFile, ScenarioNameMustBeAFileComponent) {
+  std::ifstream in(dir_ / "tiny-step.toml");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  text.replace(text.find("name = \"tiny-step\""), 18, "name = \"../escape\"");
+  std::ofstream(dir_ / "bad.toml") << text;
+  const std::string msg = error_of([&] {
+    r2r::io::load_suite(write("[suite]\nname = \"t\"\n[[scenario]]\nfile = \"bad.toml\"\n" + kRow));
+  });
+  EXPECT_NE(msg.find("bad.toml:2: name: may hold only"), std::string::npos) << msg;
+}
+
+}  // namespace
