@@ -2,6 +2,7 @@
 // tests/study/data/tiny.toml (two 0.8 s scenarios x 4 rows x 3 seeds: about a second per run):
 //  - shards 1/2 + 2/2 (and 1/3..3/3, merged in shuffled order) give summary.csv byte for byte,
 //  - the summary matches the checked-in golden tests/study/data/tiny-summary.csv (tolerance below),
+//  - diverged runs (non-finite states) are counted per row,
 //  - bad input exits 2 with file/line/key and writes nothing; stale run files are removed,
 //  - the plot step runs without a shell; `r2r paper` finds its suite from any working directory.
 #include <gtest/gtest.h>
@@ -261,6 +262,29 @@ TEST_F(Study, PlotStepRunsWithoutAShell) {
   EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
   EXPECT_TRUE(fs::exists(dir_ / out / "figure_tiny-step.png"));
   EXPECT_FALSE(fs::exists(dir_ / "pwned"));
+}
+
+TEST_F(Study, DivergedRunsAreCountedPerRow) {
+  std::ofstream(path("div.toml")) << "[suite]\nname = \"div\"\nseeds = 2\n"
+                                     "[[scenario]]\nfile = " << quote(kData + "/blowup.toml") << "\n"
+                                     "[[scenario]]\nfile = " << quote(kData + "/tiny-step.toml") << "\n"
+                                     "[[controller]]\nlabel = \"ff\"\nkind = \"ff\"\n";
+  const Result r = r2r("study div.toml --out o --workers 2");
+  ASSERT_EQ(r.status, 0) << r.err;
+  const std::string summary = slurp(dir_ / "o" / "summary.csv");
+  EXPECT_NE(summary.find(",seeds,diverged_runs\n"), std::string::npos);
+  for (const auto& l : lines(summary)) {
+    if (l.rfind("blowup,", 0) == 0) {
+      EXPECT_TRUE(l.ends_with(",2,2")) << l;
+    }
+    if (l.rfind("tiny-step,", 0) == 0) {
+      EXPECT_TRUE(l.ends_with(",2,0")) << l;
+    }
+  }
+  const std::string md = slurp(dir_ / "o" / "tables.md");
+  EXPECT_NE(md.find("| convergence time (s) | ff (2 diverged) |"), std::string::npos) << md;
+  EXPECT_NE(md.find("- blowup x `ff`: 2 of 2"), std::string::npos) << md;
+  EXPECT_EQ(md.find("- tiny-step x `ff`"), std::string::npos) << md;
 }
 
 TEST_F(Study, PaperFindsItsSuiteFromAnyWorkingDirectory) {
