@@ -23,4 +23,7 @@ cmake --install build/release --prefix "$prefix/usr" >/dev/null
 cmake -S examples/installed_package -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" >/dev/null
 cmake --build "$prefix/build" >/dev/null
 "$prefix/build/consumer" scenarios/paper-tension-step.toml
+echo "== installed r2r paper finds share/r2r/ (suite, scenarios) from another working directory"
+(cd "$prefix" && "$prefix/usr/bin/r2r" paper --seeds 1 --samples 400 --ess-iterations 1 --shard 1/40 --no-plots \
+   --out "$prefix/paper-slice" >/dev/null)
 echo "all tests passed"

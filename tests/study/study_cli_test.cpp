@@ -58,12 +58,9 @@ struct Result {
 class Study : public ::testing::Test {
  protected:
   static fs::path base() { return fs::temp_directory_path() / ("r2r-study-" + std::to_string(::getpid())); }
-  // One unsharded run of the tiny suite, shared by the tests of this fixture.
   static void SetUpTestSuite() {
     fs::remove_all(base());
     fs::create_directories(base());
-    const Result r = run("study " + quote(kTiny) + " --out " + quote((base() / "full").string()) + " --workers 2", base());
-    ASSERT_EQ(r.status, 0) << r.err;
   }
   static void TearDownTestSuite() {
     std::error_code ec;
@@ -88,7 +85,16 @@ class Study : public ::testing::Test {
   }
   Result r2r(const std::string& args) const { return run(args, dir_); }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
-  static fs::path full() { return base() / "full"; }
+  // One unsharded run of the tiny suite, made on first use and shared by the tests of this process.
+  static fs::path full() {
+    static const bool done = [] {
+      const Result r = run("study " + quote(kTiny) + " --out " + quote((base() / "full").string()) + " --workers 2", base());
+      EXPECT_EQ(r.status, 0) << r.err;
+      return r.status == 0;
+    }();
+    if (!done) ADD_FAILURE() << "the unsharded tiny study failed";
+    return base() / "full";
+  }
   fs::path dir_;
 };
 
@@ -250,7 +256,8 @@ TEST_F(Study, RerunRemovesStaleRunFilesItOwnsAndKeepsOthers) {
 }
 
 TEST_F(Study, PlotStepRunsWithoutAShell) {
-  if (std::system("/usr/bin/python3 -c 'import matplotlib, numpy' >/dev/null 2>&1") != 0)
+  // Debian's python3-matplotlib / python3-numpy serve /usr/bin/python3 (cheaper than importing them).
+  if (!fs::is_directory("/usr/lib/python3/dist-packages/matplotlib") || !fs::is_directory("/usr/lib/python3/dist-packages/numpy"))
     GTEST_SKIP() << "/usr/bin/python3 lacks matplotlib/numpy (scripts/install-deps.sh)";
   fs::copy_file(kData + "/tiny-step.toml", dir_ / "tiny-step.toml");
   std::ofstream(path("plots.toml")) << "[suite]\nname = \"plots\"\nseeds = 1\nplots = \"paper\"\n"
