@@ -104,7 +104,8 @@ class StagingDir {
 /// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.
 bool run_plot_script(const std::string& script, const std::string& dir);
 /// The plot step of a study written to dir (suite option plots = "paper"), with warnings on failure.
-void plot_study(const std::string& dir);
+/// Returns the figure files written (names in dir).
+std::vector<std::string> plot_study(const std::string& dir);
 
 /// The data directory of the installed tool (holding scenarios/, suites/, scripts/), found from
 /// the executable's location: <prefix>/share/r2r beside <prefix>/bin, or the source tree of a

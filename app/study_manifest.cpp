@@ -53,6 +53,14 @@ std::string unescape(const std::string& s) {
   return o;
 }
 
+/// A scenario or row name: becomes part of a file name, so the same rule as in suite files.
+std::string name(const std::string& field, const std::string& where) {
+  const std::string v = unescape(field);
+  if (const std::string rule = io::file_component_rule(v); !rule.empty())
+    throw ConfigError(where + ": name \"" + v.substr(0, 64) + "\": " + rule);
+  return v;
+}
+
 struct Writer {
   std::ostringstream os;
   void operator()(double v) {
@@ -172,19 +180,19 @@ StudyManifest parse_manifest(const std::string& text, const std::string& path) {
       if (m.shard.count < 1 || m.shard.index < 1 || m.shard.index > m.shard.count)
         throw ConfigError(where + ": shard: must be I N with 1 <= I <= N");
     } else if (key == "jobs") { need(2); Reader r(t, 1, where); m.total_jobs = static_cast<std::size_t>(r.integer()); }
-    else if (key == "scenario") { need(2); m.scenarios.push_back(unescape(t[1])); }
-    else if (key == "row") { need(5); m.rows.push_back({unescape(t[1]), unescape(t[4]), unescape(t[2]), unescape(t[3])}); }
+    else if (key == "scenario") { need(2); m.scenarios.push_back(name(t[1], where)); }
+    else if (key == "row") { need(5); m.rows.push_back({name(t[1], where), unescape(t[4]), unescape(t[2]), unescape(t[3])}); }
     else if (key == "calibration") {
       need(6);
-      Calibration c{unescape(t[1]), unescape(t[2])};
+      Calibration c{name(t[1], where), name(t[2], where)};
       Reader r(t, 3, where);
       r(c.r_scale); r(c.target_amplitude); r(c.matched_amplitude);
       m.calibrations.push_back(c);
     } else if (key == "run") {
       if (t.size() < 5) throw ConfigError(where + ": run: truncated line");
       RunRecord rec;
-      rec.scenario = unescape(t[1]);
-      rec.row = unescape(t[2]);
+      rec.scenario = name(t[1], where);
+      rec.row = name(t[2], where);
       Reader r(t, 3, where);
       rec.seed = static_cast<std::uint64_t>(r.integer());
       rec.diverged = r.integer() != 0;

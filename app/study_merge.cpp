@@ -101,14 +101,16 @@ void merge_studies(const std::vector<std::string>& dirs, const std::string& out,
     fs::copy_file(src, runs_dir / name);
     m.runs.push_back(std::move(rec.first));
   }
+  std::vector<std::string> figures;
   io::write_file_atomic((fs::path(stage.path()) / kManifestName).string(), manifest_text(m));
   io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
   const std::string md = tables_md(m);
   io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
   std::cout << md;
   std::cout.flush();
-  if (m.plots == "paper" && !no_plots) plot_study(stage.path());
+  if (m.plots == "paper" && !no_plots) figures = plot_study(stage.path());
   stage.commit();
+  for (const auto& f : figures) std::cout << "wrote " << (fs::path(out) / f).string() << "\n";
   std::cout << "merged " << parts.size() << " shards (" << m.runs.size() << " runs) into " << out << "\n";
 }
 

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdlib>
 #include <cstring>
@@ -112,14 +113,20 @@ bool run_plot_script(const std::string& script, const std::string& dir) {
   return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
-void plot_study(const std::string& dir) {
+std::vector<std::string> plot_study(const std::string& dir) {
   const std::string dd = data_dir();
   const std::string script = dd.empty() ? "" : (fs::path(dd) / "scripts" / "plot_paper.py").string();
   std::error_code ec;
-  if (script.empty() || !fs::is_regular_file(script, ec))
+  std::vector<std::string> figures;
+  if (script.empty() || !fs::is_regular_file(script, ec)) {
     std::cerr << "r2r: warning: scripts/plot_paper.py not found beside the tool; figures skipped\n";
-  else if (!run_plot_script(script, dir))
+  } else if (!run_plot_script(script, dir)) {
     std::cerr << "r2r: warning: plotting failed (/usr/bin/python3 " << script << "); tables and CSVs are written\n";
+  }
+  for (const auto& e : fs::directory_iterator(dir, ec))
+    if (std::regex_match(e.path().filename().string(), figure_re())) figures.push_back(e.path().filename().string());
+  std::sort(figures.begin(), figures.end());
+  return figures;
 }
 
 std::string data_dir() {

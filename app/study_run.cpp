@@ -304,15 +304,17 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
     if (shard.owns(index)) m.runs.push_back(std::move(rec));
   io::write_file_atomic((fs::path(stage.path()) / kManifestName).string(), manifest_text(m));
   const fs::path out(opt.out);
+  std::vector<std::string> figures;
   if (shard.count == 1) {
     const std::string md = tables_md(m);
     io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
     io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
     std::cout << md;
     std::cout.flush();
-    if (suite.plots == "paper" && !opt.no_plots) plot_study(stage.path());
+    if (suite.plots == "paper" && !opt.no_plots) figures = plot_study(stage.path());
   }
   stage.commit();
+  for (const auto& f : figures) std::cout << "wrote " << (fs::path(opt.out) / f).string() << "\n";
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   if (shard.count == 1)
     std::cout << "wrote " << (out / "tables.md").string() << ", " << (out / "summary.csv").string() << ", "
