@@ -220,7 +220,11 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
   fp.add(file_bytes(suite.path));
   for (const auto& sc : suite.scenarios) {
     m.scenarios.push_back(sc.file.scenario.name);
-    fp.add(sc.path.empty() ? sc.file.scenario.name : file_bytes(sc.path));
+    if (sc.generate)
+      fp.add("generate " + std::to_string(sc.generate->spans) + " " + sc.generate->event + " " +
+             std::to_string(sc.generate->seed));
+    else
+      fp.add(file_bytes(sc.path));
   }
   for (const auto& r : suite.rows) {
     m.rows.push_back({r.label, r.description, r.paper_row, r.match_amplitude});
