@@ -255,6 +255,23 @@ TEST_F(Study, RerunRemovesStaleRunFilesItOwnsAndKeepsOthers) {
     EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "staging dir left behind";
 }
 
+TEST_F(Study, KilledStudyLeavesTheOldOutputOrTheWholeNewOne) {
+  fs::create_directories(dir_ / "o" / "runs");
+  std::ofstream(path("o/summary.csv")) << "OLD\n";
+  for (const char* delay : {"0.05", "0.3"}) {
+    SCOPED_TRACE(delay);
+    // SIGKILL: no handler runs, so only the write order protects the output.
+    const int raw = std::system(("cd " + quote(dir_.string()) + " && timeout -s KILL " + delay + " " + quote(kCli) +
+                                 " study " + quote(kTiny) + " --out o --workers 2 >/dev/null 2>&1").c_str());
+    (void)raw;
+    const std::string summary = slurp(dir_ / "o" / "summary.csv");
+    if (summary == "OLD\n") continue;  // killed before the move into place
+    EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 6) << "partial summary:\n" << summary;
+    EXPECT_TRUE(fs::exists(dir_ / "o" / "tables.md"));
+    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "o" / "runs"), fs::directory_iterator{}), 24);
+  }
+}
+
 TEST_F(Study, PlotStepRunsWithoutAShell) {
   // Debian's python3-matplotlib / python3-numpy serve /usr/bin/python3 (cheaper than importing them).
   if (!fs::is_directory("/usr/lib/python3/dist-packages/matplotlib") || !fs::is_directory("/usr/lib/python3/dist-packages/numpy"))
