@@ -83,6 +83,15 @@ if(R2R_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
 
+# Python package r2r (python/, docs/python.md). Not in sanitizer builds: an ASan'd extension cannot
+# be loaded by a normal interpreter.
+option(R2R_BUILD_PYTHON "Build the Python package when Python 3, numpy and pybind11 are found" ON)
+if(R2R_BUILD_PYTHON AND R2R_SANITIZE)
+  message(STATUS "r2r Python package: skipped in sanitizer builds (R2R_SANITIZE = ${R2R_SANITIZE})")
+elseif(R2R_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
+
 file(GLOB R2R_EXAMPLES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.cpp)
 foreach(src ${R2R_EXAMPLES})
   get_filename_component(name ${src} NAME_WE)

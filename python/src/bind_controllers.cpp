@@ -1,0 +1,437 @@
+// Bindings of the controllers: the r2r.Controller base (C++ controllers and Python subclasses), MPPI,
+// LMPC, PI, NMPC, make_controller (the CLI's factory) and the closed loop.
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "controllers.hpp"
+#include "r2r/error.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
+#include "r2r/pi.hpp"
+#include "r2r/qp.hpp"
+#ifdef R2R_HAVE_NMPC
+#include "r2r/nmpc.hpp"
+#endif
+
+namespace r2r::python {
+
+namespace {
+
+/// The result of Controller.step from Python.
+struct StepResult {
+  py::array_t<double> u;
+  std::string status;
+  double compute_time_s = 0.0;
+  int iterations = 0;
+  double cost = 0.0;
+  py::dict diagnostics;
+};
+
+/// The reference window a Python controller's step() receives (arrays, one row per point).
+struct ReferenceWindow {
+  py::array_t<double> t, v0, T, v, u_eq;
+  int size = 0;
+};
+
+py::handle self_of(const Controller* c) {
+  return py::detail::get_object_handle(c, py::detail::get_type_info(typeid(Controller)));
+}
+
+/// The Python subclass's own attribute `attr` (None when only the C++ base defines it).
+py::object own_attr(py::handle self, const char* attr) {
+  py::object base = py::module_::import("r2r._r2r").attr("Controller");
+  py::object cls = py::type::of(self);
+  py::object a = py::getattr(cls, attr, py::none());
+  if (a.is_none() || a.is(py::getattr(base, attr, py::none()))) return py::none();
+  py::object v = py::getattr(self, attr);
+  if (PyCallable_Check(v.ptr())) v = v();
+  return v;
+}
+
+ReferenceWindow window_of(std::span<const ReferencePoint> ref) {
+  ReferenceWindow w;
+  const auto h = static_cast<py::ssize_t>(ref.size());
+  const py::ssize_t n = h > 0 ? ref[0].T.size() : 0;
+  w.size = static_cast<int>(h);
+  w.t = py::array_t<double>(h);
+  w.v0 = py::array_t<double>(h);
+  w.T = py::array_t<double>({h, n});
+  w.v = py::array_t<double>({h, n});
+  w.u_eq = py::array_t<double>({h, n});
+  auto T = w.T.mutable_unchecked<2>(), v = w.v.mutable_unchecked<2>(), u = w.u_eq.mutable_unchecked<2>();
+  for (py::ssize_t k = 0; k < h; ++k) {
+    const ReferencePoint& p = ref[static_cast<std::size_t>(k)];
+    w.t.mutable_data()[k] = p.t;
+    w.v0.mutable_data()[k] = p.v0;
+    for (py::ssize_t i = 0; i < n; ++i) {
+      T(k, i) = p.T[i];
+      v(k, i) = p.v[i];
+      u(k, i) = p.u_eq[i];
+    }
+  }
+  return w;
+}
+
+/// N of a C++ controller (-1 if unknown).
+int controller_n(const py::object& self, const Controller& c) {
+  if (py::hasattr(self, "_n")) return self.attr("_n").cast<int>();
+  if (const auto* m = dynamic_cast<const MppiController*>(&c)) return static_cast<int>(m->r_diag().size());
+  if (const auto* l = dynamic_cast<const LmpcController*>(&c)) return static_cast<int>(l->q_diag().size() / 2);
+  if (const auto* p = dynamic_cast<const PiController*>(&c)) return static_cast<int>(p->integrators().size());
+  return -1;
+}
+
+std::vector<ReferencePoint> reference_arg(const py::handle& reference, int n) {
+  std::vector<ReferencePoint> pts;
+  if (py::isinstance<ReferencePoint>(reference)) {
+    pts.push_back(reference.cast<ReferencePoint>());
+  } else {
+    try {
+      pts = reference.cast<std::vector<ReferencePoint>>();
+    } catch (const py::cast_error&) {
+      throw py::type_error("reference: must be a ReferencePoint or a list of them (Scenario.reference_window(k, h))");
+    }
+  }
+  if (pts.empty()) raise(config_error, "reference: is empty, must hold at least one ReferencePoint");
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    const ReferencePoint& p = pts[k];
+    if (p.T.size() != n || p.v.size() != n || p.u_eq.size() != n)
+      raise(config_error, "reference[" + std::to_string(k) + "]: has " + std::to_string(p.T.size()) +
+                              " spans, the controller has N = " + std::to_string(n));
+  }
+  return pts;
+}
+
+py::dict diagnostics_of(const Controller& c) {
+  py::dict d;
+  if (const auto* m = dynamic_cast<const MppiController*>(&c)) {
+    const MppiDiagnostics& g = m->last_diagnostics();
+    d["status"] = to_string(g.status);
+    d["iterations"] = g.iterations;
+    d["ess"] = g.ess;
+    d["temperature"] = g.temperature;
+    d["min_cost"] = g.min_cost;
+    d["mean_cost"] = g.mean_cost;
+    py::dict share;
+    for (std::size_t j = 0; j < g.term_names.size() && j < g.term_share.size(); ++j)
+      share[py::str(g.term_names[j])] = g.term_share[j];
+    d["term_share"] = share;
+    d["controls"] = to_array(g.controls);
+    d["time_sampling_s"] = g.time_sampling_s;
+    d["time_rollout_s"] = g.time_rollout_s;
+    d["time_update_s"] = g.time_update_s;
+    d["time_total_s"] = g.time_total_s;
+  } else if (const auto* l = dynamic_cast<const LmpcController*>(&c)) {
+    const LmpcDiagnostics& g = l->diagnostics();
+    d["qp_status"] = qp::to_string(g.qp_status);
+    d["qp_iterations"] = g.qp_iterations;
+    d["active_constraints"] = g.active_constraints;
+    d["qp_solve_time_s"] = g.qp_solve_time_s;
+    d["build_time_s"] = g.build_time_s;
+    d["relinearized"] = g.relinearized;
+    d["plan"] = to_array(g.plan);
+  } else if (const auto* p = dynamic_cast<const PiController*>(&c)) {
+    d["integrators"] = to_array(p->integrators());
+#ifdef R2R_HAVE_NMPC
+  } else if (const auto* nm = dynamic_cast<const NmpcController*>(&c)) {
+    d["ipopt_status"] = nm->last_ipopt_status();
+    d["plan"] = to_array(nm->plan());
+#endif
+  }
+  return d;
+}
+
+StepResult step_from_python(const py::object& self, double t, const py::handle& x, const py::handle& reference,
+                            bool allow_invalid) {
+  Controller& c = self.cast<Controller&>();
+  if (!std::isfinite(t)) raise(config_error, "t = " + check::fmt(t) + ": must be finite");
+  int n = controller_n(self, c);
+  if (n < 0) {  // unknown controller: take N from the state
+    const auto len = py::len(x);
+    n = static_cast<int>(len / 2);
+  }
+  const std::vector<ReferencePoint> ref = reference_arg(reference, n);
+  const Eigen::VectorXd xv = vector_arg(x, 2 * n, "x (state [T_1..T_N, v_1..v_N])", !allow_invalid);
+  ControlInput in;
+  in.t = t;
+  in.x = &xv;
+  in.reference = ref;
+  StepResult r;
+  ControlOutput out;
+  const auto t0 = std::chrono::steady_clock::now();
+  out = without_gil([&] { return c.step(in); });
+  r.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.u = to_array(out.u);
+  r.status = to_string(out.status);
+  r.iterations = out.iterations;
+  r.cost = out.cost;
+  r.diagnostics = diagnostics_of(c);
+  return r;
+}
+
+}  // namespace
+
+// ---- PyController -------------------------------------------------------------------------------
+
+std::string PyController::name() const {
+  py::gil_scoped_acquire gil;
+  py::handle self = self_of(this);
+  if (!self) return "python";
+  py::object v = own_attr(self, "name");
+  if (py::isinstance<py::str>(v)) return v.cast<std::string>();
+  return py::type::of(self).attr("__name__").cast<std::string>();
+}
+
+int PyController::horizon() const {
+  py::gil_scoped_acquire gil;
+  py::handle self = self_of(this);
+  if (!self) return 1;
+  py::object v = own_attr(self, "horizon");
+  if (v.is_none()) return 1;
+  return std::max(1, v.cast<int>());
+}
+
+void PyController::reset() {
+  py::gil_scoped_acquire gil;
+  if (py::function f = py::get_override(static_cast<const Controller*>(this), "reset")) f();
+}
+
+const ControlOutput& PyController::step(const ControlInput& in) {
+  py::gil_scoped_acquire gil;
+  py::function f = py::get_override(static_cast<const Controller*>(this), "step");
+  if (!f) throw py::type_error("r2r.Controller subclass must define step(self, t, x, reference)");
+  const auto n = in.x->size() / 2;
+  py::object res = f(in.t, to_array(*in.x), window_of(in.reference));
+  out_.u = vector_arg(res, n, name() + ".step() return value (torques [N m])");
+  out_.status = ControlStatus::kOk;
+  return out_;
+}
+
+// ---- HeldController -----------------------------------------------------------------------------
+
+HeldController::HeldController(py::object obj) : obj_(std::move(obj)), c_(obj_.cast<Controller*>()) {}
+HeldController::~HeldController() {
+  py::gil_scoped_acquire gil;
+  obj_ = py::object();
+}
+
+// ---- factory ------------------------------------------------------------------------------------
+
+std::vector<std::string> kinds() {
+  std::vector<std::string> k = io::controller_kinds();
+#ifdef R2R_HAVE_NMPC
+  k.emplace_back("nmpc");
+#endif
+  return k;
+}
+
+std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& f,
+                                             const io::ControllerOverrides& ov) {
+  if (kind != "nmpc") return io::make_controller(kind, f, ov);
+#ifdef R2R_HAVE_NMPC
+  // The mapping of app/cmd_run.cpp: NMPC takes the LMPC's settings (same Q, R, bounds, horizon).
+  const auto lmpc = io::make_controller("lmpc", f, ov);
+  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
+  NmpcSettings ns;
+  ns.horizon = l.settings().horizon;
+  ns.q.assign(l.q_diag().data(), l.q_diag().data() + l.q_diag().size());
+  ns.terminal_weight = l.settings().terminal_weight;
+  ns.du_max = l.settings().du_max;
+  ns.r_weight = l.settings().r_weight;
+  ns.r_scale = l.settings().r_scale;
+  ns.u_min = l.settings().u_min;
+  ns.u_max = l.settings().u_max;
+  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, ns);
+#else
+  throw ConfigError("--controller = nmpc: not built (Ipopt was not found at configure time)");
+#endif
+}
+
+io::ControllerOverrides overrides_from(const py::dict& kw) {
+  io::ControllerOverrides o;
+  auto int_in = [](const std::string& key, const py::handle& v, long lo, long hi) {
+    if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v))
+      raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be an integer");
+    const long x = v.cast<long>();
+    if (x < lo || x > hi)
+      raise(config_error, key + " = " + std::to_string(x) + ": must be in [" + std::to_string(lo) + ", " +
+                              std::to_string(hi) + "]");
+    return x;
+  };
+  auto real = [](const std::string& key, const py::handle& v, bool allow_zero) {
+    if (py::isinstance<py::bool_>(v) || !(py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v)))
+      raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be a number");
+    const double x = v.cast<double>();
+    if (!std::isfinite(x) || x < 0 || (!allow_zero && x == 0))
+      raise(config_error, key + " = " + check::fmt(x) + (allow_zero ? ": must be >= 0" : ": must be > 0"));
+    return x;
+  };
+  for (auto item : kw) {
+    const auto key = item.first.cast<std::string>();
+    const py::handle v = item.second;
+    // The flags of `r2r run` (app/cmd_run.cpp) with their rules.
+    if (key == "samples") o.samples = int_in(key, v, 1, 10000000);
+    else if (key == "horizon") o.horizon = int_in(key, v, 2, 10000);
+    else if (key == "threads") o.threads = int_in(key, v, 1, 256);
+    else if (key == "iterations") o.iterations = int_in(key, v, 1, 1000);
+    else if (key == "lambda" || key == "lambda_") o.lambda = real(key, v, false);
+    else if (key == "nu") o.nu = real(key, v, false);
+    else if (key == "target_ess") o.target_ess = real(key, v, true);
+    else if (key == "r_scale") o.r_scale = real(key, v, false);
+    else if (key == "seed") o.seed = static_cast<std::uint64_t>(int_in(key, v, 0, std::numeric_limits<long>::max()));
+    else if (key == "cost") {
+      const std::string c = py::str(v);
+      if (!py::isinstance<py::str>(v) || (c != "quadratic" && c != "quadratic+l1"))
+        raise(config_error, "cost = " + py::repr(v).cast<std::string>() + ": must be 'quadratic' or 'quadratic+l1'");
+      o.cost = c;
+    } else {
+      raise(config_error, "unknown override '" + key +
+                              "' (one of samples, horizon, threads, iterations, lambda, nu, target_ess, seed, cost, r_scale)");
+    }
+  }
+  return o;
+}
+
+// ---- bindings -----------------------------------------------------------------------------------
+
+void bind_controllers(py::module_& m) {
+  py::class_<StepResult>(m, "StepResult",
+                         "What Controller.step returns: u (N,) [N m], status, compute_time_s [s] (wall time of the C++ "
+                         "step),\niterations, cost and diagnostics (dict: MPPI ess, temperature, term_share, ...; LMPC "
+                         "qp_status, ...).")
+      .def_readonly("u", &StepResult::u)
+      .def_readonly("status", &StepResult::status)
+      .def_readonly("compute_time_s", &StepResult::compute_time_s)
+      .def_readonly("iterations", &StepResult::iterations)
+      .def_readonly("cost", &StepResult::cost)
+      .def_readonly("diagnostics", &StepResult::diagnostics)
+      .def("__repr__", [](const StepResult& r) {
+        return "StepResult(u=" + py::repr(r.u).cast<std::string>() + ", status='" + r.status +
+               "', compute_time_s=" + check::fmt(r.compute_time_s) + ", iterations=" + std::to_string(r.iterations) + ")";
+      });
+
+  py::class_<ReferenceWindow>(m, "ReferenceWindow",
+                              "The reference a Python controller's step() receives: row k is the reference at t + k dt.\n"
+                              "t, v0 (h,) [s, m/s]; T, v, u_eq (h, N) [N, m/s, N m].")
+      .def_readonly("t", &ReferenceWindow::t)
+      .def_readonly("v0", &ReferenceWindow::v0)
+      .def_readonly("T", &ReferenceWindow::T)
+      .def_readonly("v", &ReferenceWindow::v)
+      .def_readonly("u_eq", &ReferenceWindow::u_eq)
+      .def("__len__", [](const ReferenceWindow& w) { return w.size; });
+
+  py::class_<Controller, PyController>(
+      m, "Controller",
+      "Base of every controller. C++ controllers: reset(), step(t, x, reference) -> StepResult.\n"
+      "Python controllers subclass it (call super().__init__()), define step(self, t, x, reference) -> (N,)\n"
+      "torques [N m] (x: (2N,) state, reference: ReferenceWindow), and optionally reset(self), name and\n"
+      "horizon (attributes or methods; horizon = reference points wanted, default 1). They run in\n"
+      "run_closed_loop and run_experiment like C++ controllers.",
+      py::dynamic_attr())
+      .def(py::init<>())
+      .def_property_readonly("name", &Controller::name)
+      .def_property_readonly("horizon", &Controller::horizon, "reference points step() wants")
+      .def("reset", [](Controller& c) { without_gil([&] { c.reset(); }); }, "reset(): clear warm starts and state")
+      .def("step", &step_from_python, py::arg("t"), py::arg("x"), py::arg("reference"), py::arg("allow_invalid") = false,
+           "step(t, x, reference, allow_invalid=False) -> StepResult. t [s]; x (2N,) state [N, m/s]; reference: a\n"
+           "ReferencePoint or a list (Scenario.reference_window(k, h)). A non-finite x raises ConfigError unless\n"
+           "allow_invalid (then the controller's safe control and status 'invalid_state' come back).")
+      .def("diagnostics", [](const Controller& c) { return diagnostics_of(c); }, "diagnostics of the last step (dict)")
+      .def("__repr__", [](const Controller& c) {
+        return "<" + c.name() + " controller, horizon " + std::to_string(c.horizon()) + ">";
+      });
+
+  py::class_<MppiController, Controller>(m, "MppiController",
+                                         "MppiController(model, dt, settings=MppiSettings(), cost=CostSpec): fast CPU "
+                                         "MPPI (docs/mppi.md).",
+                                         py::dynamic_attr())
+      .def(py::init([](const LineModel& model, double dt, const MppiSettings& s, const CostSpec& cost) {
+             return std::make_unique<MppiController>(model, dt, s, cost);
+           }),
+           py::arg("model"), py::arg("dt"), py::arg("settings"), py::arg("cost"))
+      .def_property_readonly("settings", &MppiController::settings)
+      .def_property_readonly("r_diag", [](const MppiController& c) { return to_array(c.r_diag()); }, "R of eq. (8)")
+      .def_property_readonly("block_size", &MppiController::block_size)
+      .def("last_costs",
+           [](const MppiController& c) {
+             auto s = c.last_costs();
+             py::array_t<float> a(static_cast<py::ssize_t>(s.size()));
+             std::copy(s.begin(), s.end(), a.mutable_data());
+             return a;
+           },
+           "S_k of every sample of the last iteration (K,)")
+      .def("nominal", [](const MppiController& c) { return to_array(c.nominal()); })
+      .def("__repr__", [](const py::object& self) {
+        return "MppiController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
+      });
+
+  py::class_<LmpcController, Controller>(m, "LmpcController",
+                                         "LmpcController(model, dt, settings=LmpcSettings()): linear MPC (lmpc / lmpc-l1).",
+                                         py::dynamic_attr())
+      .def(py::init([](const LineModel& model, double dt, const LmpcSettings& s) {
+             return std::make_unique<LmpcController>(model, dt, s);
+           }),
+           py::arg("model"), py::arg("dt"), py::arg("settings") = LmpcSettings{})
+      .def_property_readonly("settings", &LmpcController::settings)
+      .def_property_readonly("r_diag", [](const LmpcController& c) { return to_array(c.r_diag()); })
+      .def_property_readonly("q_diag", [](const LmpcController& c) { return to_array(c.q_diag()); })
+      .def("__repr__", [](const py::object& self) {
+        return "LmpcController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
+      });
+
+  py::class_<PiController, Controller>(m, "PiController",
+                                       "PiController(model, dt, settings=PiSettings()): decentralised PI + feed-forward.",
+                                       py::dynamic_attr())
+      .def(py::init([](const LineModel& model, double dt, const PiSettings& s) {
+             return std::make_unique<PiController>(model, dt, s);
+           }),
+           py::arg("model"), py::arg("dt"), py::arg("settings") = PiSettings{})
+      .def_property_readonly("settings", &PiController::settings)
+      .def("__repr__", [](const py::object& self) {
+        return "PiController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
+      });
+
+#ifdef R2R_HAVE_NMPC
+  py::class_<NmpcController, Controller>(m, "NmpcController",
+                                         "NmpcController(model, dt, settings=NmpcSettings()): Ipopt NMPC (offline bound).",
+                                         py::dynamic_attr())
+      .def(py::init([](const LineModel& model, double dt, const NmpcSettings& s) {
+             return std::make_unique<NmpcController>(model, dt, s);
+           }),
+           py::arg("model"), py::arg("dt"), py::arg("settings") = NmpcSettings{});
+#endif
+
+  m.def("controller_kinds", &kinds, "Names make_controller accepts (as `r2r run -c`).");
+  m.def(
+      "_make_controller",
+      [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
+        const io::ControllerOverrides ov = overrides_from(kw);
+        std::unique_ptr<Controller> c = build_controller(kind, s.file, ov);
+        py::object o = py::cast(std::move(c));
+        o.attr("_n") = s.file.scenario.line.n();
+        return o;
+      },
+      py::arg("scenario"), py::arg("kind"), py::arg("overrides"));
+
+  m.def(
+      "_run_closed_loop",
+      [](const PyScenario& s, const py::object& controller, const py::object& seed, const py::object& noise) {
+        if (!py::isinstance<Controller>(controller)) throw py::type_error("controller: must be an r2r.Controller");
+        Scenario sc = s.file.scenario;
+        if (!seed.is_none()) sc.plant.seed = seed.cast<std::uint64_t>();
+        if (!noise.is_none()) sc.plant.noise = noise.cast<bool>();
+        Controller& c = controller.cast<Controller&>();
+        const int n = controller_n(controller, c);
+        if (n >= 0 && n != sc.line.n())
+          raise(config_error, "controller: has N = " + std::to_string(n) + " rollers, the scenario has N = " +
+                                  std::to_string(sc.line.n()));
+        PyTrajectory p;
+        p.closed_loop = true;
+        p.tr = without_gil([&] { return run_closed_loop(sc, c); });
+        return p;
+      },
+      py::arg("scenario"), py::arg("controller"), py::arg("seed") = py::none(), py::arg("noise") = py::none());
+}
+
+}  // namespace r2r::python

@@ -1,0 +1,311 @@
+// Bindings of scenarios (files, text, the paper's), references, trajectories (numpy views, the CLI's
+// CSV) and the open-loop simulation.
+#include <fstream>
+#include <sstream>
+
+#include "common.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/csv.hpp"
+
+namespace r2r::python {
+
+namespace {
+
+PyScenario parse(const std::string& text, const std::string& name) {
+  try {
+    return PyScenario{io::parse_scenario(text, name), text, ""};
+  } catch (const ConfigError& e) {
+    raise(scenario_error, e.what());
+  }
+}
+
+PyScenario load(const std::string& path) {
+  PyScenario s;
+  try {
+    s.file = io::load_scenario(path);
+  } catch (const ConfigError& e) {
+    raise(scenario_error, e.what());
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream os;
+  os << in.rdbuf();
+  s.text = os.str();
+  return s;
+}
+
+/// The paper scenario `which` with the controller sections of its bundled file (the same Q, limits
+/// and MPPI settings as `r2r run -s scenarios/<which>.toml`); the scenario data is the C++ one.
+PyScenario paper(const std::string& which, const std::string& text) {
+  PyScenario s = parse(text, "<" + which + ">");
+  if (which == "paper-tension-step") s.file.scenario = paper_tension_step();
+  else if (which == "paper-speed-up") s.file.scenario = paper_speed_up();
+  else throw py::value_error("unknown paper scenario " + which);
+  s.origin = which;
+  return s;
+}
+
+std::string onoff(bool b) { return b ? "on" : "off"; }
+
+std::string repr(const PyScenario& s) {
+  const Scenario& sc = s.file.scenario;
+  std::string r = "Scenario('" + sc.name + "', N=" + std::to_string(sc.line.n()) + ", dt=" + check::fmt(sc.dt) +
+                  " s, duration=" + check::fmt(sc.duration) + " s, event_time=" + check::fmt(sc.event_time) +
+                  " s, seed=" + std::to_string(sc.plant.seed) + ", noise=" + onoff(sc.plant.noise) +
+                  ", preview=" + onoff(sc.preview) + ", substeps=" + std::to_string(sc.plant.substeps) +
+                  ", integrator=" + (sc.plant.integrator == Integrator::kEuler ? "euler" : "rk4");
+  if (!s.origin.empty()) r += ", paper";
+  else r += ", source='" + s.file.path + "'";
+  return r + ")";
+}
+
+py::tuple getstate(const PyScenario& s) {
+  const Scenario& sc = s.file.scenario;
+  return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
+                        sc.plant.noise, sc.preview);
+}
+
+PyScenario setstate(const py::tuple& t) {
+  if (t.size() != 9) throw py::value_error("Scenario: bad pickle state");
+  const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
+  PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
+  Scenario& sc = s.file.scenario;
+  sc.name = t[3].cast<std::string>();
+  sc.duration = t[4].cast<double>();
+  sc.event_time = t[5].cast<double>();
+  sc.plant.seed = t[6].cast<std::uint64_t>();
+  sc.plant.noise = t[7].cast<bool>();
+  sc.preview = t[8].cast<bool>();
+  return s;
+}
+
+void bind_reference_point(py::module_& m) {
+  py::class_<ReferencePoint>(m, "ReferencePoint",
+                             "The reference at one instant: t [s], v0 [m/s], tension set-points T [N], eq. (15) "
+                             "speeds v [m/s],\nequilibrium torques u_eq [N m]; x = [T; v].")
+      .def_readonly("t", &ReferencePoint::t)
+      .def_readonly("v0", &ReferencePoint::v0)
+      .def_property_readonly("T", [](const ReferencePoint& r) { return to_array(r.T); })
+      .def_property_readonly("v", [](const ReferencePoint& r) { return to_array(r.v); })
+      .def_property_readonly("u_eq", [](const ReferencePoint& r) { return to_array(r.u_eq); })
+      .def_property_readonly("x", [](const ReferencePoint& r) { return to_array(r.x()); })
+      .def("__repr__", [](const ReferencePoint& r) {
+        std::ostringstream os;
+        os << "ReferencePoint(t=" << r.t << ", v0=" << r.v0 << ", T=[" << r.T.transpose() << "])";
+        return os.str();
+      });
+}
+
+void bind_trajectory(py::module_& m) {
+  py::class_<PyTrajectory>(m, "Trajectory",
+                           "One row per control period k: the state at t_k and the torque applied from t_k to "
+                           "t_k + dt.\nFields are read-only numpy views (no copies) of the C++ trajectory: t, v0 "
+                           "(steps,), x (steps, 2N),\nT, v, T_ref, v_ref (steps, N), u (steps, N), x_ref (steps, 2N), "
+                           "compute_time (steps,) [s]; status (steps,) int\n(r2r.STATUS_NAMES).")
+      .def_property_readonly("n", [](const PyTrajectory& p) { return p.tr.n; }, "spans N")
+      .def_property_readonly("steps", [](const PyTrajectory& p) { return p.tr.steps(); })
+      .def("__len__", [](const PyTrajectory& p) { return p.tr.steps(); })
+      .def_property_readonly("closed_loop", [](const PyTrajectory& p) { return p.closed_loop; })
+      .def_property_readonly(
+          "t", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_1d(tr.t.data(), tr.steps(), 1, self); },
+          "[s] time of each row")
+      .def_property_readonly(
+          "v0", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_1d(tr.v0.data(), tr.steps(), 1, self); },
+          "[m/s] unwind speed")
+      .def_property_readonly(
+          "x", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x.data(), tr.steps(), 2 * tr.n, tr.steps(), self); },
+          "state [T, v] (steps, 2N)")
+      .def_property_readonly(
+          "T", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x.data(), tr.steps(), tr.n, tr.steps(), self); },
+          "[N] tensions (steps, N)")
+      .def_property_readonly(
+          "v", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x.data() + tr.n * tr.steps(), tr.steps(), tr.n, tr.steps(), self); },
+          "[m/s] roller speeds (steps, N)")
+      .def_property_readonly(
+          "u", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.u.data(), tr.steps(), tr.n, tr.steps(), self); },
+          "[N m] applied torques (steps, N)")
+      .def_property_readonly(
+          "x_ref", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x_ref.data(), tr.steps(), 2 * tr.n, tr.steps(), self); },
+          "reference [T_ref, v_ref] (steps, 2N)")
+      .def_property_readonly(
+          "T_ref", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x_ref.data(), tr.steps(), tr.n, tr.steps(), self); },
+          "[N] tension set-points (steps, N)")
+      .def_property_readonly(
+          "v_ref", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_2d(tr.x_ref.data() + tr.n * tr.steps(), tr.steps(), tr.n, tr.steps(), self); },
+          "[m/s] eq. (15) reference speeds (steps, N)")
+      .def_property_readonly(
+          "compute_time", [](py::object self) { auto& tr = self.cast<PyTrajectory&>().tr; return view_1d(tr.compute_time_s.data(), tr.steps(), 1, self); },
+          "[s] controller step() wall time per row (0 open loop)")
+      .def_property_readonly(
+          "status",
+          [](const PyTrajectory& p) {
+            py::array_t<int> a(static_cast<py::ssize_t>(p.tr.status.size()));
+            for (std::size_t k = 0; k < p.tr.status.size(); ++k) a.mutable_data()[k] = static_cast<int>(p.tr.status[k]);
+            return a;
+          },
+          "ControlStatus per row as int (0 ok, 1 invalid_state, 2 solver_failed, 3 max_iterations)")
+      .def_property_readonly("status_names",
+                             [](const PyTrajectory& p) {
+                               std::vector<std::string> s;
+                               for (auto st : p.tr.status) s.emplace_back(to_string(st));
+                               return s;
+                             })
+      .def(
+          "to_csv",
+          [](const PyTrajectory& p, const py::object& path) -> py::object {
+            io::CsvOptions o;
+            o.closed_loop_columns = p.closed_loop;
+            if (path.is_none()) return py::str(io::trajectory_csv(p.tr, o));
+            const std::string ps = py::str(path);
+            io::write_trajectory_csv(ps, p.tr, o);
+            return py::none();
+          },
+          py::arg("path") = py::none(),
+          "to_csv(path=None): the CLI's CSV (docs/csv.md; closed-loop runs add compute_time_s,status), written\n"
+          "atomically to path, or returned as a string when path is None.")
+      .def("__repr__",
+           [](const PyTrajectory& p) {
+             return std::string("Trajectory(") + (p.closed_loop ? "closed loop" : "open loop") + ", N=" +
+                    std::to_string(p.tr.n) + ", steps=" + std::to_string(p.tr.steps()) +
+                    (p.tr.steps() ? ", t=" + check::fmt(p.tr.t.front()) + ".." + check::fmt(p.tr.t.back()) + " s" : "") + ")";
+           })
+      .def(py::pickle(
+          [](const PyTrajectory& p) {
+            std::vector<int> st;
+            for (auto s : p.tr.status) st.push_back(static_cast<int>(s));
+            return py::make_tuple(p.tr.n, p.tr.t, p.tr.v0, to_array(p.tr.x), to_array(p.tr.u), to_array(p.tr.x_ref),
+                                  p.tr.compute_time_s, st, p.closed_loop);
+          },
+          [](const py::tuple& t) {
+            PyTrajectory p;
+            p.tr.n = t[0].cast<int>();
+            p.tr.t = t[1].cast<std::vector<double>>();
+            p.tr.v0 = t[2].cast<std::vector<double>>();
+            auto mat = [](const py::handle& h) {
+              auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(h);
+              Eigen::MatrixXd mm(a.shape(0), a.shape(1));
+              auto r = a.unchecked<2>();
+              for (py::ssize_t i = 0; i < a.shape(0); ++i)
+                for (py::ssize_t j = 0; j < a.shape(1); ++j) mm(i, j) = r(i, j);
+              return mm;
+            };
+            p.tr.x = mat(t[3]);
+            p.tr.u = mat(t[4]);
+            p.tr.x_ref = mat(t[5]);
+            p.tr.compute_time_s = t[6].cast<std::vector<double>>();
+            for (int s : t[7].cast<std::vector<int>>()) p.tr.status.push_back(static_cast<ControlStatus>(s));
+            p.closed_loop = t[8].cast<bool>();
+            return p;
+          }));
+}
+
+}  // namespace
+
+void bind_scenario(py::module_& m) {
+  bind_reference_point(m);
+  bind_trajectory(m);
+
+  py::class_<PyScenario>(m, "Scenario",
+                         "A scenario: the line, set-point schedules, plant options, and the controller sections "
+                         "([mppi], [cost],\n[lmpc], [lmpc_l1], [pi]) that make_controller reads. Build it with "
+                         "Scenario.load(path),\nScenario.from_toml(text) or r2r.paper_tension_step() / "
+                         "r2r.paper_speed_up(). Errors raise ScenarioError\nwith the CLI's message "
+                         "'file:line: key: rule'.")
+      .def_static("load", &load, py::arg("path"), "load(path) -> Scenario: parse and validate a scenario file (TOML).")
+      .def_static("from_toml", &parse, py::arg("text"), py::arg("name") = "<string>",
+                  "from_toml(text, name='<string>') -> Scenario: the same from TOML text (name used in messages).")
+      .def_static("_paper", &paper)
+      .def_property(
+          "name", [](const PyScenario& s) { return s.file.scenario.name; },
+          [](PyScenario& s, const std::string& v) { s.file.scenario.name = v; }, "name (label in results)")
+      .def_property_readonly("path", [](const PyScenario& s) { return s.file.path; }, "file (or name) it came from")
+      .def_property_readonly("toml", [](const PyScenario& s) { return s.text; }, "the TOML text it was parsed from")
+      .def_property_readonly("n", [](const PyScenario& s) { return s.file.scenario.line.n(); }, "spans N")
+      .def_property_readonly("dt", [](const PyScenario& s) { return s.file.scenario.dt; }, "[s] control period")
+      .def_property(
+          "duration", [](const PyScenario& s) { return s.file.scenario.duration; },
+          [](PyScenario& s, double v) {
+            Scenario sc = s.file.scenario;
+            sc.duration = v;
+            sc.validate();
+            s.file.scenario.duration = v;
+          },
+          "[s] run length (settable; validated)")
+      .def_property(
+          "event_time", [](const PyScenario& s) { return s.file.scenario.event_time; },
+          [](PyScenario& s, double v) {
+            check::finite("simulation.event_time", v);
+            s.file.scenario.event_time = v;
+          },
+          "[s] start of the metrics window")
+      .def_property(
+          "seed", [](const PyScenario& s) { return s.file.scenario.plant.seed; },
+          [](PyScenario& s, std::uint64_t v) { s.file.scenario.plant.seed = v; }, "plant noise seed")
+      .def_property(
+          "noise", [](const PyScenario& s) { return s.file.scenario.plant.noise; },
+          [](PyScenario& s, bool v) { s.file.scenario.plant.noise = v; }, "plant noise on/off")
+      .def_property(
+          "preview", [](const PyScenario& s) { return s.file.scenario.preview; },
+          [](PyScenario& s, bool v) { s.file.scenario.preview = v; }, "controllers see future set-points")
+      .def_property_readonly("steps", [](const PyScenario& s) { return s.file.scenario.steps(); }, "control periods")
+      .def_property_readonly("line", [](const PyScenario& s) { return s.file.scenario.line; }, "LineParams (copy)")
+      .def_property_readonly("plant", [](const PyScenario& s) { return s.file.scenario.plant; }, "PlantOptions (copy)")
+      .def("model", [](const PyScenario& s) { return LineModel(s.file.scenario.line); }, "model() -> LineModel of the line")
+      .def("initial_state", [](const PyScenario& s) { return to_array(s.file.scenario.initial_state()); },
+           "initial_state() -> x0 (2N,): [initial] or the equilibrium at t = 0")
+      .def(
+          "reference_at", [](const PyScenario& s, double t) { return s.file.scenario.reference().at(t); }, py::arg("t"),
+          "reference_at(t) -> ReferencePoint at time t [s]")
+      .def(
+          "reference_window",
+          [](const PyScenario& s, int k, int h) {
+            // The closed loop's rule (simulation.cpp): preview -> the schedule's future, else the
+            // set-point of step k held over the horizon (time stamps still advance).
+            if (h < 1) raise(config_error, "reference_window: h = " + std::to_string(h) + ": must be >= 1");
+            if (k < 0) raise(config_error, "reference_window: k = " + std::to_string(k) + ": must be >= 0");
+            const Scenario& sc = s.file.scenario;
+            const Reference ref = sc.reference();
+            std::vector<ReferencePoint> w;
+            for (int i = 0; i < h; ++i) {
+              ReferencePoint p = ref.at((sc.preview ? k + i : k) * sc.dt);
+              p.t = (k + i) * sc.dt;
+              w.push_back(p);
+            }
+            return w;
+          },
+          py::arg("k"), py::arg("h"),
+          "reference_window(k, h) -> list of h ReferencePoints: what the closed loop hands a controller at step k")
+      .def("validate", [](const PyScenario& s) { s.file.scenario.validate(); })
+      .def("__repr__", &repr)
+      .def(py::pickle(&getstate, &setstate));
+
+  m.def(
+      "simulate_open_loop",
+      [](const PyScenario& s, const py::object& torque) {
+        const int n = s.file.scenario.line.n();
+        PyTrajectory p;
+        p.closed_loop = false;
+        if (torque.is_none()) {
+          p.tr = without_gil([&] { return simulate_open_loop(s.file.scenario); });
+          return p;
+        }
+        if (!PyCallable_Check(torque.ptr())) {
+          // A constant torque.
+          const Eigen::VectorXd u = vector_arg(torque, n, "torque");
+          p.tr = without_gil([&] { return simulate_open_loop(s.file.scenario, [u](double) { return u; }); });
+          return p;
+        }
+        py::object fn = torque;
+        p.tr = without_gil([&] {
+          return simulate_open_loop(s.file.scenario, [&fn, n](double t) {
+            py::gil_scoped_acquire gil;
+            return vector_arg(fn(t), n, "torque(t)");
+          });
+        });
+        return p;
+      },
+      py::arg("scenario"), py::arg("torque") = py::none(),
+      "simulate_open_loop(scenario, torque=None) -> Trajectory. torque: None (the reference's equilibrium\n"
+      "torques), an (N,) array held constant, or a function t [s] -> (N,) torques [N m].");
+}
+
+}  // namespace r2r::python

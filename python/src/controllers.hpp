@@ -1,0 +1,51 @@
+#pragma once
+// Controllers seen from Python: the trampoline for Python subclasses of r2r.Controller, the holder
+// that lets a Python object run where C++ owns a controller (the experiment runner), and the
+// factory shared by make_controller and the runner (io::make_controller plus the CLI's nmpc).
+#include <chrono>
+#include <memory>
+#include <string>
+
+#include "common.hpp"
+#include "r2r/controller.hpp"
+#include "r2r/io/controllers.hpp"
+
+namespace r2r::python {
+
+/// Python subclasses of r2r.Controller: name/horizon attributes or methods, reset(), step(t, x, reference).
+class PyController : public Controller {
+ public:
+  std::string name() const override;
+  int horizon() const override;
+  void reset() override;
+  const ControlOutput& step(const ControlInput& in) override;
+
+ private:
+  ControlOutput out_;
+};
+
+/// A controller owned by a Python object, handed to C++ as a unique_ptr (the GIL is taken to
+/// release the object).
+class HeldController final : public Controller {
+ public:
+  explicit HeldController(py::object obj);
+  ~HeldController() override;
+  std::string name() const override { return c_->name(); }
+  int horizon() const override { return c_->horizon(); }
+  void reset() override { c_->reset(); }
+  const ControlOutput& step(const ControlInput& in) override { return c_->step(in); }
+
+ private:
+  py::object obj_;
+  Controller* c_;
+};
+
+/// What `r2r run -c kind` builds with these overrides (nmpc: the CLI's mapping from the LMPC's settings).
+std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& file,
+                                             const io::ControllerOverrides& ov);
+/// Overrides from Python keyword arguments (samples=, iterations=, target_ess=, cost=, ...), with the
+/// CLI's flag rules. Raises ConfigError for unknown names or values breaking a rule.
+io::ControllerOverrides overrides_from(const py::dict& kw);
+std::vector<std::string> kinds();
+
+}  // namespace r2r::python
