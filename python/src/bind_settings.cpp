@@ -38,12 +38,22 @@ void settings_apply(const py::object& self, const char* type, const std::vector<
       for (const auto& f : fields) list += (list.empty() ? "" : ", ") + f;
       raise(config_error, std::string(type) + ": unknown setting '" + key + "' (settings: " + list + ")");
     }
+    py::object current = self.attr(key.c_str());
+    py::object value = py::reinterpret_borrow<py::object>(item.second);
+    if (py::isinstance<py::str>(value) && py::hasattr(current, "__members__")) {
+      try {
+        value = py::type::of(current)(value);  // an enum given by name
+      } catch (py::error_already_set& e) {
+        if (!e.matches(config_error)) throw;
+        raise(config_error, std::string(type) + "." + key + " = " + py::str(e.value()).cast<std::string>());
+      }
+    }
     try {
-      self.attr(key.c_str()) = item.second;
+      self.attr(key.c_str()) = value;
     } catch (py::error_already_set& e) {
       if (e.matches(config_error)) throw;
       raise(config_error, std::string(type) + "." + key + " = " + py::repr(item.second).cast<std::string>() +
-                              ": wrong type (" + e.what() + ")");
+                              ": wrong type (must be like " + py::repr(current).cast<std::string>() + ")");
     }
   }
 }
