@@ -16,6 +16,16 @@ echo "== examples"
 ./build/release/example_01_closed_loop >/dev/null
 ./build/release/example_02_custom_cost >/dev/null
 ./build/release/example_03_mppi_l1
+echo "== python: pytest tests/python and examples/python against build/release (/usr/bin/python3)"
+test -f build/release/python/r2r/__init__.py || { echo "the Python package was not built (see CMake's 'r2r Python package' message)"; exit 1; }
+rc=0
+PYTHONPATH=build/release/python /usr/bin/python3 -m pytest -q -p no:cacheprovider tests/python || rc=$?
+[ "$rc" -eq 5 ] && echo "pytest collected no tests in tests/python"
+[ "$rc" -eq 0 ] || exit 1
+for ex in examples/python/*.py; do
+  echo "-- $ex"
+  PYTHONPATH=build/release/python MPLBACKEND=Agg timeout 300 /usr/bin/python3 "$ex" --quick >/dev/null
+done
 echo "== installed package: install to a temporary prefix, build and run a consumer project"
 prefix=$(mktemp -d)
 trap 'rm -rf "$prefix"' EXIT
@@ -23,4 +33,8 @@ cmake --install build/release --prefix "$prefix/usr" >/dev/null
 cmake -S examples/installed_package -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" >/dev/null
 cmake --build "$prefix/build" >/dev/null
 "$prefix/build/consumer" scenarios/paper-tension-step.toml
+echo "== python package: cmake --install --component python into a temporary prefix, import from there"
+cmake --install build/release --component python --prefix "$prefix/py" >/dev/null
+site=$(cd "$prefix/py" && find . -name __init__.py -path "*/r2r/*" | head -1 | xargs dirname | xargs dirname)
+(cd /tmp && PYTHONPATH="$prefix/py/$site" /usr/bin/python3 -c "import r2r; r2r.run(r2r.paper_tension_step(), 'pi')")
 echo "all tests passed"
