@@ -215,3 +215,32 @@ def test_nmpc_builds_from_lmpc_settings(sc):
     c = r2r.make_controller(sc, "nmpc")
     r = c.step(0.0, sc.initial_state(), sc.reference_window(0, c.horizon))
     assert np.isfinite(r.u).all() and "plan" in r.diagnostics
+
+
+def test_gil_is_released_while_cpp_runs(sc):
+    import threading
+    import time
+    s = r2r.paper_tension_step()
+    s.duration = 0.5
+    c = r2r.make_controller(s, "mppi", samples=20000)
+    done = threading.Event()
+    stamps = []
+
+    def tick():
+        while not done.is_set():
+            stamps.append(time.monotonic())
+            time.sleep(0.001)
+
+    th = threading.Thread(target=tick)
+    th.start()
+    try:
+        t0 = time.monotonic()
+        r2r.run_closed_loop(s, c)
+        t1 = time.monotonic()
+    finally:
+        done.set()
+        th.join()
+    # The Python thread ran throughout the C++ run (held GIL: at most one switch interval of it).
+    # (Loose bounds: the machine may be loaded.)
+    buckets = {int((t - t0) / 0.05) for t in stamps if t0 <= t <= t1}
+    assert t1 - t0 > 0.15 and len(buckets) >= max(3, 0.3 * (t1 - t0) / 0.05), (t1 - t0, len(buckets))
