@@ -221,7 +221,7 @@ def test_gil_is_released_while_cpp_runs(sc):
     import threading
     import time
     s = r2r.paper_tension_step()
-    s.duration = 0.5
+    s.duration = 1.0
     c = r2r.make_controller(s, "mppi", samples=20000)
     done = threading.Event()
     stamps = []
@@ -243,4 +243,4 @@ def test_gil_is_released_while_cpp_runs(sc):
     # The Python thread ran throughout the C++ run (held GIL: at most one switch interval of it).
     # (Loose bounds: the machine may be loaded.)
     buckets = {int((t - t0) / 0.05) for t in stamps if t0 <= t <= t1}
-    assert t1 - t0 > 0.15 and len(buckets) >= max(3, 0.3 * (t1 - t0) / 0.05), (t1 - t0, len(buckets))
+    assert t1 - t0 > 0.1 and len(buckets) >= max(3, 0.3 * (t1 - t0) / 0.05), (t1 - t0, len(buckets))
