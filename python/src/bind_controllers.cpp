@@ -347,6 +347,14 @@ void bind_controllers(py::module_& m) {
                                          "MPPI (docs/mppi.md).",
                                          py::dynamic_attr())
       .def(py::init([](const LineModel& model, double dt, const MppiSettings& s, const CostSpec& cost) {
+             // QuadraticTracking silently uses min(2N, q.size()) channels: a wrong size is an error here.
+             for (const auto* list : {&cost.stage, &cost.terminal})
+               for (std::size_t j = 0; j < list->size(); ++j)
+                 if (const auto* q = dynamic_cast<const QuadraticTracking*>((*list)[j].term.get()))
+                   if (q->q().size() != model.nx())
+                     raise(config_error, std::string("cost.") + (list == &cost.stage ? "stage" : "terminal") + "[" +
+                                             std::to_string(j) + "] (quadratic): q has " + std::to_string(q->q().size()) +
+                                             " entries, must have 2N = " + std::to_string(model.nx()));
              return std::make_unique<MppiController>(model, dt, s, cost);
            }),
            py::arg("model"), py::arg("dt"), py::arg("settings"), py::arg("cost"))

@@ -116,6 +116,10 @@ def test_settings_objects_and_direct_construction(sc):
     for c in (mppi, pi, lm):
         tr = r2r.run_closed_loop(sc, c, seed=2)
         assert np.isfinite(tr.u).all() and tr.steps == 80
+    with pytest.raises(r2r.ConfigError, match=r"cost.stage\[0\] \(quadratic\): q has 4 entries"):
+        r2r.MppiController(model, sc.dt, s, r2r.CostSpec.quadratic([1.0] * 4))
+    with pytest.raises(r2r.ConfigError, match="controller: has N = 3"):
+        r2r.run_closed_loop(sc, r2r.PiController(r2r.LineModel(r2r.LineParams.paper(3)), sc.dt))
     with pytest.raises(r2r.ConfigError, match="pi.kp"):
         r2r.PiController(model, sc.dt, r2r.PiSettings(kp=[1.0, 2.0]))
 
