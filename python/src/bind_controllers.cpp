@@ -82,15 +82,39 @@ int controller_n(const py::object& self, const Controller& c) {
   return -1;
 }
 
+/// A ReferenceWindow back as points (a Python controller handing its window to a C++ one).
+std::vector<ReferencePoint> points_of(const ReferenceWindow& w) {
+  std::vector<ReferencePoint> pts(static_cast<std::size_t>(w.size));
+  auto T = w.T.unchecked<2>(), v = w.v.unchecked<2>(), u = w.u_eq.unchecked<2>();
+  for (py::ssize_t k = 0; k < w.size; ++k) {
+    ReferencePoint& p = pts[static_cast<std::size_t>(k)];
+    p.t = w.t.at(k);
+    p.v0 = w.v0.at(k);
+    const auto n = w.T.shape(1);
+    p.T.resize(n);
+    p.v.resize(n);
+    p.u_eq.resize(n);
+    for (py::ssize_t i = 0; i < n; ++i) {
+      p.T[i] = T(k, i);
+      p.v[i] = v(k, i);
+      p.u_eq[i] = u(k, i);
+    }
+  }
+  return pts;
+}
+
 std::vector<ReferencePoint> reference_arg(const py::handle& reference, int n) {
   std::vector<ReferencePoint> pts;
-  if (py::isinstance<ReferencePoint>(reference)) {
+  if (py::isinstance<ReferenceWindow>(reference)) {
+    pts = points_of(reference.cast<const ReferenceWindow&>());
+  } else if (py::isinstance<ReferencePoint>(reference)) {
     pts.push_back(reference.cast<ReferencePoint>());
   } else {
     try {
       pts = reference.cast<std::vector<ReferencePoint>>();
     } catch (const py::cast_error&) {
-      throw py::type_error("reference: must be a ReferencePoint or a list of them (Scenario.reference_window(k, h))");
+      throw py::type_error(
+          "reference: must be a ReferencePoint, a list of them (Scenario.reference_window(k, h)) or a ReferenceWindow");
     }
   }
   if (pts.empty()) raise(config_error, "reference: is empty, must hold at least one ReferencePoint");
@@ -99,6 +123,8 @@ std::vector<ReferencePoint> reference_arg(const py::handle& reference, int n) {
     if (p.T.size() != n || p.v.size() != n || p.u_eq.size() != n)
       raise(config_error, "reference[" + std::to_string(k) + "]: has " + std::to_string(p.T.size()) +
                               " spans, the controller has N = " + std::to_string(n));
+    if (!std::isfinite(p.t) || !std::isfinite(p.v0) || !p.T.allFinite() || !p.v.allFinite() || !p.u_eq.allFinite())
+      raise(config_error, "reference[" + std::to_string(k) + "]: must be finite");
   }
   return pts;
 }

@@ -248,3 +248,28 @@ def test_gil_is_released_while_cpp_runs(sc):
     # (Loose bounds: the machine may be loaded.)
     buckets = {int((t - t0) / 0.05) for t in stamps if t0 <= t <= t1}
     assert t1 - t0 > 0.1 and len(buckets) >= max(3, 0.3 * (t1 - t0) / 0.05), (t1 - t0, len(buckets))
+
+
+class Clipped(r2r.Controller):
+    """A Python safety layer around a C++ controller: hands its window on, clips the torques."""
+
+    def __init__(self, inner, limit):
+        super().__init__()
+        self.inner, self.limit = inner, limit
+
+    def horizon(self):
+        return self.inner.horizon
+
+    def reset(self):
+        self.inner.reset()
+
+    def step(self, t, x, reference):
+        return np.clip(self.inner.step(t, x, reference).u, -self.limit, self.limit)
+
+
+def test_python_controller_wrapping_a_cpp_one(sc):
+    wide = r2r.run_closed_loop(sc, Clipped(r2r.make_controller(sc, "lmpc"), 1e9), seed=2)
+    plain = r2r.run_closed_loop(sc, r2r.make_controller(sc, "lmpc"), seed=2)
+    np.testing.assert_array_equal(wide.u, plain.u)  # the window round trip is exact
+    tight = r2r.run_closed_loop(sc, Clipped(r2r.make_controller(sc, "lmpc"), 1.0), seed=2)
+    assert np.abs(tight.u).max() <= 1.0
