@@ -10,9 +10,12 @@ BUILD = os.path.abspath(os.environ.get("R2R_BUILD_DIR", os.path.join(ROOT, "buil
 PKG = os.path.join(BUILD, "python")
 if PKG not in sys.path:
     sys.path.insert(0, PKG)
-# Dask worker processes import r2r through the environment.
-if PKG not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
-    os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (PKG, os.environ.get("PYTHONPATH")) if p)
+# Dask worker processes import r2r (and the test modules, for Python controller factories) through
+# the environment.
+HERE = os.path.dirname(os.path.abspath(__file__))
+for _p in (HERE, PKG):
+    if _p not in os.environ.get("PYTHONPATH", "").split(os.pathsep):
+        os.environ["PYTHONPATH"] = os.pathsep.join(p for p in (_p, os.environ.get("PYTHONPATH")) if p)
 
 
 @pytest.fixture(scope="session")

@@ -6,6 +6,12 @@ import r2r
 
 distributed = pytest.importorskip("distributed", reason="python3-distributed is not installed")
 import r2r.dask  # noqa: E402
+from test_controllers import PyFeedForward  # noqa: E402
+
+
+def make_py_ff(seed):
+    # Module-level, so the workers import it (tests/python is on their PYTHONPATH, conftest.py).
+    return PyFeedForward()
 
 
 @pytest.fixture(scope="module")
@@ -24,11 +30,12 @@ def test_dask_summary_equals_single_process(client):
     for s in (a, b):
         s.duration = 0.7
     specs = [r2r.ControllerSpec("pi", kind="pi"), r2r.ControllerSpec("lmpc", kind="lmpc"),
-             r2r.ControllerSpec("mppi", kind="mppi", samples=500, cost="quadratic+l1")]
+             r2r.ControllerSpec("mppi", kind="mppi", samples=500, cost="quadratic+l1"),
+             r2r.ControllerSpec("py_ff", factory=make_py_ff)]
     local = r2r.run_experiment([a, b], specs, 3, workers=1)
     for shard in (1, 4):
         dist = r2r.dask.run_experiment(client, [a, b], specs, 3, shard_size=shard, keep_trajectories=True, timeout=120)
-        assert dist.workers == 2 and len(dist.runs) == 18 and dist.failed() == 0
+        assert dist.workers == 2 and len(dist.runs) == 24 and dist.failed() == 0
         assert r2r.summary(dist, deterministic=True) == r2r.summary(local, deterministic=True)
         for x, y in zip(local.runs, dist.runs):
             assert (x.scenario, x.controller, x.seed) == (y.scenario, y.controller, y.seed)
