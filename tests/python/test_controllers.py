@@ -225,8 +225,7 @@ def test_gil_is_released_while_cpp_runs(sc):
     import threading
     import time
     s = r2r.paper_tension_step()
-    s.duration = 1.0
-    c = r2r.make_controller(s, "mppi", samples=20000)
+    c = r2r.make_controller(s, "mppi", samples=30000, threads=1)  # 300 steps of ~1 ms or more
     done = threading.Event()
     stamps = []
 
