@@ -6,7 +6,8 @@ Prints medians over the control steps of closed-loop runs of the paper's tension
 recorded step() wall time; the closed loop is C++), and their ratios, all measured in this run:
   * controller: a Python subclass of r2r.Controller vs the C++ controller with the same law
     (feed-forward = "ff"; proportional + speed loop vs C++ "pi");
-  * cost term: MPPI (1 thread) with quadratic + a numpy L1 term vs quadratic + the C++ L1Tension;
+  * cost term: MPPI (1 thread) with quadratic + a numpy L1 term vs quadratic + the C++ L1Tension
+    (fused into the rollout) and vs the C++ TensionBand(0) (the same criterion as a generic term);
   * calling C++ controllers from a Python loop (Controller.step) vs the C++ closed loop.
 docs/python.md has the numbers of the last run and the command.
 """
@@ -93,6 +94,9 @@ def main():
     rows.append(("controller: P + speed loop (Python) vs C++ pi", a, b))
     a, b = step_median(sc, lambda: mppi(sc, PyL1())), step_median(sc, lambda: mppi(sc, r2r.L1Tension()))
     rows.append(("cost term: MPPI K=%d + numpy L1 vs + C++ L1Tension" % K, a, b))
+    # TensionBand(0) is the same criterion through the generic (virtual-call) path, as the Python term.
+    g = step_median(sc, lambda: mppi(sc, r2r.TensionBand(0.0)))
+    rows.append(("  same, vs + C++ TensionBand(0) (= L1, generic path)", a, g))
     blocks = mppi(sc, r2r.L1Tension()).block_size
     a = python_loop(sc, lambda: r2r.make_controller(sc, "lmpc"))
     b = step_median(sc, lambda: r2r.make_controller(sc, "lmpc"))
@@ -100,7 +104,7 @@ def main():
     print("%-56s %12s %10s %12s %8s" % ("case (median step time)", "python [us]", "c++ [us]", "extra [us]", "ratio"))
     for name, p, c in rows:
         print("%-56s %12.1f %10.2f %12.1f %8.1f" % (name, 1e6 * p, 1e6 * c, 1e6 * (p - c), p / c))
-    per_call = (rows[2][1] - rows[2][2]) / ((K + blocks - 1) // blocks * 9)
+    per_call = (rows[3][1] - rows[3][2]) / ((K + blocks - 1) // blocks * 9)
     print("Python cost term: %d calls per step (blocks of %d samples x 9 time indices), %.1f us extra per call"
           % ((K + blocks - 1) // blocks * 9, blocks, 1e6 * per_call))
 
