@@ -13,6 +13,8 @@ option(R2R_BUILD_TESTS "Build the unit tests" ON)
 option(R2R_BUILD_BENCH "Build the benchmarks" ON)
 option(R2R_NATIVE "Compile the project's own targets for the host CPU (-march=native)" ON)
 set(R2R_SANITIZE "" CACHE STRING "Sanitizers for the project's targets, e.g. address,undefined")
+set(R2R_MPPI_BACKEND "auto" CACHE STRING "ISA path of the fast MPPI: avx512, portable or auto (avx512 when the compiler flags enable AVX-512F/DQ)")
+set_property(CACHE R2R_MPPI_BACKEND PROPERTY STRINGS auto avx512 portable)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(tomlplusplus REQUIRED)
@@ -27,22 +29,60 @@ endif()
 # Warnings and CPU flags stay private to the project's own targets.
 add_library(r2r_flags INTERFACE)
 target_compile_options(r2r_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-unused-parameter)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # Two known GCC 12 false positives, silenced once for every target instead of per file:
+  #  * -Wmaybe-uninitialized inside avx512fintrin.h: the intrinsics' `__m512 __Y = __Y;`
+  #    (_mm512_undefined_*) reached through Eigen's AVX-512 packet math and our kernels
+  #    (GCC bug 105593, fixed in GCC 13); ~580 warnings per build.
+  #  * -Wrestrict inside std::string's operator+ (char_traits::copy) at -O3 (GCC bug 105329).
+  target_compile_options(r2r_flags INTERFACE -Wno-maybe-uninitialized -Wno-restrict)
+endif()
 if(R2R_NATIVE)
   target_compile_options(r2r_flags INTERFACE -march=native)
 endif()
+
+# The fast MPPI's ISA path (src/core/mppi/kernels.hpp). "auto" picks avx512 when the project's
+# compiler flags (R2R_NATIVE on this CPU) enable AVX-512F and AVX-512DQ, else portable.
+if(R2R_MPPI_BACKEND STREQUAL "auto")
+  include(CheckCXXSourceCompiles)
+  if(R2R_NATIVE)
+    set(CMAKE_REQUIRED_FLAGS "-march=native")
+  else()
+    set(CMAKE_REQUIRED_FLAGS "")
+  endif()
+  check_cxx_source_compiles("
+    #if !(defined(__AVX512F__) && defined(__AVX512DQ__))
+    #error no AVX-512
+    #endif
+    int main() { return 0; }" R2R_HAVE_AVX512)
+  unset(CMAKE_REQUIRED_FLAGS)
+  if(R2R_HAVE_AVX512)
+    set(R2R_MPPI_BACKEND_RESOLVED avx512)
+  else()
+    set(R2R_MPPI_BACKEND_RESOLVED portable)
+  endif()
+elseif(R2R_MPPI_BACKEND STREQUAL "avx512" OR R2R_MPPI_BACKEND STREQUAL "portable")
+  set(R2R_MPPI_BACKEND_RESOLVED ${R2R_MPPI_BACKEND})
+else()
+  message(FATAL_ERROR "R2R_MPPI_BACKEND must be auto, avx512 or portable (got '${R2R_MPPI_BACKEND}')")
+endif()
+message(STATUS "r2r: MPPI backend ${R2R_MPPI_BACKEND_RESOLVED}")
 if(R2R_SANITIZE)
   target_compile_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE})
 endif()
 
 # Core: model, controllers, simulation, metrics. No file I/O, no CLI.
-file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp)
+file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp ${PROJECT_SOURCE_DIR}/src/core/mppi/*.cpp)
 add_library(r2r_core ${R2R_CORE_SOURCES})
 add_library(r2r::core ALIAS r2r_core)
 target_include_directories(r2r_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:r2r_flags>)
+if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
+  target_compile_definitions(r2r_core PRIVATE R2R_MPPI_BACKEND_AVX512=1)
+endif()
 if(R2R_NATIVE)
   # Eigen's alignment (and so the ABI of every Eigen member) depends on the vector ISA: code that
   # links r2r_core must be compiled for the same ISA, so the flag is part of the usage requirements.

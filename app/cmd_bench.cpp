@@ -73,6 +73,7 @@ void print(const BenchResult& r, int k, int h, int n, int threads) {
               1e3 * r.median_s, 1e3 * r.p99_s, 1e3 * r.mean_s);
   std::printf("  rollout-steps/s %.3g  (%.2f ns per rollout-roller-step)\n", rollout_steps / r.median_s,
               1e9 * r.median_s / (rollout_steps * n));
+  std::printf("  MPPI backend %s (configure option R2R_MPPI_BACKEND)\n", mppi_backend());
   std::printf("  per step (CPU, all workers): sampling %.3f ms  rollouts %.3f ms  update %.3f ms;  mean ESS %.0f\n",
               1e3 * r.sampling_s, 1e3 * r.rollout_s, 1e3 * r.update_s, r.ess);
 }

@@ -47,6 +47,7 @@ void register_run(CLI::App& app) {
     std::optional<std::uint64_t> seed;
     std::string noise = "on";
     io::ControllerOverrides ov;
+    bool r_follows_temperature = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -72,6 +73,10 @@ void register_run(CLI::App& app) {
   sub->add_option("--target-ess", o->ov.target_ess, "MPPI: choose the temperature each step for this effective sample size (0 = off)")
       ->check(CLI::NonNegativeNumber);
   sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(CLI::PositiveNumber);
+  sub->add_flag("--r-follows-temperature", o->r_follows_temperature,
+                "MPPI: R of the path cost follows the ESS temperature (eq. 8; needs target_ess)");
+  sub->add_option("--on-collapse", o->ov.on_collapse, "MPPI weight-collapse remedy: none | ess_temperature")
+      ->check(CLI::IsMember({"none", "ess_temperature"}));
   sub->callback([o] {
     io::ScenarioFile f = io::load_scenario(o->scenario);
     if (o->seed) {
@@ -79,6 +84,7 @@ void register_run(CLI::App& app) {
       o->ov.seed = *o->seed;
     }
     if (o->noise == "off") f.scenario.plant.noise = false;
+    if (o->r_follows_temperature) o->ov.r_follows_temperature = true;
     auto ctrl = build_controller(o->controller, f, o->ov);
     const Trajectory tr = run_closed_loop(f.scenario, *ctrl);
     io::CsvOptions copt;

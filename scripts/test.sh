@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite twice: an optimised build and an
-# ASan/UBSan build (memory errors and undefined behaviour fail the run).
+# Installs what is missing, builds, and runs the whole test suite three times: an optimised build,
+# an ASan/UBSan build (memory errors and undefined behaviour fail the run) and the portable MPPI
+# backend (R2R_MPPI_BACKEND=portable: no intrinsics; checked against the same oracle tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 jobs=$(nproc)
-for preset in release asan; do
+for preset in release asan portable; do
   echo "== $preset: configure + build"
   cmake --preset "$preset" >/dev/null
   cmake --build --preset "$preset" -j "$jobs"

@@ -15,6 +15,7 @@ enum class ControlStatus {
   kInvalidState,    ///< measured state NaN/inf/out of range: safe control returned
   kSolverFailed,    ///< the optimiser failed: safe control returned
   kMaxIterations,   ///< the optimiser stopped at its iteration limit; its iterate is used
+  kWeightCollapse,  ///< MPPI: the weights have collapsed (ESS near 1 for several steps); its update is used
 };
 const char* to_string(ControlStatus s);
 

@@ -33,11 +33,26 @@ struct CostBatch {
   const float* v(int i) const { return x + static_cast<long>(n + i) * stride; }  ///< roller i (0-based)
 };
 
+/// What a term declares about itself, so that the fast MPPI backend can evaluate it inline in
+/// its fused dynamics pass instead of calling evaluate(). A term that declares kQuadratic or
+/// kL1Tension promises exactly that formula (and the evaluate() of the built-in term).
+enum class CostTermKind {
+  kCustom,      ///< no promise: evaluated through evaluate() (the default)
+  kQuadratic,   ///< sum_c q[c] (x_c - x_ref_c)^2, q = CostTermDescription::q (2N entries)
+  kL1Tension,   ///< sum_i |T_i - T_ref_i|
+};
+struct CostTermDescription {
+  CostTermKind kind = CostTermKind::kCustom;
+  std::vector<double> q;  ///< kQuadratic: the diagonal weights
+};
+
 /// A state-cost term. Implementations must be thread-safe (const evaluation; no mutable state).
 class CostTerm {
  public:
   virtual ~CostTerm() = default;
   virtual std::string name() const = 0;
+  /// The term's declared formula (kCustom unless it is one of the built-in ones).
+  virtual CostTermDescription describe() const { return {}; }
   /// Writes the term's (unweighted) cost of each sample: out[s] for s < b.count (overwrite).
   virtual void evaluate(const CostBatch& b, float* out) const = 0;
   /// Double-precision cost of one state x (2N) against x_ref (2N), for the reference
@@ -80,6 +95,7 @@ class QuadraticTracking final : public CostTerm {
  public:
   explicit QuadraticTracking(Eigen::VectorXd q_diag);  // throws ConfigError on negative/non-finite
   std::string name() const override { return "quadratic"; }
+  CostTermDescription describe() const override;
   void evaluate(const CostBatch& b, float* out) const override;
   double evaluate_reference(int n, const double* x, const double* x_ref, const double*, const double*,
                             const double*, int, bool, double) const override;
@@ -94,6 +110,7 @@ class QuadraticTracking final : public CostTerm {
 class L1Tension final : public CostTerm {
  public:
   std::string name() const override { return "l1_tension"; }
+  CostTermDescription describe() const override { return {CostTermKind::kL1Tension, {}}; }
   void evaluate(const CostBatch& b, float* out) const override;
   double evaluate_reference(int n, const double* x, const double* x_ref, const double*, const double*,
                             const double*, int, bool, double) const override;

@@ -3,7 +3,8 @@
 //
 // Two implementations of the same algorithm on the same noise:
 //  * MppiController: the fast one (float32 struct-of-arrays rollouts, SIMD over samples, persistent
-//    thread pool, counter-based noise; bitwise identical results for any thread count).
+//    thread pool, counter-based noise; bitwise identical results for any thread count). Its
+//    phases live in src/core/mppi/; the ISA path is chosen at configure time (mppi_backend()).
 //  * MppiReferenceController: plain scalar double precision, the oracle for tests.
 // The settings, indexing and options are documented in docs/mppi.md.
 //
@@ -36,10 +37,16 @@ enum class ControlCostReference {
 };
 /// How Algorithm 1's Initialize() fills the last control after the shift.
 enum class FillRule { kRepeatLast, kEquilibrium, kZero };
+/// What the controller does while the weights are collapsed (see MppiSettings::collapse_ess).
+enum class CollapseRemedy {
+  kNone,            ///< report only (default; the paper rows)
+  kEssTemperature,  ///< weights use the ESS temperature search (target collapse_target_ess)
+};
 
 const char* to_string(CostIntegration v);
 const char* to_string(ControlCostReference v);
 const char* to_string(FillRule v);
+const char* to_string(CollapseRemedy v);
 
 struct MppiSettings {
   int samples = 30000;   ///< K rollouts
@@ -62,6 +69,17 @@ struct MppiSettings {
   /// exploration from R. Empty = sqrt(nu) D / sqrt(dt) (eq. 10). The importance-sampling term
   /// of eq. (13) is generalised consistently (see docs/mppi.md).
   std::vector<double> exploration_std;
+  /// true: the control cost of the path cost uses R = T G^T (B B^T)^-1 G with T the temperature
+  /// of the ESS search (eq. 8 with lambda = T, applied to the weights and to R alike); false
+  /// (default, the paper rows): R keeps lambda and T tempers the weights only. Needs target_ess.
+  bool r_follows_temperature = false;
+  /// Weight collapse: a step whose ESS is below collapse_ess (>= 1) is a low-ESS step; after
+  /// collapse_steps (>= 1) consecutive ones the weights count as collapsed (diagnostics).
+  double collapse_ess = 1.5;
+  int collapse_steps = 5;
+  /// Opt-in remedy while collapsed; collapse_target_ess (>= 1, <= samples) is its ESS target.
+  CollapseRemedy on_collapse = CollapseRemedy::kNone;
+  double collapse_target_ess = 100.0;
 
   /// Throws ConfigError naming field (mppi.<name>), value and rule. n = rollers.
   void validate(int n) const;
@@ -76,6 +94,15 @@ struct MppiDiagnostics {
   double mean_cost = 0.0;     ///< mean_k S_k (last iteration)
   double ess = 0.0;           ///< effective sample size (sum w)^2 / sum w^2 (last iteration)
   double temperature = 0.0;   ///< temperature used in the weights (lambda unless target_ess)
+  double r_factor = 1.0;      ///< factor on R of eq. (8) in the path cost: T / lambda with r_follows_temperature, else 1
+  /// Weight collapse (settings collapse_ess / collapse_steps): low_ess_run counts the consecutive
+  /// steps with ESS < collapse_ess up to this one; collapsed is true once it reaches
+  /// collapse_steps; collapsed_steps counts the collapsed steps since reset(); remedy_active
+  /// says whether this step's weights used the on_collapse remedy.
+  int low_ess_run = 0;
+  bool collapsed = false;
+  long collapsed_steps = 0;
+  bool remedy_active = false;
   /// Share of each cost part in the mean rollout cost (last iteration): term_names[j] are the
   /// stage entries, then the terminal entries ("phi:<name>"), then "control" (the q~ control part).
   std::vector<std::string> term_names;
@@ -109,8 +136,6 @@ class MppiController final : public Controller {
   Eigen::MatrixXd nominal() const;
   /// Replaces the stored nominal sequence ((H-1) x N, same meaning as nominal()).
   void set_nominal(const Eigen::MatrixXd& nominal);
-  /// Samples per block of the SoA layout (fixed by N and H, not by the thread count).
-  int block_size() const;
 
  private:
   struct Impl;
@@ -142,13 +167,12 @@ class MppiReferenceController final : public Controller {
 /// normals of flat indices 4g..4g+3. This is the double-precision form (the oracle's).
 double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
                    std::uint32_t flat_index);
-/// The fast float form: out[j * count + s] = normal of flat index 4 g + j (j < 4) of sample
-/// sample0 + s, s < count. Used by the fast controller; exposed for distribution tests.
-void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
-                       int count, std::uint32_t g, float* out);
-
 /// Eq. (11) weights with the minimum subtracted: w_k = exp(-(S_k - min S) / temperature).
 /// Returns the effective sample size (sum w)^2 / sum w^2.
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights);
+
+/// The ISA path the fast controller was built with (configure option R2R_MPPI_BACKEND):
+/// "avx512" (intrinsics, fused rollout) or "portable" (plain loops, generic rollout).
+const char* mppi_backend();
 
 }  // namespace r2r

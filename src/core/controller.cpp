@@ -10,6 +10,7 @@ const char* to_string(ControlStatus s) {
     case ControlStatus::kInvalidState: return "invalid_state";
     case ControlStatus::kSolverFailed: return "solver_failed";
     case ControlStatus::kMaxIterations: return "max_iterations";
+    case ControlStatus::kWeightCollapse: return "weight_collapse";
   }
   return "unknown";
 }

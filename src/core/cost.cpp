@@ -85,6 +85,10 @@ QuadraticTracking::QuadraticTracking(Eigen::VectorXd q_diag) : q_(std::move(q_di
   for (Eigen::Index i = 0; i < q_.size(); ++i) qf_.push_back(static_cast<float>(q_[i]));
 }
 
+CostTermDescription QuadraticTracking::describe() const {
+  return {CostTermKind::kQuadratic, std::vector<double>(q_.data(), q_.data() + q_.size())};
+}
+
 void QuadraticTracking::evaluate(const CostBatch& b, float* out) const {
   const int count = b.count;
   float* __restrict o = out;

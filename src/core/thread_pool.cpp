@@ -1,4 +1,4 @@
-#include "r2r/thread_pool.hpp"
+#include "thread_pool.hpp"
 
 #include "r2r/error.hpp"
 

@@ -57,6 +57,8 @@ void mppi_config(const ScenarioFile& f, const ControllerOverrides& o, MppiSettin
   if (o.lambda) s.lambda = *o.lambda;
   if (o.nu) s.nu = *o.nu;
   if (o.target_ess) s.target_ess = *o.target_ess;
+  if (o.r_follows_temperature) s.r_follows_temperature = *o.r_follows_temperature;
+  if (o.on_collapse) s.on_collapse = *o.on_collapse == "none" ? CollapseRemedy::kNone : CollapseRemedy::kEssTemperature;
   // The run seed keys the controller's sampling unless [mppi] fixes its own seed.
   if (o.seed && !section_has(f, "mppi", "seed")) s.seed = *o.seed * 0x9E3779B97F4A7C15ull + 1;
   s.validate(model.n());

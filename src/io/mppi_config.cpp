@@ -48,6 +48,12 @@ void read_mppi_config(TableReader* m, TableReader* c, const LineModel& model, Mp
     }
     s.target_ess = m->number("target_ess", s.target_ess, Rule::kNonNegative);
     if (m->has("exploration_std")) s.exploration_std = m->numbers("exploration_std", n, 0.0, Rule::kPositive);
+    s.r_follows_temperature = m->boolean("r_follows_temperature", s.r_follows_temperature);
+    s.collapse_ess = m->number("collapse_ess", s.collapse_ess, Rule::kPositive);
+    s.collapse_steps = static_cast<int>(m->integer("collapse_steps", s.collapse_steps, 1));
+    const std::string oc = m->string("on_collapse", to_string(s.on_collapse), {"none", "ess_temperature"});
+    s.on_collapse = oc == "none" ? CollapseRemedy::kNone : CollapseRemedy::kEssTemperature;
+    s.collapse_target_ess = m->number("collapse_target_ess", s.collapse_target_ess, Rule::kPositive);
     m->finish();
   }
   try {

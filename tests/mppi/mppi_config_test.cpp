@@ -48,6 +48,10 @@ u_min = -10
 u_max = [10, 12]
 target_ess = 50
 exploration_std = [1.0, 2.0]
+r_follows_temperature = true
+collapse_ess = 2.5
+collapse_steps = 7
+collapse_target_ess = 40
 [cost]
 tension_max = 10
 tension_weight = 100
@@ -76,6 +80,10 @@ terminal_weight = 2
   EXPECT_EQ(s.u_max, (std::vector<double>{10, 12}));
   EXPECT_EQ(s.target_ess, 50.0);
   EXPECT_EQ(s.exploration_std, (std::vector<double>{1.0, 2.0}));
+  EXPECT_TRUE(s.r_follows_temperature);
+  EXPECT_EQ(s.collapse_ess, 2.5);
+  EXPECT_EQ(s.collapse_steps, 7);
+  EXPECT_EQ(s.collapse_target_ess, 40.0);
   ASSERT_EQ(c.stage.size(), 4u);  // quadratic, l1, band, limits
   const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
   ASSERT_NE(q, nullptr);
@@ -94,6 +102,8 @@ TEST(MppiConfig, DefaultsAndErrors) {
   CostSpec c;
   read("", s, c);
   EXPECT_EQ(s.samples, 30000);
+  EXPECT_FALSE(s.r_follows_temperature);  // the paper rows: R stays at lambda
+  EXPECT_EQ(s.on_collapse, CollapseRemedy::kNone);
   ASSERT_EQ(c.stage.size(), 1u);
   const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
   ASSERT_NE(q, nullptr);
@@ -114,6 +124,11 @@ TEST(MppiConfig, DefaultsAndErrors) {
   expect_error("[mppi]\nfill = \"last\"\n", "mppi.fill");
   expect_error("[mppi]\nu_min = 1\n", "u_max");
   expect_error("[mppi]\nu_min = 1\nu_max = 0\n", "u_max");
+  expect_error("[mppi]\nr_follows_temperature = true\n", "mppi.r_follows_temperature");  // needs target_ess
+  expect_error("[mppi]\nr_follows_temperature = 1\n", "r_follows_temperature");
+  expect_error("[mppi]\non_collapse = \"retry\"\n", "on_collapse");
+  expect_error("[mppi]\non_collapse = \"ess_temperature\"\ntarget_ess = 10\n", "mppi.on_collapse");
+  expect_error("[mppi]\ncollapse_ess = 0.5\n", "mppi.collapse_ess");
   expect_error("[cost]\ntension_max = -1\n", "cost.tension_max");
   expect_error("[cost]\nfoo = 1\n", "foo");
 }

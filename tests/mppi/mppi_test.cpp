@@ -13,6 +13,7 @@
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
+#include "mppi/workspace.hpp"
 
 namespace r2r {
 namespace {
@@ -167,7 +168,7 @@ INSTANTIATE_TEST_SUITE_P(
                       TinyVariant{"dt_abs", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 2.0, 1.0, 1.6, false},
                       TinyVariant{"dt_dev_clamped", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 1.0, 1.0, 0.5, true},
                       TinyVariant{"dt_abs_clamped", CostIntegration::kDt, ControlCostReference::kAbsolute, 2.0, 1.0, 2.0, 1.6, true}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& p) { return std::string(p.param.name); });
 
 TEST(MppiWeights, HandValues) {
   // S = {3, 1, 2}, lambda = 1: w = {e^-2, 1, e^-1}; ESS = (1 + e^-1 + e^-2)^2 / (1 + e^-2 + e^-4).
@@ -263,8 +264,12 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
     EXPECT_NEAR(fast.last_diagnostics().ess, oracle.last_diagnostics().ess, 1e-3 * oracle.last_diagnostics().ess + 1e-3);
     EXPECT_NEAR(fast.last_diagnostics().min_cost, oracle.last_diagnostics().min_cost,
                 1e-4 * std::abs(oracle.last_diagnostics().min_cost));
-    if (v.target_ess > 0.0) EXPECT_NEAR(fast.last_diagnostics().ess, v.target_ess, 0.02 * v.target_ess);
-    if (v.limits) EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
+    if (v.target_ess > 0.0) {
+      EXPECT_NEAR(fast.last_diagnostics().ess, v.target_ess, 0.02 * v.target_ess);
+    }
+    if (v.limits) {
+      EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
+    }
     EXPECT_LT((fast.nominal() - oracle.nominal()).cwiseAbs().maxCoeff(), 5e-3);
   }
 }
@@ -277,7 +282,7 @@ INSTANTIATE_TEST_SUITE_P(
         CompareVariant{"target_ess", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 60.0, 1, false, false, FillRule::kRepeatLast},
         CompareVariant{"limits_absolute", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 0.0, 1, true, false, FillRule::kZero},
         CompareVariant{"literal", CostIntegration::kLiteral, ControlCostReference::kDeviation, 1.0, 0.0, 1, false, false, FillRule::kZero}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& p) { return std::string(p.param.name); });
 
 TEST(Mppi, BitwiseIdenticalForAnyThreadCount) {
   PaperCase pc;
@@ -412,7 +417,9 @@ TEST(Mppi, DiagnosticsAreConsistent) {
   EXPECT_GT(d.term_share[0], 0.0);
   EXPECT_GT(d.time_rollout_s, 0.0);
   EXPECT_GT(d.time_sampling_s, 0.0);
-  EXPECT_GE(d.time_total_s, 0.0);
+  // One thread: the phases are sub-intervals of the step's wall time.
+  EXPECT_GE(d.time_total_s, d.time_rollout_s + d.time_sampling_s);
+  EXPECT_EQ(d.time_total_s, o.compute_time_s);
   EXPECT_EQ(d.temperature, 1.0);
   // Deviation mode with a constant reference: after shifting, the stored nominal is the plan
   // minus u_eq, moved one step (the last repeated).
@@ -499,7 +506,8 @@ TEST(Mppi, UserTermsAreCalledOncePerBlockAndTimeStep) {
   in.x = &pc.x;
   in.reference = refs;
   c.step(in);
-  const int blocks = (1000 + c.block_size() - 1) / c.block_size();
+  const int block = mppi_detail::choose_block_size(6, 9, 1000);
+  const int blocks = (1000 + block - 1) / block;
   EXPECT_EQ(term->calls.load(), blocks * 9);  // H - 1 stages + phi (the stage cost at x_H)
   EXPECT_EQ(c.last_diagnostics().term_names[1], "counting");
   EXPECT_GT(c.last_diagnostics().term_share[1], 0.0);

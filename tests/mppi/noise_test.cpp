@@ -2,10 +2,6 @@
 // against the double one, its moments, and the fast math kernels.
 #include <gtest/gtest.h>
 
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 false positive inside avx512fintrin.h
-#endif
-
 #include <Random123/philox.h>
 
 #include <atomic>
@@ -13,9 +9,10 @@
 #include <numbers>
 #include <vector>
 
-#include "../../src/core/mppi_common.hpp"
-#include "../../src/core/mppi_kernels.hpp"
-#include "r2r/thread_pool.hpp"
+#include "mppi/common.hpp"
+#include "mppi/kernels.hpp"
+#include "mppi/sampling.hpp"
+#include "thread_pool.hpp"
 #include "r2r/mppi.hpp"
 
 namespace r2r {
@@ -40,7 +37,7 @@ TEST(MppiNoise, FastFloatNormalsMatchDoubleBoxMuller) {
   const int count = 1000;
   std::vector<float> z(4 * count);
   for (std::uint32_t g : {0u, 3u, 11u}) {
-    mppi_normals_fast(42, 5, 1, 100, count, g, z.data());
+    mppi_detail::mppi_normals_fast(42, 5, 1, 100, count, g, z.data());
     for (int s = 0; s < count; ++s)
       for (int j = 0; j < 4; ++j) {
         const double ref = mppi_normal(42, 5, 1, 100u + static_cast<std::uint32_t>(s), 4 * g + static_cast<std::uint32_t>(j));
@@ -54,7 +51,7 @@ TEST(MppiNoise, FastNormalMomentsAndTails) {
   // kurtosis 3 +- 5 sqrt(24/n) = 0.024; P(|z| > 2) = 0.0455 +- 0.001; P(|z| > 3) = 0.0027 +- 0.0003.
   const int count = 1 << 18;
   std::vector<float> z(4 * static_cast<std::size_t>(count));
-  mppi_normals_fast(7, 0, 0, 0, count, 0, z.data());
+  mppi_detail::mppi_normals_fast(7, 0, 0, 0, count, 0, z.data());
   double m1 = 0, m2 = 0, m3 = 0, m4 = 0;
   long out2 = 0, out3 = 0;
   for (float v : z) {
@@ -82,9 +79,9 @@ TEST(MppiNoise, DistinctCountersGiveIndependentStreams) {
   // Correlation between the streams of two different steps (and two iterations) is ~0 +- 5/sqrt(n).
   const int count = 1 << 16;
   std::vector<float> a(4 * count), b(4 * count), c(4 * count);
-  mppi_normals_fast(7, 0, 0, 0, count, 0, a.data());
-  mppi_normals_fast(7, 1, 0, 0, count, 0, b.data());
-  mppi_normals_fast(7, 0, 1, 0, count, 0, c.data());
+  mppi_detail::mppi_normals_fast(7, 0, 0, 0, count, 0, a.data());
+  mppi_detail::mppi_normals_fast(7, 1, 0, 0, count, 0, b.data());
+  mppi_detail::mppi_normals_fast(7, 0, 1, 0, count, 0, c.data());
   double ab = 0, ac = 0, within = 0;
   for (int i = 0; i < 4 * count; ++i) {
     ab += a[i] * b[i];
@@ -137,20 +134,16 @@ TEST(MppiNoise, PhiloxVectorLanesMatchRandom123BitForBit) {
   }
 }
 
-#if defined(R2R_MPPI_AVX512)
-TEST(MppiKernels, VectorBoxMullerEdgeWordsAgainstDouble) {
+TEST(MppiKernels, BoxMullerEdgeWordsAgainstDouble) {
   // Words at the ends of the uniform ranges and at the sincos quadrant boundaries
   // (b >> 8 = m 2^22 +- 2^21 switches the quadrant); a = ~0 gives u1 = 1, radius exactly 0.
   const std::uint32_t as[16] = {0xffffffffu, 0u, 0xffu, 0x7fffffffu, 0x80000000u, 0xffffff00u, 0x12345678u, 0x100u,
                                 0xfffffeffu, 0x3fffffffu, 0xc0000000u, 0x000001ffu, 0xdeadbeefu, 0x55555555u, 0xaaaaaaaau, 0x1u};
   const std::uint32_t bs[16] = {0u, 0xffffffffu, 0x20000000u, 0x1fffffffu, 0x40000000u, 0x60000000u, 0x5fffff00u, 0xa0000000u,
                                 0x9fffffffu, 0xe0000000u, 0xdfffffffu, 0x80000000u, 0xffffff00u, 0x00000100u, 0x3fffff00u, 0xc0000100u};
-  __m512i a[1] = {_mm512_loadu_si512(as)}, b[1] = {_mm512_loadu_si512(bs)};
-  __m512 zc[1], zs[1];
-  mppi_detail::box_muller16xq<1>(a, b, zc, zs);
-  alignas(64) float c[16], s[16];
-  _mm512_store_ps(c, zc[0]);
-  _mm512_store_ps(s, zs[0]);
+  // The backend's kernel: the vector form on AVX-512, the lane loop on portable.
+  float c[16], s[16];
+  mppi_detail::box_muller_words16(as, bs, c, s);
   for (int l = 0; l < 16; ++l) {
     const double rad = std::sqrt(-2.0 * std::log(mppi_detail::uniform_open0_d(as[l])));
     const double th = 2.0 * std::numbers::pi * mppi_detail::uniform_open1_d(bs[l]);
@@ -160,7 +153,6 @@ TEST(MppiKernels, VectorBoxMullerEdgeWordsAgainstDouble) {
   EXPECT_EQ(c[0], 0.0f);
   EXPECT_EQ(s[0], 0.0f);
 }
-#endif
 
 TEST(MppiWeights, TemperatureSearchHitsTheClosedFormOnTwoCostLevels) {
   // n1 = 10 samples at cost 0, n2 = 990 at cost D = 5: with x = exp(-D/T), ESS = (n1 + n2 x)^2 /

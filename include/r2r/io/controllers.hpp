@@ -19,6 +19,8 @@ struct ControllerOverrides {
   std::optional<std::uint64_t> seed;   ///< controller seed (MPPI sampling)
   std::optional<std::string> cost;     ///< MPPI cost: "quadratic" | "quadratic+l1"
   std::optional<double> r_scale;       ///< LMPC control-penalty multiplier
+  std::optional<bool> r_follows_temperature;  ///< MPPI: R follows the ESS temperature (eq. 8)
+  std::optional<std::string> on_collapse;     ///< MPPI: "none" | "ess_temperature"
 };
 
 /// Names accepted by make_controller.

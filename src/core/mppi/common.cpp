@@ -5,15 +5,11 @@
 #include <numbers>
 #include <string>
 
-#include "mppi_common.hpp"
-#include "mppi_kernels.hpp"
+#include "common.hpp"
+#include "kernels.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 
-#if defined(R2R_MPPI_AVX512) && defined(__GNUC__) && !defined(__clang__)
-// GCC 12 false positive inside avx512fintrin.h (intrinsics built on _mm512_undefined_*).
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
-#endif
 
 namespace r2r {
 
@@ -21,6 +17,7 @@ const char* to_string(CostIntegration v) { return v == CostIntegration::kDt ? "d
 const char* to_string(ControlCostReference v) {
   return v == ControlCostReference::kDeviation ? "deviation" : "absolute";
 }
+const char* to_string(CollapseRemedy v) { return v == CollapseRemedy::kNone ? "none" : "ess_temperature"; }
 const char* to_string(FillRule v) {
   switch (v) {
     case FillRule::kRepeatLast: return "repeat";
@@ -64,6 +61,15 @@ void MppiSettings::validate(int n) const {
   check_per_roller("mppi.exploration_std", exploration_std, n);
   for (std::size_t i = 0; i < exploration_std.size(); ++i)
     check::positive("mppi.exploration_std[" + std::to_string(i) + "]", exploration_std[i]);
+  if (r_follows_temperature && !(target_ess > 0.0))
+    check::fail("mppi.r_follows_temperature", 1.0, "needs target_ess > 0 (without it the temperature is lambda)");
+  if (!(collapse_ess >= 1.0) || !std::isfinite(collapse_ess)) check::fail("mppi.collapse_ess", collapse_ess, "must be >= 1");
+  check::at_least("mppi.collapse_steps", static_cast<long>(collapse_steps), 1L);
+  if (on_collapse != CollapseRemedy::kNone && target_ess > 0.0)
+    check::fail("mppi.on_collapse", 1.0, "needs target_ess = 0 (with target_ess the temperature is already searched)");
+  if (on_collapse != CollapseRemedy::kNone &&
+      (!(collapse_target_ess >= 1.0) || collapse_target_ess > static_cast<double>(samples)))
+    check::fail("mppi.collapse_target_ess", collapse_target_ess, "must be in [1, samples = " + std::to_string(samples) + "]");
   if (static_cast<long long>(samples) * horizon * n > 4'000'000'000LL)
     check::fail("mppi.samples", samples, "samples * horizon * N must be <= 4e9");
 }
@@ -117,40 +123,11 @@ double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iterati
   return (j % 2u == 0) ? rad * std::cos(th) : rad * std::sin(th);
 }
 
-void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
-                       int count, std::uint32_t g, float* out) {
-  const auto k0 = static_cast<std::uint32_t>(seed), k1 = static_cast<std::uint32_t>(seed >> 32);
+const char* mppi_backend() {
 #if defined(R2R_MPPI_AVX512)
-  // The controller's kernels: Philox and Box-Muller on 16 lanes in registers.
-  const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
-  const __m512i vg = _mm512_set1_epi32(static_cast<int>(g)), vi = _mm512_set1_epi32(static_cast<int>(iteration));
-  const __m512i vs = _mm512_set1_epi32(static_cast<int>(step));
-  alignas(64) float tmp[4][16];
-  for (int base = 0; base < count; base += 16) {
-    const __m512i c0 = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(sample0 + static_cast<std::uint32_t>(base))), iota);
-    __m512i w0, w1, w2, w3;
-    mppi_detail::philox16(c0, vg, vi, vs, k0, k1, w0, w1, w2, w3);
-    __m512 z0, z1, z2, z3;
-    mppi_detail::box_muller16(w0, w1, z0, z1);
-    mppi_detail::box_muller16(w2, w3, z2, z3);
-    _mm512_store_ps(tmp[0], z0);
-    _mm512_store_ps(tmp[1], z1);
-    _mm512_store_ps(tmp[2], z2);
-    _mm512_store_ps(tmp[3], z3);
-    const int m = std::min(16, count - base);
-    for (int j = 0; j < 4; ++j)
-      for (int s = 0; s < m; ++s) out[static_cast<std::size_t>(j) * static_cast<std::size_t>(count) + static_cast<std::size_t>(base + s)] = tmp[j][s];
-  }
+  return "avx512";
 #else
-  constexpr int kLanes = 64;
-  std::uint32_t c0[kLanes], w0[kLanes], w1[kLanes], w2[kLanes], w3[kLanes];
-  for (int base = 0; base < count; base += kLanes) {
-    const int m = std::min(kLanes, count - base);
-    for (int s = 0; s < m; ++s) c0[s] = sample0 + static_cast<std::uint32_t>(base + s);
-    mppi_detail::philox_lanes(c0, m, g, iteration, step, k0, k1, w0, w1, w2, w3);
-    mppi_detail::box_muller_lanes(w0, w1, m, out + 0 * count + base, out + 1 * count + base);
-    mppi_detail::box_muller_lanes(w2, w3, m, out + 2 * count + base, out + 3 * count + base);
-  }
+  return "portable";
 #endif
 }
 

@@ -22,6 +22,22 @@ struct MppiConstants {
 /// Validates settings (throws ConfigError) and derives R, sigma and the limits.
 MppiConstants make_constants(const LineModel& model, double dt, const MppiSettings& s);
 
+/// Weight-collapse bookkeeping after a step whose weights had effective sample size `ess`
+/// (the ESS at lambda while the remedy is active): updates diag.low_ess_run, collapsed and
+/// collapsed_steps; returns whether the on_collapse remedy applies to the next step.
+inline bool track_collapse(const MppiSettings& s, double ess, bool remedy_was_active, MppiDiagnostics& diag) {
+  diag.remedy_active = remedy_was_active;
+  diag.low_ess_run = ess < s.collapse_ess ? diag.low_ess_run + 1 : 0;
+  diag.collapsed = diag.low_ess_run >= s.collapse_steps;
+  if (diag.collapsed) ++diag.collapsed_steps;
+  return diag.collapsed && s.on_collapse != CollapseRemedy::kNone;
+}
+/// Whether a step searches the temperature (target_ess, or the collapse remedy), and for which ESS.
+inline bool uses_temperature_search(const MppiSettings& s, bool remedy_active) {
+  return s.target_ess > 0.0 || remedy_active;
+}
+inline double search_target(const MppiSettings& s) { return s.target_ess > 0.0 ? s.target_ess : s.collapse_target_ess; }
+
 /// Temperature T with ESS(T) ~ target (ESS is increasing in T). `ess_of` maps a temperature to
 /// the ESS; spread = a positive cost scale (mean - min). Root of f(y) = ln ESS(e^y) - ln target
 /// by the Illinois variant of regula falsi on y = ln T: started at T = spread, bracketed by

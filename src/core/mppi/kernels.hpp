@@ -5,7 +5,13 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
-#if defined(__AVX512F__) && defined(__AVX512DQ__)
+// The ISA path is chosen at configure time (R2R_MPPI_BACKEND, see CMakeLists.txt):
+// R2R_MPPI_BACKEND_AVX512 selects the AVX-512 intrinsics below; otherwise every kernel is the
+// portable loop (which the compiler may still vectorise for the target).
+#if defined(R2R_MPPI_BACKEND_AVX512)
+#if !(defined(__AVX512F__) && defined(__AVX512DQ__))
+#error "R2R_MPPI_BACKEND=avx512 needs AVX-512F/DQ enabled in the compiler flags (e.g. R2R_NATIVE on an AVX-512 CPU)"
+#endif
 #include <immintrin.h>
 #define R2R_MPPI_AVX512 1
 #endif
@@ -105,10 +111,6 @@ inline float fast_exp_neg(float x) {
 }
 
 #if defined(R2R_MPPI_AVX512)
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"  // GCC 12 false positive inside avx512fintrin.h
-#endif
 /// Philox4x32-10 on 16 lanes held in registers (bit-identical to Random123's philox4x32).
 /// mulhilo: even lanes' 64-bit products from vpmuludq, odd lanes' from the input shifted down;
 /// hi and lo words are put in place with one merge-masked pair swap each (5 ops per product).
@@ -300,9 +302,6 @@ inline void philox_normals16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, _
   box_muller16xq<Q>(x[0], x[1], z[0], z[1]);
   box_muller16xq<Q>(x[2], x[3], z[2], z[3]);
 }
-#if defined(__GNUC__) && !defined(__clang__)
-#pragma GCC diagnostic pop
-#endif
 #endif  // R2R_MPPI_AVX512
 
 /// Philox4x32-10 on `count` lanes: counters (c0[s], c1, c2, c3), key (k0, k1); out[w][s].

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "mppi_common.hpp"
+#include "common.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 
@@ -20,6 +20,8 @@ struct MppiReferenceController::Impl {
   int n, h, k;
   std::vector<double> nom;  // (H-1) x N stored nominal
   std::vector<double> costs;
+  std::vector<double> control_costs;  // the control part of each S (r_follows_temperature)
+  bool remedy_active = false;         // on_collapse remedy applies to the next step
   std::uint32_t step_count = 0;
   bool have_good = false;
   ControlOutput out;
@@ -33,6 +35,7 @@ struct MppiReferenceController::Impl {
     k = s.samples;
     nom.assign(static_cast<std::size_t>((h - 1) * n), 0.0);
     costs.assign(static_cast<std::size_t>(k), 0.0);
+    control_costs.assign(static_cast<std::size_t>(k), 0.0);
     out.u = Eigen::VectorXd::Zero(n);
     diag.controls = Eigen::MatrixXd::Zero(h - 1, n);
   }
@@ -92,6 +95,7 @@ struct MppiReferenceController::Impl {
     ControlStatus status = ControlStatus::kOk;
     std::vector<double> du(static_cast<std::size_t>((h - 1) * n));
     std::vector<double> sum_we(du.size());
+    double ess_at_lambda = 0.0;
     for (int it = 0; it < s.iterations; ++it) {
       // Absolute nominal and control-cost reference per (i, r).
       std::vector<double> ua(du.size()), ub(du.size());
@@ -115,7 +119,7 @@ struct MppiReferenceController::Impl {
       for (int kk = 0; kk < k; ++kk) {
         perturbation(kk, du);
         std::vector<double> x(in.x->data(), in.x->data() + 2 * n);
-        double S = 0.0;
+        double S = 0.0, C = 0.0;
         for (int i = 1; i <= h - 1; ++i) {
           const ReferencePoint& rp = ref(i - 1);
           const double* d = &du[static_cast<std::size_t>((i - 1) * n)];
@@ -128,6 +132,7 @@ struct MppiReferenceController::Impl {
             qc += 0.5 * c.coef_is[r] * d[r] * d[r] + c.r[r] * ubar * d[r] + 0.5 * c.r[r] * ubar * ubar;
           }
           S += (q + qc) * scale;
+          C += qc * scale;
           std::vector<double> u(static_cast<std::size_t>(n));
           for (int r = 0; r < n; ++r) u[static_cast<std::size_t>(r)] = un[r] + d[r];
           model_step(x, u, rp.v0);
@@ -135,10 +140,11 @@ struct MppiReferenceController::Impl {
         const auto& term = cost.terminal.empty() ? cost.stage : cost.terminal;
         S += state_cost(term, cost.terminal_weight, x, ref(h - 1), nullptr, nullptr, h, true) * scale;
         costs[static_cast<std::size_t>(kk)] = std::isnan(S) ? std::numeric_limits<double>::infinity() : S;
+        control_costs[static_cast<std::size_t>(kk)] = C;
       }
       double temperature = s.lambda;
       std::vector<double> w(static_cast<std::size_t>(k));
-      if (s.target_ess > 0.0) {
+      if (mppi_detail::uses_temperature_search(s, remedy_active)) {
         double m = std::numeric_limits<double>::infinity(), sum = 0.0;
         long cnt = 0;
         for (double v : costs)
@@ -147,9 +153,28 @@ struct MppiReferenceController::Impl {
             sum += v;
             ++cnt;
           }
-        if (cnt > 0)
-          temperature = mppi_detail::temperature_for_ess(s.target_ess, sum / static_cast<double>(cnt) - m,
+        const double target = mppi_detail::search_target(s), spread = cnt > 0 ? sum / static_cast<double>(cnt) - m : 0.0;
+        if (cnt > 0 && s.r_follows_temperature) {
+          // R = T G^T (B B^T)^-1 G: the costs at temperature T are S + (T / lambda - 1) C.
+          const std::vector<double> base = costs;
+          auto temper = [&](double tmp) {
+            for (int kk = 0; kk < k; ++kk) {
+              const auto u = static_cast<std::size_t>(kk);
+              const double v = std::isfinite(base[u]) ? base[u] + (tmp / s.lambda - 1.0) * control_costs[u]
+                                                      : std::numeric_limits<double>::infinity();
+              costs[u] = std::isnan(v) ? std::numeric_limits<double>::infinity() : v;
+            }
+          };
+          temperature = mppi_detail::temperature_for_ess(target, spread, [&](double tmp) {
+            temper(tmp);
+            return mppi_weights(costs, tmp, w);
+          });
+          temper(temperature);
+        } else if (cnt > 0) {
+          temperature = mppi_detail::temperature_for_ess(target, spread,
                                                          [&](double tmp) { return mppi_weights(costs, tmp, w); });
+        }
+        if (remedy_active) ess_at_lambda = mppi_weights(costs, s.lambda, w);
       }
       const double ess = mppi_weights(costs, temperature, w);
       double sw = 0.0, m = std::numeric_limits<double>::infinity(), sum = 0.0;
@@ -171,6 +196,7 @@ struct MppiReferenceController::Impl {
       diag.mean_cost = cnt > 0 ? sum / static_cast<double>(cnt) : std::numeric_limits<double>::infinity();
       diag.ess = ess;
       diag.temperature = temperature;
+      diag.r_factor = s.r_follows_temperature ? temperature / s.lambda : 1.0;
       if (!(sw > 0.0)) {
         status = ControlStatus::kSolverFailed;
         break;
@@ -200,6 +226,8 @@ struct MppiReferenceController::Impl {
       if (s.fill == FillRule::kEquilibrium) nom[last + static_cast<std::size_t>(r)] = dev ? 0.0 : ueq_end;
       if (s.fill == FillRule::kZero) nom[last + static_cast<std::size_t>(r)] = dev ? -ueq_end : 0.0;
     }
+    remedy_active = mppi_detail::track_collapse(s, remedy_active ? ess_at_lambda : diag.ess, remedy_active, diag);
+    if (diag.collapsed && status == ControlStatus::kOk) status = out.status = ControlStatus::kWeightCollapse;
     ++step_count;
     diag.status = status;
     diag.iterations = out.iterations;
@@ -218,6 +246,10 @@ void MppiReferenceController::reset() {
   std::fill(impl_->nom.begin(), impl_->nom.end(), 0.0);
   impl_->step_count = 0;
   impl_->have_good = false;
+  impl_->remedy_active = false;
+  impl_->diag.low_ess_run = 0;
+  impl_->diag.collapsed = false;
+  impl_->diag.collapsed_steps = 0;
   impl_->out.u.setZero();
 }
 const ControlOutput& MppiReferenceController::step(const ControlInput& in) { return impl_->step(in); }

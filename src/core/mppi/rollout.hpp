@@ -1,0 +1,34 @@
+#pragma once
+// Private to r2r_core: the rollout phase. S of each lane of a block (eqs. 10, 12, 13): every
+// sample starts at the measured state x_{1|t}, is driven by u_nom + du through the rollout
+// model, and sums its stage costs, the control part of q~ and phi at x_H.
+//  * fused (AVX-512 backend): the built-in terms (declared kinds kQuadratic / kL1Tension), the
+//    control part and the dynamics in one pass over the lanes with the states in registers;
+//    custom terms through the batched CostTerm interface;
+//  * generic (portable backend): one loop per term and per equation, every term through the
+//    batched interface.
+#include "workspace.hpp"
+
+namespace r2r::mppi_detail {
+
+/// Rolls out block blk (perturbations in w.perturbation) into ws.costs; adds the block's
+/// per-part cost sums (lanes < valid) into part_sums.
+void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+
+/// The backend's rollouts (rollout_block picks one).
+void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+void rollout_block_generic(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+
+// ---- pieces shared by the two ----
+/// Every sample of the block starts at the measured state; its cost S (and control part) at 0.
+void begin_block(const Workspace& ws, BlockScratch& w);
+/// Non-finite costs (a diverged rollout) get no weight; padded lanes neither. Stores the
+/// block's costs (and control parts) into ws.costs (ws.control_costs).
+void end_block(const Workspace& ws, BlockScratch& w, int blk, int valid);
+CostBatch block_batch(const Workspace& ws);
+/// The stage-cost view of rollout time i (states x, perturbations du; reference[i-1]).
+void set_stage(const Workspace& ws, CostBatch& batch, int i, const float* x, const float* du);
+/// The terminal-cost view at x_H (reference[H-1]).
+void set_terminal(const Workspace& ws, CostBatch& batch, const float* x);
+
+}  // namespace r2r::mppi_detail

@@ -1,0 +1,51 @@
+#pragma once
+// Private to r2r_core: the weights phase. Eq. (11) weights w = exp(-(S - m) / T) per block, the
+// block's weighted sums sum w du (relative to the block's reference minimum m), the ESS
+// temperature search, and the serial combination of the block records in block order.
+#include <cstdint>
+#include <span>
+
+#include "workspace.hpp"
+
+namespace r2r::mppi_detail {
+
+/// Fused path (fixed temperature): the block's own minimum is the reference; weights and sums
+/// while the block's perturbations are still in cache.
+void accumulate_block(Workspace& ws, BlockScratch& w, int blk, double temperature);
+
+/// Plain statistics of all costs (ESS path): per block its finite count and sum into the records.
+struct CostSummary {
+  double min = 0.0;     ///< global minimum of the finite costs (+inf when none)
+  double mean = 0.0;    ///< their mean
+  long finite = 0;      ///< how many are finite
+};
+CostSummary summarize_costs(Workspace& ws);
+
+/// ESS (sum w)^2 / sum w^2 of all costs at temperature t, w = exp(-(S - m) / t) (one pass;
+/// float lanes, double per 1024 samples (AVX-512) or per block (portable); fixed order).
+double ess_at(const Workspace& ws, const float* costs, float m, double t, float* __restrict scratch);
+
+/// Temperature whose ESS is close to target (temperature_for_ess on the summary's spread).
+double temperature_for_target(const Workspace& ws, const CostSummary& summary, double target, float* scratch);
+
+/// r_follows_temperature: with R = T G^T (B B^T)^-1 G the costs are S + (T / lambda - 1) C (C the
+/// control part at lambda, ws.control_costs); the temperature whose ESS of those costs is close
+/// to target. ws.costs and summary are rewritten to the costs at that temperature.
+double temperature_with_following_r(Workspace& ws, CostSummary& summary, double target, float* scratch);
+
+/// ESS path, second pass over block blk at the global minimum: weights, weights below 1e-12 of
+/// the best set to zero, and the weighted sums from the regenerated (counter-based) noise of only
+/// the samples with a nonzero weight.
+void reweight_block(Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration, const CostSummary& summary,
+                    double temperature);
+
+/// The records combined in block order (eq. 11): ws.update = sum w du, term_share = the raw
+/// part sums (not normalised).
+struct Combined {
+  double min = 0.0, sum_w = 0.0, sum_w2 = 0.0, mean = 0.0;
+  bool ok = false;  ///< finite minimum, sum w > 0 and a finite update
+  double ess() const { return ok ? sum_w * sum_w / sum_w2 : 0.0; }
+};
+Combined combine_blocks(Workspace& ws, double temperature, std::span<double> part_sums);
+
+}  // namespace r2r::mppi_detail

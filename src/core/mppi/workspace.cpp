@@ -1,0 +1,140 @@
+// The fast MPPI's workspace: geometry, constants and every buffer, allocated once.
+#include "workspace.hpp"
+
+#include <cstring>
+#include <new>
+
+namespace r2r::mppi_detail {
+
+void FloatBuffer::alloc(std::size_t count) {
+  n = count;
+  p = static_cast<float*>(::operator new[](std::max<std::size_t>(count, 1) * sizeof(float), std::align_val_t{64}));
+  std::memset(p, 0, std::max<std::size_t>(count, 1) * sizeof(float));
+}
+FloatBuffer::~FloatBuffer() {
+  if (p) ::operator delete[](p, std::align_val_t{64});
+}
+
+int choose_block_size(int n, int h, int k) {
+  const long per_lane = (static_cast<long>(h - 1) * n + 4L * n + 8) * 4;
+  int b = 256;
+  while (b > 16 && per_lane * b > 384 * 1024) b /= 2;
+  const int k16 = (k + 15) / 16 * 16;
+  while (b > 16 && b / 2 >= k16) b /= 2;
+  return b;
+}
+
+namespace {
+
+RolloutEntry make_entry(const CostTerm* t, double weight, int n) {
+  RolloutEntry e{t, static_cast<float>(weight), CostTermKind::kCustom, {}};
+  const CostTermDescription d = t->describe();
+  if (d.kind == CostTermKind::kQuadratic) {
+    e.kind = CostTermKind::kQuadratic;
+    e.q.assign(static_cast<std::size_t>(2 * n), 0.f);
+    for (int c = 0; c < std::min<int>(2 * n, static_cast<int>(d.q.size())); ++c)
+      e.q[static_cast<std::size_t>(c)] = static_cast<float>(d.q[static_cast<std::size_t>(c)]);
+  } else if (d.kind == CostTermKind::kL1Tension) {
+    e.kind = CostTermKind::kL1Tension;
+  }
+  return e;
+}
+
+template <class T>
+void fill(std::vector<T>& v, int count, T value = T{}) {
+  v.assign(static_cast<std::size_t>(count), value);
+}
+
+}  // namespace
+
+Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec cs)
+    : model(m), dt(dt_), settings(std::move(st)), cost(std::move(cs)), constants(make_constants(model, dt, settings)) {
+  cost.validate(model.n());
+  n = model.n();
+  h = settings.horizon;
+  k = settings.samples;
+  nflat = (h - 1) * n;
+  groups = (nflat + 3) / 4;
+  block = choose_block_size(n, h, k);
+  nblocks = (k + block - 1) / block;
+  cost_scale = settings.cost_integration == CostIntegration::kDt ? static_cast<float>(dt) : 1.0f;
+
+  // Cost entries: the terminal list is the stage list (times terminal_weight) unless given.
+  for (const auto& e : cost.stage) stage.push_back(make_entry(e.term.get(), e.weight, n));
+  terminal_uses_stage = cost.terminal.empty();
+  for (const auto& e : terminal_uses_stage ? cost.stage : cost.terminal)
+    terminal.push_back(make_entry(e.term.get(), e.weight * cost.terminal_weight, n));
+  terminal_part0 = terminal_uses_stage ? 0 : static_cast<int>(stage.size());
+  nparts = static_cast<int>(stage.size() + (terminal_uses_stage ? 0 : terminal.size())) + 1;
+  sums_stride = (nflat + nparts + 7) / 8 * 8;
+  // The fused pass inlines at most kMaxFused built-in terms per list; any further ones go
+  // through the batched interface like user terms.
+  for (auto* list : {&stage, &terminal}) {
+    int fused = 0;
+    for (auto& e : *list)
+      if (e.kind != CostTermKind::kCustom && ++fused > kMaxFused) e.kind = CostTermKind::kCustom;
+  }
+  auto custom = [](const RolloutEntry& e) { return e.kind == CostTermKind::kCustom; };
+  any_custom_stage = std::any_of(stage.begin(), stage.end(), custom);
+  any_custom_terminal = std::any_of(terminal.begin(), terminal.end(), custom);
+
+  const LineParams& p = model.params();
+  const float fdt = static_cast<float>(dt);
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const RollerModel rm{static_cast<float>(p.E[u] * p.A[u] / p.L[u]), static_cast<float>(1.0 / p.L[u]),
+                         static_cast<float>(p.R[u] * p.R[u] / p.J[u]), static_cast<float>(p.f[u] / p.J[u]),
+                         static_cast<float>(p.R[u] / p.J[u])};
+    roller.push_back(rm);
+    roller_step.push_back({rm.ea_over_l * fdt, rm.inv_l * fdt, rm.r2_over_j * fdt, 1.0f - rm.f_over_j * fdt,
+                           rm.r_over_j * fdt});
+    ctrl_quad_half.push_back(static_cast<float>(0.5 * constants.coef_is[i]));
+  }
+  fill(row_sigma, groups * 4, 0.f);
+  fill(row_lo, groups * 4, -kInf);
+  fill(row_hi, groups * 4, kInf);
+  for (int j = 0; j < nflat; ++j) {
+    const auto r = static_cast<std::size_t>(j % n), u = static_cast<std::size_t>(j);
+    row_sigma[u] = static_cast<float>(constants.sigma[static_cast<Eigen::Index>(r)]);
+    row_lo[u] = static_cast<float>(constants.lo[r]);
+    row_hi[u] = static_cast<float>(constants.hi[r]);
+  }
+
+  fill(x_ref, h * 2 * n, 0.f);
+  fill(u_eq, h * n, 0.f);
+  fill(u_eq_d, h * n, 0.0);
+  fill(v0, h, 0.f);
+  fill(x_measured, 2 * n, 0.f);
+  fill(nominal, nflat, 0.0);
+  fill(u_nominal, groups * 4, 0.f);
+  fill(ctrl_linear, nflat, 0.f);
+  fill(ctrl_const, nflat, 0.f);
+  fill(ctrl_const_sum, h, 0.f);
+  fill(nominal_drive, nflat, 0.f);
+
+  costs.alloc(static_cast<std::size_t>(nblocks) * static_cast<std::size_t>(block));
+  if (settings.r_follows_temperature) {
+    control_costs.alloc(static_cast<std::size_t>(nblocks) * static_cast<std::size_t>(block));
+    tempered_costs.alloc(static_cast<std::size_t>(nblocks) * static_cast<std::size_t>(block));
+  }
+  scratch.resize(static_cast<std::size_t>(settings.threads));
+  const auto ub = static_cast<std::size_t>(block);
+  for (auto& w : scratch) {
+    w.x0.alloc(2 * static_cast<std::size_t>(n) * ub);
+    w.x1.alloc(2 * static_cast<std::size_t>(n) * ub);
+    w.perturbation.alloc(static_cast<std::size_t>(groups) * 4 * ub);
+    w.cost.alloc(ub);
+    w.term_out.alloc(ub);
+    w.weight.alloc(ub);
+    w.part_lanes.alloc(static_cast<std::size_t>(nparts) * kLanes);
+    w.sum_lanes.alloc(static_cast<std::size_t>(nflat + 2) * kLanes);
+    if (settings.r_follows_temperature) w.control_cost.alloc(ub);
+    for (auto* v : {&w.counter, &w.word0, &w.word1, &w.word2, &w.word3}) v->assign(ub, 0u);
+    w.group_needed.assign(ub / kLanes, 1u);
+  }
+  records.resize(static_cast<std::size_t>(nblocks));
+  fill(block_sums, nblocks * sums_stride, 0.0);
+  fill(update, nflat, 0.0);
+}
+
+}  // namespace r2r::mppi_detail
