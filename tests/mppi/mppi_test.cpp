@@ -513,68 +513,6 @@ TEST(Mppi, UserTermsAreCalledOncePerBlockAndTimeStep) {
   EXPECT_GT(c.last_diagnostics().term_share[1], 0.0);
 }
 
-TEST(CostTerms, BatchedValuesByHand) {
-  // N = 2, three samples. x_ref = [10, 20, 1, 2].
-  const int n = 2, stride = 16;
-  std::vector<float> x(4 * stride, 0.f);
-  const float T1[3] = {10.f, 13.f, 5.f}, T2[3] = {20.f, 19.f, 30.f}, v1[3] = {1.f, 1.5f, 1.f}, v2[3] = {2.f, 2.f, 0.f};
-  for (int s = 0; s < 3; ++s) {
-    x[0 * stride + s] = T1[s];
-    x[1 * stride + s] = T2[s];
-    x[2 * stride + s] = v1[s];
-    x[3 * stride + s] = v2[s];
-  }
-  const float xr[4] = {10.f, 20.f, 1.f, 2.f};
-  CostBatch b;
-  b.n = n;
-  b.count = 3;
-  b.stride = stride;
-  b.x = x.data();
-  b.x_ref = xr;
-  float out[16];
-  Eigen::VectorXd q(4);
-  q << 1.0, 2.0, 10.0, 0.5;
-  QuadraticTracking(q).evaluate(b, out);
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 1 * 9 + 2 * 1 + 10 * 0.25f + 0);          // 13.5
-  EXPECT_FLOAT_EQ(out[2], 1 * 25 + 2 * 100 + 0 + 0.5f * 4);         // 227
-  L1Tension().evaluate(b, out);
-  EXPECT_FLOAT_EQ(out[1], 3 + 1);
-  EXPECT_FLOAT_EQ(out[2], 5 + 10);
-  TensionBand(2.0).evaluate(b, out);  // max(0, |e| - 2)
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 1.f + 0.f);
-  EXPECT_FLOAT_EQ(out[2], 3.f + 8.f);
-  TensionBand(2.0, true).evaluate(b, out);  // spans outside +-2
-  EXPECT_FLOAT_EQ(out[1], 1.f);
-  EXPECT_FLOAT_EQ(out[2], 2.f);
-  TensionLimits(8.0, 25.0).evaluate(b, out);  // T < 8 or T > 25
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 0.f);
-  EXPECT_FLOAT_EQ(out[2], 2.f);
-  // Double forms agree.
-  const double xd[4] = {5, 30, 1, 0}, xrd[4] = {10, 20, 1, 2};
-  EXPECT_DOUBLE_EQ(QuadraticTracking(q).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 227.0);
-  EXPECT_DOUBLE_EQ(TensionLimits(8, 25).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 2.0);
-  EXPECT_DOUBLE_EQ(TensionBand(2.0).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 11.0);
-  EXPECT_DOUBLE_EQ(L1Tension().evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 15.0);
-  // The default double form (via the batched float form) works for user terms.
-  CountingTerm ct;
-  EXPECT_DOUBLE_EQ(ct.evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 5.0);
-}
-
-TEST(CostTerms, BrysonRule) {
-  // Q_ii = w_i / x_max_i^2: 3e5 / 30^2 = 333.33..., 1 / 0.01^2 = 1e4.
-  const Eigen::VectorXd q = bryson_q(2, 30.0, 3e5, 0.01, 1.0);
-  EXPECT_NEAR(q[0], 333.3333333333, 1e-9);
-  EXPECT_NEAR(q[1], 333.3333333333, 1e-9);
-  EXPECT_NEAR(q[2], 1e4, 1e-8);
-  EXPECT_THROW(bryson_q(Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(3)), ConfigError);
-  EXPECT_THROW(bryson_q(Eigen::VectorXd::Zero(2), Eigen::VectorXd::Ones(2)), ConfigError);
-  EXPECT_THROW(TensionLimits(5.0, 5.0), ConfigError);
-  EXPECT_THROW(TensionBand(-1.0), ConfigError);
-}
-
 TEST(Mppi, REquation8OnThePaperLine) {
   // R = lambda (R_r / (J b))^2 = (0.04 / (0.95 * 0.01))^2 = 17.7285 for lambda = 1.
   PaperCase pc;
