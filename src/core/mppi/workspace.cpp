@@ -18,7 +18,7 @@ FloatBuffer::~FloatBuffer() {
 int choose_block_size(int n, int h, int k) {
   const long per_lane = (static_cast<long>(h - 1) * n + 4L * n + 8) * 4;
   int b = 256;
-  while (b > 16 && per_lane * b > 384 * 1024) b /= 2;
+  while (b > 16 && per_lane * b > 768 * 1024) b /= 2;
   const int k16 = (k + 15) / 16 * 16;
   while (b > 16 && b / 2 >= k16) b /= 2;
   return b;

@@ -87,7 +87,8 @@ struct RollerStep {
   float ea_over_l_dt, dt_over_l, r2_over_j_dt, keep, r_over_j_dt;
 };
 
-/// Samples per block: the block's perturbations and two state buffers within ~384 KiB (L2).
+/// Samples per block: the block's perturbations and two state buffers within ~768 KiB (chosen by
+/// measurement, docs/mppi.md; 256 lanes up to N ~ 40 at H = 9, so the paper's line is unaffected).
 int choose_block_size(int n, int h, int k);
 
 struct Workspace {
