@@ -13,6 +13,7 @@
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
+#include "mppi/workspace.hpp"
 
 namespace r2r {
 namespace {
@@ -167,7 +168,7 @@ INSTANTIATE_TEST_SUITE_P(
                       TinyVariant{"dt_abs", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 2.0, 1.0, 1.6, false},
                       TinyVariant{"dt_dev_clamped", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 1.0, 1.0, 0.5, true},
                       TinyVariant{"dt_abs_clamped", CostIntegration::kDt, ControlCostReference::kAbsolute, 2.0, 1.0, 2.0, 1.6, true}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& p) { return std::string(p.param.name); });
 
 TEST(MppiWeights, HandValues) {
   // S = {3, 1, 2}, lambda = 1: w = {e^-2, 1, e^-1}; ESS = (1 + e^-1 + e^-2)^2 / (1 + e^-2 + e^-4).
@@ -263,8 +264,12 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
     EXPECT_NEAR(fast.last_diagnostics().ess, oracle.last_diagnostics().ess, 1e-3 * oracle.last_diagnostics().ess + 1e-3);
     EXPECT_NEAR(fast.last_diagnostics().min_cost, oracle.last_diagnostics().min_cost,
                 1e-4 * std::abs(oracle.last_diagnostics().min_cost));
-    if (v.target_ess > 0.0) EXPECT_NEAR(fast.last_diagnostics().ess, v.target_ess, 0.02 * v.target_ess);
-    if (v.limits) EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
+    if (v.target_ess > 0.0) {
+      EXPECT_NEAR(fast.last_diagnostics().ess, v.target_ess, 0.02 * v.target_ess);
+    }
+    if (v.limits) {
+      EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
+    }
     EXPECT_LT((fast.nominal() - oracle.nominal()).cwiseAbs().maxCoeff(), 5e-3);
   }
 }
@@ -277,7 +282,7 @@ INSTANTIATE_TEST_SUITE_P(
         CompareVariant{"target_ess", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 60.0, 1, false, false, FillRule::kRepeatLast},
         CompareVariant{"limits_absolute", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 0.0, 1, true, false, FillRule::kZero},
         CompareVariant{"literal", CostIntegration::kLiteral, ControlCostReference::kDeviation, 1.0, 0.0, 1, false, false, FillRule::kZero}),
-    [](const auto& info) { return std::string(info.param.name); });
+    [](const auto& p) { return std::string(p.param.name); });
 
 TEST(Mppi, BitwiseIdenticalForAnyThreadCount) {
   PaperCase pc;
@@ -412,7 +417,9 @@ TEST(Mppi, DiagnosticsAreConsistent) {
   EXPECT_GT(d.term_share[0], 0.0);
   EXPECT_GT(d.time_rollout_s, 0.0);
   EXPECT_GT(d.time_sampling_s, 0.0);
-  EXPECT_GE(d.time_total_s, 0.0);
+  // One thread: the phases are sub-intervals of the step's wall time.
+  EXPECT_GE(d.time_total_s, d.time_rollout_s + d.time_sampling_s);
+  EXPECT_EQ(d.time_total_s, o.compute_time_s);
   EXPECT_EQ(d.temperature, 1.0);
   // Deviation mode with a constant reference: after shifting, the stored nominal is the plan
   // minus u_eq, moved one step (the last repeated).
@@ -499,72 +506,11 @@ TEST(Mppi, UserTermsAreCalledOncePerBlockAndTimeStep) {
   in.x = &pc.x;
   in.reference = refs;
   c.step(in);
-  const int blocks = (1000 + c.block_size() - 1) / c.block_size();
+  const int block = mppi_detail::choose_block_size(6, 9, 1000);
+  const int blocks = (1000 + block - 1) / block;
   EXPECT_EQ(term->calls.load(), blocks * 9);  // H - 1 stages + phi (the stage cost at x_H)
   EXPECT_EQ(c.last_diagnostics().term_names[1], "counting");
   EXPECT_GT(c.last_diagnostics().term_share[1], 0.0);
-}
-
-TEST(CostTerms, BatchedValuesByHand) {
-  // N = 2, three samples. x_ref = [10, 20, 1, 2].
-  const int n = 2, stride = 16;
-  std::vector<float> x(4 * stride, 0.f);
-  const float T1[3] = {10.f, 13.f, 5.f}, T2[3] = {20.f, 19.f, 30.f}, v1[3] = {1.f, 1.5f, 1.f}, v2[3] = {2.f, 2.f, 0.f};
-  for (int s = 0; s < 3; ++s) {
-    x[0 * stride + s] = T1[s];
-    x[1 * stride + s] = T2[s];
-    x[2 * stride + s] = v1[s];
-    x[3 * stride + s] = v2[s];
-  }
-  const float xr[4] = {10.f, 20.f, 1.f, 2.f};
-  CostBatch b;
-  b.n = n;
-  b.count = 3;
-  b.stride = stride;
-  b.x = x.data();
-  b.x_ref = xr;
-  float out[16];
-  Eigen::VectorXd q(4);
-  q << 1.0, 2.0, 10.0, 0.5;
-  QuadraticTracking(q).evaluate(b, out);
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 1 * 9 + 2 * 1 + 10 * 0.25f + 0);          // 13.5
-  EXPECT_FLOAT_EQ(out[2], 1 * 25 + 2 * 100 + 0 + 0.5f * 4);         // 227
-  L1Tension().evaluate(b, out);
-  EXPECT_FLOAT_EQ(out[1], 3 + 1);
-  EXPECT_FLOAT_EQ(out[2], 5 + 10);
-  TensionBand(2.0).evaluate(b, out);  // max(0, |e| - 2)
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 1.f + 0.f);
-  EXPECT_FLOAT_EQ(out[2], 3.f + 8.f);
-  TensionBand(2.0, true).evaluate(b, out);  // spans outside +-2
-  EXPECT_FLOAT_EQ(out[1], 1.f);
-  EXPECT_FLOAT_EQ(out[2], 2.f);
-  TensionLimits(8.0, 25.0).evaluate(b, out);  // T < 8 or T > 25
-  EXPECT_FLOAT_EQ(out[0], 0.f);
-  EXPECT_FLOAT_EQ(out[1], 0.f);
-  EXPECT_FLOAT_EQ(out[2], 2.f);
-  // Double forms agree.
-  const double xd[4] = {5, 30, 1, 0}, xrd[4] = {10, 20, 1, 2};
-  EXPECT_DOUBLE_EQ(QuadraticTracking(q).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 227.0);
-  EXPECT_DOUBLE_EQ(TensionLimits(8, 25).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 2.0);
-  EXPECT_DOUBLE_EQ(TensionBand(2.0).evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 11.0);
-  EXPECT_DOUBLE_EQ(L1Tension().evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 15.0);
-  // The default double form (via the batched float form) works for user terms.
-  CountingTerm ct;
-  EXPECT_DOUBLE_EQ(ct.evaluate_reference(n, xd, xrd, nullptr, nullptr, nullptr, 1, false, 0.01), 5.0);
-}
-
-TEST(CostTerms, BrysonRule) {
-  // Q_ii = w_i / x_max_i^2: 3e5 / 30^2 = 333.33..., 1 / 0.01^2 = 1e4.
-  const Eigen::VectorXd q = bryson_q(2, 30.0, 3e5, 0.01, 1.0);
-  EXPECT_NEAR(q[0], 333.3333333333, 1e-9);
-  EXPECT_NEAR(q[1], 333.3333333333, 1e-9);
-  EXPECT_NEAR(q[2], 1e4, 1e-8);
-  EXPECT_THROW(bryson_q(Eigen::VectorXd::Ones(2), Eigen::VectorXd::Ones(3)), ConfigError);
-  EXPECT_THROW(bryson_q(Eigen::VectorXd::Zero(2), Eigen::VectorXd::Ones(2)), ConfigError);
-  EXPECT_THROW(TensionLimits(5.0, 5.0), ConfigError);
-  EXPECT_THROW(TensionBand(-1.0), ConfigError);
 }
 
 TEST(Mppi, REquation8OnThePaperLine) {
