@@ -40,6 +40,10 @@ target_link_libraries(_r2r PRIVATE Eigen3::Eigen Threads::Threads tomlplusplus::
 if(R2R_NATIVE)
   target_compile_options(_r2r PRIVATE -march=native)
 endif()
+if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
+  # The same MPPI backend as r2r_core, so Python runs are bit-identical to the CLI's.
+  target_compile_definitions(_r2r PRIVATE R2R_MPPI_BACKEND_AVX512=1)
+endif()
 if(TARGET r2r_nmpc)
   target_link_libraries(_r2r PRIVATE PkgConfig::IPOPT)
   target_compile_definitions(_r2r PRIVATE R2R_HAVE_NMPC=1)
