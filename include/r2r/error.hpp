@@ -25,6 +25,11 @@ void non_negative(std::string_view field, double v);      // v >= 0 and finite
 void at_least(std::string_view field, double v, double lo);  // v >= lo
 void in_range(std::string_view field, double v, double lo, double hi);  // lo <= v <= hi
 void at_least(std::string_view field, long v, long lo);
+/// User text as quoted in messages: in double quotes, control characters and bytes >= 0x7f
+/// escaped (\n, \t, \xNN, \", \\), cut to max_chars with "..." (so a message stays one short line).
+std::string quote(std::string_view text, std::size_t max_chars = 120);
+/// The same without the quotes (file names at the start of "file:line: ..." messages).
+std::string printable(std::string_view text, std::size_t max_chars = 200);
 }  // namespace check
 
 }  // namespace r2r

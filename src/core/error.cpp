@@ -39,3 +39,40 @@ void at_least(std::string_view field, long v, long lo) {
 }
 
 }  // namespace r2r::check
+
+namespace r2r::check {
+
+std::string quote(std::string_view text, std::size_t max_chars) { return "\"" + printable(text, max_chars) + "\""; }
+
+std::string printable(std::string_view text, std::size_t max_chars) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  std::size_t shown = 0;
+  for (const char ch : text) {
+    if (shown >= max_chars) {
+      out += "...";
+      break;
+    }
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c < 0x20 || c >= 0x7f) {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += ch;
+    }
+    ++shown;
+  }
+  return out;
+}
+
+}  // namespace r2r::check

@@ -9,6 +9,9 @@
 #include <stdexcept>
 
 #include "r2r/error.hpp"
+#include "r2r/io/input_file.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/io/output_file.hpp"
 
 namespace r2r::io {
 
@@ -52,34 +55,11 @@ std::string trajectory_csv(const Trajectory& tr, const CsvOptions& opt) {
   return s;
 }
 
-void write_file_atomic(const std::string& path, const std::string& text) {
-  namespace fs = std::filesystem;
-  const fs::path target(path);
-  if (target.has_parent_path()) {
-    std::error_code ec;
-    fs::create_directories(target.parent_path(), ec);
-  }
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(path + ": cannot open for writing");
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw std::runtime_error(path + ": write failed");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw std::runtime_error(path + ": cannot move into place: " + ec.message());
-  }
-}
+void write_file_atomic(const std::string& path, const std::string& text) { write_output_file(path, text); }
 
-void write_trajectory_csv(const std::string& path, const Trajectory& tr, const CsvOptions& opt) {
-  write_file_atomic(path, trajectory_csv(tr, opt));
+void write_trajectory_csv(const std::string& path, const Trajectory& tr, const CsvOptions& opt,
+                          const std::vector<std::string>& inputs) {
+  write_output_file(path, trajectory_csv(tr, opt), inputs, "--out");
 }
 
 Eigen::VectorXd TorqueTable::at(double time) const {
@@ -104,10 +84,7 @@ std::vector<std::string> split(const std::string& line) {
 }  // namespace
 
 TorqueTable read_torque_csv(const std::string& path, int n) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a torque CSV");
-  std::ifstream in(path);
-  if (!in) throw ConfigError(path + ": cannot open torque CSV (missing or unreadable)");
+  std::istringstream in(read_input_file(path, kMaxTorqueCsvBytes, "torque CSV"));
   std::string line;
   int lineno = 0;
   std::vector<std::string> header;
@@ -129,7 +106,7 @@ TorqueTable read_torque_csv(const std::string& path, int n) {
     const std::string want = c == 0 ? "t" : "u" + std::to_string(c);
     if (header[static_cast<std::size_t>(c)] != want)
       throw ConfigError(where(lineno) + "header column " + std::to_string(c + 1) + ": must be '" + want +
-                        "' (expected header '" + expected + "'), got '" + header[static_cast<std::size_t>(c)] + "'");
+                        "' (expected header '" + expected + "'), got " + check::quote(header[static_cast<std::size_t>(c)], 60));
   }
   TorqueTable tab;
   while (std::getline(in, line)) {
@@ -146,12 +123,14 @@ TorqueTable read_torque_csv(const std::string& path, int n) {
       double v = 0;
       const auto res = std::from_chars(cell.data(), cell.data() + cell.size(), v);
       if (res.ec != std::errc() || res.ptr != cell.data() + cell.size() || !std::isfinite(v))
-        throw ConfigError(where(lineno) + header[static_cast<std::size_t>(c)] + ": must be a finite number, got '" + cell + "'");
+        throw ConfigError(where(lineno) + header[static_cast<std::size_t>(c)] + ": must be a finite number, got " + check::quote(cell, 60));
       if (c == 0) t = v; else u[c - 1] = v;
     }
     if (!tab.t.empty() && t < tab.t.back())
       throw ConfigError(where(lineno) + "t: must be non-decreasing (got " + check::fmt(t) + " after " +
                         check::fmt(tab.t.back()) + ")");
+    if (static_cast<double>(tab.t.size()) >= limits::kMaxSteps)
+      throw ConfigError(where(lineno) + "row: a torque CSV may have at most " + check::fmt(limits::kMaxSteps) + " rows");
     tab.t.push_back(t);
     tab.u.push_back(u);
   }

@@ -210,7 +210,7 @@ void expect_torque_error(const std::string& path, int n, const std::vector<std::
 
 TEST(TorqueCsvBadInput, WrongHeaderName) {
   TempDir dir;
-  expect_torque_error(dir.write("u.csv", "time,u1,u2\n0,1,2\n"), 2, {":1:", "header column 1", "must be 't'", "'time'"});
+  expect_torque_error(dir.write("u.csv", "time,u1,u2\n0,1,2\n"), 2, {":1:", "header column 1", "must be 't'", "\"time\""});
   expect_torque_error(dir.write("v.csv", "t,u2,u1\n0,1,2\n"), 2, {":1:", "header column 2", "must be 'u1'"});
   // No header at all: the first row is read as the header.
   expect_torque_error(dir.write("w.csv", "0,1,2\n"), 2, {":1:", "header column 1", "must be 't'"});
@@ -229,16 +229,16 @@ TEST(TorqueCsvBadInput, WrongColumnCount) {
 
 TEST(TorqueCsvBadInput, NaNAndInf) {
   TempDir dir;
-  expect_torque_error(dir.write("u.csv", "t,u1,u2\n0,1,2\n1,nan,2\n"), 2, {":3:", "u1", "finite number", "'nan'"});
+  expect_torque_error(dir.write("u.csv", "t,u1,u2\n0,1,2\n1,nan,2\n"), 2, {":3:", "u1", "finite number", "\"nan\""});
   expect_torque_error(dir.write("v.csv", "t,u1,u2\n0,1,2\n1,1,-inf\n"), 2, {":3:", "u2", "finite number"});
   expect_torque_error(dir.write("w.csv", "t,u1,u2\nNaN,1,2\n"), 2, {":2:", "t", "finite number"});
 }
 
 TEST(TorqueCsvBadInput, NonNumber) {
   TempDir dir;
-  expect_torque_error(dir.write("u.csv", "t,u1,u2\n0,1,2\n1,one,2\n"), 2, {":3:", "u1", "finite number", "'one'"});
-  expect_torque_error(dir.write("v.csv", "t,u1,u2\n0,1.5x,2\n"), 2, {":2:", "u1", "'1.5x'"});
-  expect_torque_error(dir.write("w.csv", "t,u1,u2\n0,,2\n"), 2, {":2:", "u1", "''"});
+  expect_torque_error(dir.write("u.csv", "t,u1,u2\n0,1,2\n1,one,2\n"), 2, {":3:", "u1", "finite number", "\"one\""});
+  expect_torque_error(dir.write("v.csv", "t,u1,u2\n0,1.5x,2\n"), 2, {":2:", "u1", "\"1.5x\""});
+  expect_torque_error(dir.write("w.csv", "t,u1,u2\n0,,2\n"), 2, {":2:", "u1", "got \"\""});
 }
 
 TEST(TorqueCsvBadInput, DecreasingTime) {
