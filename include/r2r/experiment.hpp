@@ -97,6 +97,7 @@ struct JobResult {
   std::string error;       ///< what() of the failure when !ok
   Trajectory trajectory;   ///< empty when keep_trajectories is false or the job failed
   RunMetrics metrics;
+  bool diverged = false;     ///< ok, but the run diverged (metrics.diverged: NaN figures)
   double wall_time_s = 0.0;  ///< [s] controller construction + run + metrics
 };
 
@@ -105,6 +106,7 @@ struct ExperimentGroup {
   std::string scenario, controller;
   std::vector<int> runs;  ///< indices into ExperimentResult::runs, in job order
   RunMetricsStats stats;  ///< over the successful runs (runs = 0 if none succeeded)
+  int diverged = 0;       ///< successful runs that diverged (= stats.diverged_runs)
 };
 
 struct ExperimentResult {
@@ -112,6 +114,7 @@ struct ExperimentResult {
   int workers = 0;
   double wall_time_s = 0.0;     ///< [s]
   int failed() const;
+  int diverged() const;  ///< runs that finished but diverged (non-finite state or torque)
   /// Groups by (scenario, controller), in order of first appearance.
   std::vector<ExperimentGroup> groups() const;
   /// The run of (scenario, controller, seed), or nullptr.

@@ -78,6 +78,11 @@ struct RunMetrics {
   double effort_max = 0.0;  ///< [N m] max over rollers of |u - u_eq| (LMPC R calibration amplitude)
   int unsettled_spans = 0;
   ComputeTimeStats compute;
+  /// The run diverged: some row has a non-finite state or torque. Then every deviation, effort and
+  /// convergence figure is NaN, every span is unsettled (never "0.00 s, 0 %"), and diverged_time
+  /// is the time of the first such row.
+  bool diverged = false;
+  double diverged_time = 0.0;  ///< [s] NaN when !diverged
 };
 
 /// Metrics of a closed- or open-loop run. u_eq(ref) is model.equilibrium_torque(T_ref, v_ref) per
@@ -100,7 +105,8 @@ struct Stat {
   double min = 0.0;
   double max = 0.0;
 };
-Stat summarize(std::span<const double> values);  ///< n = 0 gives all zeros
+/// n = 0 gives all zeros; a NaN value (a diverged run) makes mean, std, min and max NaN.
+Stat summarize(std::span<const double> values);
 
 struct SpanMetricsStats {
   int span = 0;
@@ -117,6 +123,7 @@ struct RunMetricsStats {
       mean_time_outside_band, mean_effort_rms, effort_max;
   Stat compute_median, compute_p99, compute_max, deadline_misses;
   int unsettled_spans = 0;  ///< sum over runs
+  int diverged_runs = 0;    ///< runs with RunMetrics::diverged (their NaN figures make the Stats NaN)
 };
 
 /// Aggregates runs of one scenario x controller over seeds. Throws ConfigError when empty or when

@@ -45,6 +45,13 @@ int ExperimentResult::failed() const {
   return f;
 }
 
+int ExperimentResult::diverged() const {
+  int d = 0;
+  for (const JobResult& r : runs)
+    if (r.ok && r.diverged) ++d;
+  return d;
+}
+
 std::vector<ExperimentGroup> ExperimentResult::groups() const {
   std::vector<ExperimentGroup> g;
   for (int j = 0; j < static_cast<int>(runs.size()); ++j) {
@@ -53,7 +60,7 @@ std::vector<ExperimentGroup> ExperimentResult::groups() const {
     for (ExperimentGroup& e : g)
       if (e.scenario == r.scenario && e.controller == r.controller) grp = &e;
     if (!grp) {
-      g.push_back(ExperimentGroup{r.scenario, r.controller, {}, {}});
+      g.push_back(ExperimentGroup{r.scenario, r.controller, {}, {}, 0});
       grp = &g.back();
     }
     grp->runs.push_back(j);
@@ -63,6 +70,7 @@ std::vector<ExperimentGroup> ExperimentResult::groups() const {
     for (int j : e.runs)
       if (runs[static_cast<std::size_t>(j)].ok) ok.push_back(&runs[static_cast<std::size_t>(j)].metrics);
     if (!ok.empty()) e.stats = aggregate(std::span<const RunMetrics* const>(ok));
+    e.diverged = e.stats.diverged_runs;
   }
   return g;
 }
@@ -98,6 +106,7 @@ void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& 
     if (!controller) throw ConfigError("controller '" + job.controller + "': the factory returned no controller");
     Trajectory tr = run_closed_loop(sc, *controller);
     r.metrics = compute_metrics(tr, sc, opt.metrics);
+    r.diverged = r.metrics.diverged;
     if (opt.keep_trajectories) r.trajectory = std::move(tr);
     r.ok = true;
   } catch (const std::exception& e) {

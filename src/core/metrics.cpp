@@ -152,6 +152,27 @@ ComputeTimeStats compute_stats(const Trajectory& tr, double deadline) {
   return c;
 }
 
+// A diverged run has no deviation, effort or convergence figures: NaN, and every span unsettled
+// (comparisons with NaN are false, so the plain formulas would report a perfect run).
+void mark_diverged(RunMetrics& r) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (SpanMetrics& s : r.spans) {
+    s.convergence_time = nan;
+    s.settled = false;
+    s.max_deviation_pct = nan;
+    s.max_abs_deviation = nan;
+    s.iae = nan;
+    s.rms_deviation = nan;
+    s.time_outside_band = nan;
+    s.effort_rms = nan;
+    s.effort_max = nan;
+    s.du_rms = nan;
+  }
+  r.mean_convergence_time = r.mean_max_deviation_pct = r.mean_iae = r.mean_rms_deviation = nan;
+  r.mean_time_outside_band = r.mean_effort_rms = r.effort_max = nan;
+  r.unsettled_spans = static_cast<int>(r.spans.size());
+}
+
 }  // namespace
 
 RunMetrics compute_metrics(const Trajectory& tr, const LineModel& model, const MetricOptions& opt) {
@@ -203,6 +224,13 @@ RunMetrics compute_metrics(const Trajectory& tr, const LineModel& model, const M
     if (!s.settled) ++r.unsettled_spans;
   }
   r.compute = compute_stats(tr, opt.deadline.value_or(dt));
+  r.diverged_time = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < steps && !r.diverged; ++k) {
+    if (tr.x.row(k).allFinite() && tr.u.row(k).allFinite()) continue;
+    r.diverged = true;
+    r.diverged_time = tr.t[static_cast<std::size_t>(k)];
+  }
+  if (r.diverged) mark_diverged(r);
   return r;
 }
 
@@ -232,6 +260,10 @@ Stat summarize(std::span<const double> values) {
   s.max = -std::numeric_limits<double>::infinity();
   double sum = 0.0;
   for (double v : values) {
+    if (std::isnan(v)) {
+      s.mean = s.std = s.min = s.max = std::numeric_limits<double>::quiet_NaN();
+      return s;
+    }
     sum += v;
     s.min = std::min(s.min, v);
     s.max = std::max(s.max, v);
@@ -294,7 +326,10 @@ RunMetricsStats aggregate(std::span<const RunMetrics* const> runs) {
   a.compute_p99 = over_runs([](const RunMetrics& r) { return r.compute.p99; });
   a.compute_max = over_runs([](const RunMetrics& r) { return r.compute.max; });
   a.deadline_misses = over_runs([](const RunMetrics& r) { return static_cast<double>(r.compute.deadline_misses); });
-  for (const RunMetrics* r : runs) a.unsettled_spans += r->unsettled_spans;
+  for (const RunMetrics* r : runs) {
+    a.unsettled_spans += r->unsettled_spans;
+    if (r->diverged) ++a.diverged_runs;
+  }
   return a;
 }
 
