@@ -10,6 +10,9 @@
 
 namespace r2r {
 
+/// [m/s] bound on any roller speed, of a state or of an equilibrium (state_is_valid, equilibrium()).
+inline constexpr double kMaxSpeed = 1e3;
+
 /// Physical parameters, one entry per span (E, A, L) or per roller (R, J, f, b). Defaults: Table 2.
 struct LineParams {
   std::vector<double> E;  ///< [Pa] web modulus of span i
@@ -23,7 +26,8 @@ struct LineParams {
   /// Paper Table 2 values for a line of n identical spans/rollers.
   static LineParams paper(int n = 6);
   int n() const { return static_cast<int>(E.size()); }
-  /// Throws ConfigError naming the field (e.g. "line.J[2]") and rule on any violation.
+  /// Throws ConfigError naming the field (e.g. "line.J[2]") and rule on any violation, including
+  /// derived quantities that overflow (E*A, R/J, R^2/J, E*A/L, f/J must be finite and > 0).
   void validate() const;
 };
 
@@ -67,7 +71,8 @@ class LineModel {
 
   /// Reference speeds of eq. (15) (generalised to per-span E A) for tension set-points T_ref and
   /// unwind speed v0, and the equilibrium torques u_i = f_i v_i / R_i + R_i (T_i - T_{i+1}).
-  /// Throws ConfigError when a set-point is not physical (not finite, T < 0 or T >= E A, v0 < 0).
+  /// Throws ConfigError when a set-point is not physical (not finite, T < 0 or T >= E A, v0 < 0)
+  /// or gives speeds |v_i| >= kMaxSpeed or non-finite torques.
   Equilibrium equilibrium(const Eigen::VectorXd& T_ref, double v0) const;
   /// Equilibrium torques for arbitrary (T, v) (no validation).
   Eigen::VectorXd equilibrium_torque(const Eigen::VectorXd& T, const Eigen::VectorXd& v) const;

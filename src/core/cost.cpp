@@ -56,7 +56,7 @@ void CostSpec::validate(int n) const {
   (void)n;
   auto check_list = [](const std::vector<CostEntry>& v, const char* what) {
     for (std::size_t j = 0; j < v.size(); ++j) {
-      const std::string f = std::string("cost.") + what + "[" + std::to_string(j) + "]";
+      const std::string f = std::string("cost.") + what + "[" + std::to_string(j + 1) + "]";
       if (!v[j].term) throw ConfigError(f + ": term is null");
       check::non_negative(f + ".weight", v[j].weight);
     }
@@ -81,7 +81,7 @@ CostSpec CostSpec::quadratic_l1(const Eigen::VectorXd& q_diag, double q_l1) {
 
 // ---- 14.A ----
 QuadraticTracking::QuadraticTracking(Eigen::VectorXd q_diag) : q_(std::move(q_diag)) {
-  for (Eigen::Index i = 0; i < q_.size(); ++i) check::non_negative("cost.Q[" + std::to_string(i) + "]", q_[i]);
+  for (Eigen::Index i = 0; i < q_.size(); ++i) check::non_negative("cost.Q[" + std::to_string(i + 1) + "]", q_[i]);
   for (Eigen::Index i = 0; i < q_.size(); ++i) qf_.push_back(static_cast<float>(q_[i]));
 }
 
@@ -196,8 +196,8 @@ Eigen::VectorXd bryson_q(const Eigen::VectorXd& x_max, const Eigen::VectorXd& w)
     check::fail("bryson.w.size", static_cast<double>(w.size()), "must equal x_max.size = " + std::to_string(x_max.size()));
   Eigen::VectorXd q(x_max.size());
   for (Eigen::Index i = 0; i < x_max.size(); ++i) {
-    check::positive("bryson.x_max[" + std::to_string(i) + "]", x_max[i]);
-    check::non_negative("bryson.w[" + std::to_string(i) + "]", w[i]);
+    check::positive("bryson.x_max[" + std::to_string(i + 1) + "]", x_max[i]);
+    check::non_negative("bryson.w[" + std::to_string(i + 1) + "]", w[i]);
     q[i] = w[i] / (x_max[i] * x_max[i]);
   }
   return q;

@@ -41,6 +41,21 @@ void LineParams::validate() const {
   check_vec(J, "J", false);
   check_vec(f, "f", true);
   check_vec(b, "b", true);
+  // Derived quantities the model uses (finite inputs can still overflow or underflow them).
+  for (int i = 0; i < nn; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const std::string idx = "[" + std::to_string(i + 1) + "]";
+    auto derived = [&](const char* key, const char* what, double v) {
+      if (!std::isfinite(v) || !(v > 0.0))
+        check::fail(std::string("line.") + key + idx, v, std::string(what) + " of span/roller " + std::to_string(i + 1) +
+                                                             " must be finite and > 0 (the inputs overflow or underflow it)");
+    };
+    derived("E", "E*A", E[k] * A[k]);
+    derived("R", "R/J", R[k] / J[k]);
+    derived("R", "R^2/J", R[k] * R[k] / J[k]);
+    derived("L", "E*A/L", E[k] * A[k] / L[k]);
+    if (f[k] > 0.0) derived("f", "f/J", f[k] / J[k]);
+  }
 }
 
 Eigen::VectorXd Equilibrium::x() const {
@@ -140,11 +155,12 @@ Equilibrium LineModel::equilibrium(const Eigen::VectorXd& T_ref, double v0) cons
     throw ConfigError("reference.tension: has " + std::to_string(T_ref.size()) +
                       " entries, must have N = " + std::to_string(n_));
   check::non_negative("reference.v0", v0);
+  if (!(v0 < kMaxSpeed)) check::fail("reference.v0", v0, "must be < " + check::fmt(kMaxSpeed) + " m/s (the speed bound of a state)");
   for (int i = 0; i < n_; ++i) {
+    if (std::isfinite(T_ref[i]) && T_ref[i] >= 0.0 && T_ref[i] < ea_[i]) continue;  // no strings on the good path
     const std::string field = "reference.tension[" + std::to_string(i + 1) + "]";
     check::non_negative(field, T_ref[i]);
-    if (!(T_ref[i] < ea_[i]))
-      check::fail(field, T_ref[i], "must be < E*A = " + check::fmt(ea_[i]) + " N of span " + std::to_string(i + 1));
+    check::fail(field, T_ref[i], "must be < E*A = " + check::fmt(ea_[i]) + " N of span " + std::to_string(i + 1));
   }
   Equilibrium eq;
   eq.T = T_ref;
@@ -154,8 +170,20 @@ Equilibrium LineModel::equilibrium(const Eigen::VectorXd& T_ref, double v0) cons
     const double T_prev = i > 0 ? T_ref[i - 1] : 0.0;
     eq.v[i] = (ea_[i] - T_prev) / (ea_[i] - T_ref[i]) * v_prev;
     v_prev = eq.v[i];
+    // The same rule as a state (state_is_valid): a set-point just below E*A would ask for
+    // absurd speeds.
+    if (!std::isfinite(eq.v[i]) || !(std::abs(eq.v[i]) < kMaxSpeed))
+      check::fail("reference.tension[" + std::to_string(i + 1) + "]", T_ref[i],
+                  "gives the equilibrium speed v" + std::to_string(i + 1) + " = " + check::fmt(eq.v[i]) +
+                      " m/s (eq. 15), must be finite with |v| < " + check::fmt(kMaxSpeed) +
+                      " m/s; the set-point is too close to E*A = " + check::fmt(ea_[i]) + " N");
   }
   eq.u = equilibrium_torque(eq.T, eq.v);
+  for (int i = 0; i < n_; ++i)
+    if (!std::isfinite(eq.u[i]))
+      check::fail("reference.tension[" + std::to_string(i + 1) + "]", T_ref[i],
+                  "gives a non-finite equilibrium torque u" + std::to_string(i + 1) + " = " + check::fmt(eq.u[i]) +
+                      " N m (f v / R + R (T_i - T_i+1) overflows)");
   return eq;
 }
 

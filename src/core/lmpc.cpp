@@ -42,11 +42,11 @@ void LmpcSettings::validate(int n) const {
   if (!q.empty() && static_cast<int>(q.size()) != 2 * n)
     check::fail("lmpc.q size", static_cast<double>(q.size()), "must have 2N = " + std::to_string(2 * n) + " entries");
   for (std::size_t i = 0; i < q.size(); ++i)
-    check::positive("lmpc.q[" + std::to_string(i) + "] (Q must be positive definite)", q[i]);
+    check::positive("lmpc.q[" + std::to_string(i + 1) + "] (Q must be positive definite)", q[i]);
   check::positive("lmpc.terminal_weight", terminal_weight);
   check::per_roller_size("lmpc.du_max", du_max, n, true);
   for (std::size_t i = 0; i < du_max.size(); ++i)
-    check::positive("lmpc.du_max[" + std::to_string(i) + "] (R must be positive definite)", du_max[i]);
+    check::positive("lmpc.du_max[" + std::to_string(i + 1) + "] (R must be positive definite)", du_max[i]);
   check::positive("lmpc.r_weight (R must be positive definite)", r_weight);
   check::positive("lmpc.r_scale (R must be positive definite)", r_scale);
   check::torque_bounds("lmpc", u_min, u_max, n);

@@ -35,7 +35,7 @@ void check_per_roller(const std::string& field, const std::vector<double>& v, in
   if (v.empty()) return;
   if (static_cast<int>(v.size()) != 1 && static_cast<int>(v.size()) != n)
     check::fail(field + ".size", static_cast<double>(v.size()), "must be 0, 1 or N = " + std::to_string(n));
-  for (std::size_t i = 0; i < v.size(); ++i) check::finite(field + "[" + std::to_string(i) + "]", v[i]);
+  for (std::size_t i = 0; i < v.size(); ++i) check::finite(field + "[" + std::to_string(i + 1) + "]", v[i]);
 }
 double per_roller(const std::vector<double>& v, int r) { return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(r)]; }
 }  // namespace
@@ -58,12 +58,12 @@ void MppiSettings::validate(int n) const {
   if (!u_min.empty()) {
     for (int r = 0; r < n; ++r)
       if (!(per_roller(u_min, r) < per_roller(u_max, r)))
-        check::fail("mppi.u_max[" + std::to_string(r) + "]", per_roller(u_max, r),
+        check::fail("mppi.u_max[" + std::to_string(r + 1) + "]", per_roller(u_max, r),
                     "must be > u_min = " + check::fmt(per_roller(u_min, r)));
   }
   check_per_roller("mppi.exploration_std", exploration_std, n);
   for (std::size_t i = 0; i < exploration_std.size(); ++i)
-    check::positive("mppi.exploration_std[" + std::to_string(i) + "]", exploration_std[i]);
+    check::positive("mppi.exploration_std[" + std::to_string(i + 1) + "]", exploration_std[i]);
   if (static_cast<long long>(samples) * horizon * n > 4'000'000'000LL)
     check::fail("mppi.samples", samples, "samples * horizon * N must be <= 4e9");
 }
@@ -85,7 +85,7 @@ MppiConstants make_constants(const LineModel& model, double dt, const MppiSettin
   const LineParams& p = model.params();
   for (int i = 0; i < n; ++i) {
     const double g = model.g_c()[i], b = model.b_c()[i];
-    check::positive("line.b[" + std::to_string(i) + "]", b);  // MPPI needs noise on every channel
+    check::positive("line.b[" + std::to_string(i + 1) + "]", b);  // MPPI needs noise on every channel
     c.r[i] = s.lambda * (g / b) * (g / b);  // eq. (8), diagonal
     const double d = b / g;                 // D = G_c^-1 B_c
     c.sigma[i] = s.exploration_std.empty() ? std::sqrt(s.nu) * d / std::sqrt(dt) : per_roller(s.exploration_std, i);

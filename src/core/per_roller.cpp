@@ -23,14 +23,14 @@ void torque_bounds(const std::string& prefix, const std::vector<double>& u_min, 
                    int n) {
   per_roller_size(prefix + ".u_min", u_min, n, true);
   per_roller_size(prefix + ".u_max", u_max, n, true);
-  for (std::size_t i = 0; i < u_min.size(); ++i) finite(prefix + ".u_min[" + std::to_string(i) + "]", u_min[i]);
-  for (std::size_t i = 0; i < u_max.size(); ++i) finite(prefix + ".u_max[" + std::to_string(i) + "]", u_max[i]);
+  for (std::size_t i = 0; i < u_min.size(); ++i) finite(prefix + ".u_min[" + std::to_string(i + 1) + "]", u_min[i]);
+  for (std::size_t i = 0; i < u_max.size(); ++i) finite(prefix + ".u_max[" + std::to_string(i + 1) + "]", u_max[i]);
   if (u_min.empty() || u_max.empty()) return;
   const Eigen::VectorXd lo = expand_per_roller(u_min, n, 0.0), hi = expand_per_roller(u_max, n, 0.0);
   for (int i = 0; i < n; ++i)
     if (!(lo(i) < hi(i)))
-      fail(prefix + ".u_min[" + std::to_string(i) + "]", lo(i),
-           "must be < " + prefix + ".u_max[" + std::to_string(i) + "] = " + fmt(hi(i)) + " (infeasible torque bounds)");
+      fail(prefix + ".u_min[" + std::to_string(i + 1) + "]", lo(i),
+           "must be < " + prefix + ".u_max[" + std::to_string(i + 1) + "] = " + fmt(hi(i)) + " (infeasible torque bounds)");
 }
 
 }  // namespace check

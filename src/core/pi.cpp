@@ -32,10 +32,10 @@ const char* to_string(AntiWindup a) {
 void PiSettings::validate(int n) const {
   check::per_roller_size("pi.kp", kp, n, false);
   check::per_roller_size("pi.ki", ki, n, false);
-  for (std::size_t i = 0; i < kp.size(); ++i) check::non_negative("pi.kp[" + std::to_string(i) + "]", kp[i]);
-  for (std::size_t i = 0; i < ki.size(); ++i) check::non_negative("pi.ki[" + std::to_string(i) + "]", ki[i]);
+  for (std::size_t i = 0; i < kp.size(); ++i) check::non_negative("pi.kp[" + std::to_string(i + 1) + "]", kp[i]);
+  for (std::size_t i = 0; i < ki.size(); ++i) check::non_negative("pi.ki[" + std::to_string(i + 1) + "]", ki[i]);
   check::per_roller_size("pi.kv", kv, n, false);
-  for (std::size_t i = 0; i < kv.size(); ++i) check::non_negative("pi.kv[" + std::to_string(i) + "]", kv[i]);
+  for (std::size_t i = 0; i < kv.size(); ++i) check::non_negative("pi.kv[" + std::to_string(i + 1) + "]", kv[i]);
   check::torque_bounds("pi", u_min, u_max, n);
   check::non_negative("pi.tracking_time", tracking_time);
 }

@@ -86,6 +86,36 @@ void Reference::validate(double t_end) const {
       check::fail(field, s.max_value(), "must be < E*A = " + check::fmt(model_.ea()[i]) + " N of span " + std::to_string(i + 1));
   }
   check::non_negative("reference.v0", v0_.min_value());
+  // Fast path, O(N): bounds over every time from the schedules' extremes. Eq. (15) telescopes:
+  //   v_i = v0 EA_1 / (EA_i - T_i) * prod_{j<i} (EA_{j+1} - T_j) / (EA_j - T_j),
+  // and each factor depends on one T_j only and is monotone in it, so its maximum over
+  // [T_j,min, T_j,max] is at an end. With |u_i| <= f_i v_i / R_i + R_i (T_i + T_{i+1}), valid
+  // bounds mean every set-point the run reaches is valid; otherwise each breakpoint is checked to
+  // name the offending one.
+  {
+    const LineParams& p = model_.params();
+    const Eigen::VectorXd& ea = model_.ea();
+    const double v0_hi = v0_.max_value();
+    double prod = 1.0;
+    bool ok = v0_hi < kMaxSpeed;
+    for (int i = 0; i < model_.n() && ok; ++i) {
+      const auto k = static_cast<std::size_t>(i);
+      const double t_hi = tension_[k].max_value(), t_lo = tension_[k].min_value();
+      const double v_hi = v0_hi * ea[0] * prod / (ea[i] - t_hi);
+      const double t_next_max = i + 1 < model_.n() ? tension_[k + 1].max_value() : 0.0;
+      const double u_hi = p.f[k] * v_hi / p.R[k] + p.R[k] * (t_hi + t_next_max);
+      ok = std::isfinite(v_hi) && v_hi < kMaxSpeed && std::isfinite(u_hi);
+      if (i + 1 < model_.n())
+        prod *= std::max((ea[i + 1] - t_hi) / (ea[i] - t_hi), (ea[i + 1] - t_lo) / (ea[i] - t_lo));
+    }
+    if (ok) {
+      (void)at(0.0);
+      return;
+    }
+  }
+  // Each distinct time once: N constant schedules share t = 0 (validation stays linear in N).
+  std::sort(times.begin(), times.end());
+  times.erase(std::unique(times.begin(), times.end()), times.end());
   for (double t : times) {
     if (t >= 0.0 && t <= t_end) (void)at(t);
   }

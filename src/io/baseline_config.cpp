@@ -4,6 +4,7 @@
 #include <optional>
 
 #include "r2r/error.hpp"
+#include "r2r/io/limits.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -16,7 +17,7 @@ void per_roller(TableReader& r, const char* key, int n, Rule rule, std::vector<d
 }
 
 void read_lmpc_table(TableReader& r, int n, bool l1_keys, LmpcSettings& s) {
-  s.horizon = static_cast<int>(r.integer("horizon", s.horizon, 2));
+  s.horizon = static_cast<int>(r.integer("horizon", s.horizon, 2, limits::kMaxHorizon));
   if (r.has("q_tension") || r.has("q_speed")) {
     const auto def = s.q.empty() ? LmpcSettings::default_q(n) : s.q;
     const auto qt = r.numbers("q_tension", n, def[0], Rule::kPositive);
@@ -38,7 +39,7 @@ void read_lmpc_table(TableReader& r, int n, bool l1_keys, LmpcSettings& s) {
     s.u_max.clear();
   }
   s.warm_start = r.boolean("warm_start", s.warm_start);
-  s.qp.max_iter = static_cast<int>(r.integer("qp_max_iter", s.qp.max_iter, 1));
+  s.qp.max_iter = static_cast<int>(r.integer("qp_max_iter", s.qp.max_iter, 1, limits::kMaxQpIterations));
   s.qp.feasibility_tol = r.number("qp_feasibility_tol", s.qp.feasibility_tol, Rule::kPositive);
   if (l1_keys) {
     s.q_l1 = r.number("q_l1", s.q_l1, Rule::kNonNegative);
@@ -47,13 +48,13 @@ void read_lmpc_table(TableReader& r, int n, bool l1_keys, LmpcSettings& s) {
   r.finish();
 }
 
-// Runs the settings' own validation with the file name in the message.
+// Runs the settings' own validation with the file and the key's line in the message.
 template <class S>
-void validate_in(const S& s, int n, const std::string& file) {
+void validate_in(const S& s, int n, const toml::table& doc, const std::string& file) {
   try {
     s.validate(n);
   } catch (const ConfigError& e) {
-    throw ConfigError(file + ": " + e.what());
+    throw_located(doc, file, e.what());
   }
 }
 
@@ -64,7 +65,7 @@ LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int 
   if (auto t = root.table("lmpc")) read_lmpc_table(*t, n, false, s);
   if (variant == LmpcVariant::kL1)
     if (auto t = root.table("lmpc_l1")) read_lmpc_table(*t, n, true, s);
-  validate_in(s, n, file);
+  validate_in(s, n, doc, file);
   return s;
 }
 
@@ -88,7 +89,7 @@ PiSettings pi_from_doc(const toml::table& doc, const std::string& file, int n) {
     s.feed_forward = r.boolean("feed_forward", s.feed_forward);
     r.finish();
   }
-  validate_in(s, n, file);
+  validate_in(s, n, doc, file);
   return s;
 }
 

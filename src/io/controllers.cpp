@@ -1,8 +1,12 @@
 #include "r2r/io/controllers.hpp"
 
+#include <algorithm>
+#include <cmath>
+
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
+#include "r2r/io/limits.hpp"
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
@@ -71,12 +75,126 @@ void cost_weights(const CostSpec& cost, Eigen::VectorXd& q, double& q_l1) {
   }
 }
 
+std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
+
+/// Upper bound of the MPPI workspace [bytes]: per-block records of the (H-1) N plan at the
+/// smallest block (16 rollouts) plus each worker's block of at most 256 rollouts (8 float buffers).
+double mppi_bytes(const MppiSettings& s, int n) {
+  const double flat = static_cast<double>(s.horizon - 1) * n;
+  return 8.0 * std::ceil(s.samples / 16.0) * (flat + 8.0) + s.threads * 256.0 * (flat + 4.0 * n + 8.0) * 4.0 * 8.0;
+}
+
+/// The dense LMPC QP and condensing matrices [bytes]: five nz x nz matrices (Hessian, factors),
+/// the constraint matrix and its transpose (m x nz), the prediction blocks (2 x 2N x N H).
+double lmpc_bytes(const LmpcSettings& s, int n) {
+  const double nz = (s.variant == LmpcVariant::kL1 ? 2.0 : 1.0) * n * s.horizon;
+  const double m = s.variant == LmpcVariant::kL1 ? 2.0 * n * s.horizon : 0.0;
+  return 8.0 * (5.0 * nz * nz + 2.0 * m * nz + 4.0 * n * n * s.horizon);
+}
+
+// At load only the sections the file has are checked for memory (the defaults of a controller
+// that is never built must not refuse a large line); make_controller checks the one it builds.
+void check_memory(const ScenarioFile& f, const char* section, const char* key, const std::string& what, double bytes) {
+  if (bytes <= limits::kMaxMemoryBytes) return;
+  if (!document(f)[section].as_table()) return;
+  std::string where = f.path;
+  if (const auto* t = document(f)[section].as_table()) {
+    const toml::node* n = t->get(key);
+    const auto line = (n ? n->source() : t->source()).begin.line;
+    if (line > 0) where += ":" + std::to_string(line);
+  }
+  throw ConfigError(where + ": " + section + "." + key + ": " + what + " needs about " + mb(bytes) +
+                    ", must be <= " + mb(limits::kMaxMemoryBytes) + " (io::limits::kMaxMemoryBytes)");
+}
+
+void validate_sections(const ScenarioFile& file);
+
 }  // namespace
+
+void validate_controller_sections(const ScenarioFile& file) {
+  try {
+    validate_sections(file);
+  } catch (const ConfigError& e) {
+    throw_located(document(file), file.path, e.what());
+  }
+}
+
+namespace {
+void validate_sections(const ScenarioFile& file) {
+  const int n = file.scenario.line.n();
+  MppiSettings ms;
+  CostSpec cost;
+  mppi_config(file, {}, ms, cost);
+  check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
+                                            std::to_string(ms.horizon) + ", N = " + std::to_string(n),
+               mppi_bytes(ms, n));
+  for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
+    const LmpcSettings ls = read_lmpc_settings(file, v);
+    check_memory(file, v == LmpcVariant::kL1 && section_has(file, "lmpc_l1", "horizon") ? "lmpc_l1" : "lmpc",
+                 "horizon",
+                 std::string(v == LmpcVariant::kL1 ? "LMPC-L1" : "LMPC") + " with H = " + std::to_string(ls.horizon) +
+                     ", N = " + std::to_string(n),
+                 lmpc_bytes(ls, n));
+  }
+  (void)read_pi_settings(file);
+}
+}  // namespace
+
+void check_controller_memory(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o) {
+  const int n = file.scenario.line.n();
+  if (kind == "mppi") {
+    MppiSettings ms;
+    CostSpec cost;
+    mppi_config(file, o, ms, cost);
+    const double bytes = mppi_bytes(ms, n);
+    if (bytes > limits::kMaxMemoryBytes)
+      throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
+                        std::to_string(ms.horizon) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
+                        ", must be <= " + mb(limits::kMaxMemoryBytes));
+  }
+  if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
+    LmpcSettings ls = read_lmpc_settings(file, kind == "lmpc-l1" ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
+    if (o.horizon) ls.horizon = static_cast<int>(*o.horizon);
+    const double bytes = lmpc_bytes(ls, n);
+    if (bytes > limits::kMaxMemoryBytes)
+      throw ConfigError("--horizon: " + kind + " with H = " + std::to_string(ls.horizon) + ", N = " +
+                        std::to_string(n) + " needs about " + mb(bytes) + ", must be <= " + mb(limits::kMaxMemoryBytes));
+  }
+}
+
+MppiSettings make_mppi_settings(const ScenarioFile& file) {
+  MppiSettings s;
+  CostSpec cost;
+  mppi_config(file, {}, s, cost);
+  return s;
+}
 
 std::vector<std::string> controller_kinds() { return {"mppi", "lmpc", "lmpc-l1", "pi", "ff"}; }
 
+namespace {
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o);
+}  // namespace
+
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
                                             const ControllerOverrides& o) {
+  const std::vector<std::string> kinds = controller_kinds();
+  if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
+    std::string list;
+    for (const auto& k : kinds) list += (list.empty() ? "" : ", ") + k;
+    throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")");
+  }
+  try {
+    return build(kind, file, o);
+  } catch (const ConfigError& e) {
+    // Core validation (constructors, settings) names the key; add the file and line.
+    if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
+    throw_located(document(file), file.path, e.what());
+  }
+}
+
+namespace {
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o) {
+  check_controller_memory(kind, file, o);
   const LineModel model(file.scenario.line);
   const double dt = file.scenario.dt;
   if (kind == "ff") return std::make_unique<FeedForward>(model.n());
@@ -108,9 +226,8 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
     return std::make_unique<LmpcController>(model, dt, s);
   }
   if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));
-  std::string list;
-  for (const auto& k : controller_kinds()) list += (list.empty() ? "" : ", ") + k;
-  throw ConfigError("--controller = " + kind + ": unknown controller (one of " + list + ")");
+  return nullptr;
 }
+}  // namespace
 
 }  // namespace r2r::io

@@ -1,10 +1,12 @@
 // [mppi] and [cost] sections of a scenario file -> MppiSettings and CostSpec (docs/mppi.md).
 #include "r2r/io/mppi_config.hpp"
 
+#include <cmath>
 #include <memory>
 #include <string>
 
 #include "r2r/error.hpp"
+#include "r2r/io/limits.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -25,13 +27,13 @@ void read_mppi_config(TableReader* m, TableReader* c, const LineModel& model, Mp
                       std::optional<bool> l1_override) {
   const int n = model.n();
   if (m) {
-    s.samples = static_cast<int>(m->integer("samples", s.samples, 1));
-    s.horizon = static_cast<int>(m->integer("horizon", s.horizon, 2));
+    s.samples = static_cast<int>(m->integer("samples", s.samples, 1, limits::kMaxSamples));
+    s.horizon = static_cast<int>(m->integer("horizon", s.horizon, 2, limits::kMaxHorizon));
     s.lambda = m->number("lambda", s.lambda, Rule::kPositive);
     s.nu = m->number("nu", s.nu, Rule::kPositive);
-    s.iterations = static_cast<int>(m->integer("iterations", s.iterations, 1));
-    s.seed = static_cast<std::uint64_t>(m->integer("seed", static_cast<std::int64_t>(s.seed), 0));
-    s.threads = static_cast<int>(m->integer("threads", s.threads, 1));
+    s.iterations = static_cast<int>(m->integer("iterations", s.iterations, 1, limits::kMaxIterations));
+    s.seed = static_cast<std::uint64_t>(m->integer("seed", static_cast<std::int64_t>(s.seed), 0, limits::kMaxSeed));
+    s.threads = static_cast<int>(m->integer("threads", s.threads, 1, limits::kMaxThreads));
     const std::string ci = m->string("cost_integration", to_string(s.cost_integration), {"dt", "literal"});
     s.cost_integration = ci == "dt" ? CostIntegration::kDt : CostIntegration::kLiteral;
     const std::string cc = m->string("control_cost", to_string(s.control_cost), {"deviation", "absolute"});
@@ -67,6 +69,8 @@ void read_mppi_config(TableReader* m, TableReader* c, const LineModel& model, Mp
     const double v_max = c->number("velocity_max", kVelocityMax, Rule::kPositive);
     const double w_v = c->number("velocity_weight", kVelocityWeight, Rule::kNonNegative);
     q = bryson_q(n, t_max, w_t, v_max, w_v);
+    if (!std::isfinite(q[0])) c->fail("tension_max", "gives Q_T = tension_weight / tension_max^2 = " + check::fmt(q[0]) + ", must be finite");
+    if (!std::isfinite(q[n])) c->fail("velocity_max", "gives Q_v = velocity_weight / velocity_max^2 = " + check::fmt(q[n]) + ", must be finite");
     if (c->has("q_tension")) {
       const auto v = c->numbers("q_tension", n, 0.0, Rule::kNonNegative);
       for (int i = 0; i < n; ++i) q[i] = v[static_cast<std::size_t>(i)];

@@ -1,22 +1,27 @@
 #include "r2r/io/scenario_file.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 
 #include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/input_file.hpp"
+#include "r2r/io/limits.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
 
 namespace {
 
-// Controller/cost sections are read by the controller factory (controllers.cpp), not here.
-// Upper bound on duration/dt (control periods per run).
-constexpr double kMaxSteps = 1e7;
+// Controller/cost sections are read by the controller factory (controllers.cpp); parse_scenario
+// validates them all at load (validate_controller_sections), whichever command runs.
+using limits::kMaxSteps;
 
-const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "paper"};
+const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);
@@ -77,45 +82,20 @@ Schedule read_schedule(TableReader& parent, std::string_view key, const toml::no
   }
 }
 
-// ":line" of the key a core validation message starts with ("reference.tension[3] = ...",
-// "line.J[2] = ...", "plant.line: ..."): the array entry (1-based in messages) if the file has
-// one there, else the key, else the nearest enclosing table the file has; "" if none.
-std::string source_line(const toml::table& doc, const std::string& msg) {
-  const std::size_t end = msg.find_first_of(" :=");
-  std::string key = msg.substr(0, end);
-  std::vector<std::string> paths;
-  if (const auto lb = key.find('['); lb != std::string::npos) {
-    const auto rb = key.find(']', lb);
-    long idx = 0;
-    if (rb != std::string::npos) idx = std::strtol(key.substr(lb + 1, rb - lb - 1).c_str(), nullptr, 10);
-    key.resize(lb);
-    if (idx >= 1) paths.push_back(key + "[" + std::to_string(idx - 1) + "]");
-  }
-  for (std::string k = key; !k.empty();) {
-    paths.push_back(k);
-    const auto dot = k.rfind('.');
-    if (dot == std::string::npos) break;
-    k.resize(dot);
-  }
-  for (const auto& p : paths) {
-    const toml::node_view<const toml::node> v = doc.at_path(p);
-    if (v && v.node()->source().begin.line > 0) return ":" + std::to_string(v.node()->source().begin.line);
-  }
-  return "";
-}
-
 Scenario read_document(const toml::table& doc, const std::string& file) {
   TableReader top(doc, file, "");
   Scenario sc;
   sc.name = top.string("name", std::filesystem::path(file).stem().string(), {});
   top.string("description", "", {});
   for (const auto& s : kControllerSections) (void)top.node(s);
+  // [paper] is reserved: a table with no keys (r2r paper takes its settings from flags).
+  if (auto paper = top.table("paper")) paper->finish();
 
   // [line]
   int n = 6;
   std::optional<TableReader> line = top.table("line");
   if (line) {
-    n = static_cast<int>(line->integer("n", 6, 1));
+    n = static_cast<int>(line->integer("n", 6, 1, limits::kMaxSpans));
     sc.line = read_line(*line, n, nullptr);
     line->finish();
   } else {
@@ -127,7 +107,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
     sc.dt = sim->number("dt", sc.dt, Rule::kPositive);
     sc.duration = sim->number("duration", sc.duration, Rule::kPositive);
     sc.event_time = sim->number("event_time", sc.event_time, Rule::kNonNegative);
-    sc.plant.seed = static_cast<std::uint64_t>(sim->integer("seed", 1, 0));
+    sc.plant.seed = static_cast<std::uint64_t>(sim->integer("seed", 1, 0, limits::kMaxSeed));
     sc.preview = sim->boolean("preview", false);
     if (sc.duration < sc.dt) sim->fail("duration", "must be >= dt");
     // Scenario::steps() rounds duration/dt to an int: bound it before it can overflow.
@@ -141,12 +121,16 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   if (auto pl = top.table("plant")) {
     const std::string integ = pl->string("integrator", "euler", {"euler", "rk4"});
     sc.plant.integrator = integ == "rk4" ? Integrator::kRk4 : Integrator::kEuler;
-    sc.plant.substeps = static_cast<int>(pl->integer("substeps", 1, 1));
+    sc.plant.substeps = static_cast<int>(pl->integer("substeps", 1, 1, limits::kMaxSubsteps));
     sc.plant.noise = pl->boolean("noise", true);
     if (auto pline = pl->table("line")) {
       sc.plant.params = read_line(*pline, n, &sc.line);
       pline->finish();
     }
+    const double work = std::round(sc.duration / sc.dt) * sc.plant.substeps * n;
+    if (work > limits::kMaxPlantWork)
+      pl->fail("substeps", "steps x substeps x N = " + check::fmt(work) + " plant updates, must be <= " +
+                               check::fmt(limits::kMaxPlantWork) + " (fewer substeps, a shorter run or a larger dt)");
     pl->finish();
   }
 
@@ -190,10 +174,20 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   }
   top.finish();
 
+  // Memory the run implies per row: the trajectory (5N + 4 doubles), its CSV text (~25 bytes a
+  // cell) and the reference points (3N doubles and their headers).
+  const double rows = std::round(sc.duration / sc.dt);
+  const double run_bytes = rows * ((5.0 * n + 4.0) * 33.0 + 24.0 * n + 100.0);
+  if (run_bytes > limits::kMaxMemoryBytes)
+    throw ConfigError(file + source_line(doc, "simulation.duration") + ": simulation.duration: the run needs about " +
+                      check::fmt(std::ceil(run_bytes / 1e6)) + " MB for its trajectory and CSV (" +
+                      check::fmt(std::round(sc.duration / sc.dt)) + " steps x " + std::to_string(5 * n + 4) +
+                      " columns), must be <= " + check::fmt(std::ceil(limits::kMaxMemoryBytes / 1e6)) + " MB");
+
   try {
     sc.validate();
   } catch (const ConfigError& e) {
-    throw ConfigError(file + source_line(doc, e.what()) + ": " + e.what());
+    throw_located(doc, file, e.what());
   }
   return sc;
 }
@@ -201,6 +195,16 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
 }  // namespace
 
 ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
+  // toml++ 3.3 (Debian) has a latent undefined-behaviour path on some invalid UTF-8: never hand
+  // it any (docs/scenarios.md).
+  if (const auto bad = find_invalid_utf8(text))
+    throw ConfigError(name + ":" + std::to_string(bad->line) + ":" + std::to_string(bad->column) +
+                      ": not valid UTF-8 text (scenario files must be UTF-8)");
+  if (text.find('\0') != std::string::npos) {
+    const std::size_t at = text.find('\0');
+    const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
+    throw ConfigError(name + ":" + std::to_string(line) + ": contains a NUL byte (scenario files must be text)");
+  }
   toml::table doc;
   try {
     doc = toml::parse(text, name);
@@ -214,17 +218,12 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
   f.path = name;
   f.scenario = read_document(doc, name);
   f.document = std::make_shared<const toml::table>(std::move(doc));
+  validate_controller_sections(f);
   return f;
 }
 
 ScenarioFile load_scenario(const std::string& path) {
-  std::error_code ec;
-  if (std::filesystem::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a scenario file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open scenario file (missing or unreadable)");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_scenario(ss.str(), path);
+  return parse_scenario(read_input_file(path, kMaxScenarioBytes, "scenario file"), check::printable(path));
 }
 
 }  // namespace r2r::io

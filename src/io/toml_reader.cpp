@@ -1,6 +1,7 @@
 #include "toml_reader.hpp"
 
 #include <cmath>
+#include <cstdlib>
 
 #include "r2r/error.hpp"
 
@@ -33,7 +34,7 @@ void TableReader::fail_node(const toml::node* n, std::string_view key, std::stri
   std::string where = file_;
   const toml::source_region* src = n ? &n->source() : &t_->source();
   if (src->begin.line > 0) where += ":" + std::to_string(src->begin.line);
-  throw ConfigError(where + ": " + field(key) + ": " + std::string(rule));
+  throw ConfigError(where + ": " + check::printable(field(key), 120) + ": " + std::string(rule));
 }
 
 void TableReader::fail(std::string_view key, std::string_view rule) const {
@@ -72,7 +73,8 @@ double TableReader::number(std::string_view key, Rule rule) {
   return *v;
 }
 
-std::int64_t TableReader::integer(std::string_view key, std::int64_t def, std::int64_t min_value) {
+std::int64_t TableReader::integer(std::string_view key, std::int64_t def, std::int64_t min_value,
+                                  std::int64_t max_value) {
   read_.insert(std::string(key));
   const toml::node* n = t_->get(key);
   if (!n) return def;
@@ -80,6 +82,8 @@ std::int64_t TableReader::integer(std::string_view key, std::int64_t def, std::i
   if (!i) fail_node(n, key, "must be an integer (got " + type_name(*n) + ")");
   if (i->get() < min_value)
     fail_node(n, key, "must be >= " + std::to_string(min_value) + " (got " + std::to_string(i->get()) + ")");
+  if (i->get() > max_value)
+    fail_node(n, key, "must be <= " + std::to_string(max_value) + " (got " + std::to_string(i->get()) + ")");
   return i->get();
 }
 
@@ -106,7 +110,7 @@ std::string TableReader::string(std::string_view key, std::string def, const std
       ok = ok || a == v;
       list += (list.empty() ? "" : ", ") + ("\"" + a + "\"");
     }
-    if (!ok) fail_node(n, key, "must be one of " + list + " (got \"" + v + "\")");
+    if (!ok) fail_node(n, key, "must be one of " + list + " (got " + check::quote(v, 60) + ")");
   }
   return v;
 }
@@ -160,6 +164,43 @@ std::optional<TableReader> TableReader::table(std::string_view key) {
 const toml::node* TableReader::node(std::string_view key) {
   read_.insert(std::string(key));
   return t_->get(key);
+}
+
+// ":line" of the key a core validation message starts with ("reference.tension[3] = ...",
+// "line.J[2] = ...", "plant.line: ..."): the array entry (1-based in messages) if the file has
+// one there, else the key, else the nearest enclosing table the file has; "" if none.
+std::string source_line(const toml::table& doc, const std::string& msg) {
+  const std::size_t end = msg.find_first_of(" :=");
+  std::string key = msg.substr(0, end);
+  std::vector<std::string> paths;
+  if (const auto lb = key.find('['); lb != std::string::npos) {
+    const auto rb = key.find(']', lb);
+    long idx = 0;
+    if (rb != std::string::npos) idx = std::strtol(key.substr(lb + 1, rb - lb - 1).c_str(), nullptr, 10);
+    key.resize(lb);
+    if (idx >= 1) paths.push_back(key + "[" + std::to_string(idx - 1) + "]");
+  }
+  for (std::string k = key; !k.empty();) {
+    paths.push_back(k);
+    const auto dot = k.rfind('.');
+    if (dot == std::string::npos) break;
+    k.resize(dot);
+  }
+  for (const auto& p : paths) {
+    const toml::node_view<const toml::node> v = doc.at_path(p);
+    if (v && v.node()->source().begin.line > 0) return ":" + std::to_string(v.node()->source().begin.line);
+  }
+  return "";
+}
+
+void throw_located(const toml::table& doc, const std::string& file, const std::string& msg) {
+  std::string m = msg;
+  if (m.rfind(file + ":", 0) == 0) {
+    const std::string rest = m.substr(file.size() + 1);
+    if (!rest.empty() && rest[0] >= '0' && rest[0] <= '9') throw ConfigError(m);  // already has a line
+    m = rest.rfind(' ', 0) == 0 ? rest.substr(1) : rest;                         // "file: key ..." -> locate
+  }
+  throw ConfigError(file + source_line(doc, m) + ": " + m);
 }
 
 void TableReader::finish() const {

@@ -27,7 +27,10 @@ class TableReader {
 
   double number(std::string_view key, double def, Rule rule = Rule::kAny);
   double number(std::string_view key, Rule rule = Rule::kAny);  // required
-  std::int64_t integer(std::string_view key, std::int64_t def, std::int64_t min_value);
+  /// An integer in [min_value, max_value] (the 64-bit value is range-checked, so nothing wraps
+  /// when the caller narrows it to int).
+  std::int64_t integer(std::string_view key, std::int64_t def, std::int64_t min_value,
+                       std::int64_t max_value = INT32_MAX);
   bool boolean(std::string_view key, bool def);
   std::string string(std::string_view key, std::string def, const std::vector<std::string>& allowed);
   /// A number (applies to all n entries) or an array of exactly n numbers.
@@ -50,5 +53,13 @@ class TableReader {
   std::string file_, prefix_;
   std::set<std::string, std::less<>> read_;
 };
+
+/// ":line" of the key a core validation message starts with ("reference.tension[3] = ...",
+/// "line.J[2] = ..."): the array entry (1-based in messages) if the file has one there, else the
+/// key, else the nearest enclosing table the file has; "" if none.
+std::string source_line(const toml::table& doc, const std::string& msg);
+/// Throws ConfigError "file:line: msg" for a message of core validation (a message that already
+/// starts with "file:line:" is kept; "file: msg" gets its line).
+[[noreturn]] void throw_located(const toml::table& doc, const std::string& file, const std::string& msg);
 
 }  // namespace r2r::io

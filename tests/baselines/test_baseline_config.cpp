@@ -88,7 +88,8 @@ TEST(BaselineConfig, ErrorsNameFileLineAndKey) {
   EXPECT_NE(e.find("lmpc.q_l1"), std::string::npos) << e;
   e = error_of("[lmpc]\nu_min = 10\nu_max = 5\n");  // infeasible bounds, found by validate()
   EXPECT_NE(e.find("cfg.toml"), std::string::npos) << e;
-  EXPECT_NE(e.find("lmpc.u_min[0]"), std::string::npos) << e;
+  EXPECT_NE(e.find("lmpc.u_min[1]"), std::string::npos) << e;  // 1-based, as the docs say
+  EXPECT_NE(e.find("cfg.toml:2:"), std::string::npos) << e;    // the line of u_min
   e = error_of("[lmpc_l1]\nhorizon = \"nine\"\n");
   EXPECT_NE(e.find("lmpc_l1.horizon"), std::string::npos) << e;
   e = error_of("[pi]\nanti_windup = \"none\"\n", true);

@@ -43,7 +43,7 @@ TEST(Lmpc, BadSettingsNameTheField) {
   s = {};
   s.q = LmpcSettings::default_q(6);
   s.q[3] = -1.0;
-  EXPECT_NE(config_error(s).find("lmpc.q[3]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("lmpc.q[4]"), std::string::npos);
   s.q = {1.0, 2.0};
   EXPECT_NE(config_error(s).find("lmpc.q size"), std::string::npos);
   s = {};
@@ -51,11 +51,11 @@ TEST(Lmpc, BadSettingsNameTheField) {
   EXPECT_NE(config_error(s).find("lmpc.r_scale"), std::string::npos);
   s = {};
   s.du_max = {0.0};
-  EXPECT_NE(config_error(s).find("lmpc.du_max[0]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("lmpc.du_max[1]"), std::string::npos);
   s = {};
   s.u_min = {10.0};
   s.u_max = {5.0};
-  EXPECT_NE(config_error(s).find("lmpc.u_min[0]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("lmpc.u_min[1]"), std::string::npos);
   s = {};
   s.u_max = {1.0, 2.0};  // neither 1 nor N entries
   EXPECT_NE(config_error(s).find("lmpc.u_max"), std::string::npos);

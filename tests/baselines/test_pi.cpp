@@ -84,17 +84,17 @@ TEST(Pi, AntiWindupClampingAndBackCalculation) {
 TEST(Pi, BadSettingsNameTheField) {
   PiSettings s;
   s.kp = {std::nan("")};
-  EXPECT_NE(config_error(s).find("pi.kp[0]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("pi.kp[1]"), std::string::npos);
   s = {};
   s.ki = {1.0, 2.0};
   EXPECT_NE(config_error(s).find("pi.ki"), std::string::npos);
   s = {};
   s.kv = {-1.0};
-  EXPECT_NE(config_error(s).find("pi.kv[0]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("pi.kv[1]"), std::string::npos);
   s = {};
   s.u_min = {3.0};
   s.u_max = {3.0};
-  EXPECT_NE(config_error(s).find("pi.u_min[0]"), std::string::npos);
+  EXPECT_NE(config_error(s).find("pi.u_min[1]"), std::string::npos);
   s = {};
   s.tracking_time = -1.0;
   EXPECT_NE(config_error(s).find("pi.tracking_time"), std::string::npos);

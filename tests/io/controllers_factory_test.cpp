@@ -71,9 +71,15 @@ TEST(ControllerFactory, OverridesAndUnknownKind) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("unknown controller"), std::string::npos) << e.what();
   }
-  // A bad [mppi] value names file, line and key.
-  const ScenarioFile bad = parse_scenario(shipped("paper-speed-up.toml") + "\n[lmpc]\nhorizon = 1\n", "bad.toml");
-  EXPECT_THROW((void)make_controller("lmpc", bad), ConfigError);
+  // A bad [lmpc] value fails when the scenario loads (every section is validated at load, whichever
+  // controller runs), naming file, line and key.
+  try {
+    (void)parse_scenario(shipped("paper-speed-up.toml") + "\n[lmpc]\nhorizon = 1\n", "bad.toml");
+    FAIL() << "bad [lmpc] accepted at load";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.toml:"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("lmpc.horizon"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

@@ -205,12 +205,14 @@ TEST(ScenarioFile, InitialGiven) {
   EXPECT_FALSE(eq.x0.has_value());
 }
 
-TEST(ScenarioFile, ControllerSectionsAreKeptForTheFactory) {
-  // [mppi] etc. are not read by the scenario reader (the controller factory owns them) and are not
-  // unknown keys here.
+TEST(ScenarioFile, ControllerSectionsAreKeptForTheFactoryAndValidatedAtLoad) {
+  // [mppi] etc. are read by the controller factory from the kept document, and validated with the
+  // factory's rules when the scenario loads (issue 9: whichever command runs).
   const std::string text =
-      "[reference]\nv0 = 0.01\ntension = 30\n[mppi]\nsamples = 64\n[cost]\nq = 1\n[lmpc]\n[pi]\n";
-  EXPECT_NO_THROW((void)r2r::io::parse_scenario(text, "c.toml"));
+      "[reference]\nv0 = 0.01\ntension = 30\n[mppi]\nsamples = 64\n[cost]\nq_tension = 1\n[lmpc]\n[pi]\n";
+  const auto f = r2r::io::parse_scenario(text, "c.toml");
+  EXPECT_NE(f.document, nullptr);
+  EXPECT_THROW((void)r2r::io::parse_scenario(text + "q = 1\n", "c.toml"), r2r::ConfigError);  // [pi] q: unknown
 }
 
 }  // namespace

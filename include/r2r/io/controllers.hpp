@@ -9,6 +9,7 @@
 
 #include "r2r/controller.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/mppi.hpp"
 
 namespace r2r::io {
 
@@ -23,6 +24,25 @@ struct ControllerOverrides {
 
 /// Names accepted by make_controller.
 std::vector<std::string> controller_kinds();
+
+/// Reads and validates every controller section of the file ([mppi], [cost], [lmpc], [lmpc_l1],
+/// [pi]) with the rules make_controller applies, including the memory each controller's settings
+/// imply (io::limits::kMaxMemoryBytes). parse_scenario/load_scenario call it, so a typo in any
+/// section fails every command. Throws ConfigError "file:line: section.key: rule".
+void validate_controller_sections(const ScenarioFile& file);
+
+/// Refuses (ConfigError, stating the figure) a controller whose settings with the overrides
+/// imply more than io::limits::kMaxMemoryBytes. make_controller calls it first.
+void check_controller_memory(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& overrides = {});
+
+/// One line per roller (at most 3, then a note) whose equilibrium torque at some set-point of the
+/// run lies outside the torque limits of controller `kind` (such a set-point cannot be held); empty
+/// when all fit or the controller has no limits. `r2r run` prints them as warnings.
+std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file,
+                                                   const ControllerOverrides& overrides = {});
+
+/// The MPPI settings of the file's [mppi] section (defaults without one), validated.
+MppiSettings make_mppi_settings(const ScenarioFile& file);
 
 /// Throws ConfigError (naming file, section and key) for unknown kinds or bad settings.
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
