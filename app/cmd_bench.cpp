@@ -5,7 +5,9 @@
 #include <memory>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
+#include "r2r/io/limits.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/mppi.hpp"
 
@@ -90,14 +92,14 @@ void register_bench(CLI::App& app) {
       "Time MPPI control steps on this machine (a uniform Table 2 line, quadratic cost): median and\n"
       "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 fits\n"
       "B (how the paper chose K = 30 000 for its 10 ms period).");
-  sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(CLI::Range(1, 10000000))->capture_default_str();
-  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(CLI::Range(2, 10000))->capture_default_str();
-  sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(CLI::Range(1, 10000))->capture_default_str();
-  sub->add_option("-t,--threads", o->threads, "Worker threads")->check(CLI::Range(1, 256))->capture_default_str();
-  sub->add_option("--steps", o->steps, "Timed control steps")->check(CLI::Range(1, 1000000))->capture_default_str();
-  sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(CLI::Range(0, 1000000))->capture_default_str();
+  sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples))->capture_default_str();
+  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon))->capture_default_str();
+  sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(cli::integer_in(1, io::limits::kMaxSpans))->capture_default_str();
+  sub->add_option("-t,--threads", o->threads, "Worker threads")->check(cli::integer_in(1, io::limits::kMaxThreads))->capture_default_str();
+  sub->add_option("--steps", o->steps, "Timed control steps")->check(cli::integer_in(1, 1000000))->capture_default_str();
+  sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(cli::integer_in(0, 1000000))->capture_default_str();
   sub->add_option("--budget-ms", o->budget_ms, "Find the largest K whose p99 fits this budget [ms]")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::finite_number(true));
   sub->callback([o] {
     if (o->budget_ms <= 0.0) {
       const BenchResult r = bench_once(o->samples, o->horizon, o->rollers, o->threads, o->steps, o->warmup);

@@ -3,7 +3,10 @@
 #include <memory>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/io/output_file.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/csv.hpp"
@@ -59,20 +62,21 @@ void register_run(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::seed_value());
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
   sub->add_option("--cost", o->ov.cost, "MPPI cost: quadratic | quadratic+l1")
       ->check(CLI::IsMember({"quadratic", "quadratic+l1"}));
-  sub->add_option("--threads", o->ov.threads, "Controller threads")->check(CLI::Range(1, 256));
-  sub->add_option("--samples", o->ov.samples, "MPPI rollouts K")->check(CLI::Range(1, 10000000));
-  sub->add_option("--horizon", o->ov.horizon, "Horizon H (steps)")->check(CLI::Range(2, 10000));
-  sub->add_option("--iterations", o->ov.iterations, "MPPI iterations per control step")->check(CLI::Range(1, 1000));
-  sub->add_option("--lambda", o->ov.lambda, "MPPI temperature")->check(CLI::PositiveNumber);
-  sub->add_option("--nu", o->ov.nu, "MPPI exploration variance scale")->check(CLI::PositiveNumber);
+  sub->add_option("--threads", o->ov.threads, "Controller threads")->check(cli::integer_in(1, io::limits::kMaxThreads));
+  sub->add_option("--samples", o->ov.samples, "MPPI rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples));
+  sub->add_option("--horizon", o->ov.horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon));
+  sub->add_option("--iterations", o->ov.iterations, "MPPI iterations per control step")->check(cli::integer_in(1, io::limits::kMaxIterations));
+  sub->add_option("--lambda", o->ov.lambda, "MPPI temperature")->check(cli::finite_number(true));
+  sub->add_option("--nu", o->ov.nu, "MPPI exploration variance scale")->check(cli::finite_number(true));
   sub->add_option("--target-ess", o->ov.target_ess, "MPPI: choose the temperature each step for this effective sample size (0 = off)")
-      ->check(CLI::NonNegativeNumber);
-  sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(CLI::PositiveNumber);
+      ->check(cli::finite_number(false));
+  sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(cli::finite_number(true));
   sub->callback([o] {
+    io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
     if (o->seed) {
       f.scenario.plant.seed = *o->seed;
@@ -80,11 +84,14 @@ void register_run(CLI::App& app) {
     }
     if (o->noise == "off") f.scenario.plant.noise = false;
     auto ctrl = build_controller(o->controller, f, o->ov);
+    for (const std::string& w : io::reference_torque_warnings(o->controller, f, o->ov))
+      std::cerr << "r2r: warning: " << w << "\n";
     const Trajectory tr = run_closed_loop(f.scenario, *ctrl);
     io::CsvOptions copt;
     copt.closed_loop_columns = true;
-    io::write_trajectory_csv(o->out, tr, copt);
+    io::write_trajectory_csv(o->out, tr, copt, {o->scenario});
     print_summary(std::cout, f.scenario, tr, ctrl->name());
+    report_divergence(std::cout, f.scenario, tr);
     std::cout << "wrote " << o->out << " (" << tr.steps() << " rows)\n";
   });
 }

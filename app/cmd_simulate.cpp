@@ -3,7 +3,9 @@
 #include <memory>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
+#include "r2r/io/output_file.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "summary.hpp"
@@ -28,10 +30,12 @@ void register_simulate(CLI::App& app) {
   sub->add_option("--torque", o->torque, "Torque schedule CSV with header t,u1..uN");
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
   sub->add_option("--seed", o->seed, "Plant noise seed (overrides simulation.seed)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(cli::seed_value());
   sub->add_option("--noise", o->noise, "Plant noise on|off (overrides plant.noise)")
       ->check(CLI::IsMember({"on", "off"}));
   sub->callback([o] {
+    const std::vector<std::string> inputs{o->scenario, o->torque};
+    io::check_output_path(o->out, inputs, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
     Scenario& sc = f.scenario;
     if (o->seed) sc.plant.seed = *o->seed;
@@ -42,8 +46,9 @@ void register_simulate(CLI::App& app) {
       torque = [table](double t) { return table->at(t); };
     }
     const Trajectory tr = simulate_open_loop(sc, torque);
-    io::write_trajectory_csv(o->out, tr);
+    io::write_trajectory_csv(o->out, tr, {}, inputs);
     print_summary(std::cout, sc, tr, "open loop");
+    report_divergence(std::cout, sc, tr);
     std::cout << "wrote " << o->out << " (" << tr.steps() << " rows)\n";
   });
 }

@@ -2,6 +2,10 @@
 // Each subcommand of the `r2r` tool lives in its own cmd_*.cpp and registers itself here.
 #include <CLI/CLI.hpp>
 
+#include <ostream>
+
+#include "r2r/simulation.hpp"
+
 namespace r2r::app {
 // Exit codes: 0 success, 1 runtime failure, 2 bad input (config, file, flags).
 inline constexpr int kExitBadInput = 2;
@@ -9,4 +13,7 @@ void register_simulate(CLI::App& app);
 void register_run(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_paper(CLI::App& app);
+/// After a run's summary: when the run diverged (a non-finite state or torque), says so and that
+/// its metrics are NaN. Returns true when it diverged.
+bool report_divergence(std::ostream& os, const Scenario& sc, const Trajectory& tr);
 }  // namespace r2r::app

@@ -2,6 +2,7 @@
 #include <cstdio>
 #include <exception>
 #include <iostream>
+#include <new>
 
 #include "commands.hpp"
 #include "r2r/error.hpp"
@@ -28,6 +29,12 @@ int main(int argc, char** argv) {
     return r2r::app::kExitBadInput;
   } catch (const r2r::ConfigError& e) {
     std::cerr << "r2r: error: " << e.what() << "\n";
+    return r2r::app::kExitBadInput;
+  } catch (const std::bad_alloc&) {
+    // The limits (docs/scenarios.md) refuse configurations that need more than 4 GiB up front;
+    // this is a machine with less free memory than that.
+    std::cerr << "r2r: error: out of memory: the configuration needs more memory than this machine has free "
+                 "(reduce N, the horizon, the samples or the duration)\n";
     return r2r::app::kExitBadInput;
   } catch (const std::exception& e) {
     std::cerr << "r2r: error: " << e.what() << "\n";

@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -374,3 +375,117 @@ TEST_F(Cli, RunFeedForward) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------ hardening (issue 8)
+
+namespace hardening {
+// A short scenario (0.2 s) so the CLI runs stay fast.
+const char* kShort =
+    "[simulation]\ndt = 0.01\nduration = 0.2\nevent_time = 0.05\n[reference]\nv0 = 0.01\ntension = 30\n";
+}  // namespace hardening
+
+TEST_F(Cli, OutputEqualToAnInputIsRefusedAndTheInputKept) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  fs::create_symlink(sc, path("link.toml"));
+  fs::create_hard_link(sc, path("hard.toml"));
+  for (const std::string out : {sc, path("link.toml"), path("hard.toml")}) {
+    for (const std::string cmd : {"simulate", "run -c ff"}) {
+      SCOPED_TRACE(cmd + " -o " + out);
+      const Result r = r2r(cmd + " -s " + quote(sc) + " -o " + quote(out));
+      EXPECT_EQ(r.status, 2) << r.err;
+      EXPECT_NE(r.err.find("same file as the input"), std::string::npos) << r.err;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+      EXPECT_EQ(slurp(sc), hardening::kShort);
+    }
+  }
+  // The torque CSV is an input too.
+  const std::string tq = write("in-torque.csv", "t,u1,u2,u3,u4,u5,u6\n0,1,1,1,1,1,1\n");
+  const Result r = r2r("simulate -s " + quote(sc) + " --torque " + quote(tq) + " -o " + quote(tq));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_EQ(slurp(tq), "t,u1,u2,u3,u4,u5,u6\n0,1,1,1,1,1,1\n");
+}
+
+TEST_F(Cli, OutputPathsThatCannotBeFilesExitTwoUpFront) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  fs::create_directories(path("adir"));
+  write("afile", "x");
+  for (const auto& [out, piece] : std::vector<std::pair<std::string, std::string>>{
+           {path("adir"), "is a directory"}, {path("afile") + "/out.csv", "not a directory"}, {"", "empty"}}) {
+    SCOPED_TRACE(out);
+    const Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(out));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(piece), std::string::npos) << r.err;
+    EXPECT_EQ(r.out, "") << "refused before running";
+  }
+  EXPECT_EQ(slurp(path("afile")), "x");
+}
+
+TEST_F(Cli, OutputThroughASymlinkKeepsTheLinkAndDevNullStaysADevice) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  write("real.csv", "old");
+  fs::create_symlink("real.csv", path("link.csv"));
+  // A planted "<out>.tmp" symlink must not be followed.
+  write("victim", "keep");
+  fs::create_symlink(path("victim"), path("link.csv.tmp"));
+  fs::create_symlink(path("victim"), path("real.csv.tmp"));
+  Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(path("link.csv")));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(path("link.csv"))));
+  EXPECT_EQ(slurp(path("real.csv")).rfind("t,v0,", 0), 0u);
+  EXPECT_EQ(slurp(path("victim")), "keep");
+  r = r2r("simulate -s " + quote(sc) + " -o /dev/null");
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "left behind: " << e.path();
+}
+
+TEST_F(Cli, NumericFlagsAreCheckedExactly) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  const std::string out = path("out.csv");
+  const std::string base = "run -c ff -s " + quote(sc) + " -o " + quote(out) + " ";
+  for (const std::string flags : {"--seed 18446744073709551616", "--seed -1", "--seed 1e3", "--samples 4294967297",
+                                  "--threads 4294967297", "--horizon 4294967298", "--iterations 4294967297",
+                                  "--lambda nan", "--lambda inf", "--nu nan", "--target-ess nan", "--r-scale inf"}) {
+    SCOPED_TRACE(flags);
+    const Result r = r2r(base + flags);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  EXPECT_EQ(r2r(base + "--seed 18446744073709551615").status, 0);
+  for (const std::string flags : {"--budget-ms nan", "--budget-ms inf", "--budget-ms -1", "-k 4294967297", "-n 4294967297"}) {
+    SCOPED_TRACE(flags);
+    const Result r = r2r("bench --steps 1 --warmup 0 " + flags);
+    EXPECT_EQ(r.status, 2) << r.err;
+  }
+}
+
+TEST_F(Cli, ScenarioFromDevZeroIsRefusedNotReadForever) {
+  const Result r = r2r("simulate -s /dev/zero -o " + quote(path("out.csv")));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("larger than the limit"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, TypoInAnyControllerSectionFailsEveryCommand) {
+  for (const std::string section : {"[mppi]\nsampels = 10\n", "[lmpc]\nhorizn = 9\n", "[paper]\nseeds = 3\n"}) {
+    const std::string sc = write("typo.toml", std::string(hardening::kShort) + section);
+    for (const std::string cmd : {"simulate", "run -c pi", "run -c ff"}) {
+      SCOPED_TRACE(cmd + " with " + section);
+      const std::string out = path("out.csv");
+      expect_bad_input(cmd + " -s " + quote(sc) + " -o " + quote(out), out, {"typo.toml:9:", "unknown key"});
+    }
+  }
+}
+
+TEST_F(Cli, DivergedRunSaysSoAndReportsNoPerfectMetrics) {
+  // Euler with f dt / J = 1000: the plant explodes from the first disturbance.
+  const std::string sc = write("blowup.toml",
+                                "[line]\nJ = 1e-4\n[simulation]\ndt = 0.01\nduration = 2.0\n[reference]\nv0 = 0.01\n");
+  const std::string out = path("out.csv");
+  const Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("DIVERGED"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("DIVERGED"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find(" 0.00 "), std::string::npos) << "a diverged run printed a perfect metric:\n" << r.out;
+  EXPECT_NE(r.out.find("nan"), std::string::npos) << r.out;
+}
