@@ -1,5 +1,6 @@
 // r2r bench: time per MPPI control step on this machine, and the largest K that fits a budget.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
@@ -7,6 +8,8 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/mppi.hpp"
@@ -101,6 +104,16 @@ void register_bench(CLI::App& app) {
   sub->add_option("--budget-ms", o->budget_ms, "Find the largest K whose p99 fits this budget [ms]")
       ->check(cli::finite_number(true));
   sub->callback([o] {
+    MppiSettings ms;
+    ms.samples = o->samples;
+    ms.horizon = o->horizon;
+    ms.threads = o->threads;
+    const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
+    if (bytes > io::limits::kMaxMemoryBytes)
+      throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +
+                        std::to_string(o->horizon) + ", N = " + std::to_string(o->rollers) + " needs about " +
+                        check::fmt(std::ceil(bytes / 1e6)) + " MB, must be <= " +
+                        check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
     if (o->budget_ms <= 0.0) {
       const BenchResult r = bench_once(o->samples, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
       print(r, o->samples, o->horizon, o->rollers, o->threads);

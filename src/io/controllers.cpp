@@ -77,12 +77,16 @@ void cost_weights(const CostSpec& cost, Eigen::VectorXd& q, double& q_l1) {
 
 std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
 
-/// Upper bound of the MPPI workspace [bytes]: per-block records of the (H-1) N plan at the
-/// smallest block (16 rollouts) plus each worker's block of at most 256 rollouts (8 float buffers).
-double mppi_bytes(const MppiSettings& s, int n) {
+}  // namespace
+
+// Upper bound of the MPPI workspace [bytes]: per-block records of the (H-1) N plan at the
+// smallest block (16 rollouts) plus each worker's block of at most 256 rollouts (8 float buffers).
+double mppi_workspace_bytes(const MppiSettings& s, int n) {
   const double flat = static_cast<double>(s.horizon - 1) * n;
   return 8.0 * std::ceil(s.samples / 16.0) * (flat + 8.0) + s.threads * 256.0 * (flat + 4.0 * n + 8.0) * 4.0 * 8.0;
 }
+
+namespace {
 
 /// The dense LMPC QP and condensing matrices [bytes]: five nz x nz matrices (Hessian, factors),
 /// the constraint matrix and its transpose (m x nz), the prediction blocks (2 x 2N x N H).
@@ -127,7 +131,7 @@ void validate_sections(const ScenarioFile& file) {
   mppi_config(file, {}, ms, cost);
   check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                                             std::to_string(ms.horizon) + ", N = " + std::to_string(n),
-               mppi_bytes(ms, n));
+               mppi_workspace_bytes(ms, n));
   for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
     const LmpcSettings ls = read_lmpc_settings(file, v);
     check_memory(file, v == LmpcVariant::kL1 && section_has(file, "lmpc_l1", "horizon") ? "lmpc_l1" : "lmpc",
@@ -146,7 +150,7 @@ void check_controller_memory(const std::string& kind, const ScenarioFile& file, 
     MppiSettings ms;
     CostSpec cost;
     mppi_config(file, o, ms, cost);
-    const double bytes = mppi_bytes(ms, n);
+    const double bytes = mppi_workspace_bytes(ms, n);
     if (bytes > limits::kMaxMemoryBytes)
       throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                         std::to_string(ms.horizon) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
@@ -219,7 +223,16 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     cost_weights(cost, q, q_l1);
     const bool own_q = section_has(file, "lmpc", "q_tension") || section_has(file, "lmpc", "q_speed") ||
                        section_has(file, "lmpc_l1", "q_tension") || section_has(file, "lmpc_l1", "q_speed");
-    if (!own_q && q.size() == model.nx()) s.q.assign(q.data(), q.data() + q.size());
+    if (!own_q && q.size() == model.nx()) {
+      s.q.assign(q.data(), q.data() + q.size());
+      // The LMPC's Q must be positive definite; name the [cost] key it came from.
+      for (int i = 0; i < model.nx(); ++i)
+        if (!(q[i] > 0.0))
+          throw_located(document(file), file.path,
+                        std::string(i < model.n() ? "cost.q_tension" : "cost.q_velocity") + ": entry " +
+                            std::to_string(i % model.n() + 1) + " = " + check::fmt(q[i]) + ": must be > 0 for " + kind +
+                            " (its Q must be positive definite; [lmpc] q_tension/q_speed can set its own)");
+    }
     if (l1 && !section_has(file, "lmpc", "q_l1") && !section_has(file, "lmpc_l1", "q_l1") && q_l1 > 0) s.q_l1 = q_l1;
     if (o.r_scale) s.r_scale = *o.r_scale;
     if (o.horizon) s.horizon = static_cast<int>(*o.horizon);

@@ -489,3 +489,21 @@ TEST_F(Cli, DivergedRunSaysSoAndReportsNoPerfectMetrics) {
   EXPECT_EQ(r.out.find(" 0.00 "), std::string::npos) << "a diverged run printed a perfect metric:\n" << r.out;
   EXPECT_NE(r.out.find("nan"), std::string::npos) << r.out;
 }
+
+TEST_F(Cli, CoreValidationErrorsNameFileLineAndOneBasedKey) {
+  // MPPI needs noise on every channel: line.b of roller 3 (1-based), with the file and b's line.
+  const std::string sc =
+      write("b.toml", "[line]\nb = [0.01, 0.01, 0, 0.01, 0.01, 0.01]\n" + std::string(hardening::kShort));
+  const std::string out = path("out.csv");
+  expect_bad_input("run -c mppi -s " + quote(sc) + " -o " + quote(out), out, {"b.toml:2:", "line.b[3]", "must be > 0"});
+  // The LMPC takes Q from [cost]; a zero weight there is named where it is.
+  const std::string sq = write("q.toml", std::string(hardening::kShort) + "[cost]\nq_velocity = 0\n");
+  expect_bad_input("run -c lmpc -s " + quote(sq) + " -o " + quote(out), out,
+                   {"q.toml:9:", "cost.q_velocity", "entry 1", "must be > 0"});
+}
+
+TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {
+  const Result r = r2r("bench -k 10000000 --horizon 10000 -n 40 --steps 1 --warmup 0");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("MB, must be <="), std::string::npos) << r.err;
+}

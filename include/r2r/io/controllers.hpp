@@ -41,6 +41,10 @@ void check_controller_memory(const std::string& kind, const ScenarioFile& file, 
 std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file,
                                                    const ControllerOverrides& overrides = {});
 
+/// Upper bound of the memory an MPPI controller with these settings allocates for N rollers [bytes]
+/// (compared with io::limits::kMaxMemoryBytes; r2r bench uses it too).
+double mppi_workspace_bytes(const MppiSettings& settings, int n);
+
 /// The MPPI settings of the file's [mppi] section (defaults without one), validated.
 MppiSettings make_mppi_settings(const ScenarioFile& file);
 
