@@ -13,6 +13,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/csv.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/scenario_file.hpp"
 
@@ -172,6 +173,21 @@ TEST(ScenarioLimits, Utf8ValidatorAgreesWithTheDefinition) {
   EXPECT_EQ(e->column, 3u);
 }
 
+TEST(ScenarioLimits, QuotedUserTextIsEscapedAndCut) {
+  // A 5000-character string with control characters, and a key with an escape in it.
+  const std::string junk = std::string(2500, 'a') + "\\n\\u001b[31m" + std::string(2500, 'b');
+  std::string msg;
+  msg = error_of(base().replace(base().find("[plant]\n"), 8, "[plant]\nintegrator = \"" + junk + "\"\n"));
+  EXPECT_NE(msg.find("plant.integrator"), std::string::npos) << msg;
+  EXPECT_LT(msg.size(), 400u) << msg;
+  EXPECT_EQ(msg.find('\x1b'), std::string::npos) << "raw escape character in: " << msg;
+  EXPECT_NE(msg.find("..."), std::string::npos) << msg;
+  msg = error_of(base() + "\"key\\u0007bell\" = 1\n");
+  EXPECT_EQ(msg.find('\x07'), std::string::npos) << msg;
+  EXPECT_NE(msg.find("\\x07"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("unknown key"), std::string::npos) << msg;
+}
+
 TEST(ScenarioLimits, InputFilesAreReadWithASizeCap) {
   const auto t0 = std::chrono::steady_clock::now();
   try {
@@ -182,6 +198,12 @@ TEST(ScenarioLimits, InputFilesAreReadWithASizeCap) {
   }
   EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
   EXPECT_THROW((void)r2r::io::read_input_file("/dev/zero", 1000, "test file"), r2r::ConfigError);
+  try {
+    (void)r2r::io::read_torque_csv("/dev/zero", 6);
+    ADD_FAILURE() << "/dev/zero accepted as a torque CSV";
+  } catch (const r2r::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("larger than the limit"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
