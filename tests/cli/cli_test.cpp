@@ -4,16 +4,20 @@
 // stderr, no output file left behind), and `r2r run -c ff`.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "csv_cells.hpp"
@@ -420,7 +424,7 @@ TEST_F(Cli, OutputPathsThatCannotBeFilesExitTwoUpFront) {
   EXPECT_EQ(slurp(path("afile")), "x");
 }
 
-TEST_F(Cli, OutputThroughASymlinkKeepsTheLinkAndDevNullStaysADevice) {
+TEST_F(Cli, OutputThroughASymlinkOrAFifoKeepsTheLinkAndTheFifo) {
   const std::string sc = write("in.toml", hardening::kShort);
   write("real.csv", "old");
   fs::create_symlink("real.csv", path("link.csv"));
@@ -433,9 +437,33 @@ TEST_F(Cli, OutputThroughASymlinkKeepsTheLinkAndDevNullStaysADevice) {
   EXPECT_TRUE(fs::is_symlink(fs::symlink_status(path("link.csv"))));
   EXPECT_EQ(slurp(path("real.csv")).rfind("t,v0,", 0), 0u);
   EXPECT_EQ(slurp(path("victim")), "keep");
-  r = r2r("simulate -s " + quote(sc) + " -o /dev/null");
+  // A special file is written through, never renamed over. (A FIFO in the test directory, not
+  // /dev/null: a build with the old rename-over behaviour run as root would replace the real one.)
+  ASSERT_EQ(::mkfifo(path("fifo").c_str(), 0600), 0);
+  const int rfd = ::open(path("fifo").c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(rfd, 0);
+  std::string got;
+  std::thread reader([&] {
+    char buf[4096];
+    for (int idle = 0; idle < 20000;) {  // until EOF after the writer closes, or ~20 s
+      const ssize_t n = ::read(rfd, buf, sizeof buf);
+      if (n > 0) {
+        got.append(buf, static_cast<std::size_t>(n));
+        idle = 0;
+      } else if (n == 0 && !got.empty()) {
+        break;
+      } else {
+        ++idle;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+  });
+  r = r2r("simulate -s " + quote(sc) + " -o " + quote(path("fifo")));
+  reader.join();
+  ::close(rfd);
   EXPECT_EQ(r.status, 0) << r.err;
-  EXPECT_TRUE(fs::is_character_file("/dev/null"));
+  EXPECT_TRUE(fs::is_fifo(path("fifo"))) << "the FIFO was replaced";
+  EXPECT_EQ(got.rfind("t,v0,", 0), 0u) << "nothing came through the FIFO";
   for (const auto& e : fs::directory_iterator(dir_))
     EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "left behind: " << e.path();
 }
