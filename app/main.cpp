@@ -25,7 +25,8 @@ int main(int argc, char** argv) {
   } catch (const CLI::CallForAllHelp& e) {
     return app.exit(e);
   } catch (const CLI::ParseError& e) {
-    app.exit(e);
+    // One line, like every other rejection of user input (CLI11 would add "Run with --help").
+    std::cerr << "r2r: error: " << r2r::check::printable(e.what(), 300) << " (see --help)\n";
     return r2r::app::kExitBadInput;
   } catch (const r2r::ConfigError& e) {
     std::cerr << "r2r: error: " << e.what() << "\n";

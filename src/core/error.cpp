@@ -42,9 +42,15 @@ void at_least(std::string_view field, long v, long lo) {
 
 namespace r2r::check {
 
-std::string quote(std::string_view text, std::size_t max_chars) { return "\"" + printable(text, max_chars) + "\""; }
+namespace {
+std::string escaped(std::string_view text, std::size_t max_chars, bool in_quotes);
+}  // namespace
 
-std::string printable(std::string_view text, std::size_t max_chars) {
+std::string quote(std::string_view text, std::size_t max_chars) { return "\"" + escaped(text, max_chars, true) + "\""; }
+std::string printable(std::string_view text, std::size_t max_chars) { return escaped(text, max_chars, false); }
+
+namespace {
+std::string escaped(std::string_view text, std::size_t max_chars, bool in_quotes) {
   static const char* hex = "0123456789abcdef";
   std::string out;
   std::size_t shown = 0;
@@ -54,7 +60,7 @@ std::string printable(std::string_view text, std::size_t max_chars) {
       break;
     }
     const auto c = static_cast<unsigned char>(ch);
-    if (c == '"' || c == '\\') {
+    if ((c == '"' && in_quotes) || c == '\\') {
       out += '\\';
       out += ch;
     } else if (c == '\n') {
@@ -74,5 +80,6 @@ std::string printable(std::string_view text, std::size_t max_chars) {
   }
   return out;
 }
+}  // namespace
 
 }  // namespace r2r::check

@@ -478,6 +478,7 @@ TEST_F(Cli, NumericFlagsAreCheckedExactly) {
     SCOPED_TRACE(flags);
     const Result r = r2r(base + flags);
     EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
     EXPECT_FALSE(fs::exists(out));
   }
   EXPECT_EQ(r2r(base + "--seed 18446744073709551615").status, 0);
