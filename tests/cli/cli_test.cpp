@@ -536,3 +536,18 @@ TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_NE(r.err.find("MB, must be <="), std::string::npos) << r.err;
 }
+
+TEST_F(Cli, OutOfMemoryExitsTwoWithOneLine) {
+  // Within the 4 GiB limit (H = 1000: ~1.4 GB) but not within a 300 MB address space.
+  const std::string sc = write("in.toml", hardening::kShort);
+  const std::string err = path(".oom-err");
+  const std::string cmd = "cd " + quote(dir_.string()) + " && (ulimit -v 300000; " + quote(kCli) + " run -c lmpc --horizon 1000 -s " +
+                          quote(sc) + " -o out.csv) >/dev/null 2>" + quote(err);
+  const int raw = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  const std::string e = slurp(err);
+  EXPECT_EQ(WEXITSTATUS(raw), 2) << e;
+  EXPECT_NE(e.find("out of memory"), std::string::npos) << e;
+  EXPECT_EQ(std::count(e.begin(), e.end(), '\n'), 1) << e;
+  EXPECT_FALSE(fs::exists(path("out.csv")));
+}
