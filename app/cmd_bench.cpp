@@ -1,11 +1,16 @@
 // r2r bench: time per MPPI control step on this machine, and the largest K that fits a budget.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <memory>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/limits.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/mppi.hpp"
 
@@ -91,15 +96,25 @@ void register_bench(CLI::App& app) {
       "Time MPPI control steps on this machine (a uniform Table 2 line, quadratic cost): median and\n"
       "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 fits\n"
       "B (how the paper chose K = 30 000 for its 10 ms period).");
-  sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(CLI::Range(1, 10000000))->capture_default_str();
-  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(CLI::Range(2, 10000))->capture_default_str();
-  sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(CLI::Range(1, 10000))->capture_default_str();
-  sub->add_option("-t,--threads", o->threads, "Worker threads")->check(CLI::Range(1, 256))->capture_default_str();
-  sub->add_option("--steps", o->steps, "Timed control steps")->check(CLI::Range(1, 1000000))->capture_default_str();
-  sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(CLI::Range(0, 1000000))->capture_default_str();
+  sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples))->capture_default_str();
+  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon))->capture_default_str();
+  sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(cli::integer_in(1, io::limits::kMaxSpans))->capture_default_str();
+  sub->add_option("-t,--threads", o->threads, "Worker threads")->check(cli::integer_in(1, io::limits::kMaxThreads))->capture_default_str();
+  sub->add_option("--steps", o->steps, "Timed control steps")->check(cli::integer_in(1, 1000000))->capture_default_str();
+  sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(cli::integer_in(0, 1000000))->capture_default_str();
   sub->add_option("--budget-ms", o->budget_ms, "Find the largest K whose p99 fits this budget [ms]")
-      ->check(CLI::PositiveNumber);
+      ->check(cli::finite_number(true));
   sub->callback([o] {
+    MppiSettings ms;
+    ms.samples = o->samples;
+    ms.horizon = o->horizon;
+    ms.threads = o->threads;
+    const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
+    if (bytes > io::limits::kMaxMemoryBytes)
+      throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +
+                        std::to_string(o->horizon) + ", N = " + std::to_string(o->rollers) + " needs about " +
+                        check::fmt(std::ceil(bytes / 1e6)) + " MB, must be <= " +
+                        check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
     if (o->budget_ms <= 0.0) {
       const BenchResult r = bench_once(o->samples, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
       print(r, o->samples, o->horizon, o->rollers, o->threads);

@@ -39,3 +39,47 @@ void at_least(std::string_view field, long v, long lo) {
 }
 
 }  // namespace r2r::check
+
+namespace r2r::check {
+
+namespace {
+std::string escaped(std::string_view text, std::size_t max_chars, bool in_quotes);
+}  // namespace
+
+std::string quote(std::string_view text, std::size_t max_chars) { return "\"" + escaped(text, max_chars, true) + "\""; }
+std::string printable(std::string_view text, std::size_t max_chars) { return escaped(text, max_chars, false); }
+
+namespace {
+std::string escaped(std::string_view text, std::size_t max_chars, bool in_quotes) {
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  std::size_t shown = 0;
+  for (const char ch : text) {
+    if (shown >= max_chars) {
+      out += "...";
+      break;
+    }
+    const auto c = static_cast<unsigned char>(ch);
+    if ((c == '"' && in_quotes) || c == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\t') {
+      out += "\\t";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c < 0x20 || c >= 0x7f) {
+      out += "\\x";
+      out += hex[c >> 4];
+      out += hex[c & 15];
+    } else {
+      out += ch;
+    }
+    ++shown;
+  }
+  return out;
+}
+}  // namespace
+
+}  // namespace r2r::check

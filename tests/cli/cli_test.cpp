@@ -4,15 +4,20 @@
 // stderr, no output file left behind), and `r2r run -c ff`.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "csv_cells.hpp"
@@ -374,3 +379,175 @@ TEST_F(Cli, RunFeedForward) {
 }
 
 }  // namespace
+
+// ------------------------------------------------------------------ hardening (issue 8)
+
+namespace hardening {
+// A short scenario (0.2 s) so the CLI runs stay fast.
+const char* kShort =
+    "[simulation]\ndt = 0.01\nduration = 0.2\nevent_time = 0.05\n[reference]\nv0 = 0.01\ntension = 30\n";
+}  // namespace hardening
+
+TEST_F(Cli, OutputEqualToAnInputIsRefusedAndTheInputKept) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  fs::create_symlink(sc, path("link.toml"));
+  fs::create_hard_link(sc, path("hard.toml"));
+  for (const std::string out : {sc, path("link.toml"), path("hard.toml")}) {
+    for (const std::string cmd : {"simulate", "run -c ff"}) {
+      SCOPED_TRACE(cmd + " -o " + out);
+      const Result r = r2r(cmd + " -s " + quote(sc) + " -o " + quote(out));
+      EXPECT_EQ(r.status, 2) << r.err;
+      EXPECT_NE(r.err.find("same file as the input"), std::string::npos) << r.err;
+      EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+      EXPECT_EQ(slurp(sc), hardening::kShort);
+    }
+  }
+  // The torque CSV is an input too.
+  const std::string tq = write("in-torque.csv", "t,u1,u2,u3,u4,u5,u6\n0,1,1,1,1,1,1\n");
+  const Result r = r2r("simulate -s " + quote(sc) + " --torque " + quote(tq) + " -o " + quote(tq));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_EQ(slurp(tq), "t,u1,u2,u3,u4,u5,u6\n0,1,1,1,1,1,1\n");
+}
+
+TEST_F(Cli, OutputPathsThatCannotBeFilesExitTwoUpFront) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  fs::create_directories(path("adir"));
+  write("afile", "x");
+  for (const auto& [out, piece] : std::vector<std::pair<std::string, std::string>>{
+           {path("adir"), "is a directory"}, {path("afile") + "/out.csv", "not a directory"}, {"", "empty"}}) {
+    SCOPED_TRACE(out);
+    const Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(out));
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_NE(r.err.find(piece), std::string::npos) << r.err;
+    EXPECT_EQ(r.out, "") << "refused before running";
+  }
+  EXPECT_EQ(slurp(path("afile")), "x");
+}
+
+TEST_F(Cli, OutputThroughASymlinkOrAFifoKeepsTheLinkAndTheFifo) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  write("real.csv", "old");
+  fs::create_symlink("real.csv", path("link.csv"));
+  // A planted "<out>.tmp" symlink must not be followed.
+  write("victim", "keep");
+  fs::create_symlink(path("victim"), path("link.csv.tmp"));
+  fs::create_symlink(path("victim"), path("real.csv.tmp"));
+  Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(path("link.csv")));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(path("link.csv"))));
+  EXPECT_EQ(slurp(path("real.csv")).rfind("t,v0,", 0), 0u);
+  EXPECT_EQ(slurp(path("victim")), "keep");
+  // A special file is written through, never renamed over. (A FIFO in the test directory, not
+  // /dev/null: a build with the old rename-over behaviour run as root would replace the real one.)
+  ASSERT_EQ(::mkfifo(path("fifo").c_str(), 0600), 0);
+  const int rfd = ::open(path("fifo").c_str(), O_RDONLY | O_NONBLOCK);
+  ASSERT_GE(rfd, 0);
+  std::string got;
+  std::thread reader([&] {
+    char buf[4096];
+    for (int idle = 0; idle < 20000;) {  // until EOF after the writer closes, or ~20 s
+      const ssize_t n = ::read(rfd, buf, sizeof buf);
+      if (n > 0) {
+        got.append(buf, static_cast<std::size_t>(n));
+        idle = 0;
+      } else if (n == 0 && !got.empty()) {
+        break;
+      } else {
+        ++idle;
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      }
+    }
+  });
+  r = r2r("simulate -s " + quote(sc) + " -o " + quote(path("fifo")));
+  reader.join();
+  ::close(rfd);
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::is_fifo(path("fifo"))) << "the FIFO was replaced";
+  EXPECT_EQ(got.rfind("t,v0,", 0), 0u) << "nothing came through the FIFO";
+  for (const auto& e : fs::directory_iterator(dir_))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "left behind: " << e.path();
+}
+
+TEST_F(Cli, NumericFlagsAreCheckedExactly) {
+  const std::string sc = write("in.toml", hardening::kShort);
+  const std::string out = path("out.csv");
+  const std::string base = "run -c ff -s " + quote(sc) + " -o " + quote(out) + " ";
+  for (const std::string flags : {"--seed 18446744073709551616", "--seed -1", "--seed 1e3", "--samples 4294967297",
+                                  "--threads 4294967297", "--horizon 4294967298", "--iterations 4294967297",
+                                  "--lambda nan", "--lambda inf", "--nu nan", "--target-ess nan", "--r-scale inf"}) {
+    SCOPED_TRACE(flags);
+    const Result r = r2r(base + flags);
+    EXPECT_EQ(r.status, 2) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line: " << r.err;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  EXPECT_EQ(r2r(base + "--seed 18446744073709551615").status, 0);
+  for (const std::string flags : {"--budget-ms nan", "--budget-ms inf", "--budget-ms -1", "-k 4294967297", "-n 4294967297"}) {
+    SCOPED_TRACE(flags);
+    const Result r = r2r("bench --steps 1 --warmup 0 " + flags);
+    EXPECT_EQ(r.status, 2) << r.err;
+  }
+}
+
+TEST_F(Cli, ScenarioFromDevZeroIsRefusedNotReadForever) {
+  const Result r = r2r("simulate -s /dev/zero -o " + quote(path("out.csv")));
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("larger than the limit"), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, TypoInAnyControllerSectionFailsEveryCommand) {
+  for (const std::string section : {"[mppi]\nsampels = 10\n", "[lmpc]\nhorizn = 9\n", "[paper]\nseeds = 3\n"}) {
+    const std::string sc = write("typo.toml", std::string(hardening::kShort) + section);
+    for (const std::string cmd : {"simulate", "run -c pi", "run -c ff"}) {
+      SCOPED_TRACE(cmd + " with " + section);
+      const std::string out = path("out.csv");
+      expect_bad_input(cmd + " -s " + quote(sc) + " -o " + quote(out), out, {"typo.toml:9:", "unknown key"});
+    }
+  }
+}
+
+TEST_F(Cli, DivergedRunSaysSoAndReportsNoPerfectMetrics) {
+  // Euler with f dt / J = 1000: the plant explodes from the first disturbance.
+  const std::string sc = write("blowup.toml",
+                                "[line]\nJ = 1e-4\n[simulation]\ndt = 0.01\nduration = 2.0\n[reference]\nv0 = 0.01\n");
+  const std::string out = path("out.csv");
+  const Result r = r2r("simulate -s " + quote(sc) + " -o " + quote(out));
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("DIVERGED"), std::string::npos) << r.out;
+  EXPECT_NE(r.err.find("DIVERGED"), std::string::npos) << r.err;
+  EXPECT_EQ(r.out.find(" 0.00 "), std::string::npos) << "a diverged run printed a perfect metric:\n" << r.out;
+  EXPECT_NE(r.out.find("nan"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, CoreValidationErrorsNameFileLineAndOneBasedKey) {
+  // MPPI needs noise on every channel: line.b of roller 3 (1-based), with the file and b's line.
+  const std::string sc =
+      write("b.toml", "[line]\nb = [0.01, 0.01, 0, 0.01, 0.01, 0.01]\n" + std::string(hardening::kShort));
+  const std::string out = path("out.csv");
+  expect_bad_input("run -c mppi -s " + quote(sc) + " -o " + quote(out), out, {"b.toml:2:", "line.b[3]", "must be > 0"});
+  // The LMPC takes Q from [cost]; a zero weight there is named where it is.
+  const std::string sq = write("q.toml", std::string(hardening::kShort) + "[cost]\nq_velocity = 0\n");
+  expect_bad_input("run -c lmpc -s " + quote(sq) + " -o " + quote(out), out,
+                   {"q.toml:9:", "cost.q_velocity", "entry 1", "must be > 0"});
+}
+
+TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {
+  const Result r = r2r("bench -k 10000000 --horizon 10000 -n 40 --steps 1 --warmup 0");
+  EXPECT_EQ(r.status, 2) << r.err;
+  EXPECT_NE(r.err.find("MB, must be <="), std::string::npos) << r.err;
+}
+
+TEST_F(Cli, OutOfMemoryExitsTwoWithOneLine) {
+  // Within the 4 GiB limit (H = 1000: ~1.4 GB) but not within a 300 MB address space.
+  const std::string sc = write("in.toml", hardening::kShort);
+  const std::string err = path(".oom-err");
+  const std::string cmd = "cd " + quote(dir_.string()) + " && (ulimit -v 300000; " + quote(kCli) + " run -c lmpc --horizon 1000 -s " +
+                          quote(sc) + " -o out.csv) >/dev/null 2>" + quote(err);
+  const int raw = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(raw));
+  const std::string e = slurp(err);
+  EXPECT_EQ(WEXITSTATUS(raw), 2) << e;
+  EXPECT_NE(e.find("out of memory"), std::string::npos) << e;
+  EXPECT_EQ(std::count(e.begin(), e.end(), '\n'), 1) << e;
+  EXPECT_FALSE(fs::exists(path("out.csv")));
+}
