@@ -35,6 +35,7 @@ if(TARGET r2r_nmpc)
 endif()
 pybind11_add_module(_r2r MODULE NO_EXTRAS ${R2R_PY_SOURCES})
 target_include_directories(_r2r PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src/io
+                           ${PROJECT_SOURCE_DIR}/src/core
                            ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(_r2r PRIVATE Eigen3::Eigen Threads::Threads tomlplusplus::tomlplusplus r2r_flags)
 if(R2R_NATIVE)

@@ -25,7 +25,7 @@ py::object fview_1d(const float* p, py::ssize_t count, py::handle base) {
   if (p == nullptr) return py::none();
   py::array a(py::dtype::of<float>(), {count}, {static_cast<py::ssize_t>(sizeof(float))}, p, base);
   make_read_only(a);
-  return std::move(a);
+  return a;
 }
 
 const CostBatch& batch_of(const py::object& self) {
