@@ -25,6 +25,8 @@ struct ControlInput {
   /// reference[k] is the reference at t + k dt, k = 0..size-1 (size >= horizon()). Whether the
   /// points preview future set-point changes or hold the current one is the closed loop's choice.
   std::span<const ReferencePoint> reference;
+  /// [m] measured radius of the rewind roll (last roller), 0 when the line has none.
+  double rewind_radius = 0.0;
 };
 
 struct ControlOutput {

@@ -3,9 +3,11 @@
 // controllers' discrete model, possibly with different parameters (model mismatch).
 #include <Eigen/Dense>
 #include <cstdint>
+#include <memory>
 #include <optional>
 
 #include "r2r/line.hpp"
+#include "r2r/line_effects.hpp"
 
 namespace r2r {
 
@@ -20,6 +22,7 @@ struct PlantOptions {
   bool noise = true;         ///< the b_i dw_i term of eq. (2)
   std::uint64_t seed = 1;    ///< noise seed (Philox key); same seed -> same noise, any controller
   std::optional<LineParams> params;  ///< plant parameters if they differ from the model's
+  LineEffects effects;               ///< real-line effects (all off by default: eqs. 1-2 exactly)
   void validate() const;
 };
 
@@ -28,11 +31,23 @@ struct PlantOptions {
 double philox_normal(std::uint64_t seed, std::uint32_t stream, std::uint32_t a, std::uint32_t b,
                      std::uint32_t c);
 
+namespace detail {
+class EffectsPlant;
+}
+
 class Plant {
  public:
   Plant(const LineParams& model_params, PlantOptions options);
+  ~Plant();
+  Plant(Plant&&) noexcept;
+  Plant& operator=(Plant&&) noexcept;
   void reset(const Eigen::VectorXd& x0);
-  const Eigen::VectorXd& state() const { return x_; }
+  /// The true physical state [T, v] (with slack on: T = max(0, virtual tension)).
+  const Eigen::VectorXd& state() const;
+  /// What the controllers see: state() plus load-cell noise and encoder quantisation (if on).
+  const Eigen::VectorXd& measured() const;
+  /// [m] the rewind roll's current radius (measured by the winder's diameter calculation); 0 if none.
+  double rewind_radius() const;
   /// Advances one control period dt with torque u held and unwind speed v0 held.
   /// Step k's noise is drawn from counters (k, substep, roller).
   void advance(const Eigen::VectorXd& u, double v0, double dt);
@@ -42,6 +57,7 @@ class Plant {
  private:
   LineModel model_;
   PlantOptions opt_;
+  std::unique_ptr<detail::EffectsPlant> fx_;  // non-null when opt_.effects.any()
   Eigen::VectorXd x_, k1_, k2_, k3_, k4_, tmp_;
   long k_ = 0;
 };

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "plant_effects.hpp"
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -46,7 +47,18 @@ Plant::Plant(const LineParams& model_params, PlantOptions options)
   k3_.setZero(nx);
   k4_.setZero(nx);
   tmp_.setZero(nx);
+  if (opt_.effects.any())
+    fx_ = std::make_unique<detail::EffectsPlant>(model_, opt_.effects, opt_.integrator == Integrator::kRk4,
+                                                 opt_.substeps, opt_.noise, opt_.seed);
 }
+
+Plant::~Plant() = default;
+Plant::Plant(Plant&&) noexcept = default;
+Plant& Plant::operator=(Plant&&) noexcept = default;
+
+const Eigen::VectorXd& Plant::state() const { return fx_ ? fx_->state() : x_; }
+const Eigen::VectorXd& Plant::measured() const { return fx_ ? fx_->measured() : x_; }
+double Plant::rewind_radius() const { return fx_ ? fx_->rewind_radius() : 0.0; }
 
 void Plant::reset(const Eigen::VectorXd& x0) {
   if (x0.size() != model_.nx())
@@ -54,12 +66,18 @@ void Plant::reset(const Eigen::VectorXd& x0) {
                       std::to_string(model_.nx()));
   x_ = x0;
   k_ = 0;
+  if (fx_) fx_->reset(x0);
 }
 
 // Euler-Maruyama (or RK4 drift) with m sub-steps of h = dt/m; the noise increment per sub-step is
 // b_i sqrt(h) eps, so m = 1 with Euler is exactly eqs. (3)-(4) and the noise variance per period is
 // b_i^2 dt for every m.
 void Plant::advance(const Eigen::VectorXd& u, double v0, double dt) {
+  if (fx_) {
+    fx_->advance(u, v0, dt, k_);
+    ++k_;
+    return;
+  }
   const int n = model_.n();
   const int m = opt_.substeps;
   const double h = dt / m;

@@ -16,6 +16,7 @@ void Scenario::validate() const {
     check::fail("simulation.duration", duration, "must be at most 1e7 control periods (dt = " + check::fmt(dt) + ")");
   check::finite("simulation.event_time", event_time);
   plant.validate();
+  plant.effects.validate(line.n());
   if (plant.params && plant.params->n() != line.n())
     throw ConfigError("plant.line: has N = " + std::to_string(plant.params->n()) +
                       " spans, must match line (N = " + std::to_string(line.n()) + ")");
@@ -93,7 +94,8 @@ Trajectory drive(const Scenario& sc, TorqueFn&& torque_at) {
     tr.v0[static_cast<std::size_t>(k)] = rp.v0;
     tr.x.row(k) = plant.state().transpose();
     tr.x_ref.row(k) = rp.x().transpose();
-    const Eigen::VectorXd u = torque_at(k, t, plant.state(), rp, tr);
+    // Controllers see the measurement (= the state unless measurement effects are on).
+    const Eigen::VectorXd u = torque_at(k, t, plant.measured(), rp, tr, plant);
     tr.u.row(k) = u.transpose();
     plant.advance(u, rp.v0, sc.dt);
   }
@@ -104,7 +106,7 @@ Trajectory drive(const Scenario& sc, TorqueFn&& torque_at) {
 
 Trajectory simulate_open_loop(const Scenario& sc, const TorqueSchedule& torque) {
   const int n = sc.line.n();
-  return drive(sc, [&](int, double t, const Eigen::VectorXd&, const ReferencePoint& rp, Trajectory&) {
+  return drive(sc, [&](int, double t, const Eigen::VectorXd&, const ReferencePoint& rp, Trajectory&, const Plant&) {
     if (!torque) return Eigen::VectorXd(rp.u_eq);
     Eigen::VectorXd u = torque(t);
     if (u.size() != n)
@@ -125,7 +127,8 @@ Trajectory run_closed_loop(const Scenario& sc, Controller& controller) {
   std::vector<ReferencePoint> window(static_cast<std::size_t>(h), all.front());
   controller.reset();
   Eigen::VectorXd x;
-  return drive(sc, [&](int k, double t, const Eigen::VectorXd& state, const ReferencePoint&, Trajectory& tr) {
+  return drive(sc, [&](int k, double t, const Eigen::VectorXd& state, const ReferencePoint&, Trajectory& tr,
+                             const Plant& plant) {
     for (int i = 0; i < h; ++i) {
       // Preview: the schedule's future; otherwise the current set-point held over the horizon
       // (time stamps still advance).
@@ -139,6 +142,7 @@ Trajectory run_closed_loop(const Scenario& sc, Controller& controller) {
     in.t = t;
     in.x = &x;
     in.reference = window;
+    in.rewind_radius = plant.rewind_radius();
     const auto t0 = std::chrono::steady_clock::now();
     const ControlOutput& out = controller.step(in);
     const auto t1 = std::chrono::steady_clock::now();

@@ -3,7 +3,9 @@
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
+#include "r2r/io/estimator_config.hpp"
 #include "r2r/io/mppi_config.hpp"
+#include "r2r/io/quality_config.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
@@ -77,6 +79,9 @@ std::vector<std::string> controller_kinds() { return {"mppi", "lmpc", "lmpc-l1",
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
                                             const ControllerOverrides& o) {
+  // "<kind>+kf": the controller acting on a Kalman estimate (estimator_config.hpp).
+  if (kind.size() > 3 && kind.ends_with("+kf"))
+    return with_estimator(make_controller(kind.substr(0, kind.size() - 3), file, o), file);
   const LineModel model(file.scenario.line);
   const double dt = file.scenario.dt;
   if (kind == "ff") return std::make_unique<FeedForward>(model.n());
@@ -84,6 +89,7 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
     MppiSettings s;
     CostSpec cost;
     mppi_config(file, o, s, cost);
+    add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
   if (kind == "lmpc" || kind == "lmpc-l1") {

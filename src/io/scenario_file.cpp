@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "r2r/error.hpp"
+#include "line_effects_config.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -16,7 +17,7 @@ namespace {
 // Upper bound on duration/dt (control periods per run).
 constexpr double kMaxSteps = 1e7;
 
-const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "paper"};
+const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "paper", "estimator", "quality"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);
@@ -148,6 +149,12 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
       pline->finish();
     }
     pl->finish();
+  }
+
+  // [effects] (line effects, docs/model.md; read in line_effects_config.cpp)
+  if (auto fx = top.table("effects")) {
+    read_line_effects(*fx, n, sc.plant.effects);
+    fx->finish();
   }
 
   // [reference]

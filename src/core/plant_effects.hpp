@@ -1,0 +1,51 @@
+#pragma once
+// Private to r2r_core: the plant's integrator when line effects are on (include/r2r/line_effects.hpp,
+// docs/model.md "Line effects"). The extended state z holds
+//   [T^v_1..T^v_N, v_1..v_N, (R_N if rewind), (theta_1..theta_N if encoders), (w_m, d per backlash roller)]
+// with T^v the virtual tension (= T while the web is taut, the slack length when negative and
+// slack is on).
+#include <Eigen/Dense>
+#include <cstdint>
+#include <vector>
+
+#include "r2r/line.hpp"
+#include "r2r/line_effects.hpp"
+
+namespace r2r::detail {
+
+class EffectsPlant {
+ public:
+  EffectsPlant(const LineModel& model, const LineEffects& fx, bool rk4, int substeps, bool noise,
+               std::uint64_t seed);
+  void reset(const Eigen::VectorXd& x0);
+  /// One control period with command u_cmd; k = the period index (noise counters).
+  void advance(const Eigen::VectorXd& u_cmd, double v0, double dt, long k);
+
+  const Eigen::VectorXd& state() const { return x_; }       ///< physical [T, v]
+  const Eigen::VectorXd& measured() const { return y_; }    ///< what the controllers see
+  const Eigen::VectorXd& applied() const { return ua_; }    ///< torque applied over the last period
+  const Eigen::VectorXd& extended() const { return z_; }
+  double rewind_radius() const;                             ///< 0 without a rewind roll
+  double rewind_inertia() const;                            ///< 0 without a rewind roll
+  /// The continuous drift of z for applied torque u (exposed for tests).
+  void derivative(const Eigen::VectorXd& z, const Eigen::VectorXd& u, double v0, Eigen::VectorXd& dz) const;
+
+ private:
+  double radius(const Eigen::VectorXd& z, int i) const;
+  double tension(const Eigen::VectorXd& z, int i) const;  // physical, T_0 = T_{N+1} = 0 outside
+  void update_outputs(long k, double dt);
+
+  LineModel model_;
+  LineEffects fx_;
+  bool rk4_;
+  int m_, n_;
+  bool noise_;
+  std::uint64_t seed_;
+  int ir_ = -1, ith_ = -1, ibl_ = -1;     // offsets in z (-1: absent)
+  std::vector<int> bl_slot_;              // per roller: backlash slot or -1
+  Eigen::VectorXd z_, k1_, k2_, k3_, k4_, tmp_, x_, y_, ua_, ucmd_prev_, urate_, target_;
+  std::vector<long> counts_;              // encoder counts at the last sample
+  bool encoders_ = false;
+};
+
+}  // namespace r2r::detail

@@ -1,0 +1,68 @@
+// [estimator] of a scenario file and the "+kf" wrapper (include/r2r/io/estimator_config.hpp).
+#include "r2r/io/estimator_config.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "r2r/error.hpp"
+#include "r2r/line_effects.hpp"
+#include "toml_reader.hpp"
+
+namespace r2r::io {
+
+EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
+  const Scenario& sc = f.scenario;
+  const int n = sc.line.n();
+  EstimatorSettings s;
+  // Defaults from the sensors: the load cells' sigma, the encoder quantum q / sqrt(12) with
+  // q = 2 pi R / (counts dt) (plus a floor).
+  const MeasurementSettings& ms = sc.plant.effects.measurement;
+  s.tension_sigma.assign(static_cast<std::size_t>(n), 0.05);
+  s.speed_sigma.assign(static_cast<std::size_t>(n), 1e-4);
+  for (int i = 0; i < n; ++i) {
+    const double sig = per_roller_value(ms.tension_sigma, i);
+    if (sig > 0.0) s.tension_sigma[static_cast<std::size_t>(i)] = sig;
+    const double cpr = per_roller_value(ms.encoder_counts, i);
+    if (cpr > 0.0) {
+      const double q = 2.0 * std::numbers::pi * sc.line.R[static_cast<std::size_t>(i)] / (cpr * sc.dt);
+      s.speed_sigma[static_cast<std::size_t>(i)] = std::max(1e-4, q / std::sqrt(12.0));
+    }
+  }
+  if (!f.document) return s;
+  const auto& doc = *static_cast<const toml::table*>(f.document.get());
+  const auto* t = doc["estimator"].as_table();
+  if (!t) {
+    if (doc.contains("estimator")) throw ConfigError(f.path + ": estimator: must be a table");
+    return s;
+  }
+  TableReader r(*t, f.path, "estimator");
+  if (r.has("tension_sigma")) s.tension_sigma = r.numbers("tension_sigma", n, 0.0, Rule::kPositive);
+  if (r.has("speed_sigma")) s.speed_sigma = r.numbers("speed_sigma", n, 0.0, Rule::kPositive);
+  s.tension_process_sigma = r.number("tension_process_sigma", s.tension_process_sigma, Rule::kNonNegative);
+  s.speed_process_scale = r.number("speed_process_scale", s.speed_process_scale, Rule::kNonNegative);
+  s.disturbance_sigma = r.number("disturbance_sigma", s.disturbance_sigma, Rule::kPositive);
+  s.offset_sigma = r.number("offset_sigma", s.offset_sigma, Rule::kPositive);
+  s.output_offset = r.boolean("output_offset", s.output_offset);
+  r.finish();
+  try {
+    s.validate(n);
+  } catch (const ConfigError& e) {
+    throw ConfigError(f.path + ": " + e.what());
+  }
+  return s;
+}
+
+std::unique_ptr<Controller> with_estimator(std::unique_ptr<Controller> inner, const ScenarioFile& f) {
+  const Scenario& sc = f.scenario;
+  const ReferencePoint op = sc.reference().at(0.0);
+  try {
+    return std::make_unique<EstimatingController>(std::move(inner), LineModel(sc.line), sc.dt, op,
+                                                  read_estimator_settings(f));
+  } catch (const ConfigError& e) {
+    const std::string msg = e.what();
+    if (msg.rfind(f.path, 0) == 0) throw;
+    throw ConfigError(f.path + ": " + msg);
+  }
+}
+
+}  // namespace r2r::io
