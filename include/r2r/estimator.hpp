@@ -31,7 +31,7 @@ struct EstimatorSettings {
   std::vector<double> speed_sigma = {1e-4};
   double tension_process_sigma = 0.05;  ///< [N] per step, model error of the tension equations
   double speed_process_scale = 1.0;     ///< x b_i sqrt(dt): the velocity noise of eq. (2) per step
-  double disturbance_sigma = 2e-3;      ///< [N m] per step random walk of d_u
+  double disturbance_sigma = 0.05;      ///< [N m] per step random walk of d_u (slowest filter mode < 1 s on the paper line)
   double offset_sigma = 1e-5;           ///< [m/s] per step random walk of d_y
   bool output_offset = true;            ///< include d_y (needed for offset-free tensions, see above)
   int riccati_iterations = 60;          ///< cap of the doubling iterations (quadratic convergence)
