@@ -58,12 +58,15 @@ struct QualityMetrics {
   long limit_violations = 0;   ///< span-steps with T < t_min or T > t_max
   double max_deviation = 0.0;  ///< [N] max over rows and spans of |T - T_ref|
   double l1 = 0.0;             ///< [N s] sum over rows and spans of |T - T_ref| dt
+  /// [N] steady offset: max over spans of |mean(T - T_ref)| over the last offset_window seconds
+  double final_offset = 0.0;
   int rows = 0;
 };
 /// The per-state definitions (shared by the metric and the tests of the cost terms).
 int band_count(int n, const double* T, const double* T_ref, double band);
 int limit_count(int n, const double* T, double t_min, double t_max);
 /// Throws ConfigError for a malformed trajectory or an empty window.
-QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double dt, const QualitySettings& q);
+QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double dt, const QualitySettings& q,
+                               double offset_window = 1.0);
 
 }  // namespace r2r

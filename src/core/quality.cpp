@@ -89,7 +89,8 @@ int limit_count(int n, const double* T, double t_min, double t_max) {
   return c;
 }
 
-QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double dt, const QualitySettings& q) {
+QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double dt, const QualitySettings& q,
+                               double offset_window) {
   q.validate();
   check::positive("quality dt", dt);
   const int n = tr.n;
@@ -112,6 +113,12 @@ QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double d
     m.limit_violations += limit_count(n, T.data(), q.t_min, q.t_max);
   }
   if (m.rows == 0) throw ConfigError("quality metrics: empty window (event_time after the last row)");
+  const int last = std::max(1, std::min(tr.steps(), static_cast<int>(std::lround(offset_window / dt))));
+  for (int i = 0; i < n; ++i) {
+    double s = 0.0;
+    for (int k = tr.steps() - last; k < tr.steps(); ++k) s += tr.x(k, i) - tr.x_ref(k, i);
+    m.final_offset = std::max(m.final_offset, std::abs(s / last));
+  }
   return m;
 }
 

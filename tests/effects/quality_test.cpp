@@ -99,12 +99,13 @@ TEST(Quality, MetricsOfAHandTrajectory) {
   r2r::QualitySettings q;
   q.t_min = 29.5;
   q.t_max = 61.0;
-  const r2r::QualityMetrics m = r2r::quality_metrics(tr, 0.1, 0.1, q);
+  const r2r::QualityMetrics m = r2r::quality_metrics(tr, 0.1, 0.1, q, 0.2);
   EXPECT_EQ(m.rows, 3);
   EXPECT_EQ(m.band_steps, 3);        // (0.1, span 2), (0.2, span 1), (0.3, span 2)
   EXPECT_EQ(m.limit_violations, 2);  // 29 < 29.5, 62 > 61
   EXPECT_DOUBLE_EQ(m.max_deviation, 22.0);
   EXPECT_NEAR(m.l1, (0.2 + 1.0 + 1.0 + 0.0 + 0.0 + 22.0) * 0.1, 1e-12);
+  EXPECT_NEAR(m.final_offset, 11.0, 1e-12);  // last 0.2 s: span 2 mean (0 + 22) / 2
   EXPECT_THROW(r2r::quality_metrics(tr, 5.0, 0.1, q), r2r::ConfigError);
   q.band = -1.0;
   EXPECT_THROW(r2r::quality_metrics(tr, 0.0, 0.1, q), r2r::ConfigError);
