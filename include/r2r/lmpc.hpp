@@ -53,6 +53,9 @@ struct LmpcSettings {
   /// lmpc-l1: the slacks get the Hessian entry eps = l1_regularization * min_i Q_ii(tension), so
   /// the QP stays strictly convex; the optimum keeps s = |e| exactly (adds eps/2 e^2 to the cost).
   double l1_regularization = 1e-6;
+  /// [N] lmpc-l1: dead zone of the L1 term, q_L1 sum max(0, |e| - l1_band) (s >= |e| - band, s >= 0):
+  /// the convex envelope of the band count, used for the band criterion ([quality]). 0 = plain L1.
+  double l1_band = 0.0;
   bool warm_start = true;  ///< hand the previous (shifted) active set to the QP solver
   qp::QpSettings qp;
 

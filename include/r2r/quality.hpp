@@ -31,6 +31,9 @@ struct QualitySettings {
   int p = 8;                             ///< exponent of the max surrogate (2..32)
   double scale = 1.0;                    ///< [N] deviation scale of the max surrogate (> 0)
   double weight = 0.0;                   ///< MPPI weight of the criterion's term (0 = not added)
+  /// band criterion: give lmpc-l1 the dead-zone L1 (the convex envelope of the band count) instead
+  /// of its plain L1. Off by default: measured worse in closed loop (docs/where-mppi-wins.md).
+  bool lmpc_dead_zone = false;
   /// Throws ConfigError naming "quality.<field>" and the rule.
   void validate() const;
 };

@@ -51,6 +51,7 @@ void LmpcSettings::validate(int n) const {
   check::positive("lmpc.r_scale (R must be positive definite)", r_scale);
   check::torque_bounds("lmpc", u_min, u_max, n);
   check::non_negative("lmpc.q_l1", q_l1);
+  check::non_negative("lmpc.l1_band", l1_band);
   check::positive("lmpc.l1_regularization", l1_regularization);
   if (l1_regularization >= 1.0) check::fail("lmpc.l1_regularization", l1_regularization, "must be < 1");
   qp.validate();
@@ -113,6 +114,8 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   qp_.g.setZero(nz_);
   qp_.lb.setConstant(nz_, -kInf);
   qp_.ub.setConstant(nz_, kInf);
+  // Dead-zone L1 (l1_band > 0): s >= |e| - band needs s >= 0 as well.
+  if (settings_.variant == LmpcVariant::kL1 && settings_.l1_band > 0.0) qp_.lb.tail(nz_ - n * H).setZero();
   qp_.A.setZero(nrows_, nz_);
   qp_.lA.setConstant(nrows_, -kInf);
   qp_.uA.setConstant(nrows_, kInf);
@@ -254,10 +257,10 @@ void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::sp
         const int blk = (k - 1) * n + i;
         const double ef = dev_(k * nx + i);  // free-response tension error
         qp_.g(nu + blk) = q_l1_ * wk;
-        qp_.lA(2 * blk) = -ef;
+        qp_.lA(2 * blk) = -ef - settings_.l1_band;  // e + s >= -band
         qp_.uA(2 * blk) = kInf;
         qp_.lA(2 * blk + 1) = -kInf;
-        qp_.uA(2 * blk + 1) = -ef;
+        qp_.uA(2 * blk + 1) = -ef + settings_.l1_band;  // e - s <= band
       }
     }
   }

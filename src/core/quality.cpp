@@ -47,13 +47,28 @@ F ipow(F e, int p) {
 }
 }  // namespace
 
+namespace {
+// out[s] += (|t[s] - r| inv)^P with P fixed at compile time, so the loop over samples vectorises.
+template <int P>
+void add_pow(const float* t, float r, float inv, int count, float* out) {
+  for (int s = 0; s < count; ++s) out[s] += ipow(std::abs(t[s] - r) * inv, P);
+}
+}  // namespace
+
 void MaxDeviationLp::evaluate(const CostBatch& b, float* out) const {
   const float inv = static_cast<float>(1.0 / scale_);
   for (int s = 0; s < b.count; ++s) out[s] = 0.0f;
   for (int i = 0; i < b.n; ++i) {
     const float* t = b.T(i);
     const float r = b.x_ref[i];
-    for (int s = 0; s < b.count; ++s) out[s] += ipow(std::abs(t[s] - r) * inv, p_);
+    switch (p_) {
+      case 2: add_pow<2>(t, r, inv, b.count, out); break;
+      case 4: add_pow<4>(t, r, inv, b.count, out); break;
+      case 8: add_pow<8>(t, r, inv, b.count, out); break;
+      case 16: add_pow<16>(t, r, inv, b.count, out); break;
+      default:
+        for (int s = 0; s < b.count; ++s) out[s] += ipow(std::abs(t[s] - r) * inv, p_);
+    }
   }
 }
 

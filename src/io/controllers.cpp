@@ -110,6 +110,11 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
     if (!own_q && q.size() == model.nx()) s.q.assign(q.data(), q.data() + q.size());
     if (l1 && !section_has(file, "lmpc", "q_l1") && !section_has(file, "lmpc_l1", "q_l1") && q_l1 > 0) s.q_l1 = q_l1;
     if (o.r_scale) s.r_scale = *o.r_scale;
+    // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
+    if (l1) {
+      const QualitySettings qs = read_quality_settings(file);
+      if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
+    }
     if (o.horizon) s.horizon = static_cast<int>(*o.horizon);
     return std::make_unique<LmpcController>(model, dt, s);
   }

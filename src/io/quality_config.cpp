@@ -26,6 +26,7 @@ QualitySettings read_quality_settings(const ScenarioFile& f) {
   if (q.p > 32) r.fail("p", "must be <= 32");
   q.scale = r.number("scale", q.scale, Rule::kPositive);
   q.weight = r.number("weight", q.weight, Rule::kNonNegative);
+  q.lmpc_dead_zone = r.boolean("lmpc_dead_zone", q.lmpc_dead_zone);
   r.finish();
   q.validate();
   return q;

@@ -7,6 +7,7 @@
 //   t_min = 5.0          # [N] wrinkle threshold    t_max = 60.0  # [N] tear threshold
 //   p = 8                # max surrogate exponent   scale = 1.0   # [N]
 //   weight = 100.0       # MPPI weight of the criterion's term (0: the cost is left as [cost] says)
+//   lmpc_dead_zone = false  # band: lmpc-l1 with the dead-zone L1 max(0, |e| - band) instead of L1
 #include "r2r/cost.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/quality.hpp"
