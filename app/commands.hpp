@@ -18,4 +18,5 @@ void register_merge(CLI::App& app);
 /// After a run's summary: when the run diverged (a non-finite state or torque), says so and that
 /// its metrics are NaN. Returns true when it diverged.
 bool report_divergence(std::ostream& os, const Scenario& sc, const Trajectory& tr);
+void register_wins(CLI::App& app);  // cmd_wins.cpp (issue 10)
 }  // namespace r2r::app

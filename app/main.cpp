@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   r2r::app::register_paper(app);
   r2r::app::register_study(app);
   r2r::app::register_merge(app);
+  r2r::app::register_wins(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -6,8 +6,10 @@
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
+#include "r2r/io/estimator_config.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/io/mppi_config.hpp"
+#include "r2r/io/quality_config.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
@@ -143,6 +145,8 @@ void validate_sections(const ScenarioFile& file) {
                  lmpc_bytes(ls, n));
   }
   (void)read_pi_settings(file);
+  (void)read_estimator_settings(file);
+  (void)read_quality_settings(file);
 }
 }  // namespace
 
@@ -183,6 +187,9 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
                                             const ControllerOverrides& o) {
+  // "<kind>+kf": the controller acting on a Kalman estimate (estimator_config.hpp).
+  if (kind.size() > 3 && kind.ends_with("+kf"))
+    return with_estimator(make_controller(kind.substr(0, kind.size() - 3), file, o), file);
   const std::vector<std::string> kinds = controller_kinds();
   if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
     std::string list;
@@ -208,6 +215,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     MppiSettings s;
     CostSpec cost;
     mppi_config(file, o, s, cost);
+    add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
   if (kind == "lmpc" || kind == "lmpc-l1") {
@@ -237,6 +245,11 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     }
     if (l1 && !section_has(file, "lmpc", "q_l1") && !section_has(file, "lmpc_l1", "q_l1") && q_l1 > 0) s.q_l1 = q_l1;
     if (o.r_scale) s.r_scale = *o.r_scale;
+    // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
+    if (l1) {
+      const QualitySettings qs = read_quality_settings(file);
+      if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
+    }
     if (o.horizon) s.horizon = static_cast<int>(*o.horizon);
     return std::make_unique<LmpcController>(model, dt, s);
   }

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "r2r/error.hpp"
+#include "line_effects_config.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
@@ -21,7 +22,7 @@ namespace {
 // validates them all at load (validate_controller_sections), whichever command runs.
 using limits::kMaxSteps;
 
-const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost"};
+const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "estimator", "quality"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);
@@ -132,6 +133,12 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
       pl->fail("substeps", "steps x substeps x N = " + check::fmt(work) + " plant updates, must be <= " +
                                check::fmt(limits::kMaxPlantWork) + " (fewer substeps, a shorter run or a larger dt)");
     pl->finish();
+  }
+
+  // [effects] (line effects, docs/model.md; read in line_effects_config.cpp)
+  if (auto fx = top.table("effects")) {
+    read_line_effects(*fx, n, sc.plant.effects);
+    fx->finish();
   }
 
   // [reference]
