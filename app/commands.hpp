@@ -9,4 +9,5 @@ void register_simulate(CLI::App& app);
 void register_run(CLI::App& app);
 void register_bench(CLI::App& app);
 void register_paper(CLI::App& app);
+void register_scenario(CLI::App& app);
 }  // namespace r2r::app

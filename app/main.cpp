@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   r2r::app::register_run(app);
   r2r::app::register_bench(app);
   r2r::app::register_paper(app);
+  r2r::app::register_scenario(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

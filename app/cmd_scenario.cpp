@@ -1,0 +1,77 @@
+// r2r scenario: writes a generated scenario of a heterogeneous N-span line (docs/scaling.md).
+#include <iostream>
+#include <memory>
+#include <string>
+
+#include "commands.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "r2r/io/scenario_writer.hpp"
+#include "r2r/line_generator.hpp"
+
+namespace r2r::app {
+
+namespace {
+/// Controller sections of a generated scenario: the paper scenarios' [cost] and [mppi], unchanged
+/// per span. The cost is a sum over spans, so each span keeps the paper's trade-off between its
+/// tension error and its roller's torque, and the total grows linearly with N (docs/scaling.md).
+constexpr const char* kControllerSections = R"(# ---- Controllers: the paper scenarios' settings, per span (docs/scaling.md).
+[cost]
+tension_max = 30.0        # [N]   Bryson scale for tension errors
+tension_weight = 3.0e5    # -> Q_T = 333 N^-2 on every span
+velocity_max = 0.01       # [m/s]
+velocity_weight = 1.0     # -> Q_v = 1e4 (s/m)^2 on every roller
+q_l1_factor = 100.0       # q_L1 = 100 Q_11 (section 5.1), used with --cost quadratic+l1
+
+[mppi]
+samples = 30000           # K (size it to the period with `r2r bench --budget-ms 10 -n N`)
+horizon = 9
+lambda = 1.0
+nu = 1.0
+u_min = -50.0
+u_max = 50.0
+)";
+}  // namespace
+
+void register_scenario(CLI::App& app) {
+  struct Opts {
+    int spans = 6;
+    std::string event = "tension-step", out;
+    std::uint64_t seed = 1;
+    double duration = 3.0;
+  };
+  auto o = std::make_shared<Opts>();
+  CLI::App* sub = app.add_subcommand(
+      "scenario",
+      "Write a generated scenario: a heterogeneous N-span line (parameters drawn from the seed within\n"
+      "+-20 % of Table 2), set-points inside the physical range and one event at t = 0.5 s\n"
+      "(tension-step: one span in six steps from 20 to 44 N; speed-ramp: v0 from 0.01 to 0.10 m/s\n"
+      "over 0.2 s). The file loads with `r2r run -s FILE` like a hand-written scenario.");
+  sub->add_option("-n,--spans", o->spans, "Spans N")->check(CLI::Range(1, kMaxGeneratedSpans))->capture_default_str();
+  sub->add_option("--event", o->event, "tension-step | speed-ramp")
+      ->check(CLI::IsMember({"tension-step", "speed-ramp"}))
+      ->capture_default_str();
+  sub->add_option("--seed", o->seed, "Seed of the parameter draws and of the plant noise")->capture_default_str();
+  sub->add_option("--duration", o->duration, "Run length [s] (the event stays at 0.5 s)")
+      ->check(CLI::Range(0.01, 1e5))
+      ->capture_default_str();
+  sub->add_option("-o,--out", o->out, "Output TOML path")->required();
+  sub->callback([o] {
+    if (o->seed > static_cast<std::uint64_t>(INT64_MAX))
+      throw ConfigError("--seed = " + std::to_string(o->seed) + ": must be <= 2^63-1 (TOML integers are signed)");
+    LineGeneratorSettings s;
+    s.spans = o->spans;
+    s.event = o->event == "tension-step" ? LineEvent::tension_step : LineEvent::speed_ramp;
+    s.seed = o->seed;
+    Scenario sc = generate_line(s);
+    sc.duration = o->duration;
+    const std::string desc = "Generated: " + std::to_string(s.spans) + "-span heterogeneous line, " + o->event +
+                             " at t = 0.5 s, seed " + std::to_string(s.seed) + " (r2r scenario)";
+    const std::string text = io::scenario_to_toml(sc, desc, kControllerSections);
+    (void)io::parse_scenario(text, o->out);  // the file must load as written
+    io::write_scenario_toml(o->out, sc, desc, kControllerSections);
+    std::cout << "wrote " << o->out << " (" << s.spans << " spans, " << o->event << ", seed " << s.seed << ")\n";
+  });
+}
+
+}  // namespace r2r::app

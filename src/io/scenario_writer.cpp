@@ -1,0 +1,131 @@
+// Scenario -> TOML (include/r2r/io/scenario_writer.hpp).
+#include "r2r/io/scenario_writer.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "r2r/error.hpp"
+#include "r2r/io/csv.hpp"
+
+namespace r2r::io {
+
+namespace {
+
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  std::string s = buf;
+  // TOML needs a '.' or an exponent for a float; integers read back as the same double anyway.
+  return s;
+}
+
+std::string quoted(const std::string& s) {
+  std::string q = "\"";
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (c == '"' || c == '\\') {
+      q += '\\';
+      q += c;
+    } else if (u < 0x20 || u == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\u%04x", u);
+      q += buf;
+    } else {
+      q += c;
+    }
+  }
+  return q + "\"";
+}
+
+/// A per-span array, or one number when all entries are equal.
+std::string array(const std::vector<double>& v) {
+  bool same = true;
+  for (const double x : v) same = same && x == v.front();
+  if (same && !v.empty()) return num(v.front());
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
+  return s + "]";
+}
+
+std::string schedule(const Schedule& s) {
+  const auto& t = s.times();
+  const auto& v = s.values();
+  bool constant = true;
+  for (const double x : v) constant = constant && x == v.front();
+  if (constant) return num(v.front());
+  if (t.size() == 2 && t[0] == t[1])
+    return "{ step_at = " + num(t[0]) + ", from = " + num(v[0]) + ", to = " + num(v[1]) + " }";
+  std::string a = "{ times = [", b = "], values = [";
+  for (std::size_t k = 0; k < t.size(); ++k) {
+    a += (k ? ", " : "") + num(t[k]);
+    b += (k ? ", " : "") + num(v[k]);
+  }
+  return a + b + "] }";
+}
+
+void line_table(std::ostringstream& os, const LineParams& p) {
+  os << "E = " << array(p.E) << "\n"
+     << "A = " << array(p.A) << "\n"
+     << "L = " << array(p.L) << "\n"
+     << "R = " << array(p.R) << "\n"
+     << "J = " << array(p.J) << "\n"
+     << "f = " << array(p.f) << "\n"
+     << "b = " << array(p.b) << "\n";
+}
+
+bool same_line(const LineParams& a, const LineParams& b) {
+  return a.E == b.E && a.A == b.A && a.L == b.L && a.R == b.R && a.J == b.J && a.f == b.f && a.b == b.b;
+}
+
+}  // namespace
+
+std::string scenario_to_toml(const Scenario& sc, const std::string& description, const std::string& extra_sections) {
+  sc.validate();
+  const int n = sc.line.n();
+  std::ostringstream os;
+  os << "name = " << quoted(sc.name) << "\n";
+  if (!description.empty()) os << "description = " << quoted(description) << "\n";
+  os << "\n[line]\nn = " << n << "\n";
+  line_table(os, sc.line);
+  os << "\n[simulation]\n"
+     << "dt = " << num(sc.dt) << "\n"
+     << "duration = " << num(sc.duration) << "\n"
+     << "event_time = " << num(sc.event_time) << "\n"
+     << "seed = " << sc.plant.seed << "\n"
+     << "preview = " << (sc.preview ? "true" : "false") << "\n";
+  if (sc.plant.seed > static_cast<std::uint64_t>(INT64_MAX))
+    throw ConfigError("simulation.seed = " + std::to_string(sc.plant.seed) + ": must be <= 2^63-1 to be written as TOML");
+  os << "\n[plant]\n"
+     << "integrator = " << (sc.plant.integrator == Integrator::kRk4 ? "\"rk4\"" : "\"euler\"") << "\n"
+     << "substeps = " << sc.plant.substeps << "\n"
+     << "noise = " << (sc.plant.noise ? "true" : "false") << "\n";
+  if (sc.plant.params && !same_line(*sc.plant.params, sc.line)) {
+    os << "\n[plant.line]\n";
+    line_table(os, *sc.plant.params);
+  }
+  os << "\n[reference]\nv0 = " << schedule(sc.v0) << "\n";
+  bool same = true;
+  for (const auto& s : sc.tension)
+    same = same && s.times() == sc.tension.front().times() && s.values() == sc.tension.front().values();
+  if (same) {
+    os << "tension = " << schedule(sc.tension.front()) << "\n";
+  } else {
+    os << "tension = [\n";
+    for (std::size_t i = 0; i < sc.tension.size(); ++i) os << "  " << schedule(sc.tension[i]) << ",\n";
+    os << "]\n";
+  }
+  if (sc.x0) {
+    std::vector<double> t(sc.x0->data(), sc.x0->data() + n), v(sc.x0->data() + n, sc.x0->data() + 2 * n);
+    os << "\n[initial]\nstate = \"given\"\nT = " << array(t) << "\nv = " << array(v) << "\n";
+  }
+  if (!extra_sections.empty()) os << "\n" << extra_sections;
+  return os.str();
+}
+
+void write_scenario_toml(const std::string& path, const Scenario& sc, const std::string& description,
+                         const std::string& extra_sections) {
+  write_file_atomic(path, scenario_to_toml(sc, description, extra_sections));
+}
+
+}  // namespace r2r::io
