@@ -33,6 +33,8 @@ enum class QpStatus {
   kMaxIterations,   ///< iteration limit hit; x is the last (dual-feasible, primal-infeasible) iterate
   kNonConvex,       ///< H is not (numerically) positive definite: nothing solved
   kInvalidInput,    ///< non-finite data or lb > ub / lA > uA: nothing solved
+  kTimeLimit,       ///< wall-time cap (time_limit_s > 0) hit; x is the last iterate
+  kNumericalError,  ///< a factorisation broke down (sparse solver); x is the last iterate
   kUnsolved,        ///< no solve yet
 };
 const char* to_string(QpStatus s);

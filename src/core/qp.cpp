@@ -32,6 +32,8 @@ const char* to_string(QpStatus s) {
     case QpStatus::kMaxIterations: return "max_iter";
     case QpStatus::kNonConvex: return "non_convex";
     case QpStatus::kInvalidInput: return "invalid_input";
+    case QpStatus::kTimeLimit: return "time_limit";
+    case QpStatus::kNumericalError: return "numerical_error";
     case QpStatus::kUnsolved: return "unsolved";
   }
   return "unknown";

@@ -1,0 +1,426 @@
+// Mehrotra predictor-corrector interior-point QP solver with a banded normal-equations step
+// (include/r2r/sparse_qp.hpp). Notation: inequality rows G z + d >= 0 with slacks t > 0 and
+// multipliers l > 0; Lagrangian 1/2 z'Hz + g'z - y'(Aeq z - beq) - l'(G z + d - t).
+// Residuals rd = Hz + g - Aeq'y - G'l, rp = Aeq z - beq, ri = G z + d - t. Newton step for the
+// complementarity target xi (l o dt + t o dl = xi):
+//   W = H + G' diag(l/t) G,   r1 = -rd + G'((xi - l o ri)/t)
+//   (Aeq W^-1 Aeq') dy = -rp - Aeq W^-1 r1,   dz = W^-1 (r1 + Aeq' dy)
+//   dt = G dz + ri,   dl = (xi - l o dt)/t.
+#include "r2r/sparse_qp.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <string>
+#include <cstdio>
+#include <cstdlib>
+
+#include "r2r/error.hpp"
+
+namespace r2r::qp {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+}  // namespace
+
+void SparseQpSettings::validate() const {
+  check::at_least("sparse_qp.max_iter", static_cast<long>(max_iter), 1L);
+  check::positive("sparse_qp.tol", tol);
+  check::non_negative("sparse_qp.time_limit_s", time_limit_s);
+}
+
+SparseQpSolver::SparseQpSolver(int n, std::vector<Pair> pairs, SparseQpSettings settings)
+    : n_(n), settings_(settings), pairs_(std::move(pairs)) {
+  check::at_least("sparse_qp.n", static_cast<long>(n), 1L);
+  settings_.validate();
+  partner_.assign(static_cast<std::size_t>(n), -1);
+  pair_row_.assign(pairs_.size(), 0);
+  aeq_.resize(0, n);
+  aeq_cols_.resize(0, n);
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int j = pairs_[p].value, k = pairs_[p].bound;
+    if (j < 0 || j >= n || k < 0 || k >= n || j == k)
+      throw ConfigError("sparse_qp.pairs[" + std::to_string(p + 1) + "]: indices must be distinct and in [0, n)");
+    if (partner_[static_cast<std::size_t>(j)] >= 0 || partner_[static_cast<std::size_t>(k)] >= 0)
+      throw ConfigError("sparse_qp.pairs[" + std::to_string(p + 1) + "]: a variable may be in one pair only");
+    partner_[static_cast<std::size_t>(j)] = k;
+    partner_[static_cast<std::size_t>(k)] = j;
+  }
+  const std::size_t max_rows = 2 * static_cast<std::size_t>(n) + 2 * pairs_.size();
+  i1_.reserve(max_rows);
+  i2_.reserve(max_rows);
+  a1_.reserve(max_rows);
+  a2_.reserve(max_rows);
+  d_.resize(static_cast<Eigen::Index>(max_rows));
+  for (Eigen::VectorXd* v : {&z_, &rd_, &wd_, &atdy_, &boxc_, &inv_d_, &inv_o_, &dz_, &dza_, &r1_, &tmp_n_, &z_start_})
+    v->setZero(n);
+  for (Eigen::VectorXd* v : {&t_, &l_, &ri_, &dt_, &dl_, &dta_, &dla_, &xi_})
+    v->setZero(static_cast<Eigen::Index>(max_rows));
+}
+
+void SparseQpSolver::set_equalities(const SparseRowMatrix& Aeq) {
+  if (Aeq.cols() != n_)
+    throw ConfigError("sparse_qp.Aeq: has " + std::to_string(Aeq.cols()) + " columns, must have n = " + std::to_string(n_));
+  aeq_ = Aeq;
+  aeq_.makeCompressed();
+  aeq_cols_ = aeq_;
+  aeq_cols_.makeCompressed();
+  m_ = static_cast<int>(aeq_.rows());
+  // Half-bandwidth of Aeq W^-1 Aeq': rows sharing a column, or a pair's two columns.
+  int bw = 0;
+  auto col_range = [&](int j, int& lo, int& hi) {
+    for (Eigen::SparseMatrix<double>::InnerIterator it(aeq_cols_, j); it; ++it) {
+      lo = std::min(lo, static_cast<int>(it.row()));
+      hi = std::max(hi, static_cast<int>(it.row()));
+    }
+  };
+  for (int j = 0; j < n_; ++j) {
+    int lo = m_, hi = -1;
+    col_range(j, lo, hi);
+    const int k = partner_[static_cast<std::size_t>(j)];
+    if (k >= 0) col_range(k, lo, hi);
+    if (hi >= lo) bw = std::max(bw, hi - lo);
+  }
+  bw_ = bw;
+  if (band_.rows() < m_ || band_.cols() < bw_ + 1) band_.setZero(std::max<Eigen::Index>(m_, band_.rows()), bw_ + 1);
+  if (y_.size() != m_) {
+    y_.setZero(m_);
+    for (Eigen::VectorXd* v : {&rp_, &dy_, &dya_, &tmp_m_}) v->setZero(m_);
+  }
+  info_.bandwidth = bw_;
+}
+
+void SparseQpSolver::set_warm_start(const Eigen::Ref<const Eigen::VectorXd>& z) {
+  if (z.size() != n_) throw ConfigError("sparse_qp.warm_start: size " + std::to_string(z.size()) + " != n");
+  z_start_ = z;
+  have_start_ = z_start_.allFinite();
+}
+
+void SparseQpSolver::build_inequalities(const Vec& lb, const Vec& ub, const Vec& c) {
+  i1_.clear();
+  i2_.clear();
+  a1_.clear();
+  a2_.clear();
+  int r = 0;
+  auto add = [&](int j, double aj, int k, double ak, double d) {
+    i1_.push_back(j);
+    a1_.push_back(aj);
+    i2_.push_back(k);
+    a2_.push_back(ak);
+    d_(r++) = d;
+  };
+  for (int j = 0; j < n_; ++j) {
+    if (lb(j) > -kInf) add(j, 1.0, -1, 0.0, -lb(j));   // z_j - lb_j >= 0
+    if (ub(j) < kInf) add(j, -1.0, -1, 0.0, ub(j));    // ub_j - z_j >= 0
+  }
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int j = pairs_[p].value, k = pairs_[p].bound;
+    const double cp = c(static_cast<Eigen::Index>(p));
+    pair_row_[p] = r;
+    add(k, 1.0, j, -1.0, cp);   // z_k - (z_j - c) >= 0
+    add(k, 1.0, j, 1.0, -cp);   // z_k + (z_j - c) >= 0
+  }
+  mi_ = r;
+}
+
+// rd, rp, ri at the current iterate.
+void SparseQpSolver::residuals(const Vec& h, const Vec& g, const Vec& beq) {
+  rd_ = h.cwiseProduct(z_) + g;
+  rd_.noalias() -= aeq_.transpose() * y_;
+  rp_.noalias() = aeq_ * z_;
+  rp_ -= beq;
+  for (int i = 0; i < mi_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    double gz = a1_[k] * z_(i1_[k]) + d_(i);
+    rd_(i1_[k]) -= a1_[k] * l_(i);
+    if (i2_[k] >= 0) {
+      gz += a2_[k] * z_(i2_[k]);
+      rd_(i2_[k]) -= a2_[k] * l_(i);
+    }
+    ri_(i) = gz - t_(i);
+  }
+}
+
+// W = H + G' diag(l/t) G (block diagonal), its inverse, and the banded Cholesky of Aeq W^-1 Aeq'.
+bool SparseQpSolver::factor(const Vec& h) {
+  // Single-variable rows (bounds) go into the diagonal; the two rows of a pair are kept apart and
+  // the 2x2 block is inverted as W = G'(G^-T Hb G^-1 + D)G, which stays accurate when both
+  // multipliers are large (forming Hb + G'DG directly cancels catastrophically).
+  wd_ = h;
+  for (int i = 0; i < mi_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    if (i2_[k] < 0) wd_(i1_[k]) += l_(i) / t_(i) * a1_[k] * a1_[k];
+  }
+  for (int j = 0; j < n_; ++j) {
+    inv_d_(j) = 1.0 / wd_(j);
+    inv_o_(j) = 0.0;
+  }
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int j = pairs_[p].value, k = pairs_[p].bound;
+    const int r1 = pair_row_[p], r2 = r1 + 1;
+    const auto q1 = static_cast<std::size_t>(r1), q2 = static_cast<std::size_t>(r2);
+    // G: rows r1, r2; columns (j, k). Rows store (i1 = k, a1), (i2 = j, a2).
+    Eigen::Matrix2d G;
+    G << a2_[q1], a1_[q1], a2_[q2], a1_[q2];
+    const Eigen::Matrix2d Gi = G.inverse();
+    Eigen::Matrix2d M = Gi.transpose() * Eigen::Vector2d(wd_(j), wd_(k)).asDiagonal() * Gi;
+    M(0, 0) += l_(r1) / t_(r1);
+    M(1, 1) += l_(r2) / t_(r2);
+    const double det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
+    if (!(det > 0.0) || !std::isfinite(det)) return false;
+    Eigen::Matrix2d Mi;
+    Mi << M(1, 1) / det, -M(0, 1) / det, -M(1, 0) / det, M(0, 0) / det;
+    const Eigen::Matrix2d Wi = Gi * Mi * Gi.transpose();
+    inv_d_(j) = Wi(0, 0);
+    inv_d_(k) = Wi(1, 1);
+    inv_o_(j) = inv_o_(k) = 0.5 * (Wi(0, 1) + Wi(1, 0));
+  }
+  if (m_ == 0) return true;
+  const int bw = bw_;
+  auto band = band_.topRows(m_);
+  band.setZero();
+  auto add = [&](int r, int q, double v) {  // S(r, q) += v, r >= q
+    band(r, q - r + bw) += v;
+  };
+  for (int j = 0; j < n_; ++j) {
+    const double dj = inv_d_(j);
+    for (Eigen::SparseMatrix<double>::InnerIterator a(aeq_cols_, j); a; ++a)
+      for (Eigen::SparseMatrix<double>::InnerIterator b(aeq_cols_, j); b && b.row() <= a.row(); ++b)
+        add(static_cast<int>(a.row()), static_cast<int>(b.row()), a.value() * b.value() * dj);
+    const int k = partner_[static_cast<std::size_t>(j)];
+    if (k > j && inv_o_(j) != 0.0)
+      for (Eigen::SparseMatrix<double>::InnerIterator a(aeq_cols_, j); a; ++a)
+        for (Eigen::SparseMatrix<double>::InnerIterator b(aeq_cols_, k); b; ++b) {
+          const int r = static_cast<int>(a.row()), q = static_cast<int>(b.row());
+          const double v = a.value() * b.value() * inv_o_(j);
+          if (r == q) {
+            add(r, q, 2.0 * v);
+          } else {
+            add(std::max(r, q), std::min(r, q), v);
+          }
+        }
+  }
+  double dmax = 0.0;
+  for (int i = 0; i < m_; ++i) dmax = std::max(dmax, band(i, bw));
+  const double reg = 1e-14 * (1.0 + dmax);
+  // In-place banded Cholesky, row by row: L(i,j) = (S(i,j) - sum_k L(i,k) L(j,k)) / L(j,j).
+  for (int i = 0; i < m_; ++i) {
+    const int j0 = std::max(0, i - bw);
+    double* li = &band(i, 0);
+    for (int j = j0; j <= i; ++j) {
+      const int k0 = std::max(j0, j - bw);
+      const double* lj = &band(j, 0);
+      const int len = j - k0;
+      double s = li[j - i + bw];
+      if (len > 0)
+        s -= Eigen::Map<const Eigen::VectorXd>(li + (k0 - i + bw), len).dot(
+            Eigen::Map<const Eigen::VectorXd>(lj + (k0 - j + bw), len));
+      if (j < i) {
+        li[j - i + bw] = s / lj[bw];
+      } else {
+        s += reg;
+        if (!(s > 0.0) || !std::isfinite(s)) return false;
+        li[bw] = std::sqrt(s);
+      }
+    }
+  }
+  return true;
+}
+
+void SparseQpSolver::apply_winv(const Eigen::VectorXd& r, Eigen::VectorXd& out) const {
+  for (int j = 0; j < n_; ++j) {
+    const int k = partner_[static_cast<std::size_t>(j)];
+    out(j) = inv_d_(j) * r(j) + (k >= 0 ? inv_o_(j) * r(k) : 0.0);
+  }
+}
+
+void SparseQpSolver::newton(const Vec& h, const Eigen::VectorXd& xi, Eigen::VectorXd& dz, Eigen::VectorXd& dy,
+                            Eigen::VectorXd& dt, Eigen::VectorXd& dl) {
+  // r1 = -rd + G'((xi - l o ri)/t)
+  r1_ = -rd_;
+  for (int i = 0; i < mi_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double w = (xi(i) - l_(i) * ri_(i)) / t_(i);
+    r1_(i1_[k]) += a1_[k] * w;
+    if (i2_[k] >= 0) r1_(i2_[k]) += a2_[k] * w;
+  }
+  apply_winv(r1_, tmp_n_);
+  if (m_ > 0) {
+    dy.noalias() = aeq_ * tmp_n_;
+    dy = -rp_ - dy;
+    // Solve L L' dy = rhs in the band.
+    const int bw = bw_;
+    const auto band = band_.topRows(m_);
+    for (int i = 0; i < m_; ++i) {
+      const int k0 = std::max(0, i - bw);
+      double s = dy(i);
+      if (i > k0) s -= Eigen::Map<const Eigen::VectorXd>(&band(i, k0 - i + bw), i - k0).dot(dy.segment(k0, i - k0));
+      dy(i) = s / band(i, bw);
+    }
+    for (int i = m_ - 1; i >= 0; --i) {
+      double s = dy(i);
+      const int hi = std::min(m_ - 1, i + bw);
+      for (int q = i + 1; q <= hi; ++q) s -= band(q, i - q + bw) * dy(q);
+      dy(i) = s / band(i, bw);
+    }
+    atdy_.noalias() = aeq_.transpose() * dy;
+    r1_ += atdy_;
+  } else {
+    atdy_.setZero();
+  }
+  apply_winv(r1_, dz);
+  boxc_.setZero();
+  for (int i = 0; i < mi_; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    double gdz = a1_[k] * dz(i1_[k]);
+    if (i2_[k] >= 0) gdz += a2_[k] * dz(i2_[k]);
+    dt(i) = gdz + ri_(i);
+    dl(i) = (xi(i) - l_(i) * dt(i)) / t_(i);
+    if (i2_[k] < 0) boxc_(i1_[k]) += a1_[k] * dl(i);
+  }
+  // A pair's multiplier steps from its two stationarity rows instead (G' dl = h dz + rd - Aeq'dy
+  // - bound terms): (xi - l dt)/t amplifies the rounding error of dt by l/t near the optimum.
+  for (std::size_t p = 0; p < pairs_.size(); ++p) {
+    const int j = pairs_[p].value, k = pairs_[p].bound;
+    const int r1 = pair_row_[p];
+    const auto q1 = static_cast<std::size_t>(r1), q2 = q1 + 1;
+    Eigen::Matrix2d G;
+    G << a2_[q1], a1_[q1], a2_[q2], a1_[q2];
+    const Eigen::Vector2d rhs(h(j) * dz(j) + rd_(j) - atdy_(j) - boxc_(j), h(k) * dz(k) + rd_(k) - atdy_(k) - boxc_(k));
+    const Eigen::Vector2d d = G.transpose().inverse() * rhs;
+    dl(r1) = d(0);
+    dl(r1 + 1) = d(1);
+  }
+}
+
+double SparseQpSolver::step_to_boundary(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) const {
+  double a = 1.0;
+  for (int i = 0; i < mi_; ++i)
+    if (dv(i) < 0.0) a = std::min(a, -v(i) / dv(i));
+  return a;
+}
+
+const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& h_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& g_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& beq_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& lb_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& ub_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& c_in) {
+  const auto t0 = Clock::now();
+  if (h_in.size() != n_ || g_in.size() != n_ || lb_in.size() != n_ || ub_in.size() != n_ || beq_in.size() != m_ ||
+      c_in.size() != static_cast<Eigen::Index>(pairs_.size()))
+    throw ConfigError("sparse_qp.solve: wrong vector sizes (n = " + std::to_string(n_) + ", m = " + std::to_string(m_) +
+                      ", pairs = " + std::to_string(pairs_.size()) + ")");
+  info_ = SparseQpInfo{};
+  info_.bandwidth = bw_;
+  const auto &h = h_in, &g = g_in, &beq = beq_in, &lb = lb_in, &ub = ub_in, &c = c_in;
+  bool ok = h.allFinite() && (h.array() > 0.0).all() && g.allFinite() && beq.allFinite() && c.allFinite() &&
+            !lb.hasNaN() && !ub.hasNaN() && (lb.array() <= ub.array()).all() && (lb.array() < kInf).all() &&
+            (ub.array() > -kInf).all();
+  if (!ok) {
+    info_.status = QpStatus::kInvalidInput;
+    info_.solve_time_s = seconds_since(t0);
+    return info_;
+  }
+  build_inequalities(lb, ub, c);
+  const int mi = mi_;
+  auto ti = t_.head(mi);
+  auto li = l_.head(mi);
+  // Initial point: z from the warm start (or 0), then Mehrotra's heuristic: one affine step from
+  // t = l = 1 and y = 0, and t, l = max(1, |affine estimate|).
+  if (settings_.warm_start && have_start_) z_ = z_start_.cwiseMax(lb).cwiseMin(ub); else z_.setZero();
+  y_.setZero();
+  ti.setOnes();
+  li.setOnes();
+  residuals(h, g, beq);
+  if (!factor(h)) {
+    info_.status = QpStatus::kNumericalError;
+    info_.solve_time_s = seconds_since(t0);
+    return info_;
+  }
+  for (int i = 0; i < mi; ++i) xi_(i) = -t_(i) * l_(i);
+  newton(h, xi_, dza_, dya_, dta_, dla_);
+  y_ += dya_;
+  for (int i = 0; i < mi; ++i) {
+    t_(i) = std::max(1.0, std::abs(t_(i) + dta_(i)));
+    l_(i) = std::max(1.0, std::abs(l_(i) + dla_(i)));
+  }
+  const double g_norm = inf_norm(g), b_norm = inf_norm(beq), d_norm = mi ? d_.head(mi).cwiseAbs().maxCoeff() : 0.0;
+  const double tol = settings_.tol;
+  QpStatus status = QpStatus::kMaxIterations;
+  int it = 0;
+  for (;; ++it) {
+    residuals(h, g, beq);
+    const double mu = mi ? ti.dot(li) / mi : 0.0;
+    const double obj = 0.5 * z_.dot(h.cwiseProduct(z_)) + g.dot(z_);
+    const bool converged = inf_norm(rd_) <= tol * (1.0 + g_norm) && inf_norm(rp_) <= tol * (1.0 + b_norm) &&
+                           (mi == 0 || ri_.head(mi).cwiseAbs().maxCoeff() <= tol * (1.0 + d_norm)) &&
+                           mu * mi <= tol * (1.0 + std::abs(obj));
+    info_.objective = obj;
+    info_.gap = mu;
+    if (std::getenv("R2R_IPM_DEBUG"))
+      std::fprintf(stderr, "it %d rd %.3e rp %.3e ri %.3e mu %.3e obj %.6e\n", it, inf_norm(rd_), inf_norm(rp_),
+                   mi ? ri_.head(mi).cwiseAbs().maxCoeff() : 0.0, mu, obj);
+    if (converged) {
+      status = QpStatus::kSolved;
+      break;
+    }
+    if (it >= settings_.max_iter) {
+      status = QpStatus::kMaxIterations;
+      break;
+    }
+    if (settings_.time_limit_s > 0.0 && seconds_since(t0) > settings_.time_limit_s) {
+      status = QpStatus::kTimeLimit;
+      break;
+    }
+    if (!factor(h)) {
+      status = QpStatus::kNumericalError;
+      break;
+    }
+    // Predictor (affine scaling).
+    for (int i = 0; i < mi; ++i) xi_(i) = -t_(i) * l_(i);
+    newton(h, xi_, dza_, dya_, dta_, dla_);
+    double alpha = std::min(step_to_boundary(t_, dta_), step_to_boundary(l_, dla_));
+    double mu_aff = 0.0;
+    for (int i = 0; i < mi; ++i) mu_aff += (t_(i) + alpha * dta_(i)) * (l_(i) + alpha * dla_(i));
+    mu_aff = mi ? mu_aff / mi : 0.0;
+    const double sigma = mu > 0.0 ? std::pow(mu_aff / mu, 3) : 0.0;
+    // Corrector.
+    for (int i = 0; i < mi; ++i) xi_(i) = -t_(i) * l_(i) - dta_(i) * dla_(i) + sigma * mu;
+    newton(h, xi_, dz_, dy_, dt_, dl_);
+    alpha = std::min(1.0, 0.995 * std::min(step_to_boundary(t_, dt_), step_to_boundary(l_, dl_)));
+    if (mi == 0) alpha = 1.0;
+    z_ += alpha * dz_;
+    y_ += alpha * dy_;
+    ti += alpha * dt_.head(mi);
+    li += alpha * dl_.head(mi);
+    if (!z_.allFinite() || !y_.allFinite()) {
+      status = QpStatus::kNumericalError;
+      break;
+    }
+  }
+  info_.status = status;
+  info_.iterations = it;
+  // Primal residual from z itself (equalities, bounds, pairs).
+  double pr = inf_norm(rp_);
+  for (int i = 0; i < mi; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    double gz = a1_[k] * z_(i1_[k]) + d_(i);
+    if (i2_[k] >= 0) gz += a2_[k] * z_(i2_[k]);
+    pr = std::max(pr, -gz);
+  }
+  info_.primal_residual = pr;
+  info_.dual_residual = inf_norm(rd_);
+  if (status == QpStatus::kSolved) {
+    z_start_ = z_;
+    have_start_ = true;
+  }
+  info_.solve_time_s = seconds_since(t0);
+  return info_;
+}
+
+}  // namespace r2r::qp

@@ -1,0 +1,206 @@
+// Sparse interior-point QP solver (r2r::qp::SparseQpSolver) against the dense active-set solver and
+// Ipopt on random banded QPs with bounds and L1 pairs; caps, warm starts and invalid input.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "qp/ipopt_qp.hpp"
+#include "r2r/error.hpp"
+#include "r2r/qp.hpp"
+#include "r2r/sparse_qp.hpp"
+
+namespace {
+
+using r2r::qp::QpProblem;
+using r2r::qp::QpStatus;
+using r2r::qp::SparseQpSolver;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Rng {
+  std::uint64_t s;
+  std::uint64_t next() {
+    std::uint64_t z = (s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+  double normal() {
+    const double u1 = uniform() + 1e-300, u2 = uniform();
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(6.283185307179586 * u2);
+  }
+};
+
+// A random feasible banded problem: n variables of which the last np are L1 bounds paired with the
+// first np; m equality rows with entries within `band` columns of a moving centre (on the
+// non-slack variables), consistent with a point z0 inside the bounds.
+struct Random {
+  int n = 0;
+  Eigen::VectorXd h, g, beq, lb, ub, c;
+  r2r::qp::SparseRowMatrix aeq;
+  std::vector<SparseQpSolver::Pair> pairs;
+};
+
+Random random_problem(Rng& rng, int nv, int np, int m, int band) {
+  Random r;
+  r.n = nv + np;
+  r.h.resize(r.n);
+  r.g.resize(r.n);
+  r.lb.setConstant(r.n, -kInf);
+  r.ub.setConstant(r.n, kInf);
+  for (int j = 0; j < r.n; ++j) {
+    r.h(j) = j < nv ? 0.1 + rng.uniform() : 1e-3;
+    r.g(j) = j < nv ? 3.0 * rng.normal() : 1.0 + 2.0 * rng.uniform();
+  }
+  Eigen::VectorXd z0 = Eigen::VectorXd::Zero(r.n);
+  for (int j = 0; j < nv; ++j) {
+    if (rng.uniform() < 0.6) {
+      r.lb(j) = -0.5 - rng.uniform();
+      r.ub(j) = 0.5 + rng.uniform();
+    }
+    z0(j) = 0.3 * rng.normal();
+    z0(j) = std::clamp(z0(j), r.lb(j) + 1e-3, r.ub(j) - 1e-3);
+  }
+  r.c.resize(np);
+  for (int p = 0; p < np; ++p) {
+    r.pairs.push_back({p, nv + p});
+    r.c(p) = rng.normal();
+  }
+  std::vector<Eigen::Triplet<double>> tr;
+  for (int i = 0; i < m; ++i) {
+    const int centre = static_cast<int>(static_cast<double>(i) * nv / m);
+    for (int j = std::max(0, centre - band); j <= std::min(nv - 1, centre + band); ++j)
+      if (j == centre || rng.uniform() < 0.5) tr.emplace_back(i, j, j == centre ? 2.0 + rng.uniform() : rng.normal());
+  }
+  r.aeq.resize(m, r.n);
+  r.aeq.setFromTriplets(tr.begin(), tr.end());
+  r.beq = r.aeq * z0;
+  return r;
+}
+
+QpProblem dense_of(const Random& r) {
+  QpProblem p;
+  const int m = static_cast<int>(r.aeq.rows()), np = static_cast<int>(r.pairs.size());
+  p.H = r.h.asDiagonal();
+  p.g = r.g;
+  p.lb = r.lb;
+  p.ub = r.ub;
+  p.A.setZero(m + 2 * np, r.n);
+  p.A.topRows(m) = Eigen::MatrixXd(r.aeq);
+  p.lA.resize(m + 2 * np);
+  p.uA.resize(m + 2 * np);
+  p.lA.head(m) = r.beq;
+  p.uA.head(m) = r.beq;
+  for (int q = 0; q < np; ++q) {
+    const int j = r.pairs[q].value, k = r.pairs[q].bound;
+    p.A(m + 2 * q, k) = 1.0;  // z_k - z_j >= -c
+    p.A(m + 2 * q, j) = -1.0;
+    p.lA(m + 2 * q) = -r.c(q);
+    p.uA(m + 2 * q) = kInf;
+    p.A(m + 2 * q + 1, k) = 1.0;  // z_k + z_j >= c
+    p.A(m + 2 * q + 1, j) = 1.0;
+    p.lA(m + 2 * q + 1) = r.c(q);
+    p.uA(m + 2 * q + 1) = kInf;
+  }
+  return p;
+}
+
+TEST(SparseQp, MatchesDenseActiveSetOnRandomBandedQps) {
+  Rng rng{42};
+  for (int rep = 0; rep < 30; ++rep) {
+    const int nv = 10 + static_cast<int>(rng.uniform() * 50);
+    const int np = rep % 3 == 0 ? 0 : static_cast<int>(rng.uniform() * nv);
+    const int m = static_cast<int>(rng.uniform() * 0.6 * nv);
+    const Random r = random_problem(rng, nv, np, m, 3);
+    SparseQpSolver s(r.n, r.pairs);
+    s.set_equalities(r.aeq);
+    const auto& info = s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+    ASSERT_EQ(info.status, QpStatus::kSolved) << "rep " << rep << " it " << info.iterations;
+    r2r::qp::DenseQpSolver d(r.n, m + 2 * np);
+    const auto& di = d.solve(dense_of(r));
+    ASSERT_EQ(di.status, QpStatus::kSolved) << rep;
+    EXPECT_LT((s.x() - d.x()).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + d.x().cwiseAbs().maxCoeff())) << "rep " << rep;
+    EXPECT_NEAR(info.objective, di.objective, 1e-7 * (1.0 + std::abs(di.objective))) << rep;
+    EXPECT_LT(info.primal_residual, 1e-7);
+    EXPECT_LE(info.bandwidth, 2 * 3 * m / std::max(1, nv) + 2 * 3 + 2) << "band found from the pattern";
+  }
+}
+
+#ifdef R2R_HAVE_IPOPT
+TEST(SparseQp, MatchesIpoptOnRandomBandedQps) {
+  Rng rng{7};
+  for (int rep = 0; rep < 8; ++rep) {
+    const Random r = random_problem(rng, 40, 20, 20, 2);
+    SparseQpSolver s(r.n, r.pairs);
+    s.set_equalities(r.aeq);
+    ASSERT_EQ(s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kSolved);
+    const auto ip = r2r::test::solve_with_ipopt(dense_of(r));
+    ASSERT_TRUE(ip.solved);
+    EXPECT_LT((s.x() - ip.x).cwiseAbs().maxCoeff(), 1e-5 * (1.0 + ip.x.cwiseAbs().maxCoeff())) << rep;
+  }
+}
+#else
+TEST(SparseQp, MatchesIpoptOnRandomBandedQps) { GTEST_SKIP() << "Ipopt not found at configure time"; }
+#endif
+
+TEST(SparseQp, IterationCapWarmStartAndTimeCap) {
+  Rng rng{3};
+  const Random r = random_problem(rng, 60, 30, 30, 3);
+  r2r::qp::SparseQpSettings st;
+  SparseQpSolver s(r.n, r.pairs, st);
+  s.set_equalities(r.aeq);
+  const auto cold = s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+  ASSERT_EQ(cold.status, QpStatus::kSolved);
+  const Eigen::VectorXd x = s.x();
+  // Warm start from the solution: converges, in no more iterations than cold.
+  const auto warm = s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+  ASSERT_EQ(warm.status, QpStatus::kSolved);
+  EXPECT_LE(warm.iterations, cold.iterations);
+  EXPECT_LT((s.x() - x).cwiseAbs().maxCoeff(), 1e-6);
+  // Deterministic cap: stops after exactly max_iter iterations, the bounds hold, same x twice.
+  st.max_iter = 2;
+  SparseQpSolver capped(r.n, r.pairs, st);
+  capped.set_equalities(r.aeq);
+  capped.reset_warm_start();
+  const auto c1 = capped.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+  EXPECT_EQ(c1.status, QpStatus::kMaxIterations);
+  EXPECT_EQ(c1.iterations, 2);
+  const Eigen::VectorXd x1 = capped.x();
+  EXPECT_TRUE(((x1.array() >= r.lb.array() - 1e-12) && (x1.array() <= r.ub.array() + 1e-12)).all());
+  capped.reset_warm_start();
+  capped.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+  EXPECT_EQ(capped.x(), x1);
+  // A wall-time cap too small for one iteration stops with kTimeLimit.
+  st.max_iter = 40;
+  st.time_limit_s = 1e-9;
+  SparseQpSolver timed(r.n, r.pairs, st);
+  timed.set_equalities(r.aeq);
+  EXPECT_EQ(timed.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kTimeLimit);
+}
+
+TEST(SparseQp, InvalidInputAndApiErrors) {
+  Rng rng{5};
+  const Random r = random_problem(rng, 20, 5, 8, 2);
+  SparseQpSolver s(r.n, r.pairs);
+  s.set_equalities(r.aeq);
+  Eigen::VectorXd h = r.h;
+  h(0) = 0.0;
+  EXPECT_EQ(s.solve(h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kInvalidInput);
+  Eigen::VectorXd g = r.g;
+  g(1) = std::nan("");
+  EXPECT_EQ(s.solve(r.h, g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kInvalidInput);
+  Eigen::VectorXd lb = r.lb;
+  lb(2) = 1.0;
+  Eigen::VectorXd ub = r.ub;
+  ub(2) = 0.0;
+  EXPECT_EQ(s.solve(r.h, r.g, r.beq, lb, ub, r.c).status, QpStatus::kInvalidInput);
+  EXPECT_THROW(s.solve(r.h.head(3), r.g, r.beq, r.lb, r.ub, r.c), r2r::ConfigError);
+  EXPECT_THROW(SparseQpSolver(4, {{0, 1}, {1, 2}}), r2r::ConfigError);
+  EXPECT_THROW(SparseQpSolver(4, {{0, 4}}), r2r::ConfigError);
+  EXPECT_EQ(s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kSolved);
+}
+
+}  // namespace
