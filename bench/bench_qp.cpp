@@ -17,6 +17,7 @@
 #include <cmath>
 #include <vector>
 
+#include "r2r/line_generator.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/simulation.hpp"
 
@@ -137,5 +138,48 @@ BENCHMARK(BM_QpGrowth)
     ->ArgsProduct({{6, 24, 100}, {9, 20, 50}})
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.5);
+
+// BM_LmpcPath/<N>/<l1>/<sparse>: one LMPC step on a generated N-span line (r2r scenario rules,
+// seed 1, tension-step event) in closed loop on the noiseless model from a state 2 N off on every
+// stepped span, the event applied: the QP has active torque bounds and, for lmpc-l1, active L1
+// pairs. One benchmark iteration = one control step (warm-started from the previous one). Counters:
+// per-step median / p99 / max [us] and mean QP iterations.
+void BM_LmpcPath(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  r2r::LineGeneratorSettings gs;
+  gs.spans = n;
+  const r2r::Scenario sc = r2r::generate_line(gs);
+  const r2r::LineModel model(sc.line);
+  r2r::LmpcSettings s;
+  s.variant = state.range(1) ? r2r::LmpcVariant::kL1 : r2r::LmpcVariant::kQuadratic;
+  s.solver = state.range(2) ? r2r::LmpcSolver::kSparse : r2r::LmpcSolver::kDense;
+  s.u_min = {-20.0};
+  s.u_max = {20.0};
+  r2r::LmpcController c(model, sc.dt, s);
+  const r2r::Reference ref = sc.reference();
+  const r2r::ReferencePoint after = ref.at(1.0);
+  std::vector<r2r::ReferencePoint> refs(static_cast<std::size_t>(c.horizon()), after);
+  Eigen::VectorXd x = sc.initial_state();
+  std::vector<double> t;
+  long iters = 0;
+  int k = 0;
+  for (auto _ : state) {
+    const auto& out = c.step({0.0, &x, refs});
+    x = model.step(x, out.u, after.v0, sc.dt);
+    if (++k % 50 == 0) x = sc.initial_state();  // keep the transient going
+    t.push_back(out.compute_time_s);
+    iters += c.diagnostics().qp_iterations;
+  }
+  state.SetLabel(std::string(c.sparse() ? "sparse " : "dense ") + c.name());
+  state.counters["median_us"] = 1e6 * quantile(t, 0.5);
+  state.counters["p99_us"] = 1e6 * quantile(t, 0.99);
+  state.counters["max_us"] = 1e6 * quantile(t, 1.0);
+  state.counters["mean_iter"] = static_cast<double>(iters) / static_cast<double>(std::max<std::size_t>(1, t.size()));
+}
+BENCHMARK(BM_LmpcPath)
+    ->ArgNames({"N", "l1", "sparse"})
+    ->ArgsProduct({{6, 12, 24, 48, 100, 200}, {0, 1}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond)
+    ->MinTime(0.3);
 
 }  // namespace

@@ -19,15 +19,36 @@
 // set, shifted by one step). horizon() = H + 1 reference points.
 #include <Eigen/Dense>
 #include <functional>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "r2r/controller.hpp"
 #include "r2r/line.hpp"
 #include "r2r/qp.hpp"
+#include "r2r/sparse_qp.hpp"
 #include "r2r/simulation.hpp"
 
 namespace r2r {
+
+namespace detail {
+class SparseLmpcQp;
+}
+
+/// Which QP path solves the horizon problem (docs/baselines.md): the condensed dense QP
+/// (qp::DenseQpSolver, an active-set method), the sparse line-major QP (qp::SparseQpSolver, an
+/// interior-point method with a banded step), or the faster one for the line's size.
+enum class LmpcSolver { kAuto, kDense, kSparse };
+const char* to_string(LmpcSolver s);
+
+/// What the controller applied when the optimiser stopped at its iteration or time cap.
+enum class LmpcFallback {
+  kNone,         ///< the optimiser converged (or failed: then the safe control of kSolverFailed)
+  kIterate,      ///< its last iterate, projected onto the torque limits (lower plan cost)
+  kShiftedPlan,  ///< the previous plan shifted by one step (lower plan cost than the iterate)
+};
+const char* to_string(LmpcFallback f);
 
 enum class LmpcVariant {
   kQuadratic,  ///< "lmpc": cost 14.A
@@ -53,8 +74,13 @@ struct LmpcSettings {
   /// lmpc-l1: the slacks get the Hessian entry eps = l1_regularization * min_i Q_ii(tension), so
   /// the QP stays strictly convex; the optimum keeps s = |e| exactly (adds eps/2 e^2 to the cost).
   double l1_regularization = 1e-6;
-  bool warm_start = true;  ///< hand the previous (shifted) active set to the QP solver
-  qp::QpSettings qp;
+  bool warm_start = true;  ///< hand the previous (shifted) active set / solution to the QP solver
+  qp::QpSettings qp;       ///< dense path (qp.max_iter: its deterministic iteration cap)
+  qp::SparseQpSettings sparse_qp;  ///< sparse path (sparse_qp.max_iter: its iteration cap)
+  LmpcSolver solver = LmpcSolver::kAuto;
+  /// Optional wall-time cap [s] on each QP solve, for deployment: 0 = off (the default; a time
+  /// cap makes the torque depend on the machine's speed and load, so runs stop being reproducible).
+  double time_limit_s = 0.0;
 
   /// Throws ConfigError naming the field (lmpc.<name>), value and rule. n = rollers.
   void validate(int n) const;
@@ -70,6 +96,8 @@ struct LmpcDiagnostics {
   double qp_solve_time_s = 0.0;   ///< QP solve only
   double build_time_s = 0.0;      ///< linearisation, condensing and factorisation (0 if reused)
   bool relinearized = false;      ///< the reference changed and the QP was rebuilt this step
+  bool sparse = false;            ///< the sparse QP path solved this step
+  LmpcFallback fallback = LmpcFallback::kNone;  ///< what was applied at an iteration/time cap
   Eigen::MatrixXd plan;           ///< H x N planned torques u_k [N m] (absolute)
 };
 
@@ -77,6 +105,7 @@ class LmpcController final : public Controller {
  public:
   /// dt [s]: the discrete model's step (= control period). Throws ConfigError on bad settings.
   LmpcController(const LineModel& model, double dt, LmpcSettings settings = {});
+  ~LmpcController() override;
 
   std::string name() const override { return settings_.variant == LmpcVariant::kL1 ? "lmpc-l1" : "lmpc"; }
   int horizon() const override { return settings_.horizon + 1; }
@@ -87,8 +116,17 @@ class LmpcController final : public Controller {
   const LmpcDiagnostics& diagnostics() const { return diag_; }
   /// The QP of the last step (for tests against an independent solver). Variables
   /// [du_0..du_{H-1}] (and [s_1..s_H] for lmpc-l1, N each, k-major).
+  /// Dense path only (empty matrices on the sparse path).
   const qp::QpProblem& last_qp() const { return qp_; }
-  const qp::DenseQpSolver& solver() const { return solver_; }
+  /// The dense solver; throws std::logic_error on the sparse path.
+  const qp::DenseQpSolver& solver() const;
+  /// Whether this controller uses the sparse QP path.
+  bool sparse() const { return sparse_ != nullptr; }
+  /// The path kAuto picks for n rollers: the sparse one from kAutoSparseFrom{Quadratic,L1} spans on
+  /// (measured with bench/bench_qp.cpp, docs/baselines.md).
+  static bool auto_uses_sparse(LmpcVariant variant, int n);
+  static constexpr int kAutoSparseFromQuadratic = 150;
+  static constexpr int kAutoSparseFromL1 = 12;
   /// The diagonal R actually used [1/(N m)^2].
   const Eigen::VectorXd& r_diag() const { return r_; }
   /// Q diagonal used.
@@ -98,6 +136,12 @@ class LmpcController final : public Controller {
   void linearize(const ReferencePoint& ref0);
   void build_gradient_and_bounds(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref);
   void safe_control(std::span<const ReferencePoint> ref);
+  void step_sparse(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref);
+  /// Plan cost (the QP's objective plus its constant) of du (N H, k-major) by simulating the linear
+  /// model, the L1 term with exact |e|: how the fallback ranks the capped iterate and the shifted plan.
+  double plan_cost(const Eigen::VectorXd& x, const Eigen::VectorXd& du, std::span<const ReferencePoint> ref);
+  /// Chooses and applies the fallback after a capped solve; du = the capped iterate (N H).
+  void apply_fallback(const Eigen::VectorXd& x, Eigen::VectorXd& du, std::span<const ReferencePoint> ref);
   const ReferencePoint& ref_at(std::span<const ReferencePoint> ref, int k) const;
 
   LineModel model_;
@@ -119,7 +163,9 @@ class LmpcController final : public Controller {
   double plan_const_ = 0.0;                 // constant part of the plan cost
   Eigen::MatrixXd plan_prev_;               // previous plan (H x N, absolute torques)
   qp::QpProblem qp_;
-  qp::DenseQpSolver solver_;
+  std::optional<qp::DenseQpSolver> solver_;
+  std::unique_ptr<detail::SparseLmpcQp> sparse_;
+  Eigen::VectorXd du_cand_, du_shift_, xsim_, xsim2_;
   std::vector<int> shifted_;
   Eigen::VectorXd du_prev_;  // previous plan du (N H)
   bool have_prev_ = false;

@@ -50,6 +50,9 @@ struct QpSettings {
   double dependency_tol = 1e-10;
   /// Hot start from the previous solution's active set (see solve()).
   bool warm_start = true;
+  /// Wall-time cap [s] checked once per iteration; 0 = off (the default: a time cap makes the
+  /// result depend on the machine's speed). On the cap: kTimeLimit with the last iterate.
+  double time_limit_s = 0.0;
   /// Throws ConfigError naming the field on a bad value.
   void validate() const;
 };

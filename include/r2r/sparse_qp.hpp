@@ -12,7 +12,7 @@
 // 2x2 for a pair), so the Newton step reduces to the equality multipliers:
 //   (Aeq W^-1 Aeq') dy = rhs,
 // an SPD system whose band the caller controls through the row order of Aeq. For the line's
-// dynamics ordered line-major (span outer, time inner) its half-bandwidth is 3H rows, whatever N,
+// dynamics ordered line-major (span outer, time inner) its half-bandwidth is 2H + 2 rows, whatever N,
 // so each iteration costs O(N H^3) (a banded Cholesky, written here: Eigen has none) instead of the
 // O((N H)^3) of a dense factorisation. The band is found from Aeq's pattern (set_equalities).
 //
@@ -110,7 +110,7 @@ class SparseQpSolver {
   Eigen::VectorXd z_, y_, t_, l_, rd_, rp_, ri_, wd_, atdy_, boxc_, inv_d_, inv_o_;
   Eigen::VectorXd dz_, dy_, dt_, dl_, dza_, dya_, dta_, dla_, xi_, r1_, tmp_n_, tmp_m_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> band_;  // m x (bw+1): (i, t) = L(i, i-bw+t)
-  Eigen::VectorXd z_start_;
+  Eigen::VectorXd z_start_, col_;
   bool have_start_ = false;
 };
 

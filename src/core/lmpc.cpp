@@ -12,8 +12,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 #include <string>
 
+#include "lmpc_sparse.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
 
@@ -27,6 +29,24 @@ double seconds_since(Clock::time_point t0) {
 }
 
 }  // namespace
+
+const char* to_string(LmpcSolver s) {
+  return s == LmpcSolver::kAuto ? "auto" : s == LmpcSolver::kDense ? "dense" : "sparse";
+}
+const char* to_string(LmpcFallback f) {
+  return f == LmpcFallback::kNone ? "none" : f == LmpcFallback::kIterate ? "iterate" : "shifted_plan";
+}
+
+bool LmpcController::auto_uses_sparse(LmpcVariant variant, int n) {
+  return n >= (variant == LmpcVariant::kL1 ? kAutoSparseFromL1 : kAutoSparseFromQuadratic);
+}
+
+const qp::DenseQpSolver& LmpcController::solver() const {
+  if (!solver_) throw std::logic_error("LmpcController::solver(): this controller uses the sparse QP path");
+  return *solver_;
+}
+
+LmpcController::~LmpcController() = default;
 
 std::vector<double> LmpcSettings::default_q(int n, double w_t, double w_v) {
   std::vector<double> q(static_cast<std::size_t>(2 * n));
@@ -54,6 +74,8 @@ void LmpcSettings::validate(int n) const {
   check::positive("lmpc.l1_regularization", l1_regularization);
   if (l1_regularization >= 1.0) check::fail("lmpc.l1_regularization", l1_regularization, "must be < 1");
   qp.validate();
+  sparse_qp.validate();
+  check::non_negative("lmpc.time_limit_s", time_limit_s);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -76,9 +98,10 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
       nx_(2 * model.n()),
       h_(settings.horizon),
       nz_(vars_for(settings, model.n())),
-      nrows_(rows_for(settings, model.n())),
-      solver_(vars_for(settings, model.n()), rows_for(settings, model.n()), settings.qp) {
+      nrows_(rows_for(settings, model.n())) {
   const int n = n_, nx = nx_, H = h_;
+  const bool use_sparse = settings_.solver == LmpcSolver::kSparse ||
+                          (settings_.solver == LmpcSolver::kAuto && auto_uses_sparse(settings_.variant, n));
   const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
   q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);
   // Bryson's rule: R_ii = r_scale * r_weight / du_max_i^2, du_max default D_ii = b_i J_i / R_i.
@@ -94,13 +117,28 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
     q_l1_ = settings_.q_l1 > 0 ? settings_.q_l1 : 100.0 * q_(0);
     eps_slack_ = settings_.l1_regularization * q_.head(n).minCoeff();
   }
+  if (use_sparse) {
+    qp::SparseQpSettings ss = settings_.sparse_qp;
+    ss.warm_start = settings_.warm_start;
+    if (settings_.time_limit_s > 0) ss.time_limit_s = settings_.time_limit_s;
+    sparse_ = std::make_unique<detail::SparseLmpcQp>(n, H, settings_.variant == LmpcVariant::kL1, q_, r_,
+                                                     settings_.terminal_weight, q_l1_, eps_slack_, ss);
+  } else {
+    qp::QpSettings ds = settings_.qp;
+    if (settings_.time_limit_s > 0) ds.time_limit_s = settings_.time_limit_s;
+    solver_.emplace(nz_, nrows_, ds);
+  }
   t_lin_.setZero(n);
   v_lin_.setZero(n);
   u_lin_.setZero(n);
   a_.setZero(nx, nx);
   b_.setZero(nx, n);
-  gamma_.setZero(nx, n * H);  // P_m = A^m B, block m
-  w_.setZero(n, nx * H);      // Y_j = B' M_j, block j
+  if (!use_sparse) {
+    gamma_.setZero(nx, n * H);  // P_m = A^m B, block m
+    w_.setZero(n, nx * H);      // Y_j = B' M_j, block j
+    qp_.H.setZero(nz_, nz_);
+    qp_.A.setZero(nrows_, nz_);
+  }
   e_v0_.setZero(nx);
   c_.setZero(nx);
   qbar_.setZero(nx * H);
@@ -109,11 +147,9 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   tmp_nx_.setZero(nx);
   tmp_nx2_.setZero(nx);
   wk_.setZero(nx);
-  qp_.H.setZero(nz_, nz_);
   qp_.g.setZero(nz_);
   qp_.lb.setConstant(nz_, -kInf);
   qp_.ub.setConstant(nz_, kInf);
-  qp_.A.setZero(nrows_, nz_);
   qp_.lA.setConstant(nrows_, -kInf);
   qp_.uA.setConstant(nrows_, kInf);
   shifted_.reserve(static_cast<std::size_t>(2 * nz_));
@@ -122,16 +158,23 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   out_.u.setZero(n);
   diag_.plan.setZero(H, n);
   du_tmp_.setZero(n);
-  m_scratch_.setZero(nx, nx);
-  m_next_.setZero(nx, nx);
+  if (!use_sparse) {
+    m_scratch_.setZero(nx, nx);
+    m_next_.setZero(nx, nx);
+  }
   plan_prev_.setZero(H, n);
+  du_cand_.setZero(n * H);
+  du_shift_.setZero(n * H);
+  xsim_.setZero(nx);
+  xsim2_.setZero(nx);
 }
 
 void LmpcController::reset() {
   have_lin_ = false;
   have_prev_ = false;
   have_last_ = false;
-  solver_.reset_warm_start();
+  if (solver_) solver_->reset_warm_start();
+  if (sparse_) sparse_->reset();
   du_prev_.setZero();
   out_ = ControlOutput{};
   out_.u.setZero(n_);
@@ -160,6 +203,12 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
   // c = one-step drift at the linearisation point (zero at an exact equilibrium).
   model_.drift(tmp_nx_, ref0.u_eq, ref0.v0, c_);
   c_ *= dt_;
+  for (int k = 1; k <= H; ++k) qbar_.segment((k - 1) * nx, nx) = (k == H ? settings_.terminal_weight : 1.0) * q_;
+  if (sparse_) {
+    sparse_->linearize(a_, b_);
+    have_lin_ = true;
+    return;
+  }
   // P_m = A^m B.
   gamma_.leftCols(n) = b_;
   for (int m = 1; m < H; ++m) gamma_.middleCols(m * n, n).noalias() = a_ * gamma_.middleCols((m - 1) * n, n);
@@ -203,9 +252,9 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
         qp_.A(2 * blk, nu + blk) = 1.0;       // e + s >= 0
         qp_.A(2 * blk + 1, nu + blk) = -1.0;  // e - s <= 0
       }
-    solver_.set_constraint_matrix(qp_.A);
+    solver_->set_constraint_matrix(qp_.A);
   }
-  solver_.set_hessian(qp_.H);
+  solver_->set_hessian(qp_.H);
   have_lin_ = true;
 }
 
@@ -305,13 +354,20 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
     diag_.relinearized = true;
     diag_.build_time_s = seconds_since(tb);
   }
+  diag_.fallback = LmpcFallback::kNone;
+  diag_.sparse = sparse_ != nullptr;
+  if (sparse_) {
+    step_sparse(*in.x, in.reference);
+    out_.compute_time_s = seconds_since(t0);
+    return out_;
+  }
   build_gradient_and_bounds(*in.x, in.reference);
 
   // Warm start: the previous active set shifted by one step (codes 2*idx + side, see qp.hpp);
   // the constraints of the last step are also kept in place as the guess for the new last step.
   if (settings_.warm_start) {
     shifted_.clear();
-    for (int c : solver_.active_set()) {
+    for (int c : solver_->active_set()) {
       const int idx = c >> 1, side = c & 1;
       int nidx = -1;
       bool last = false;
@@ -330,31 +386,32 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
       if (nidx >= 0) shifted_.push_back(2 * nidx + side);
       if (last) shifted_.push_back(c);
     }
-    solver_.set_warm_start(shifted_);
+    solver_->set_warm_start(shifted_);
   } else {
-    solver_.reset_warm_start();
+    solver_->reset_warm_start();
   }
-  const qp::QpInfo& info = solver_.solve(qp_.g, qp_.lb, qp_.ub, qp_.lA, qp_.uA);
+  const qp::QpInfo& info = solver_->solve(qp_.g, qp_.lb, qp_.ub, qp_.lA, qp_.uA);
   diag_.qp_status = info.status;
   diag_.qp_iterations = info.iterations;
   diag_.active_constraints = info.active_constraints;
   diag_.qp_solve_time_s = info.solve_time_s;
   out_.iterations = info.iterations;
 
-  const bool usable = (info.status == qp::QpStatus::kSolved || info.status == qp::QpStatus::kMaxIterations) &&
-                      solver_.x().allFinite();
+  const bool capped = info.status == qp::QpStatus::kMaxIterations || info.status == qp::QpStatus::kTimeLimit;
+  const bool usable = (info.status == qp::QpStatus::kSolved || capped) && solver_->x().allFinite();
   if (!usable) {
     out_.status = ControlStatus::kSolverFailed;
     safe_control(in.reference);
   } else {
-    const Eigen::VectorXd& z = solver_.x();
+    du_cand_ = solver_->x().head(nu);
+    if (capped) apply_fallback(*in.x, du_cand_, in.reference);
     for (int k = 0; k < H; ++k) {
       const ReferencePoint& rk = ref_at(in.reference, k);
-      diag_.plan.row(k) = (rk.u_eq + z.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
+      diag_.plan.row(k) = (rk.u_eq + du_cand_.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
     }
     out_.u = diag_.plan.row(0).transpose();
-    out_.status = info.status == qp::QpStatus::kSolved ? ControlStatus::kOk : ControlStatus::kMaxIterations;
-    out_.cost = info.objective + plan_const_;
+    out_.status = capped ? ControlStatus::kMaxIterations : ControlStatus::kOk;
+    out_.cost = capped ? plan_cost(*in.x, du_cand_, in.reference) : info.objective + plan_const_;
     plan_prev_ = diag_.plan;
     have_prev_ = true;
   }

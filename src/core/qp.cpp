@@ -43,6 +43,7 @@ void QpSettings::validate() const {
   check::at_least("qp.max_iter", static_cast<long>(max_iter), 1L);
   check::positive("qp.feasibility_tol", feasibility_tol);
   check::positive("qp.dependency_tol", dependency_tol);
+  check::non_negative("qp.time_limit_s", time_limit_s);
   if (dependency_tol >= 1.0) check::fail("qp.dependency_tol", dependency_tol, "must be < 1");
 }
 
@@ -414,6 +415,11 @@ const QpInfo& DenseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& g,
     for (;;) {  // step 2a
       if (++info_.iterations > max_iter) {
         status = QpStatus::kMaxIterations;
+        done = true;
+        break;
+      }
+      if (settings_.time_limit_s > 0.0 && seconds_since(t0) > settings_.time_limit_s) {
+        status = QpStatus::kTimeLimit;
         done = true;
         break;
       }

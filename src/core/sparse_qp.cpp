@@ -25,6 +25,20 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
+// Short dot product (band rows: length <= bandwidth): four accumulators so that it vectorises
+// without reassociation flags, and no call overhead per row.
+inline double dot(const double* __restrict a, const double* __restrict b, int len) {
+  double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+  int t = 0;
+  for (; t + 4 <= len; t += 4) {
+    s0 += a[t] * b[t];
+    s1 += a[t + 1] * b[t + 1];
+    s2 += a[t + 2] * b[t + 2];
+    s3 += a[t + 3] * b[t + 3];
+  }
+  for (; t < len; ++t) s0 += a[t] * b[t];
+  return (s0 + s1) + (s2 + s3);
+}
 }  // namespace
 
 void SparseQpSettings::validate() const {
@@ -207,26 +221,25 @@ bool SparseQpSolver::factor(const Vec& h) {
   double dmax = 0.0;
   for (int i = 0; i < m_; ++i) dmax = std::max(dmax, band(i, bw));
   const double reg = 1e-14 * (1.0 + dmax);
-  // In-place banded Cholesky, row by row: L(i,j) = (S(i,j) - sum_k L(i,k) L(j,k)) / L(j,j).
-  for (int i = 0; i < m_; ++i) {
-    const int j0 = std::max(0, i - bw);
-    double* li = &band(i, 0);
-    for (int j = j0; j <= i; ++j) {
-      const int k0 = std::max(j0, j - bw);
-      const double* lj = &band(j, 0);
-      const int len = j - k0;
-      double s = li[j - i + bw];
-      if (len > 0)
-        s -= Eigen::Map<const Eigen::VectorXd>(li + (k0 - i + bw), len).dot(
-            Eigen::Map<const Eigen::VectorXd>(lj + (k0 - j + bw), len));
-      if (j < i) {
-        li[j - i + bw] = s / lj[bw];
-      } else {
-        s += reg;
-        if (!(s > 0.0) || !std::isfinite(s)) return false;
-        li[bw] = std::sqrt(s);
-      }
+  // In-place banded Cholesky, right-looking: column j of L, then a rank-1 update of the trailing
+  // bw x bw triangle, row by row (each row update is a contiguous axpy that vectorises).
+  if (col_.size() < bw + 1) col_.setZero(bw + 1);
+  double* col = col_.data();
+  for (int j = 0; j < m_; ++j) {
+    double d = band(j, bw) + reg;
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    const double ljj = std::sqrt(d);
+    band(j, bw) = ljj;
+    const int hi = std::min(m_ - 1, j + bw);
+    const int len = hi - j;
+    for (int i = j + 1; i <= hi; ++i) col[i - j - 1] = band(i, j - i + bw) /= ljj;
+    for (int i = j + 1; i <= hi; ++i) {
+      const double lij = col[i - j - 1];
+      double* __restrict row = &band(i, j + 1 - i + bw);
+      const int cnt = i - j;  // k = j+1..i
+      for (int t = 0; t < cnt; ++t) row[t] -= lij * col[t];
     }
+    (void)len;
   }
   return true;
 }
@@ -258,7 +271,7 @@ void SparseQpSolver::newton(const Vec& h, const Eigen::VectorXd& xi, Eigen::Vect
     for (int i = 0; i < m_; ++i) {
       const int k0 = std::max(0, i - bw);
       double s = dy(i);
-      if (i > k0) s -= Eigen::Map<const Eigen::VectorXd>(&band(i, k0 - i + bw), i - k0).dot(dy.segment(k0, i - k0));
+      if (i > k0) s -= dot(&band(i, k0 - i + bw), dy.data() + k0, i - k0);
       dy(i) = s / band(i, bw);
     }
     for (int i = m_ - 1; i >= 0; --i) {
@@ -362,9 +375,6 @@ const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd
                            mu * mi <= tol * (1.0 + std::abs(obj));
     info_.objective = obj;
     info_.gap = mu;
-    if (std::getenv("R2R_IPM_DEBUG"))
-      std::fprintf(stderr, "it %d rd %.3e rp %.3e ri %.3e mu %.3e obj %.6e\n", it, inf_norm(rd_), inf_norm(rp_),
-                   mi ? ri_.head(mi).cwiseAbs().maxCoeff() : 0.0, mu, obj);
     if (converged) {
       status = QpStatus::kSolved;
       break;

@@ -38,6 +38,10 @@ void read_lmpc_table(TableReader& r, int n, bool l1_keys, LmpcSettings& s) {
     s.u_max.clear();
   }
   s.warm_start = r.boolean("warm_start", s.warm_start);
+  const std::string solver = r.string("solver", to_string(s.solver), {"auto", "dense", "sparse"});
+  s.solver = solver == "dense" ? LmpcSolver::kDense : solver == "sparse" ? LmpcSolver::kSparse : LmpcSolver::kAuto;
+  s.sparse_qp.max_iter = static_cast<int>(r.integer("sparse_qp_max_iter", s.sparse_qp.max_iter, 1));
+  s.time_limit_s = r.number("time_limit_s", s.time_limit_s, Rule::kNonNegative);
   s.qp.max_iter = static_cast<int>(r.integer("qp_max_iter", s.qp.max_iter, 1));
   s.qp.feasibility_tol = r.number("qp_feasibility_tol", s.qp.feasibility_tol, Rule::kPositive);
   if (l1_keys) {

@@ -1,0 +1,102 @@
+// The LMPC's sparse QP path against the dense (condensed) one: the same plans on the paper line and
+// a generated heterogeneous line, for lmpc and lmpc-l1; kAuto's choice; the fallback at a cap.
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "r2r/line_generator.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/simulation.hpp"
+
+namespace {
+
+using r2r::LmpcController;
+using r2r::LmpcSettings;
+
+// Runs both paths side by side for `steps` steps on the noiseless model (the dense controller's
+// torque drives the plant) and returns the largest torque difference over all plans.
+double max_plan_difference(const r2r::Scenario& sc, r2r::LmpcVariant v, int steps, int* sparse_iters = nullptr) {
+  const r2r::LineModel model(sc.line);
+  LmpcSettings s;
+  s.variant = v;
+  s.u_min = {-20.0};
+  s.u_max = {20.0};
+  s.solver = r2r::LmpcSolver::kDense;
+  LmpcController dense(model, sc.dt, s);
+  s.solver = r2r::LmpcSolver::kSparse;
+  LmpcController sparse(model, sc.dt, s);
+  EXPECT_FALSE(dense.sparse());
+  EXPECT_TRUE(sparse.sparse());
+  const r2r::Reference ref = sc.reference();
+  Eigen::VectorXd x = sc.initial_state();
+  double worst = 0.0;
+  for (int k = 0; k < steps; ++k) {
+    const double t = sc.event_time + k * sc.dt;  // after the event: a transient
+    std::vector<r2r::ReferencePoint> refs;
+    for (int j = 0; j < dense.horizon(); ++j) refs.push_back(ref.at(t));
+    const auto& od = dense.step({t, &x, refs});
+    const Eigen::VectorXd u = od.u;
+    const auto& os = sparse.step({t, &x, refs});
+    EXPECT_EQ(os.status, r2r::ControlStatus::kOk) << k;
+    EXPECT_EQ(od.status, r2r::ControlStatus::kOk) << k;
+    worst = std::max(worst, (dense.diagnostics().plan - sparse.diagnostics().plan).cwiseAbs().maxCoeff());
+    if (sparse_iters) *sparse_iters = std::max(*sparse_iters, sparse.diagnostics().qp_iterations);
+    x = model.step(x, u, refs[0].v0, sc.dt);
+  }
+  return worst;
+}
+
+// Quadratic: plans agree to 1e-3 N m. lmpc-l1: the slack regularisation (1e-6 Q_11) leaves the L1
+// QP nearly degenerate, so the plans of two exact methods agree to ~1e-2 N m (of tens of N m).
+TEST(LmpcSparse, SamePlansAsDenseOnPaperLine) {
+  EXPECT_LT(max_plan_difference(r2r::paper_tension_step(), r2r::LmpcVariant::kQuadratic, 30), 1e-3);
+  EXPECT_LT(max_plan_difference(r2r::paper_speed_up(), r2r::LmpcVariant::kL1, 30), 2e-2);
+}
+
+TEST(LmpcSparse, SamePlansAsDenseOnGeneratedLine) {
+  r2r::LineGeneratorSettings g;
+  g.spans = 13;
+  g.seed = 4;
+  int iters = 0;
+  EXPECT_LT(max_plan_difference(r2r::generate_line(g), r2r::LmpcVariant::kL1, 15, &iters), 2e-2);
+  EXPECT_LE(iters, LmpcSettings{}.sparse_qp.max_iter);
+  g.event = r2r::LineEvent::speed_ramp;
+  EXPECT_LT(max_plan_difference(r2r::generate_line(g), r2r::LmpcVariant::kQuadratic, 15), 1e-3);
+}
+
+TEST(LmpcSparse, AutoPicksByLineSizeAndPaperLineStaysDense) {
+  EXPECT_FALSE(LmpcController::auto_uses_sparse(r2r::LmpcVariant::kQuadratic, 6));
+  EXPECT_FALSE(LmpcController::auto_uses_sparse(r2r::LmpcVariant::kL1, 6));
+  EXPECT_TRUE(LmpcController::auto_uses_sparse(r2r::LmpcVariant::kL1, 100));
+  EXPECT_TRUE(LmpcController::auto_uses_sparse(r2r::LmpcVariant::kQuadratic, 200));
+  const r2r::LineModel model(r2r::LineParams::paper(100));
+  LmpcSettings s;
+  s.variant = r2r::LmpcVariant::kL1;
+  const LmpcController c(model, 0.01, s);
+  EXPECT_TRUE(c.sparse());
+  EXPECT_THROW((void)c.solver(), std::logic_error);
+}
+
+TEST(LmpcSparse, IterationCapUsesDefinedFallbackDeterministically) {
+  const r2r::Scenario sc = r2r::paper_tension_step();
+  const r2r::LineModel model(sc.line);
+  for (const auto solver : {r2r::LmpcSolver::kDense, r2r::LmpcSolver::kSparse}) {
+    LmpcSettings s;
+    s.variant = r2r::LmpcVariant::kL1;
+    s.solver = solver;
+    s.qp.max_iter = 3;
+    s.sparse_qp.max_iter = 3;
+    LmpcController a(model, sc.dt, s), b(model, sc.dt, s);
+    const r2r::Trajectory ta = r2r::run_closed_loop(sc, a);
+    const r2r::Trajectory tb = r2r::run_closed_loop(sc, b);
+    EXPECT_EQ(ta.u, tb.u) << "capped runs are deterministic";
+    EXPECT_TRUE(ta.u.allFinite());
+    int capped = 0;
+    for (const auto st : ta.status) capped += st == r2r::ControlStatus::kMaxIterations;
+    EXPECT_GT(capped, 0);
+    EXPECT_NE(a.diagnostics().fallback == r2r::LmpcFallback::kNone, a.diagnostics().qp_status != r2r::qp::QpStatus::kSolved);
+    EXPECT_LE(ta.u.cwiseAbs().maxCoeff(), 50.0);
+  }
+}
+
+}  // namespace
