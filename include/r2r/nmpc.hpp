@@ -26,7 +26,10 @@ struct NmpcSettings {
   std::vector<double> du_max;            ///< Bryson, as LmpcSettings (empty = b J / R)
   double r_weight = 1.0, r_scale = 1.0;
   std::vector<double> u_min = {-50.0}, u_max = {50.0};  ///< [N m]; empty = none
-  int max_iter = 200;                    ///< Ipopt iterations per step
+  int max_iter = 200;                    ///< Ipopt iterations per step (deterministic cap; its iterate is used)
+  /// Ipopt's max_cpu_time [s] per step (this Ipopt has no wall-time option); 0 = off (the default: a wall-time cap makes the torque
+  /// depend on the machine's speed). On the cap the last iterate is used (status max_iterations).
+  double time_limit_s = 0.0;
   double tol = 1e-8;                     ///< Ipopt tol
   void validate(int n) const;            ///< ConfigError naming nmpc.<field>
 };

@@ -212,6 +212,7 @@ void NmpcSettings::validate(int n) const {
     throw ConfigError(msg);
   }
   check::at_least("nmpc.max_iter", static_cast<long>(max_iter), 1L);
+  check::non_negative("nmpc.time_limit_s", time_limit_s);
   check::positive("nmpc.tol", tol);
 }
 
@@ -251,6 +252,7 @@ NmpcController::NmpcController(const LineModel& model, double dt, NmpcSettings s
   m.app->Options()->SetStringValue("sb", "yes");
   m.app->Options()->SetNumericValue("tol", m.s.tol);
   m.app->Options()->SetIntegerValue("max_iter", m.s.max_iter);
+  if (m.s.time_limit_s > 0) m.app->Options()->SetNumericValue("max_cpu_time", m.s.time_limit_s);
   if (m.app->Initialize() != Ipopt::Solve_Succeeded) throw ConfigError("nmpc: Ipopt failed to initialise");
   m.plan.setZero(m.H, n);
   m.out.u.setZero(n);
@@ -320,7 +322,8 @@ const ControlOutput& NmpcController::step(const ControlInput& in) {
       const Ipopt::ApplicationReturnStatus st = m.app->OptimizeTNLP(Ipopt::GetRawPtr(m.nlp));
       m.status = static_cast<int>(st);
       const bool ok = st == Ipopt::Solve_Succeeded || st == Ipopt::Solved_To_Acceptable_Level;
-      const bool iter = st == Ipopt::Maximum_Iterations_Exceeded;
+      const bool iter = st == Ipopt::Maximum_Iterations_Exceeded ||
+                        st == Ipopt::Maximum_CpuTime_Exceeded;
       if (Ipopt::IsValid(m.app->Statistics())) m.out.iterations = m.app->Statistics()->IterationCount();
       if ((ok || iter) && p.w.allFinite()) {
         for (int k = 0; k < H; ++k) m.plan.row(k) = p.w.segment(k * n, n).cwiseMax(m.umin).cwiseMin(m.umax).transpose();
