@@ -125,7 +125,7 @@ class LmpcController final : public Controller {
   /// The path kAuto picks for n rollers: the sparse one from kAutoSparseFrom{Quadratic,L1} spans on
   /// (measured with bench/bench_qp.cpp, docs/baselines.md).
   static bool auto_uses_sparse(LmpcVariant variant, int n);
-  static constexpr int kAutoSparseFromQuadratic = 150;
+  static constexpr int kAutoSparseFromQuadratic = 100;
   static constexpr int kAutoSparseFromL1 = 12;
   /// The diagonal R actually used [1/(N m)^2].
   const Eigen::VectorXd& r_diag() const { return r_; }
