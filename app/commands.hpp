@@ -19,4 +19,5 @@ void register_merge(CLI::App& app);
 /// its metrics are NaN. Returns true when it diverged.
 bool report_divergence(std::ostream& os, const Scenario& sc, const Trajectory& tr);
 void register_wins(CLI::App& app);  // cmd_wins.cpp (issue 10)
+void register_scenario(CLI::App& app);
 }  // namespace r2r::app
