@@ -5,33 +5,12 @@
 
 #include "commands.hpp"
 #include "r2r/error.hpp"
+#include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/scenario_writer.hpp"
 #include "r2r/line_generator.hpp"
 
 namespace r2r::app {
-
-namespace {
-/// Controller sections of a generated scenario: the paper scenarios' [cost] and [mppi], unchanged
-/// per span. The cost is a sum over spans, so each span keeps the paper's trade-off between its
-/// tension error and its roller's torque, and the total grows linearly with N (docs/scaling.md).
-constexpr const char* kControllerSections = R"(# ---- Controllers: the paper scenarios' settings, per span (docs/scaling.md).
-[cost]
-tension_max = 30.0        # [N]   Bryson scale for tension errors
-tension_weight = 3.0e5    # -> Q_T = 333 N^-2 on every span
-velocity_max = 0.01       # [m/s]
-velocity_weight = 1.0     # -> Q_v = 1e4 (s/m)^2 on every roller
-q_l1_factor = 100.0       # q_L1 = 100 Q_11 (section 5.1), used with --cost quadratic+l1
-
-[mppi]
-samples = 30000           # K (size it to the period with `r2r bench --budget-ms 10 -n N`)
-horizon = 9
-lambda = 1.0
-nu = 1.0
-u_min = -50.0
-u_max = 50.0
-)";
-}  // namespace
 
 void register_scenario(CLI::App& app) {
   struct Opts {
@@ -63,13 +42,9 @@ void register_scenario(CLI::App& app) {
     s.spans = o->spans;
     s.event = o->event == "tension-step" ? LineEvent::tension_step : LineEvent::speed_ramp;
     s.seed = o->seed;
-    Scenario sc = generate_line(s);
-    sc.duration = o->duration;
-    const std::string desc = "Generated: " + std::to_string(s.spans) + "-span heterogeneous line, " + o->event +
-                             " at t = 0.5 s, seed " + std::to_string(s.seed) + " (r2r scenario)";
-    const std::string text = io::scenario_to_toml(sc, desc, kControllerSections);
+    const std::string text = io::generated_scenario_toml(s, o->duration);
     (void)io::parse_scenario(text, o->out);  // the file must load as written
-    io::write_scenario_toml(o->out, sc, desc, kControllerSections);
+    io::write_file_atomic(o->out, text);
     std::cout << "wrote " << o->out << " (" << s.spans << " spans, " << o->event << ", seed " << s.seed << ")\n";
   });
 }

@@ -54,9 +54,6 @@ std::string file_bytes(const std::string& path) {
   return ss.str();
 }
 
-/// A run with non-finite states. (Local check until the core metrics carry a diverged flag.)
-bool diverged(const Trajectory& tr) { return !tr.x.allFinite(); }
-
 class Progress {
  public:
   explicit Progress(std::string phase) : phase_(std::move(phase)), tty_(isatty(STDERR_FILENO) != 0) {}
@@ -172,7 +169,7 @@ void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::s
     for (std::size_t k = a; k < b; ++k) {
       const Job& j = jobs[k];
       JobResult& jr = res.runs[k - a];
-      RunRecord rec{jr.scenario, jr.controller, jr.seed, diverged(jr.trajectory), jr.metrics};
+      RunRecord rec{jr.scenario, jr.controller, jr.seed, jr.diverged, jr.metrics};
       if (shard.owns(j.index))
         io::write_trajectory_csv((fs::path(runs_dir) / run_file_name(jr.scenario, jr.controller, jr.seed)).string(),
                                  jr.trajectory, copt);

@@ -85,11 +85,11 @@ py::object to_py(const T& v) {
   if constexpr (HasFields<T>) {
     py::dict d;
     visit_fields<T>([&](const char* name, auto member) { d[name] = to_py(v.*member); });
-    return std::move(d);
+    return d;
   } else if constexpr (is_vector<T>::value) {
     py::list l;
     for (const auto& e : v) l.append(to_py(e));
-    return std::move(l);
+    return l;
   } else {
     return py::cast(v);
   }

@@ -1,6 +1,8 @@
 // Study suite files: strict reading and validation (schema in docs/study.md).
 #include "r2r/io/suite.hpp"
 
+#include "r2r/io/scenario_writer.hpp"
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -83,7 +85,7 @@ SuiteScenario read_scenario(const toml::table& t, const std::string& file, const
   }
   std::optional<TableReader> g = r.table("generate");
   GeneratedLineSpec spec;
-  spec.spans = static_cast<long>(bounded(*g, "spans", 0, 1, 100000));
+  spec.spans = static_cast<long>(bounded(*g, "spans", 0, 1, kMaxGeneratedSpans));
   if (!g->has("spans")) g->fail("spans", "is required");
   spec.event = g->string("event", "", {"tension-step", "speed-ramp"});
   if (spec.event.empty()) g->fail("event", "is required (\"tension-step\" or \"speed-ramp\")");
@@ -124,11 +126,11 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   auto sections = std::make_shared<toml::table>();
   if (std::optional<TableReader> st = r.table("sections")) {
     for (const auto& [key, node] : *t.get("sections")->as_table()) {
-      const std::string k(key.str());
-      if (std::find(kSections.begin(), kSections.end(), k) == kSections.end())
-        st->fail(k, "unknown section (one of mppi, cost, lmpc, lmpc_l1, pi)");
-      std::optional<TableReader> one = st->table(k);  // checks that it is a table
-      sections->insert_or_assign(k, *node.as_table());
+      const std::string section(key.str());
+      if (std::find(kSections.begin(), kSections.end(), section) == kSections.end())
+        st->fail(section, "unknown section (one of mppi, cost, lmpc, lmpc_l1, pi)");
+      std::optional<TableReader> one = st->table(section);  // checks that it is a table
+      sections->insert_or_assign(section, *node.as_table());
     }
   }
   if (!sections->empty()) row.sections = sections;
@@ -159,10 +161,18 @@ std::string file_component_rule(const std::string& name) {
 }
 
 ScenarioFile generated_scenario(const GeneratedLineSpec& spec, const std::string& where) {
-  // The line generator (r2r::generate_line, include/r2r/line_generator.hpp) is not part of this
-  // build yet; once it is, build the ScenarioFile from spec here.
-  throw ConfigError(where + ": generate: generated lines (spans = " + std::to_string(spec.spans) + ", event = \"" +
-                    spec.event + "\") are not available in this build; list a scenario file instead");
+  // The same file `r2r scenario --spans N --event E --seed S` writes (io::generated_scenario_toml).
+  LineGeneratorSettings g;
+  g.spans = static_cast<int>(spec.spans);
+  g.event = spec.event == "speed-ramp" ? LineEvent::speed_ramp : LineEvent::tension_step;
+  g.seed = spec.seed;
+  const std::string name = "<generated spans=" + std::to_string(spec.spans) + " event=" + spec.event +
+                           " seed=" + std::to_string(spec.seed) + ">";
+  try {
+    return parse_scenario(generated_scenario_toml(g), name);
+  } catch (const ConfigError& e) {
+    throw ConfigError(where + ": generate: " + e.what());
+  }
 }
 
 ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row) {

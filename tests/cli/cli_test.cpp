@@ -392,7 +392,7 @@ TEST_F(Cli, OutputEqualToAnInputIsRefusedAndTheInputKept) {
   const std::string sc = write("in.toml", hardening::kShort);
   fs::create_symlink(sc, path("link.toml"));
   fs::create_hard_link(sc, path("hard.toml"));
-  for (const std::string out : {sc, path("link.toml"), path("hard.toml")}) {
+  for (const std::string& out : {sc, path("link.toml"), path("hard.toml")}) {
     for (const std::string cmd : {"simulate", "run -c ff"}) {
       SCOPED_TRACE(cmd + " -o " + out);
       const Result r = r2r(cmd + " -s " + quote(sc) + " -o " + quote(out));

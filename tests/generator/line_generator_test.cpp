@@ -30,7 +30,9 @@ void expect_around(const std::vector<double>& v, double nominal, const char* nam
   }
   // Heterogeneous: the draws differ and fill the range reasonably.
   const auto [mn, mx] = std::minmax_element(v.begin(), v.end());
-  if (v.size() >= 24) EXPECT_GT(*mx - *mn, 0.5 * 2 * r2r::kGeneratorSpread * nominal) << name;
+  if (v.size() >= 24) {
+    EXPECT_GT(*mx - *mn, 0.5 * 2 * r2r::kGeneratorSpread * nominal) << name;
+  }
 }
 
 bool same(const r2r::Schedule& a, const r2r::Schedule& b) { return a.times() == b.times() && a.values() == b.values(); }

@@ -116,7 +116,9 @@ void expect_bit_identical(const std::string& csv, const r2r::Trajectory& tr, boo
     if (closed_loop) want.push_back(tr.compute_time_s[static_cast<std::size_t>(k)]);
     for (std::size_t c = 0; c < want.size(); ++c)
       EXPECT_EQ(bits(parse_double(cells[c])), bits(want[c])) << "row " << k << " col " << c << " '" << cells[c] << "'";
-    if (closed_loop) EXPECT_EQ(cells.back(), r2r::to_string(tr.status[static_cast<std::size_t>(k)]));
+    if (closed_loop) {
+      EXPECT_EQ(cells.back(), r2r::to_string(tr.status[static_cast<std::size_t>(k)]));
+    }
     ++k;
   }
   EXPECT_EQ(k, tr.steps());

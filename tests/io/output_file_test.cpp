@@ -87,7 +87,7 @@ TEST_F(OutputFile, RefusesAnInputByPathSymlinkAndHardLink) {
   fs::create_symlink(p("in.toml"), p("link.toml"));
   fs::create_hard_link(p("in.toml"), p("hard.toml"));
   const std::string in = p("in.toml").string();
-  for (const std::string out : {in, p("link.toml").string(), p("hard.toml").string(),
+  for (const std::string& out : {in, p("link.toml").string(), p("hard.toml").string(),
                                 (dir_ / "." / "in.toml").string()}) {
     const std::string msg = error_of(out, {in});
     EXPECT_NE(msg.find("same file as the input"), std::string::npos) << msg;
@@ -187,7 +187,9 @@ TEST_F(OutputFile, SigtermDuringAWriteLeavesTheOldFileAndNoTemporary) {
       }
       std::this_thread::sleep_for(std::chrono::microseconds(200));
     }
-    if (!exited) ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    if (!exited) {
+      ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    }
     if (WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) {
       interrupted = true;
       EXPECT_EQ(slurp(p("big.csv")), "old\n");  // the old file, untouched

@@ -152,7 +152,7 @@ TEST(ScenarioLimits, EveryControllerSectionIsValidatedAtLoad) {
 
 // ---- bounded, valid input text ------------------------------------------------------------
 TEST(ScenarioLimits, InvalidUtf8IsRejectedBeforeParsing) {
-  for (const std::string bad : {std::string("\xC0\xAF"), std::string("\xED\xA0\x80"), std::string("\xF4\x90\x80\x80"),
+  for (const std::string& bad : {std::string("\xC0\xAF"), std::string("\xED\xA0\x80"), std::string("\xF4\x90\x80\x80"),
                                 std::string("\xE2\x82"), std::string("\xFF")}) {
     SCOPED_TRACE(bad.size());
     const std::string msg = error_of(base() + "# comment " + bad + "\n");

@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -11,6 +12,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/io/suite.hpp"
+#include "r2r/line_generator.hpp"
 
 namespace {
 
@@ -99,8 +101,12 @@ TEST_F(SuiteFile, ReadsTheTinySuite) {
 TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
   const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/paper.toml");
   EXPECT_EQ(s.layout, "paper");
-  EXPECT_EQ(s.rows.size(), 8u);
+  EXPECT_EQ(s.rows.size(), 9u);
   EXPECT_EQ(s.rows.front().label, "lmpc");
+  // The eq.-8-consistent row (R follows the ESS temperature) sits beside the weights-only one.
+  const auto eq8 = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi_l1_ess_eq8"; });
+  ASSERT_NE(eq8, s.rows.end());
+  EXPECT_TRUE(eq8->sections != nullptr);
 }
 
 TEST_F(SuiteFile, RowSectionsReplaceScenarioKeys) {
@@ -123,8 +129,8 @@ TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {
       {kHead + kRow + kRow, "label: \"pi\" is used by two rows"},
       {kHead + kRow + "match_amplitude = \"mppi\"\n", "match_amplitude: calibrates the LMPC"},
       {"[suite]\nname = \"t\"\n[[scenario]]\nfile = \"nope.toml\"\n" + kRow, "scenario[1].file: no such scenario file"},
-      {"[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 12, event = \"tension-step\", seed = 3 }\n" + kRow,
-       "s.toml:4: generate: generated lines (spans = 12, event = \"tension-step\") are not available in this build"},
+      {"[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 0, event = \"tension-step\", seed = 3 }\n" + kRow,
+       "scenario[1].generate.spans: must be >= 1"},
       {"[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 12, event = \"jump\" }\n" + kRow,
        "scenario[1].generate.event: must be one of"},
       {"[suite]\nname = \"t\"\nseeds = 0\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + kRow, "suite.seeds: must be >= 1"},
@@ -137,6 +143,23 @@ TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {
     const std::string msg = error_of([&] { r2r::io::load_suite(write(c.text)); });
     EXPECT_NE(msg.find(c.piece), std::string::npos) << "got \"" << msg << "\" for\n" << c.text;
   }
+}
+
+TEST_F(SuiteFile, GeneratedLineIsTheFileRScenarioWrites) {
+  const auto s = r2r::io::load_suite(
+      write("[suite]\nname = \"t\"\n[[scenario]]\ngenerate = { spans = 12, event = \"speed-ramp\", seed = 3 }\n" + kRow));
+  ASSERT_EQ(s.scenarios.size(), 1u);
+  const auto& sc = s.scenarios[0].file.scenario;
+  EXPECT_EQ(sc.line.n(), 12);
+  EXPECT_EQ(sc.name, "line-n12-speed-ramp-seed3");
+  // The same draws as r2r::generate_line for that seed, and another seed draws another line.
+  r2r::LineGeneratorSettings g;
+  g.spans = 12;
+  g.event = r2r::LineEvent::speed_ramp;
+  g.seed = 3;
+  EXPECT_EQ(sc.line.E, r2r::generate_line(g).line.E);
+  g.seed = 4;
+  EXPECT_NE(sc.line.E, r2r::generate_line(g).line.E);
 }
 
 TEST_F(SuiteFile, ScenarioNameMustBeAFileComponent) {

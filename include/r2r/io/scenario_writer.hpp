@@ -3,6 +3,7 @@
 // the same Scenario: numbers are written with 17 significant digits (exact round trip).
 #include <string>
 
+#include "r2r/line_generator.hpp"
 #include "r2r/simulation.hpp"
 
 namespace r2r::io {
@@ -17,5 +18,10 @@ std::string scenario_to_toml(const Scenario& sc, const std::string& description 
 /// scenario_to_toml written atomically to path (no partial file on failure).
 void write_scenario_toml(const std::string& path, const Scenario& sc, const std::string& description = "",
                          const std::string& extra_sections = "");
+
+/// The scenario file of a generated line (r2r::generate_line) with the paper scenarios' controller
+/// sections per span (docs/scaling.md): what `r2r scenario` writes and what a suite's
+/// `generate = { spans, event, seed }` entry runs.
+std::string generated_scenario_toml(const LineGeneratorSettings& settings, double duration = 3.0);
 
 }  // namespace r2r::io
