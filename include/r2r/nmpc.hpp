@@ -34,6 +34,11 @@ struct NmpcSettings {
   void validate(int n) const;            ///< ConfigError naming nmpc.<field>
 };
 
+class LmpcController;
+/// The NMPC settings that mirror an LMPC's (same Q, terminal weight, R, torque bounds and horizon):
+/// how `r2r run -c nmpc` and the Python package build the NMPC from a scenario's [lmpc].
+NmpcSettings nmpc_settings_like(const LmpcController& lmpc);
+
 class NmpcController final : public Controller {
  public:
   NmpcController(const LineModel& model, double dt, NmpcSettings settings = {});

@@ -257,19 +257,10 @@ std::unique_ptr<Controller> build_controller(const std::string& kind, const io::
                                              const io::ControllerOverrides& ov) {
   if (kind != "nmpc") return io::make_controller(kind, f, ov);
 #ifdef R2R_HAVE_NMPC
-  // The mapping of app/cmd_run.cpp: NMPC takes the LMPC's settings (same Q, R, bounds, horizon).
+  // NMPC takes the LMPC's settings (same Q, R, bounds, horizon): nmpc_settings_like.
   const auto lmpc = io::make_controller("lmpc", f, ov);
   const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
-  NmpcSettings ns;
-  ns.horizon = l.settings().horizon;
-  ns.q.assign(l.q_diag().data(), l.q_diag().data() + l.q_diag().size());
-  ns.terminal_weight = l.settings().terminal_weight;
-  ns.du_max = l.settings().du_max;
-  ns.r_weight = l.settings().r_weight;
-  ns.r_scale = l.settings().r_scale;
-  ns.u_min = l.settings().u_min;
-  ns.u_max = l.settings().u_max;
-  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, ns);
+  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, nmpc_settings_like(l));
 #else
   throw ConfigError("--controller = nmpc: not built (Ipopt was not found at configure time)");
 #endif

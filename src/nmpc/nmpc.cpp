@@ -347,4 +347,17 @@ const ControlOutput& NmpcController::step(const ControlInput& in) {
   return m.out;
 }
 
+NmpcSettings nmpc_settings_like(const LmpcController& l) {
+  NmpcSettings ns;
+  ns.horizon = l.settings().horizon;
+  ns.q.assign(l.q_diag().data(), l.q_diag().data() + l.q_diag().size());
+  ns.terminal_weight = l.settings().terminal_weight;
+  ns.du_max = l.settings().du_max;
+  ns.r_weight = l.settings().r_weight;
+  ns.r_scale = l.settings().r_scale;
+  ns.u_min = l.settings().u_min;
+  ns.u_max = l.settings().u_max;
+  return ns;
+}
+
 }  // namespace r2r
