@@ -537,7 +537,16 @@ TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {
   EXPECT_NE(r.err.find("MB, must be <="), std::string::npos) << r.err;
 }
 
+#if defined(__SANITIZE_ADDRESS__)
+constexpr bool kAddressSanitizer = true;
+#else
+constexpr bool kAddressSanitizer = false;
+#endif
+
 TEST_F(Cli, OutOfMemoryExitsTwoWithOneLine) {
+  // ASan reserves terabytes of shadow address space at start-up and reports (instead of throwing
+  // bad_alloc) when an allocation fails, so this check runs in the unsanitised builds only.
+  if (kAddressSanitizer) GTEST_SKIP() << "an AddressSanitizer build cannot start under ulimit -v";
   // Within the 4 GiB limit (H = 1000: ~1.4 GB) but not within a 300 MB address space.
   const std::string sc = write("in.toml", hardening::kShort);
   const std::string err = path(".oom-err");
