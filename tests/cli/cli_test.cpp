@@ -22,6 +22,8 @@
 
 #include "csv_cells.hpp"
 
+#include "shell_util.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -30,18 +32,9 @@ const std::string kCli = R2R_CLI_PATH;
 const std::string kTensionStep = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml";
 const std::string kSpeedUp = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-speed-up.toml";
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using r2r_test::quote;
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using r2r_test::slurp;
 
 struct Result {
   int status = -1;  ///< exit status (or -1 if not exited normally)

@@ -23,6 +23,8 @@
 #include "csv_cells.hpp"
 #include "r2r/mppi.hpp"
 
+#include "shell_util.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -31,18 +33,9 @@ const std::string kCli = R2R_CLI_PATH;
 const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
 const std::string kTiny = kData + "/tiny.toml";
 
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
+using r2r_test::quote;
 
-std::string slurp(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using r2r_test::slurp;
 
 std::vector<std::string> lines(const std::string& text) {
   std::vector<std::string> out;
