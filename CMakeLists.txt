@@ -83,11 +83,21 @@ target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<B
 if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
   target_compile_definitions(r2r_core PRIVATE R2R_MPPI_BACKEND_AVX512=1)
 endif()
+# No CPU flag is forced on consumers: the ISA flags stay private (r2r_flags). What must agree across
+# the library boundary is Eigen's alignment (it sets the layout of fixed-size members and how Eigen
+# frees what it allocated), so it is fixed to 64 bytes -- the value -march=native gives on an
+# AVX-512 CPU, the largest any x86 ISA needs -- for the library and everything that links it.
+# The ISA the library was built with is recorded in r2r::build_info() (include/r2r/build_info.hpp).
+set(R2R_EIGEN_DEFINITIONS EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=64)
+target_compile_definitions(r2r_core PUBLIC ${R2R_EIGEN_DEFINITIONS})
 if(R2R_NATIVE)
-  # Eigen's alignment (and so the ABI of every Eigen member) depends on the vector ISA: code that
-  # links r2r_core must be compiled for the same ISA, so the flag is part of the usage requirements.
-  target_compile_options(r2r_core INTERFACE -march=native)
+  set(R2R_BUILD_ISA "-march=native")
+else()
+  set(R2R_BUILD_ISA "compiler default")
 endif()
+set(R2R_BUILD_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
+configure_file(${PROJECT_SOURCE_DIR}/src/core/build_config.hpp.in ${PROJECT_BINARY_DIR}/include/r2r/build_config.hpp @ONLY)
+target_include_directories(r2r_core PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
 
 # I/O: scenario files (TOML), CSV.
 file(GLOB R2R_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
@@ -147,17 +157,28 @@ foreach(src ${R2R_EXAMPLES})
 endforeach()
 
 # Installation: headers, libraries, the CLI and a CMake package (find_package(r2r) -> r2r::core,
-# r2r::io). Consumers inherit -march=native when R2R_NATIVE is on (see r2r_core above).
+# r2r::io, r2r::nmpc when built). Consumers get no CPU flags (see r2r_core above).
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set_target_properties(r2r_core PROPERTIES EXPORT_NAME core)
 set_target_properties(r2r_io PROPERTIES EXPORT_NAME io)
-install(TARGETS r2r_core r2r_io EXPORT r2rTargets
+set(R2R_INSTALL_LIBS r2r_core r2r_io)
+if(TARGET r2r_nmpc)
+  set_target_properties(r2r_nmpc PROPERTIES EXPORT_NAME nmpc)
+  list(APPEND R2R_INSTALL_LIBS r2r_nmpc)
+endif()
+install(TARGETS ${R2R_INSTALL_LIBS} EXPORT r2rTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(TARGETS r2r RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY scenarios suites DESTINATION ${CMAKE_INSTALL_DATADIR}/r2r)
 install(PROGRAMS scripts/plot_paper.py DESTINATION ${CMAKE_INSTALL_DATADIR}/r2r/scripts)
-install(DIRECTORY include/r2r DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Every installed header's library is installed: nmpc.hpp only with r2r_nmpc.
+if(TARGET r2r_nmpc)
+  install(DIRECTORY include/r2r DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+else()
+  install(DIRECTORY include/r2r DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} PATTERN nmpc.hpp EXCLUDE)
+endif()
+install(FILES ${PROJECT_BINARY_DIR}/include/r2r/build_config.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/r2r)
 install(EXPORT r2rTargets NAMESPACE r2r:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)
 file(WRITE ${PROJECT_BINARY_DIR}/r2rConfig.cmake.in [=[
 @PACKAGE_INIT@
@@ -165,8 +186,18 @@ include(CMakeFindDependencyMacro)
 find_dependency(Eigen3 3.3 NO_MODULE)
 find_dependency(Threads)
 find_dependency(tomlplusplus)
+if(@R2R_HAVE_NMPC_INSTALLED@)
+  # r2r::nmpc (static) links Ipopt, found as at build time through pkg-config.
+  find_dependency(PkgConfig)
+  pkg_check_modules(IPOPT REQUIRED IMPORTED_TARGET ipopt)
+endif()
 include("${CMAKE_CURRENT_LIST_DIR}/r2rTargets.cmake")
 ]=])
+if(TARGET r2r_nmpc)
+  set(R2R_HAVE_NMPC_INSTALLED 1)
+else()
+  set(R2R_HAVE_NMPC_INSTALLED 0)
+endif()
 configure_package_config_file(${PROJECT_BINARY_DIR}/r2rConfig.cmake.in ${PROJECT_BINARY_DIR}/r2rConfig.cmake
                               INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/r2r)
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/r2rConfigVersion.cmake COMPATIBILITY SameMinorVersion)

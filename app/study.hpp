@@ -4,10 +4,12 @@
 // CSVs and a manifest with its runs' metrics; the report (summary.csv, tables.md) is computed from
 // manifests only, so a merge of all shards reports exactly what one unsharded run reports.
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
+#include "r2r/io/output_file.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/metrics.hpp"
 
@@ -99,6 +101,7 @@ class StagingDir {
  private:
   std::string out_, tmp_;
   bool committed_ = false;
+  std::unique_ptr<io::RemovedOnSignal> on_signal_;  ///< SIGINT/SIGTERM/SIGHUP remove tmp_
 };
 
 /// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.

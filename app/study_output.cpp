@@ -1,5 +1,6 @@
 // Where a study writes: the staging directory and its move into place, the run-file names a study
 // owns, the plot step (no shell) and the tool's data directory.
+#include <signal.h>
 #include <spawn.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -43,6 +44,23 @@ std::string run_file_name(const std::string& scenario, const std::string& row, s
 bool owned_run_file(const std::string& name) { return std::regex_match(name, run_re()); }
 bool owned_top_file(const std::string& name) { return report_files().count(name) || std::regex_match(name, figure_re()); }
 
+namespace {
+// Staging directories "<prefix><pid>-XXXXXX" of earlier runs to the same --out whose process is
+// gone (killed with SIGKILL, or the machine stopped) are removed; those of live processes stay.
+void remove_stale_staging(const fs::path& dir, const std::string& prefix) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (name.rfind(prefix, 0) != 0 || !e.is_directory(ec) || e.is_symlink(ec)) continue;
+    const std::string rest = name.substr(prefix.size());
+    const std::size_t dash = rest.find('-');
+    if (dash == 0 || dash == std::string::npos || rest.find_first_not_of("0123456789") != dash) continue;
+    const long pid = std::strtol(rest.substr(0, dash).c_str(), nullptr, 10);
+    if (pid <= 0 || (::kill(static_cast<pid_t>(pid), 0) != 0 && errno == ESRCH)) fs::remove_all(e.path(), ec);
+  }
+}
+}  // namespace
+
 StagingDir::StagingDir(const std::string& out) : out_(out) {
   if (out.empty()) throw ConfigError("--out: must not be empty");
   std::error_code ec;
@@ -52,15 +70,19 @@ StagingDir::StagingDir(const std::string& out) : out_(out) {
     throw ConfigError("--out = " + out + ": exists and is not a directory");
   fs::create_directories(o.parent_path(), ec);
   if (ec) throw ConfigError("--out = " + out + ": cannot create " + o.parent_path().string() + ": " + ec.message());
-  std::string leaf = ".";  // built by appending: GCC 12 warns (-Wrestrict, a false positive) on "." + s
-  leaf.append(o.filename().string()).append(".tmp-XXXXXX");
-  std::string templ = (o.parent_path() / leaf).string();
+  std::string prefix = ".";  // built by appending: GCC 12 warns (-Wrestrict, a false positive) on "." + s
+  prefix.append(o.filename().string()).append(".tmp-");
+  remove_stale_staging(o.parent_path(), prefix);
+  std::string templ = (o.parent_path() / prefix).string();
+  templ.append(std::to_string(::getpid())).append("-XXXXXX");
   if (::mkdtemp(templ.data()) == nullptr)
     throw ConfigError("--out = " + out + ": cannot create a staging directory beside it: " + std::strerror(errno));
   tmp_ = templ;
+  on_signal_ = std::make_unique<io::RemovedOnSignal>(tmp_);
 }
 
 StagingDir::~StagingDir() {
+  on_signal_.reset();
   if (committed_) return;
   std::error_code ec;
   fs::remove_all(tmp_, ec);

@@ -38,6 +38,9 @@ target_include_directories(_r2r PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_
                            ${PROJECT_SOURCE_DIR}/src/core
                            ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(_r2r PRIVATE Eigen3::Eigen Threads::Threads tomlplusplus::tomlplusplus r2r_flags)
+# The same Eigen alignment and generated build header as r2r_core (CMakeLists.txt).
+target_compile_definitions(_r2r PRIVATE ${R2R_EIGEN_DEFINITIONS})
+target_include_directories(_r2r PRIVATE ${PROJECT_BINARY_DIR}/include)
 if(R2R_NATIVE)
   target_compile_options(_r2r PRIVATE -march=native)
 endif()

@@ -31,8 +31,15 @@ echo "== installed package: install to a temporary prefix, build and run a consu
 prefix=$(mktemp -d)
 trap 'rm -rf "$prefix"' EXIT
 cmake --install build/release --prefix "$prefix/usr" >/dev/null
-cmake -S examples/installed_package -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" >/dev/null
+if grep -rq -- "-march" "$prefix"/usr/lib*/cmake/r2r/ "$prefix"/usr/lib/*/cmake/r2r/ 2>/dev/null; then
+  echo "the installed CMake package forces -march on consumers"; exit 1
+fi
+cmake -S examples/installed_package -B "$prefix/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix/usr" \
+  -DCMAKE_EXPORT_COMPILE_COMMANDS=ON >/dev/null
 cmake --build "$prefix/build" >/dev/null
+if grep -q -- "-march" "$prefix/build/compile_commands.json"; then
+  echo "the consumer was compiled with a -march flag it did not ask for"; exit 1
+fi
 "$prefix/build/consumer" scenarios/paper-tension-step.toml
 echo "== installed r2r paper finds share/r2r/ (suite, scenarios) from another working directory"
 (cd "$prefix" && "$prefix/usr/bin/r2r" paper --seeds 1 --samples 400 --ess-iterations 1 --shard 1/40 --no-plots \

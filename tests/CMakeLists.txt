@@ -19,3 +19,5 @@ target_compile_definitions(r2r_tests PRIVATE
   R2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}" R2R_CLI_PATH="$<TARGET_FILE:r2r>")
 add_dependencies(r2r_tests r2r)
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The umbrella headers list every public header (tests/umbrella_headers.sh).
+add_test(NAME UmbrellaHeaders.ListEveryPublicHeader COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/umbrella_headers.sh)

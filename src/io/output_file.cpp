@@ -1,15 +1,18 @@
 // Safe output files (rules in include/r2r/io/output_file.hpp and docs/csv.md).
 #include "r2r/io/output_file.hpp"
 
+#include <dirent.h>
 #include <fcntl.h>
 #include <pthread.h>
 #include <sys/stat.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <climits>
 #include <csignal>
+#include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
@@ -29,6 +32,7 @@ namespace fs = std::filesystem;
 constexpr int kSlots = 64;
 struct Slot {
   std::atomic<int> state{0};  // 0 free, 1 being filled, 2 active
+  bool directory = false;     // a staging directory: removed with its contents (depth <= 3)
   char path[PATH_MAX]{};
 };
 Slot g_slots[kSlots];
@@ -37,9 +41,55 @@ std::atomic<int> g_in_flight{0};
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 struct sigaction g_previous[3];
 
+// Removes everything inside the open directory `dirfd`, subdirectories to `depth` levels, with
+// raw system calls only (getdents64, unlinkat, openat, close: no allocation, async-signal-safe).
+void clear_directory(int dirfd, int depth) {
+  alignas(8) char buf[2048];
+  for (int pass = 0; pass < 64; ++pass) {  // entries are removed while reading: re-read until empty
+    bool removed = false;
+    ::lseek(dirfd, 0, SEEK_SET);
+    for (;;) {
+      const long got = ::syscall(SYS_getdents64, dirfd, buf, sizeof buf);
+      if (got <= 0) break;
+      for (long off = 0; off < got;) {
+        struct Entry { std::uint64_t ino; std::int64_t off; unsigned short reclen; unsigned char type; char name[1]; };
+        const auto* e = reinterpret_cast<const Entry*>(buf + off);
+        off += e->reclen;
+        const char* name = e->name;
+        if (name[0] == '.' && (name[1] == '\0' || (name[1] == '.' && name[2] == '\0'))) continue;
+        if (e->type == DT_DIR) {
+          if (depth <= 0) continue;
+          const int sub = ::openat(dirfd, name, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+          if (sub >= 0) {
+            clear_directory(sub, depth - 1);
+            ::close(sub);
+          }
+          removed |= ::unlinkat(dirfd, name, AT_REMOVEDIR) == 0;
+        } else {
+          removed |= ::unlinkat(dirfd, name, 0) == 0;
+        }
+      }
+    }
+    if (!removed) return;
+  }
+}
+
+void remove_directory_tree(const char* path) {
+  const int fd = ::open(path, O_RDONLY | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) return;
+  clear_directory(fd, 3);
+  ::close(fd);
+  ::rmdir(path);
+}
+
 void on_signal(int sig, siginfo_t* info, void* ctx) {
-  for (Slot& s : g_slots)
-    if (s.state.load(std::memory_order_acquire) == 2) ::unlink(s.path);
+  for (Slot& s : g_slots) {
+    if (s.state.load(std::memory_order_acquire) != 2) continue;
+    if (s.directory)
+      remove_directory_tree(s.path);
+    else
+      ::unlink(s.path);
+  }
   for (int k = 0; k < 3; ++k) {
     if (kSignals[k] != sig) continue;
     const struct sigaction& prev = g_previous[k];
@@ -99,6 +149,7 @@ class TempFile {
     fd_ = ::mkstemp(buf.data());  // O_CREAT | O_EXCL, mode 0600
     if (fd_ >= 0 && slot_ >= 0) {
       std::memcpy(g_slots[slot_].path, buf.data(), buf.size());
+      g_slots[slot_].directory = false;
       g_slots[slot_].state.store(2, std::memory_order_release);
     }
     ::pthread_sigmask(SIG_SETMASK, &old, nullptr);
@@ -258,5 +309,25 @@ void write_output_file(const std::string& path, std::string_view text, const std
 }
 
 int output_temp_files_in_flight() { return g_in_flight.load(); }
+
+RemovedOnSignal::RemovedOnSignal(const std::string& directory) {
+  install_handlers();
+  if (directory.size() >= PATH_MAX) throw ConfigError(check::quote(directory) + ": path too long");
+  for (int k = 0; k < kSlots && slot_ < 0; ++k) {
+    int expected = 0;
+    if (g_slots[k].state.compare_exchange_strong(expected, 1)) slot_ = k;
+  }
+  if (slot_ < 0) throw std::runtime_error("too many staging directories in flight (" + std::to_string(kSlots) + ")");
+  std::memcpy(g_slots[slot_].path, directory.c_str(), directory.size() + 1);
+  g_slots[slot_].directory = true;
+  g_slots[slot_].state.store(2, std::memory_order_release);
+}
+
+RemovedOnSignal::~RemovedOnSignal() { release(); }
+
+void RemovedOnSignal::release() {
+  if (slot_ >= 0) g_slots[slot_].state.store(0, std::memory_order_release);
+  slot_ = -1;
+}
 
 }  // namespace r2r::io

@@ -98,7 +98,7 @@ TEST(EffectsConfig, EveryNewScenarioRunsWithEveryController) {
     f.scenario.event_time = 0.0;
     r2r::io::ControllerOverrides ov;
     ov.samples = 64;
-    for (const std::string& kind : {"pi", "ff", "lmpc", "lmpc-l1", "mppi", "lmpc+kf", "lmpc-l1+kf", "mppi+kf", "pi+kf"}) {
+    for (const char* kind : {"pi", "ff", "lmpc", "lmpc-l1", "mppi", "lmpc+kf", "lmpc-l1+kf", "mppi+kf", "pi+kf"}) {
       auto c = r2r::io::make_controller(kind, f, ov);
       const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
       ASSERT_EQ(tr.steps(), 5) << name << " " << kind;

@@ -269,6 +269,44 @@ TEST_F(Study, KilledStudyLeavesTheOldOutputOrTheWholeNewOne) {
   }
 }
 
+TEST_F(Study, InterruptedStudyRemovesItsStagingDirectory) {
+  fs::create_directories(dir_ / "o");
+  std::ofstream(path("o/summary.csv")) << "OLD\n";
+  for (const char* sig : {"INT", "TERM"}) {
+    SCOPED_TRACE(sig);
+    // The study is still running after 0.6 s (320 jobs, ~3 s); the signal handler removes the staging
+    // directory before the default disposition ends the process.
+    const int raw = std::system(("cd " + quote(dir_.string()) + " && timeout -s " + sig + " 0.6 " + quote(kCli) +
+                                 " study " + quote(kTiny) + " --out o --seeds 40 --workers 1 >/dev/null 2>&1").c_str());
+    (void)raw;
+    for (const auto& e : fs::directory_iterator(dir_))
+      EXPECT_EQ(e.path().filename().string().find(".o.tmp"), std::string::npos) << "staging dir left behind";
+    const std::string summary = slurp(dir_ / "o" / "summary.csv");
+    if (summary != "OLD\n") {
+      EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 40) << "partial summary";
+    }
+  }
+}
+
+TEST_F(Study, StagingDirectoryOfADeadProcessIsRemovedByTheNextRun) {
+  // A pid whose process has exited (a forked child, reaped) names the stale directory.
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  ASSERT_GT(child, 0);
+  ::waitpid(child, nullptr, 0);
+  const fs::path stale = dir_ / (".o.tmp-" + std::to_string(child) + "-abcdef");
+  const fs::path live = dir_ / (".o.tmp-" + std::to_string(::getpid()) + "-ghijkl");
+  fs::create_directories(stale / "runs");
+  std::ofstream((stale / "runs" / "x.csv").string()) << "x";
+  fs::create_directories(live);
+  std::ofstream(path("unrelated.tmp-1-x")) << "keep";
+  const Result r = r2r("study " + quote(kTiny) + " --out o --seeds 1 --workers 2");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(fs::exists(stale)) << "the dead process's staging directory stays";
+  EXPECT_TRUE(fs::exists(live)) << "a live process's staging directory was removed";
+  EXPECT_TRUE(fs::exists(dir_ / "unrelated.tmp-1-x"));
+}
+
 TEST_F(Study, PlotStepRunsWithoutAShell) {
   // Debian's python3-matplotlib / python3-numpy serve /usr/bin/python3 (cheaper than importing them).
   if (!fs::is_directory("/usr/lib/python3/dist-packages/matplotlib") || !fs::is_directory("/usr/lib/python3/dist-packages/numpy"))

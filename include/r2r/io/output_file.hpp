@@ -38,4 +38,20 @@ void write_output_file(const std::string& path, std::string_view text, const std
 /// The number of temporary files currently in flight (tests: 0 after every write).
 int output_temp_files_in_flight();
 
+/// While it lives, `directory` (a staging directory: `r2r study` and `r2r paper` write into one
+/// beside --out) is removed with its contents, three levels deep, by the SIGINT/SIGTERM/SIGHUP
+/// handler above before the signal's previous disposition runs. release() (or destruction) ends
+/// the guard; removing the directory on the normal paths stays the owner's job.
+class RemovedOnSignal {
+ public:
+  explicit RemovedOnSignal(const std::string& directory);
+  ~RemovedOnSignal();
+  RemovedOnSignal(const RemovedOnSignal&) = delete;
+  RemovedOnSignal& operator=(const RemovedOnSignal&) = delete;
+  void release();
+
+ private:
+  int slot_ = -1;
+};
+
 }  // namespace r2r::io

@@ -1,0 +1,16 @@
+#pragma once
+// Umbrella header of r2r::io: scenario and suite files (TOML), the controller registry, CSV, safe
+// output files. Link r2r::io (it brings r2r::core). tests/umbrella_headers.sh checks this list.
+#include "r2r/r2r.hpp"
+#include "r2r/io/baseline_config.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/csv.hpp"
+#include "r2r/io/estimator_config.hpp"
+#include "r2r/io/input_file.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/io/mppi_config.hpp"
+#include "r2r/io/output_file.hpp"
+#include "r2r/io/quality_config.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "r2r/io/scenario_writer.hpp"
+#include "r2r/io/suite.hpp"
