@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <ctime>
 #include <vector>
 
 #include "r2r/line_generator.hpp"
@@ -22,6 +23,13 @@
 #include "r2r/simulation.hpp"
 
 namespace {
+
+// CPU time of this thread [s]: on a shared machine the wall clock also counts the other jobs.
+double thread_cpu_s() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
 
 double quantile(std::vector<double> v, double p) {
   if (v.empty()) return 0.0;
@@ -139,11 +147,12 @@ BENCHMARK(BM_QpGrowth)
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.5);
 
-// BM_LmpcPath/<N>/<l1>/<sparse>: one LMPC step on a generated N-span line (r2r scenario rules,
+// BM_LmpcPath/<N>/<l1>/<sparse>/<warm>: one LMPC step on a generated N-span line (r2r scenario rules,
 // seed 1, tension-step event) in closed loop on the noiseless model from a state 2 N off on every
 // stepped span, the event applied: the QP has active torque bounds and, for lmpc-l1, active L1
 // pairs. One benchmark iteration = one control step (warm-started from the previous one). Counters:
-// per-step median / p99 / max [us] and mean QP iterations.
+// per-step median / p99 / max [us] wall clock, median / p99 thread CPU time [us] and mean QP
+// iterations. warm = 0: LmpcSettings::warm_start off (the sparse path then starts cold every step).
 void BM_LmpcPath(benchmark::State& state) {
   const int n = static_cast<int>(state.range(0));
   r2r::LineGeneratorSettings gs;
@@ -155,30 +164,36 @@ void BM_LmpcPath(benchmark::State& state) {
   s.solver = state.range(2) ? r2r::LmpcSolver::kSparse : r2r::LmpcSolver::kDense;
   s.u_min = {-20.0};
   s.u_max = {20.0};
+  s.warm_start = state.range(3) != 0;
   r2r::LmpcController c(model, sc.dt, s);
   const r2r::Reference ref = sc.reference();
   const r2r::ReferencePoint after = ref.at(1.0);
   std::vector<r2r::ReferencePoint> refs(static_cast<std::size_t>(c.horizon()), after);
   Eigen::VectorXd x = sc.initial_state();
-  std::vector<double> t;
+  std::vector<double> t, cpu;
   long iters = 0;
   int k = 0;
   for (auto _ : state) {
+    const double c0 = thread_cpu_s();
     const auto& out = c.step({0.0, &x, refs});
+    cpu.push_back(thread_cpu_s() - c0);
     x = model.step(x, out.u, after.v0, sc.dt);
     if (++k % 50 == 0) x = sc.initial_state();  // keep the transient going
     t.push_back(out.compute_time_s);
     iters += c.diagnostics().qp_iterations;
   }
-  state.SetLabel(std::string(c.sparse() ? "sparse " : "dense ") + c.name());
+  state.SetLabel(std::string(c.sparse() ? "sparse " : "dense ") + c.name() + (s.warm_start ? " warm" : " cold"));
+  state.counters["cpu_median_us"] = 1e6 * quantile(cpu, 0.5);
+  state.counters["cpu_p99_us"] = 1e6 * quantile(cpu, 0.99);
   state.counters["median_us"] = 1e6 * quantile(t, 0.5);
   state.counters["p99_us"] = 1e6 * quantile(t, 0.99);
   state.counters["max_us"] = 1e6 * quantile(t, 1.0);
   state.counters["mean_iter"] = static_cast<double>(iters) / static_cast<double>(std::max<std::size_t>(1, t.size()));
 }
 BENCHMARK(BM_LmpcPath)
-    ->ArgNames({"N", "l1", "sparse"})
-    ->ArgsProduct({{6, 12, 24, 48, 100, 200}, {0, 1}, {0, 1}})
+    ->ArgNames({"N", "l1", "sparse", "warm"})
+    ->ArgsProduct({{6, 12, 24, 48, 100, 200}, {0, 1}, {0, 1}, {1}})
+    ->ArgsProduct({{6, 24, 100, 200}, {0, 1}, {1}, {0}})
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.3);
 

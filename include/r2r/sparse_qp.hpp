@@ -19,12 +19,22 @@
 // Bounded work: at most max_iter iterations (deterministic), plus an optional wall-time cap
 // (time_limit_s > 0; off by default because it makes the result depend on the machine's speed).
 // On either cap the last iterate is returned with status kMaxIterations / kTimeLimit; its bounds
-// hold strictly (interior point) but the equalities only approximately. Warm start: the previous
-// solution (or set_warm_start's z) is the initial primal point; slacks and multipliers are reset
-// by Mehrotra's initial-point heuristic, so a warm start shortens the path by a few iterations only
-// (interior-point methods do not hot-start like active-set methods).
+// hold strictly (interior point) but the equalities only approximately.
+//
+// Warm starts, two kinds:
+//  * primal (set_warm_start(z), or the previous solution): z is the initial primal point; slacks
+//    and multipliers come from Mehrotra's initial-point heuristic (a few iterations saved at most);
+//  * primal-dual (set_shift + warm_start_from_shift(), the MPC case): the previous solution's z, y
+//    and inequality multipliers, moved through index maps (the receding horizon's one-step shift),
+//    are the initial point; the slacks are recomputed from z (t = G z + d) and every slack and
+//    multiplier is pushed back into the interior (t >= warm_push (1 + max |t|), l likewise), so the
+//    path starts near the new optimum without starting on the boundary (BM_LmpcPath, N = 100,
+//    lmpc-l1: 12.6 iterations per step instead of 21 cold). If a primal-dual warm start
+//    does not converge (iteration cap, numerical trouble), the solve is repeated from the cold
+//    start (the defined fallback; both counted in iterations, info.warm_fallback set).
 #include <Eigen/Dense>
 #include <Eigen/SparseCore>
+#include <chrono>
 #include <vector>
 
 #include "r2r/qp.hpp"
@@ -36,6 +46,7 @@ struct SparseQpSettings {
   double tol = 1e-9;           ///< relative tolerance on the residuals and on the duality gap
   double time_limit_s = 0.0;   ///< wall-time cap [s]; 0 = off (deterministic)
   bool warm_start = true;      ///< start from the previous solution
+  double warm_push = 1e-2;     ///< primal-dual warm start: relative interior floor of slacks and multipliers (> 0)
   /// Throws ConfigError naming the field (sparse_qp.<name>) on a bad value.
   void validate() const;
 };
@@ -49,6 +60,8 @@ struct SparseQpInfo {
   double dual_residual = 0.0;    ///< ||H z + g - Aeq' y - G' lambda||_inf
   double gap = 0.0;              ///< mean complementarity
   double solve_time_s = 0.0;
+  bool warm_started = false;     ///< started from a primal-dual (shifted) warm start
+  bool warm_fallback = false;    ///< that start failed and the solve was repeated cold
 };
 
 using SparseRowMatrix = Eigen::SparseMatrix<double, Eigen::RowMajor, int>;
@@ -82,7 +95,14 @@ class SparseQpSolver {
   const Eigen::VectorXd& y_eq() const { return y_; }
   /// Next solve starts from z (size n) instead of the previous solution.
   void set_warm_start(const Eigen::Ref<const Eigen::VectorXd>& z);
-  void reset_warm_start() { have_start_ = false; }
+  void reset_warm_start() { have_start_ = false; have_dual_start_ = false; have_solution_ = false; }
+  /// Index maps of the primal-dual warm start: variable j starts from the last solution's variable
+  /// var_src[j], equality row r from row eq_src[r], pair p's multipliers from pair pair_src[p]
+  /// (-1: no source, cold value). Sizes n, m, pairs; throws ConfigError otherwise.
+  void set_shift(std::vector<int> var_src, std::vector<int> eq_src, std::vector<int> pair_src);
+  /// The next solve starts from the last solved solution moved through set_shift's maps (no-op
+  /// without a solved solution or maps; then the primal warm start applies).
+  void warm_start_from_shift();
 
  private:
   using Vec = Eigen::Ref<const Eigen::VectorXd>;
@@ -93,6 +113,11 @@ class SparseQpSolver {
               Eigen::VectorXd& dl);
   void apply_winv(const Eigen::VectorXd& r, Eigen::VectorXd& out) const;
   double step_to_boundary(const Eigen::VectorXd& v, const Eigen::VectorXd& dv) const;
+  bool cold_start(const Vec& h, const Vec& g, const Vec& beq, const Vec& lb, const Vec& ub);
+  void warm_point();
+  QpStatus iterate(const Vec& h, const Vec& g, const Vec& beq, int max_iter, std::chrono::steady_clock::time_point t0,
+                   int& it);
+  void keep_solution();
 
   int n_, m_ = 0, bw_ = 0, mi_ = 0;  // variables, equalities, half-bandwidth, inequality rows
   SparseQpSettings settings_;
@@ -111,7 +136,16 @@ class SparseQpSolver {
   Eigen::VectorXd dz_, dy_, dt_, dl_, dza_, dya_, dta_, dla_, xi_, r1_, tmp_n_, tmp_m_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> band_;  // m x (bw+1): (i, t) = L(i, i-bw+t)
   Eigen::VectorXd z_start_, col_;
+  std::vector<int> asm_pos_, asm_var_;  // assembly plan of the normal matrix (set_equalities)
+  std::vector<double> asm_coef_;
   bool have_start_ = false;
+  // Primal-dual warm start: per variable its lower / upper bound row (-1: none) in this solve;
+  // the last solution's z, y and multipliers per variable bound / pair row; the shift maps.
+  std::vector<int> lo_row_, hi_row_;
+  Eigen::VectorXd sol_z_, sol_y_, sol_llo_, sol_lhi_, sol_lpair_;
+  Eigen::VectorXd st_y_, st_llo_, st_lhi_, st_lpair_;
+  std::vector<int> var_src_, eq_src_, pair_src_;
+  bool have_solution_ = false, have_dual_start_ = false;
 };
 
 }  // namespace r2r::qp

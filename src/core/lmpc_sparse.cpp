@@ -1,6 +1,7 @@
 // Sparse LMPC horizon QP (src/core/lmpc_sparse.hpp).
 #include "lmpc_sparse.hpp"
 
+#include <algorithm>
 #include <limits>
 #include <stdexcept>
 #include <vector>
@@ -110,6 +111,18 @@ void SparseLmpcQp::linearize(const Eigen::MatrixXd& A, const Eigen::MatrixXd& B)
   aeq_.resize(m_, nv_);
   aeq_.setFromTriplets(tr.begin(), tr.end());
   solver_.set_equalities(aeq_);
+  // Primal-dual warm start maps: every variable, equality row and L1 pair of step k takes the last
+  // solution's value of step k + 1 (the last step keeps its own: the shifted plan repeats it).
+  std::vector<int> var_src(static_cast<std::size_t>(nv_)), eq_src(static_cast<std::size_t>(m_)), pair_src;
+  for (int i = 0; i < n; ++i)
+    for (int k = 1; k <= H; ++k) {
+      const int ks = std::min(k + 1, H);
+      for (int f = 0; f < c_; ++f) var_src[static_cast<std::size_t>(var(i, k, f))] = var(i, ks, f);
+      eq_src[static_cast<std::size_t>(row_t(i, k))] = row_t(i, ks);
+      eq_src[static_cast<std::size_t>(row_v(i, k))] = row_v(i, ks);
+      if (l1_) pair_src.push_back(i * H + ks - 1);
+    }
+  solver_.set_shift(std::move(var_src), std::move(eq_src), std::move(pair_src));
 }
 
 const qp::SparseQpInfo& SparseLmpcQp::solve() {
@@ -136,14 +149,9 @@ const qp::SparseQpInfo& SparseLmpcQp::solve() {
         centre_(i * H + (k - 1)) = et;
       }
     }
-  // Warm start: the previous solution shifted one step along each span's time axis.
-  if (have_prev_) {
-    const Eigen::VectorXd& z = solver_.x();
-    for (int i = 0; i < n; ++i)
-      for (int k = 1; k <= H; ++k)
-        for (int f = 0; f < c_; ++f) shifted_(var(i, k, f)) = z(var(i, std::min(k + 1, H), f));
-    solver_.set_warm_start(shifted_);
-  }
+  // Warm start: the previous solution (primal and dual) shifted one step along each span's time
+  // axis (set_shift's maps, linearize); without a solved previous step, the solver starts cold.
+  if (have_prev_) solver_.warm_start_from_shift();
   const qp::SparseQpInfo& info = solver_.solve(hdiag_, g_, beq_, zlb_, zub_, centre_);
   have_prev_ = solver_.x().allFinite();
   return info;

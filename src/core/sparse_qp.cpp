@@ -45,6 +45,7 @@ void SparseQpSettings::validate() const {
   check::at_least("sparse_qp.max_iter", static_cast<long>(max_iter), 1L);
   check::positive("sparse_qp.tol", tol);
   check::non_negative("sparse_qp.time_limit_s", time_limit_s);
+  check::positive("sparse_qp.warm_push", warm_push);
 }
 
 SparseQpSolver::SparseQpSolver(int n, std::vector<Pair> pairs, SparseQpSettings settings)
@@ -100,7 +101,33 @@ void SparseQpSolver::set_equalities(const SparseRowMatrix& Aeq) {
     if (hi >= lo) bw = std::max(bw, hi - lo);
   }
   bw_ = bw;
-  if (band_.rows() < m_ || band_.cols() < bw_ + 1) band_.setZero(std::max<Eigen::Index>(m_, band_.rows()), bw_ + 1);
+  if (band_.rows() < m_ || band_.cols() != bw_ + 1) band_.setZero(std::max<Eigen::Index>(m_, band_.rows()), bw_ + 1);
+  // Assembly plan of S = Aeq W^-1 Aeq' (W^-1: diagonal inv_d plus a pair's off-diagonal inv_o):
+  // S(r, q) += a_rj a_qj inv_d(j) for rows r >= q of column j, and for a pair (j, k), j < k,
+  // a_rj a_qk inv_o(j) on (max, min) (twice on the diagonal). var >= 0: inv_d(var); < 0: inv_o(-var-1).
+  asm_pos_.clear();
+  asm_var_.clear();
+  asm_coef_.clear();
+  const int stride = static_cast<int>(band_.cols());
+  auto plan = [&](int r, int q, int v, double c) {
+    asm_pos_.push_back(r * stride + (q - r + bw_));
+    asm_var_.push_back(v);
+    asm_coef_.push_back(c);
+  };
+  using ColIt = Eigen::SparseMatrix<double, Eigen::ColMajor, int>::InnerIterator;
+  for (int j = 0; j < n_; ++j) {
+    for (ColIt a(aeq_cols_, j); a; ++a)
+      for (ColIt b(aeq_cols_, j); b && b.row() <= a.row(); ++b)
+        plan(static_cast<int>(a.row()), static_cast<int>(b.row()), j, a.value() * b.value());
+    const int k = partner_[static_cast<std::size_t>(j)];
+    if (k > j)
+      for (ColIt a(aeq_cols_, j); a; ++a)
+        for (ColIt b(aeq_cols_, k); b; ++b) {
+          const int r = static_cast<int>(a.row()), q = static_cast<int>(b.row());
+          const double v = a.value() * b.value();
+          if (r == q) plan(r, q, -j - 1, 2.0 * v); else plan(std::max(r, q), std::min(r, q), -j - 1, v);
+        }
+  }
   if (y_.size() != m_) {
     y_.setZero(m_);
     for (Eigen::VectorXd* v : {&rp_, &dy_, &dya_, &tmp_m_}) v->setZero(m_);
@@ -120,6 +147,8 @@ void SparseQpSolver::build_inequalities(const Vec& lb, const Vec& ub, const Vec&
   a1_.clear();
   a2_.clear();
   int r = 0;
+  lo_row_.assign(static_cast<std::size_t>(n_), -1);
+  hi_row_.assign(static_cast<std::size_t>(n_), -1);
   auto add = [&](int j, double aj, int k, double ak, double d) {
     i1_.push_back(j);
     a1_.push_back(aj);
@@ -128,8 +157,9 @@ void SparseQpSolver::build_inequalities(const Vec& lb, const Vec& ub, const Vec&
     d_(r++) = d;
   };
   for (int j = 0; j < n_; ++j) {
-    if (lb(j) > -kInf) add(j, 1.0, -1, 0.0, -lb(j));   // z_j - lb_j >= 0
-    if (ub(j) < kInf) add(j, -1.0, -1, 0.0, ub(j));    // ub_j - z_j >= 0
+    const auto q = static_cast<std::size_t>(j);
+    if (lb(j) > -kInf) lo_row_[q] = r, add(j, 1.0, -1, 0.0, -lb(j));   // z_j - lb_j >= 0
+    if (ub(j) < kInf) hi_row_[q] = r, add(j, -1.0, -1, 0.0, ub(j));    // ub_j - z_j >= 0
   }
   for (std::size_t p = 0; p < pairs_.size(); ++p) {
     const int j = pairs_[p].value, k = pairs_[p].bound;
@@ -197,26 +227,14 @@ bool SparseQpSolver::factor(const Vec& h) {
   const int bw = bw_;
   auto band = band_.topRows(m_);
   band.setZero();
-  auto add = [&](int r, int q, double v) {  // S(r, q) += v, r >= q
-    band(r, q - r + bw) += v;
-  };
-  for (int j = 0; j < n_; ++j) {
-    const double dj = inv_d_(j);
-    for (Eigen::SparseMatrix<double>::InnerIterator a(aeq_cols_, j); a; ++a)
-      for (Eigen::SparseMatrix<double>::InnerIterator b(aeq_cols_, j); b && b.row() <= a.row(); ++b)
-        add(static_cast<int>(a.row()), static_cast<int>(b.row()), a.value() * b.value() * dj);
-    const int k = partner_[static_cast<std::size_t>(j)];
-    if (k > j && inv_o_(j) != 0.0)
-      for (Eigen::SparseMatrix<double>::InnerIterator a(aeq_cols_, j); a; ++a)
-        for (Eigen::SparseMatrix<double>::InnerIterator b(aeq_cols_, k); b; ++b) {
-          const int r = static_cast<int>(a.row()), q = static_cast<int>(b.row());
-          const double v = a.value() * b.value() * inv_o_(j);
-          if (r == q) {
-            add(r, q, 2.0 * v);
-          } else {
-            add(std::max(r, q), std::min(r, q), v);
-          }
-        }
+  // S = Aeq W^-1 Aeq' from the assembly plan of set_equalities: entry e adds coef_e * winv(var_e)
+  // to band position pos_e (a flat loop instead of nested sparse iterators).
+  double* bd = band_.data();
+  const double* wdiag = inv_d_.data();
+  const double* woff = inv_o_.data();
+  for (std::size_t e = 0, ne = asm_pos_.size(); e < ne; ++e) {
+    const int v = asm_var_[e];
+    bd[asm_pos_[e]] += asm_coef_[e] * (v >= 0 ? wdiag[v] : woff[-v - 1]);
   }
   double dmax = 0.0;
   for (int i = 0; i < m_; ++i) dmax = std::max(dmax, band(i, bw));
@@ -274,11 +292,15 @@ void SparseQpSolver::newton(const Vec& h, const Eigen::VectorXd& xi, Eigen::Vect
       if (i > k0) s -= dot(&band(i, k0 - i + bw), dy.data() + k0, i - k0);
       dy(i) = s / band(i, bw);
     }
+    // L' dy = s, column-oriented: once dy(i) is known, subtract it from the rows it couples to
+    // (row i of L is contiguous in the band; the row-oriented form walks L with a stride of bw + 1).
     for (int i = m_ - 1; i >= 0; --i) {
-      double s = dy(i);
-      const int hi = std::min(m_ - 1, i + bw);
-      for (int q = i + 1; q <= hi; ++q) s -= band(q, i - q + bw) * dy(q);
-      dy(i) = s / band(i, bw);
+      const double di = dy(i) / band(i, bw);
+      dy(i) = di;
+      const int k0 = std::max(0, i - bw);
+      const double* __restrict li = &band(i, k0 - i + bw);
+      double* __restrict yk = dy.data() + k0;
+      for (int t = 0, cnt = i - k0; t < cnt; ++t) yk[t] -= li[t] * di;
     }
     atdy_.noalias() = aeq_.transpose() * dy;
     r1_ += atdy_;
@@ -317,44 +339,16 @@ double SparseQpSolver::step_to_boundary(const Eigen::VectorXd& v, const Eigen::V
   return a;
 }
 
-const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& h_in,
-                                          const Eigen::Ref<const Eigen::VectorXd>& g_in,
-                                          const Eigen::Ref<const Eigen::VectorXd>& beq_in,
-                                          const Eigen::Ref<const Eigen::VectorXd>& lb_in,
-                                          const Eigen::Ref<const Eigen::VectorXd>& ub_in,
-                                          const Eigen::Ref<const Eigen::VectorXd>& c_in) {
-  const auto t0 = Clock::now();
-  if (h_in.size() != n_ || g_in.size() != n_ || lb_in.size() != n_ || ub_in.size() != n_ || beq_in.size() != m_ ||
-      c_in.size() != static_cast<Eigen::Index>(pairs_.size()))
-    throw ConfigError("sparse_qp.solve: wrong vector sizes (n = " + std::to_string(n_) + ", m = " + std::to_string(m_) +
-                      ", pairs = " + std::to_string(pairs_.size()) + ")");
-  info_ = SparseQpInfo{};
-  info_.bandwidth = bw_;
-  const auto &h = h_in, &g = g_in, &beq = beq_in, &lb = lb_in, &ub = ub_in, &c = c_in;
-  bool ok = h.allFinite() && (h.array() > 0.0).all() && g.allFinite() && beq.allFinite() && c.allFinite() &&
-            !lb.hasNaN() && !ub.hasNaN() && (lb.array() <= ub.array()).all() && (lb.array() < kInf).all() &&
-            (ub.array() > -kInf).all();
-  if (!ok) {
-    info_.status = QpStatus::kInvalidInput;
-    info_.solve_time_s = seconds_since(t0);
-    return info_;
-  }
-  build_inequalities(lb, ub, c);
+// Mehrotra's initial point: z from the primal warm start (or 0), one affine step from t = l = 1
+// and y = 0, then t, l = max(1, |affine estimate|).
+bool SparseQpSolver::cold_start(const Vec& h, const Vec& g, const Vec& beq, const Vec& lb, const Vec& ub) {
   const int mi = mi_;
-  auto ti = t_.head(mi);
-  auto li = l_.head(mi);
-  // Initial point: z from the warm start (or 0), then Mehrotra's heuristic: one affine step from
-  // t = l = 1 and y = 0, and t, l = max(1, |affine estimate|).
   if (settings_.warm_start && have_start_) z_ = z_start_.cwiseMax(lb).cwiseMin(ub); else z_.setZero();
   y_.setZero();
-  ti.setOnes();
-  li.setOnes();
+  t_.head(mi).setOnes();
+  l_.head(mi).setOnes();
   residuals(h, g, beq);
-  if (!factor(h)) {
-    info_.status = QpStatus::kNumericalError;
-    info_.solve_time_s = seconds_since(t0);
-    return info_;
-  }
+  if (!factor(h)) return false;
   for (int i = 0; i < mi; ++i) xi_(i) = -t_(i) * l_(i);
   newton(h, xi_, dza_, dya_, dta_, dla_);
   y_ += dya_;
@@ -362,11 +356,18 @@ const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd
     t_(i) = std::max(1.0, std::abs(t_(i) + dta_(i)));
     l_(i) = std::max(1.0, std::abs(l_(i) + dla_(i)));
   }
+  return true;
+}
+
+// Predictor-corrector iterations from the current (t, l > 0) iterate until converged or capped.
+QpStatus SparseQpSolver::iterate(const Vec& h, const Vec& g, const Vec& beq, int max_iter, Clock::time_point t0,
+                                 int& it) {
+  const int mi = mi_;
+  auto ti = t_.head(mi);
+  auto li = l_.head(mi);
   const double g_norm = inf_norm(g), b_norm = inf_norm(beq), d_norm = mi ? d_.head(mi).cwiseAbs().maxCoeff() : 0.0;
   const double tol = settings_.tol;
-  QpStatus status = QpStatus::kMaxIterations;
-  int it = 0;
-  for (;; ++it) {
+  for (it = 0;; ++it) {
     residuals(h, g, beq);
     const double mu = mi ? ti.dot(li) / mi : 0.0;
     const double obj = 0.5 * z_.dot(h.cwiseProduct(z_)) + g.dot(z_);
@@ -375,22 +376,10 @@ const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd
                            mu * mi <= tol * (1.0 + std::abs(obj));
     info_.objective = obj;
     info_.gap = mu;
-    if (converged) {
-      status = QpStatus::kSolved;
-      break;
-    }
-    if (it >= settings_.max_iter) {
-      status = QpStatus::kMaxIterations;
-      break;
-    }
-    if (settings_.time_limit_s > 0.0 && seconds_since(t0) > settings_.time_limit_s) {
-      status = QpStatus::kTimeLimit;
-      break;
-    }
-    if (!factor(h)) {
-      status = QpStatus::kNumericalError;
-      break;
-    }
+    if (converged) return QpStatus::kSolved;
+    if (it >= max_iter) return QpStatus::kMaxIterations;
+    if (settings_.time_limit_s > 0.0 && seconds_since(t0) > settings_.time_limit_s) return QpStatus::kTimeLimit;
+    if (!factor(h)) return QpStatus::kNumericalError;
     // Predictor (affine scaling).
     for (int i = 0; i < mi; ++i) xi_(i) = -t_(i) * l_(i);
     newton(h, xi_, dza_, dya_, dta_, dla_);
@@ -408,14 +397,57 @@ const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd
     y_ += alpha * dy_;
     ti += alpha * dt_.head(mi);
     li += alpha * dl_.head(mi);
-    if (!z_.allFinite() || !y_.allFinite()) {
+    if (!z_.allFinite() || !y_.allFinite()) return QpStatus::kNumericalError;
+  }
+}
+
+const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd>& h_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& g_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& beq_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& lb_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& ub_in,
+                                          const Eigen::Ref<const Eigen::VectorXd>& c_in) {
+  const auto t0 = Clock::now();
+  if (h_in.size() != n_ || g_in.size() != n_ || lb_in.size() != n_ || ub_in.size() != n_ || beq_in.size() != m_ ||
+      c_in.size() != static_cast<Eigen::Index>(pairs_.size()))
+    throw ConfigError("sparse_qp.solve: wrong vector sizes (n = " + std::to_string(n_) + ", m = " + std::to_string(m_) +
+                      ", pairs = " + std::to_string(pairs_.size()) + ")");
+  info_ = SparseQpInfo{};
+  info_.bandwidth = bw_;
+  const auto &h = h_in, &g = g_in, &beq = beq_in, &lb = lb_in, &ub = ub_in, &c = c_in;
+  const bool dual_start = settings_.warm_start && have_dual_start_;
+  have_dual_start_ = false;  // consumed by this solve
+  have_solution_ = false;    // set again if this solve succeeds
+  bool ok = h.allFinite() && (h.array() > 0.0).all() && g.allFinite() && beq.allFinite() && c.allFinite() &&
+            !lb.hasNaN() && !ub.hasNaN() && (lb.array() <= ub.array()).all() && (lb.array() < kInf).all() &&
+            (ub.array() > -kInf).all();
+  if (!ok) {
+    info_.status = QpStatus::kInvalidInput;
+    info_.solve_time_s = seconds_since(t0);
+    return info_;
+  }
+  build_inequalities(lb, ub, c);
+  QpStatus status = QpStatus::kNumericalError;
+  int it = 0, total = 0;
+  if (dual_start) {
+    info_.warm_started = true;
+    warm_point();
+    status = iterate(h, g, beq, settings_.max_iter, t0, it);
+    total += it;
+    if (status == QpStatus::kMaxIterations || status == QpStatus::kNumericalError) info_.warm_fallback = true;
+  }
+  if (!dual_start || info_.warm_fallback) {
+    if (cold_start(h, g, beq, lb, ub)) {
+      status = iterate(h, g, beq, settings_.max_iter, t0, it);
+      total += it;
+    } else {
       status = QpStatus::kNumericalError;
-      break;
     }
   }
   info_.status = status;
-  info_.iterations = it;
+  info_.iterations = total;
   // Primal residual from z itself (equalities, bounds, pairs).
+  const int mi = mi_;
   double pr = inf_norm(rp_);
   for (int i = 0; i < mi; ++i) {
     const auto k = static_cast<std::size_t>(i);
@@ -425,10 +457,7 @@ const SparseQpInfo& SparseQpSolver::solve(const Eigen::Ref<const Eigen::VectorXd
   }
   info_.primal_residual = pr;
   info_.dual_residual = inf_norm(rd_);
-  if (status == QpStatus::kSolved) {
-    z_start_ = z_;
-    have_start_ = true;
-  }
+  if (status == QpStatus::kSolved) keep_solution();
   info_.solve_time_s = seconds_since(t0);
   return info_;
 }

@@ -77,6 +77,50 @@ TEST(LmpcSparse, AutoPicksByLineSizeAndPaperLineStaysDense) {
   EXPECT_THROW((void)c.solver(), std::logic_error);
 }
 
+// The sparse path's primal-dual warm start (the shifted previous solution) against cold starts in
+// the same closed loop: the same plans to tolerance, fewer interior-point iterations (measured when
+// written: lmpc-l1 230 vs 449 over 24 steps, lmpc 153 vs 170).
+TEST(LmpcSparse, WarmStartGivesTheColdPlanInFewerIterations) {
+  r2r::LineGeneratorSettings g;
+  g.spans = 12;
+  g.seed = 2;
+  const r2r::Scenario sc = r2r::generate_line(g);
+  const r2r::LineModel model(sc.line);
+  for (const auto v : {r2r::LmpcVariant::kL1, r2r::LmpcVariant::kQuadratic}) {
+    LmpcSettings s;
+    s.variant = v;
+    s.solver = r2r::LmpcSolver::kSparse;
+    s.u_min = {-20.0};
+    s.u_max = {20.0};
+    LmpcController warm(model, sc.dt, s);
+    s.warm_start = false;
+    LmpcController cold(model, sc.dt, s);
+    const r2r::Reference ref = sc.reference();
+    Eigen::VectorXd x = sc.initial_state();
+    long warm_iters = 0, cold_iters = 0;
+    double worst = 0.0;
+    for (int k = 0; k < 25; ++k) {
+      const double t = sc.event_time + k * sc.dt;
+      std::vector<r2r::ReferencePoint> refs(static_cast<std::size_t>(warm.horizon()), ref.at(t));
+      const Eigen::VectorXd u = warm.step({t, &x, refs}).u;
+      const auto& oc = cold.step({t, &x, refs});
+      ASSERT_EQ(oc.status, r2r::ControlStatus::kOk) << k;
+      ASSERT_EQ(warm.diagnostics().qp_status, r2r::qp::QpStatus::kSolved) << k;
+      worst = std::max(worst, (warm.diagnostics().plan - cold.diagnostics().plan).cwiseAbs().maxCoeff());
+      if (k > 0) {
+        warm_iters += warm.diagnostics().qp_iterations;
+        cold_iters += cold.diagnostics().qp_iterations;
+      }
+      x = model.step(x, u, refs[0].v0, sc.dt);
+    }
+    // Two exact solutions of the same QP (lmpc-l1 is nearly degenerate: see SamePlansAsDense*).
+    EXPECT_LT(worst, v == r2r::LmpcVariant::kL1 ? 2e-2 : 1e-3);
+    // lmpc-l1 (about 18 iterations per step cold): about half; lmpc (about 7 cold): fewer.
+    EXPECT_LT(static_cast<double>(warm_iters), (v == r2r::LmpcVariant::kL1 ? 0.7 : 0.97) * static_cast<double>(cold_iters))
+        << "warm " << warm_iters << " vs cold " << cold_iters;
+  }
+}
+
 TEST(LmpcSparse, IterationCapUsesDefinedFallbackDeterministically) {
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);

@@ -170,6 +170,54 @@ TEST(SparseQp, IterationCapWarmStartAndTimeCap) {
   EXPECT_EQ(timed.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kTimeLimit);
 }
 
+// Primal-dual warm start (identity shift) on a sequence of perturbed problems, as in MPC: every
+// warm-started solve reaches the cold solve's solution, in fewer iterations in total.
+TEST(SparseQp, PrimalDualWarmStartEqualsColdInFewerIterations) {
+  Rng rng{11};
+  Random r = random_problem(rng, 80, 40, 40, 3);
+  const int m = static_cast<int>(r.aeq.rows()), np = static_cast<int>(r.pairs.size());
+  std::vector<int> var_src(static_cast<std::size_t>(r.n)), eq_src(static_cast<std::size_t>(m)),
+      pair_src(static_cast<std::size_t>(np));
+  for (int j = 0; j < r.n; ++j) var_src[static_cast<std::size_t>(j)] = j;
+  for (int i = 0; i < m; ++i) eq_src[static_cast<std::size_t>(i)] = i;
+  for (int p = 0; p < np; ++p) pair_src[static_cast<std::size_t>(p)] = p;
+  r2r::qp::SparseQpSettings cold_settings;
+  cold_settings.warm_start = false;
+  SparseQpSolver warm(r.n, r.pairs), cold(r.n, r.pairs, cold_settings);
+  warm.set_equalities(r.aeq);
+  cold.set_equalities(r.aeq);
+  EXPECT_THROW(warm.set_shift({0}, eq_src, pair_src), r2r::ConfigError);
+  warm.set_shift(var_src, eq_src, pair_src);
+  int warm_iters = 0, cold_iters = 0, warm_started = 0;
+  const Eigen::VectorXd beq0 = r.beq, c0 = r.c;
+  for (int step = 0; step < 8; ++step) {
+    // A small change of the data, as between two control steps.
+    for (int i = 0; i < m; ++i) r.beq(i) = beq0(i) + 0.05 * rng.normal();
+    for (int p = 0; p < np; ++p) r.c(p) = c0(p) + 0.05 * rng.normal();
+    warm.warm_start_from_shift();
+    const auto w = warm.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+    const auto c = cold.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+    ASSERT_EQ(w.status, QpStatus::kSolved) << step;
+    ASSERT_EQ(c.status, QpStatus::kSolved) << step;
+    EXPECT_FALSE(w.warm_fallback) << step;
+    warm_started += w.warm_started;
+    EXPECT_EQ(w.warm_started, step > 0) << "the first solve has no solution to shift";
+    EXPECT_FALSE(c.warm_started);
+    EXPECT_LT((warm.x() - cold.x()).cwiseAbs().maxCoeff(), 1e-5 * (1.0 + cold.x().cwiseAbs().maxCoeff())) << step;
+    EXPECT_NEAR(w.objective, c.objective, 1e-7 * (1.0 + std::abs(c.objective))) << step;
+    if (step > 0) {
+      warm_iters += w.iterations;
+      cold_iters += c.iterations;
+    }
+  }
+  EXPECT_EQ(warm_started, 7);
+  EXPECT_LT(warm_iters, cold_iters) << "warm " << warm_iters << " vs cold " << cold_iters;
+  // reset_warm_start forgets the solution: the next solve starts cold.
+  warm.reset_warm_start();
+  warm.warm_start_from_shift();
+  EXPECT_FALSE(warm.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).warm_started);
+}
+
 TEST(SparseQp, InvalidInputAndApiErrors) {
   Rng rng{5};
   const Random r = random_problem(rng, 20, 5, 8, 2);
