@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "cli_checks.hpp"
@@ -89,13 +90,14 @@ void register_bench(CLI::App& app) {
   struct Opts {
     int samples = 30000, horizon = 9, rollers = 6, threads = 1, steps = 200, warmup = 20;
     double budget_ms = 0.0;
+    std::string budget_on = "p99";
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
       "bench",
       "Time MPPI control steps on this machine (a uniform Table 2 line, quadratic cost): median and\n"
-      "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 fits\n"
-      "B (how the paper chose K = 30 000 for its 10 ms period).");
+      "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 (or\n"
+      "median, --budget-on) fits B (how the paper chose K = 30 000 for its 10 ms period).");
   sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples))->capture_default_str();
   sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon))->capture_default_str();
   sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(cli::integer_in(1, io::limits::kMaxSpans))->capture_default_str();
@@ -104,6 +106,11 @@ void register_bench(CLI::App& app) {
   sub->add_option("--warmup", o->warmup, "Untimed steps first")->check(cli::integer_in(0, 1000000))->capture_default_str();
   sub->add_option("--budget-ms", o->budget_ms, "Find the largest K whose p99 fits this budget [ms]")
       ->check(cli::finite_number(true));
+  sub->add_option("--budget-on", o->budget_on,
+                  "Statistic that must fit the budget: p99 (default) or median (on a shared machine the\n"
+                  "p99 measures the other jobs' preemptions more than MPPI)")
+      ->check(CLI::IsMember({"p99", "median"}))
+      ->capture_default_str();
   sub->callback([o] {
     MppiSettings ms;
     ms.samples = o->samples;
@@ -123,11 +130,13 @@ void register_bench(CLI::App& app) {
     // Doubling, then bisection on K (to 1 %), each probe with a shorter run.
     const double budget = o->budget_ms * 1e-3;
     const int probe_steps = std::max(20, o->steps / 4);
+    const bool on_median = o->budget_on == "median";
     auto fits = [&](int k) {
       const BenchResult r = bench_once(k, o->horizon, o->rollers, o->threads, probe_steps, 5);
+      const double t = on_median ? r.median_s : r.p99_s;
       std::printf("  K=%-8d p99 %.3f ms  median %.3f ms  %s\n", k, 1e3 * r.p99_s, 1e3 * r.median_s,
-                  r.p99_s <= budget ? "fits" : "too slow");
-      return r.p99_s <= budget;
+                  t <= budget ? "fits" : "too slow");
+      return t <= budget;
     };
     int lo = 0, hi = 1000;
     while (hi <= 50'000'000 && fits(hi)) {
@@ -139,12 +148,12 @@ void register_bench(CLI::App& app) {
       if (fits(mid)) lo = mid; else hi = mid;
     }
     if (lo == 0) {
-      std::printf("no K >= 1000 fits p99 <= %.3f ms (H=%d N=%d threads=%d)\n", o->budget_ms, o->horizon, o->rollers,
-                  o->threads);
+      std::printf("no K >= 1000 fits %s <= %.3f ms (H=%d N=%d threads=%d)\n", o->budget_on.c_str(), o->budget_ms,
+                  o->horizon, o->rollers, o->threads);
       return;
     }
-    std::printf("largest K with p99 <= %.3f ms: %d (H=%d N=%d threads=%d)\n", o->budget_ms, lo, o->horizon,
-                o->rollers, o->threads);
+    std::printf("largest K with %s <= %.3f ms: %d (H=%d N=%d threads=%d)\n", o->budget_on.c_str(), o->budget_ms, lo,
+                o->horizon, o->rollers, o->threads);
     const BenchResult r = bench_once(lo, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
     print(r, lo, o->horizon, o->rollers, o->threads);
   });

@@ -197,4 +197,36 @@ BENCHMARK(BM_LmpcPath)
     ->Unit(benchmark::kMicrosecond)
     ->MinTime(0.3);
 
+// BM_LmpcScenario/<N>/<l1>/<warm>: one whole closed-loop run (plant noise on, the event, 300 steps)
+// of the sparse LMPC on the generated N-span tension-step line (seed 1), as `r2r run` and the
+// scaling study do it. Counters per control step: median / p99 step time [us] (wall), mean QP
+// iterations, the share of steps that re-linearised.
+void BM_LmpcScenario(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  r2r::LineGeneratorSettings gs;
+  gs.spans = n;
+  const r2r::Scenario sc = r2r::generate_line(gs);
+  const r2r::LineModel model(sc.line);
+  r2r::LmpcSettings s;
+  s.variant = state.range(1) ? r2r::LmpcVariant::kL1 : r2r::LmpcVariant::kQuadratic;
+  s.solver = r2r::LmpcSolver::kSparse;
+  s.warm_start = state.range(2) != 0;
+  r2r::LmpcController c(model, sc.dt, s);
+  Recorder rec(c);
+  for (auto _ : state) {
+    const r2r::Trajectory tr = r2r::run_closed_loop(sc, rec);
+    benchmark::DoNotOptimize(tr.x.data());
+  }
+  state.SetLabel(std::string("sparse ") + c.name() + (s.warm_start ? " warm" : " cold"));
+  state.counters["step_median_us"] = 1e6 * quantile(rec.step_, 0.5);
+  state.counters["step_p99_us"] = 1e6 * quantile(rec.step_, 0.99);
+  state.counters["mean_iter"] = static_cast<double>(rec.iterations_) / static_cast<double>(std::max(1L, rec.steps_));
+  state.counters["relin_pct"] = 100.0 * (1.0 - static_cast<double>(rec.qp_.size()) / static_cast<double>(std::max(1L, rec.steps_)));
+}
+BENCHMARK(BM_LmpcScenario)
+    ->ArgNames({"N", "l1", "warm"})
+    ->ArgsProduct({{24, 100}, {0, 1}, {0, 1}})
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(1);
+
 }  // namespace

@@ -1,13 +1,17 @@
 #!/usr/bin/python3
-"""Tables and figures of the scaling study (docs/scaling.md) from scripts/scaling_study.sh's study.csv.
+"""Tables and figures of the scaling study (docs/scaling.md) from scripts/scaling_study.sh's output.
 
-Usage: /usr/bin/python3 scripts/plot_scaling.py OUT/study.csv OUTDIR
-Writes OUTDIR/scaling_compute.png (log-log median step time vs N with the fitted growth exponent per
-controller), OUTDIR/scaling_quality.png (convergence time and max deviation vs N) and
-OUTDIR/scaling_tables.md (means over seeds per controller, N and event).
+Usage: /usr/bin/python3 scripts/plot_scaling.py OUT OUTDIR
+OUT holds one `r2r study` output per N (OUT/n<N>/manifest.txt, from suites/scaling-n<N>.toml).
+Writes OUTDIR/scaling_study.csv (one row per run), OUTDIR/scaling_compute.png (log-log median step
+time vs N with the fitted growth exponent per controller), OUTDIR/scaling_quality.png (convergence
+time, max deviation, IAE and time outside the band vs N) and OUTDIR/scaling_tables.md.
 """
 import csv
+import glob
 import math
+import os
+import re
 import sys
 from collections import defaultdict
 
@@ -15,69 +19,115 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+EVENTS = ("tension-step", "speed-ramp")
+FIELDS = ["controller", "n", "event", "line_seed", "seed", "diverged", "conv_s", "maxdev_pct", "iae", "rms",
+          "outside_s", "effort_max", "unsettled", "steps", "step_mean_ms", "step_median_ms", "step_p99_ms",
+          "step_max_ms", "misses", "non_ok"]
 
-def main(path, outdir):
-    rows = [r for r in csv.DictReader(open(path)) if r["status"] == "ok"]
+
+def read_manifest(path):
+    """Run lines of an r2r study manifest (app/study_manifest.cpp: run_fields order)."""
+    rows = []
+    for line in open(path):
+        t = line.rstrip("\n").split("\t")
+        if t[0] != "run":
+            continue
+        m = re.match(r"line-n(\d+)-(tension-step|speed-ramp)-seed(\d+)$", t[1])
+        if not m:
+            continue
+        v = [float(x) for x in t[3:26]]
+        seed, div, _et, _band, _dt, _win, conv, dev, iae, rms, out, _erms, emax, uns, steps, mean, med, p99, mx, _dl, miss, _mf, nonok = v
+        rows.append(dict(controller=t[2], n=int(m.group(1)), event=m.group(2), line_seed=int(m.group(3)), seed=int(seed),
+                         diverged=int(div), conv_s=conv, maxdev_pct=dev, iae=iae, rms=rms, outside_s=out,
+                         effort_max=emax, unsettled=int(uns), steps=int(steps), step_mean_ms=1e3 * mean,
+                         step_median_ms=1e3 * med, step_p99_ms=1e3 * p99, step_max_ms=1e3 * mx, misses=int(miss),
+                         non_ok=int(nonok)))
+    return rows
+
+
+def mean(rs, key):
+    v = [float(r[key]) for r in rs if not math.isnan(float(r[key]))]
+    return sum(v) / len(v) if v else float("nan")
+
+
+def fit(pts):
+    xs = [math.log(n) for n, _ in pts]
+    ys = [math.log(t) for _, t in pts]
+    mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
+    sxx = sum((x - mx) ** 2 for x in xs)
+    return sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else float("nan")
+
+
+def main(src, outdir):
+    rows = []
+    for p in sorted(glob.glob(os.path.join(src, "n*", "manifest.txt"))):
+        rows += read_manifest(p)
+    if not rows:
+        sys.exit(f"plot_scaling.py: no manifests under {src}/n*/")
+    with open(os.path.join(outdir, "scaling_study.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        for r in sorted(rows, key=lambda r: (r["controller"], r["n"], r["event"], r["line_seed"])):
+            w.writerow(r)
     agg = defaultdict(list)
     for r in rows:
-        agg[(r["controller"], int(r["n"]), r["event"])].append(r)
-    ctrls = sorted({k[0] for k in agg})
+        agg[(r["controller"], r["n"], r["event"])].append(r)
+    order = ["pi", "lmpc_dense", "lmpc_sparse", "lmpc_l1_sparse", "mppi", "mppi_l1"]
+    ctrls = [c for c in order if any(k[0] == c for k in agg)] + sorted({k[0] for k in agg} - set(order))
     ns = sorted({k[1] for k in agg})
-
-    def mean(rs, key):
-        v = [float(r[key]) for r in rs if r[key] not in ("", "nan")]
-        return sum(v) / len(v) if v else float("nan")
-
-    lines = ["| controller | event | N | runs | conv. [s] | max dev. [%] | IAE [N s] | step median [ms] | step p99 [ms] | misses/run |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
-    for c in ctrls:
-        for ev in ("tension-step", "speed-ramp"):
+    lines = ["Means over the lines (one run each); conv. = average convergence time over the spans (2.5 s = not",
+             "converged), max dev. = average over the spans of the maximum deviation after the event, outside =",
+             "average time outside the band; step times are wall clock on the shared machine.", ""]
+    for ev in EVENTS:
+        lines += [f"### {ev}", "", "| controller | N | runs | conv. [s] | max dev. [%] | IAE [N s] | outside [s] | diverged | "
+                  "step median [ms] | step p99 [ms] | misses/run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for c in ctrls:
             for n in ns:
                 rs = agg.get((c, n, ev))
                 if not rs:
                     continue
-                lines.append(f"| {c} | {ev} | {n} | {len(rs)} | {mean(rs, 'conv_s'):.2f} | {mean(rs, 'maxdev_pct'):.2f} | "
-                             f"{mean(rs, 'iae'):.2f} | {mean(rs, 'step_median_ms'):.3f} | {mean(rs, 'step_p99_ms'):.3f} | "
-                             f"{mean(rs, 'misses'):.0f} |")
-    lines += ["", "Fitted growth exponent of the median step time, t ~ N^p (least squares on log-log, both events):", "",
-              "| controller | p | N range |", "|---|---|---|"]
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+                lines.append(f"| {c} | {n} | {len(rs)} | {mean(rs, 'conv_s'):.2f} | {mean(rs, 'maxdev_pct'):.2f} | "
+                             f"{mean(rs, 'iae'):.2f} | {mean(rs, 'outside_s'):.2f} | {sum(r['diverged'] for r in rs)} | "
+                             f"{mean(rs, 'step_median_ms'):.3g} | {mean(rs, 'step_p99_ms'):.3g} | {mean(rs, 'misses'):.1f} |")
+        lines.append("")
+    lines += ["Fitted growth exponent of the median step time, t ~ N^p (least squares on log-log, both events):", "",
+              "| controller | p | N range | median at smallest N [ms] | median at largest N [ms] |", "|---|---|---|---|---|"]
+    fig, ax = plt.subplots(figsize=(6.5, 4.8))
     for c in ctrls:
-        pts = [(n, mean(agg[(c, n, ev)], "step_median_ms")) for n in ns for ev in ("tension-step", "speed-ramp")
-               if (c, n, ev) in agg]
-        pts = [(n, t) for n, t in pts if t > 0 and not math.isnan(t)]
+        byn = {n: mean([r for ev in EVENTS for r in agg.get((c, n, ev), [])], "step_median_ms") for n in ns
+               if any((c, n, ev) in agg for ev in EVENTS)}
+        pts = [(n, t) for n, t in sorted(byn.items()) if t > 0 and not math.isnan(t)]
         if len(pts) < 2:
             continue
-        xs = [math.log(n) for n, _ in pts]
-        ys = [math.log(t) for _, t in pts]
-        mx, my = sum(xs) / len(xs), sum(ys) / len(ys)
-        sxx = sum((x - mx) ** 2 for x in xs)
-        p = sum((x - mx) * (y - my) for x, y in zip(xs, ys)) / sxx if sxx > 0 else float("nan")
-        lines.append(f"| {c} | {p:.2f} | {min(n for n, _ in pts)}-{max(n for n, _ in pts)} |")
-        byn = defaultdict(list)
-        for n, t in pts:
-            byn[n].append(t)
-        xn = sorted(byn)
-        ax.loglog(xn, [sum(byn[n]) / len(byn[n]) for n in xn], "o-", label=f"{c} (p = {p:.2f})")
+        p = fit(pts)
+        lines.append(f"| {c} | {p:.2f} | {pts[0][0]}-{pts[-1][0]} | {pts[0][1]:.3g} | {pts[-1][1]:.3g} |")
+        ax.loglog([n for n, _ in pts], [t for _, t in pts], "o-", label=f"{c} (p = {p:.2f})")
     ax.axhline(10.0, color="k", ls="--", lw=0.8, label="10 ms period")
     ax.set_xlabel("spans N")
-    ax.set_ylabel("median step time [ms]")
+    ax.set_ylabel("median step time [ms] (wall, shared 2-core machine)")
+    ax.set_title("Compute per control step vs line size", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(True, which="both", lw=0.3)
     fig.tight_layout()
-    fig.savefig(f"{outdir}/scaling_compute.png", dpi=120)
-    fig, axs = plt.subplots(1, 2, figsize=(10, 4))
-    for c in ctrls:
-        for k, (key, lab) in enumerate((("conv_s", "avg. convergence time [s]"), ("maxdev_pct", "max deviation [%]"))):
-            xn = [n for n in ns if any((c, n, ev) in agg for ev in ("tension-step", "speed-ramp"))]
-            ys = [mean([r for ev in ("tension-step", "speed-ramp") for r in agg.get((c, n, ev), [])], key) for n in xn]
-            axs[k].semilogx(xn, ys, "o-", label=c)
-            axs[k].set_xlabel("spans N")
-            axs[k].set_ylabel(lab + " (mean of both events)")
-    axs[0].legend(fontsize=7)
+    fig.savefig(os.path.join(outdir, "scaling_compute.png"), dpi=120)
+    keys = (("conv_s", "avg. convergence time [s]"), ("maxdev_pct", "max deviation [%]"),
+            ("iae", "IAE [N s]"), ("outside_s", "time outside band [s]"))
+    fig, axs = plt.subplots(2, 4, figsize=(15, 6.5))
+    for row, ev in enumerate(EVENTS):
+        for k, (key, lab) in enumerate(keys):
+            a = axs[row][k]
+            for c in ctrls:
+                xn = [n for n in ns if (c, n, ev) in agg]
+                a.semilogx(xn, [mean(agg[(c, n, ev)], key) for n in xn], "o-", label=c)
+            a.set_xlabel("spans N")
+            a.set_ylabel(lab)
+            a.set_title(ev, fontsize=9)
+            if key == "maxdev_pct":
+                a.set_yscale("log")
+    axs[0][0].legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(f"{outdir}/scaling_quality.png", dpi=120)
-    open(f"{outdir}/scaling_tables.md", "w").write("\n".join(lines) + "\n")
+    fig.savefig(os.path.join(outdir, "scaling_quality.png"), dpi=110)
+    open(os.path.join(outdir, "scaling_tables.md"), "w").write("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 

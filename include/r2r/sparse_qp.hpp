@@ -135,7 +135,7 @@ class SparseQpSolver {
   Eigen::VectorXd z_, y_, t_, l_, rd_, rp_, ri_, wd_, atdy_, boxc_, inv_d_, inv_o_;
   Eigen::VectorXd dz_, dy_, dt_, dl_, dza_, dya_, dta_, dla_, xi_, r1_, tmp_n_, tmp_m_;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> band_;  // m x (bw+1): (i, t) = L(i, i-bw+t)
-  Eigen::VectorXd z_start_, col_;
+  Eigen::VectorXd z_start_, col_, inv_l_;  // inv_l_: 1 / L(i, i) of the band factor
   std::vector<int> asm_pos_, asm_var_;  // assembly plan of the normal matrix (set_equalities)
   std::vector<double> asm_coef_;
   bool have_start_ = false;

@@ -242,15 +242,17 @@ bool SparseQpSolver::factor(const Vec& h) {
   // In-place banded Cholesky, right-looking: column j of L, then a rank-1 update of the trailing
   // bw x bw triangle, row by row (each row update is a contiguous axpy that vectorises).
   if (col_.size() < bw + 1) col_.setZero(bw + 1);
+  if (inv_l_.size() < m_) inv_l_.setZero(m_);
   double* col = col_.data();
   for (int j = 0; j < m_; ++j) {
     double d = band(j, bw) + reg;
     if (!(d > 0.0) || !std::isfinite(d)) return false;
-    const double ljj = std::sqrt(d);
+    const double ljj = std::sqrt(d), inv = 1.0 / ljj;
     band(j, bw) = ljj;
+    inv_l_(j) = inv;
     const int hi = std::min(m_ - 1, j + bw);
     const int len = hi - j;
-    for (int i = j + 1; i <= hi; ++i) col[i - j - 1] = band(i, j - i + bw) /= ljj;
+    for (int i = j + 1; i <= hi; ++i) col[i - j - 1] = band(i, j - i + bw) *= inv;
     for (int i = j + 1; i <= hi; ++i) {
       const double lij = col[i - j - 1];
       double* __restrict row = &band(i, j + 1 - i + bw);
@@ -290,12 +292,12 @@ void SparseQpSolver::newton(const Vec& h, const Eigen::VectorXd& xi, Eigen::Vect
       const int k0 = std::max(0, i - bw);
       double s = dy(i);
       if (i > k0) s -= dot(&band(i, k0 - i + bw), dy.data() + k0, i - k0);
-      dy(i) = s / band(i, bw);
+      dy(i) = s * inv_l_(i);  // the reciprocal from factor(): no division on the solve's critical path
     }
     // L' dy = s, column-oriented: once dy(i) is known, subtract it from the rows it couples to
     // (row i of L is contiguous in the band; the row-oriented form walks L with a stride of bw + 1).
     for (int i = m_ - 1; i >= 0; --i) {
-      const double di = dy(i) / band(i, bw);
+      const double di = dy(i) * inv_l_(i);
       dy(i) = di;
       const int k0 = std::max(0, i - bw);
       const double* __restrict li = &band(i, k0 - i + bw);

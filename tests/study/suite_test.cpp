@@ -109,6 +109,27 @@ TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
   EXPECT_TRUE(eq8->sections != nullptr);
 }
 
+// The scaling study's suites (scripts/scaling_suites.py, docs/scaling.md): every N loads, with 10
+// generated lines x both events, the dense LMPC only up to N = 100, and MPPI's K falling with N.
+TEST_F(SuiteFile, ShippedScalingSuitesLoad) {
+  int previous_k = 1 << 30;
+  for (const int n : {6, 12, 24, 48, 100, 200}) {
+    const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/scaling-n" + std::to_string(n) + ".toml");
+    EXPECT_EQ(s.scenarios.size(), 20u) << n;
+    const auto has = [&](const std::string& label) {
+      return std::any_of(s.rows.begin(), s.rows.end(), [&](const auto& r) { return r.label == label; });
+    };
+    for (const char* label : {"pi", "lmpc_sparse", "lmpc_l1_sparse", "mppi", "mppi_l1"}) EXPECT_TRUE(has(label)) << n << label;
+    EXPECT_EQ(has("lmpc_dense"), n <= 100) << n;
+    const auto mppi = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi"; });
+    ASSERT_NE(mppi, s.rows.end());
+    const int k = mppi->ov.samples.value_or(0);
+    EXPECT_GT(k, 0) << n;
+    EXPECT_LT(k, previous_k) << n;
+    previous_k = k;
+  }
+}
+
 TEST_F(SuiteFile, RowSectionsReplaceScenarioKeys) {
   const auto s = r2r::io::load_suite(kData + "/tiny.toml");
   const auto f = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[2]);
