@@ -2,6 +2,8 @@
 #include <iostream>
 #include <memory>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
@@ -11,27 +13,39 @@
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/settings_keys.hpp"
 #include "r2r/lmpc.hpp"
 #include "summary.hpp"
-#ifdef R2R_HAVE_NMPC
-#include "r2r/nmpc.hpp"
-#endif
 
 namespace r2r::app {
 
 namespace {
-/// The controller of `kind`; "nmpc" (Ipopt, offline quality bound) takes the LMPC's settings
-/// (same Q, R, torque bounds and horizon) and exists only when Ipopt was found at build time.
-std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& f,
-                                             const io::ControllerOverrides& ov) {
-  if (kind != "nmpc") return io::make_controller(kind, f, ov);
-#ifdef R2R_HAVE_NMPC
-  const auto lmpc = io::make_controller("lmpc", f, ov);
-  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
-  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, nmpc_settings_like(l));
-#else
-  throw ConfigError("--controller = nmpc: not built (Ipopt was not found at configure time)");
-#endif
+/// The flags of the settings schema (io::run_flags: each a key of [mppi] / [lmpc] / [cost]).
+void add_settings_flags(CLI::App* sub, io::ControllerOverrides& ov) {
+  for (const io::RunFlag& f : io::run_flags()) {
+    std::visit(
+        [&](auto m) {
+          using M = decltype(m);
+          if constexpr (std::is_same_v<M, std::optional<long> io::ControllerOverrides::*>)
+            sub->add_option(f.flag, ov.*m, f.doc)->check(cli::integer_in(f.min, f.max));
+          else if constexpr (std::is_same_v<M, std::optional<double> io::ControllerOverrides::*>)
+            sub->add_option(f.flag, ov.*m, f.doc)->check(cli::finite_number(f.positive));
+          else if constexpr (std::is_same_v<M, std::optional<bool> io::ControllerOverrides::*>)
+            sub->add_flag_callback(f.flag, [&ov, m] { ov.*m = true; }, f.doc);
+          else
+            sub->add_option(f.flag, ov.*m, f.doc)->check(CLI::IsMember(f.choices));
+        },
+        f.member);
+  }
+}
+
+/// Which LMPC this is: the paper tables' `lmpc` row scales R to MPPI's amplitude, `-c lmpc` does not.
+std::string lmpc_note(const Controller& c) {
+  const auto* l = dynamic_cast<const LmpcController*>(&c);
+  if (!l || l->settings().variant != LmpcVariant::kQuadratic) return "";
+  return "controller lmpc with r_scale = " + check::fmt(l->settings().r_scale) +
+         " (R not matched to MPPI's amplitude: the paper tables call this row lmpc_same_q; their lmpc row is "
+         "amplitude-matched, `r2r paper`)";
 }
 }  // namespace
 
@@ -41,7 +55,6 @@ void register_run(CLI::App& app) {
     std::optional<std::uint64_t> seed;
     std::string noise = "on";
     io::ControllerOverrides ov;
-    bool r_follows_temperature = false;
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -50,27 +63,13 @@ void register_run(CLI::App& app) {
       "sections ([mppi], [cost], [lmpc], [pi]); the flags below override the common ones. Writes the\n"
       "`simulate` CSV schema plus compute_time_s,status columns.");
   sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
-  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound)")
+  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound; where built); +kf for a Kalman estimate")
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
       ->check(cli::seed_value());
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
-  sub->add_option("--cost", o->ov.cost, "MPPI cost: quadratic | quadratic+l1")
-      ->check(CLI::IsMember({"quadratic", "quadratic+l1"}));
-  sub->add_option("--threads", o->ov.threads, "Controller threads")->check(cli::integer_in(1, io::limits::kMaxThreads));
-  sub->add_option("--samples", o->ov.samples, "MPPI rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples));
-  sub->add_option("--horizon", o->ov.horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon));
-  sub->add_option("--iterations", o->ov.iterations, "MPPI iterations per control step")->check(cli::integer_in(1, io::limits::kMaxIterations));
-  sub->add_option("--lambda", o->ov.lambda, "MPPI temperature")->check(cli::finite_number(true));
-  sub->add_option("--nu", o->ov.nu, "MPPI exploration variance scale")->check(cli::finite_number(true));
-  sub->add_option("--target-ess", o->ov.target_ess, "MPPI: choose the temperature each step for this effective sample size (0 = off)")
-      ->check(cli::finite_number(false));
-  sub->add_option("--r-scale", o->ov.r_scale, "LMPC control-penalty multiplier")->check(cli::finite_number(true));
-  sub->add_flag("--r-follows-temperature", o->r_follows_temperature,
-                "MPPI: R of the path cost follows the ESS temperature (eq. 8; needs target_ess)");
-  sub->add_option("--on-collapse", o->ov.on_collapse, "MPPI weight-collapse remedy: none | ess_temperature")
-      ->check(CLI::IsMember({"none", "ess_temperature"}));
+  add_settings_flags(sub, o->ov);
   sub->callback([o] {
     io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
@@ -79,8 +78,8 @@ void register_run(CLI::App& app) {
       o->ov.seed = *o->seed;
     }
     if (o->noise == "off") f.scenario.plant.noise = false;
-    if (o->r_follows_temperature) o->ov.r_follows_temperature = true;
-    auto ctrl = build_controller(o->controller, f, o->ov);
+    auto ctrl = io::make_controller(o->controller, f, o->ov);
+    if (const std::string note = lmpc_note(*ctrl); !note.empty()) std::cerr << "r2r: note: " << note << "\n";
     for (const std::string& w : io::reference_torque_warnings(o->controller, f, o->ov))
       std::cerr << "r2r: warning: " << w << "\n";
     const Trajectory tr = run_closed_loop(f.scenario, *ctrl);

@@ -20,4 +20,5 @@ void register_merge(CLI::App& app);
 bool report_divergence(std::ostream& os, const Scenario& sc, const Trajectory& tr);
 void register_wins(CLI::App& app);  // cmd_wins.cpp (issue 10)
 void register_scenario(CLI::App& app);
+void register_keys(CLI::App& app);  // cmd_keys.cpp: the settings schema
 }  // namespace r2r::app

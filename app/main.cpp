@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   r2r::app::register_merge(app);
   r2r::app::register_wins(app);
   r2r::app::register_scenario(app);
+  r2r::app::register_keys(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

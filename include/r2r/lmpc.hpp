@@ -70,7 +70,7 @@ struct LmpcSettings {
   /// Torque limits [N m] (absolute torque): empty = none, 1 entry = all rollers, or N entries.
   std::vector<double> u_min = {-50.0};
   std::vector<double> u_max = {50.0};
-  double q_l1 = 0.0;  ///< [1/N] L1 tension weight (lmpc-l1 only; > 0 there); 0 = 100 * Q_11 (paper)
+  double q_l1 = 0.0;  ///< [1/N] L1 tension weight (lmpc-l1 only); 0 = 100 * Q_11 (paper; the default of [cost] q_l1_factor too)
   /// lmpc-l1: the slacks get the Hessian entry eps = l1_regularization * min_i Q_ii(tension), so
   /// the QP stays strictly convex; the optimum keeps s = |e| exactly (adds eps/2 e^2 to the cost).
   double l1_regularization = 1e-6;

@@ -50,7 +50,7 @@ const char* to_string(CollapseRemedy v);
 
 struct MppiSettings {
   int samples = 30000;   ///< K rollouts
-  int horizon = 9;       ///< H: H-1 controls, terminal cost at x_H (>= 2)
+  int horizon = 9;       ///< H: H-1 controls, terminal cost at x_H (>= 2); a scenario's `horizon` key counts the H-1 moves
   double lambda = 1.0;   ///< temperature lambda; also scales R of eq. (8)
   double nu = 1.0;       ///< exploration variance scale nu of eq. (10)
   int iterations = 1;    ///< MPPI iterations per control step (re-sample around the update)

@@ -11,6 +11,8 @@
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/qp.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/settings_keys.hpp"
 #ifdef R2R_HAVE_NMPC
 #include "r2r/nmpc.hpp"
 #endif
@@ -245,67 +247,54 @@ HeldController::~HeldController() {
 
 // ---- factory ------------------------------------------------------------------------------------
 
-std::vector<std::string> kinds() {
-  std::vector<std::string> k = io::controller_kinds();
-#ifdef R2R_HAVE_NMPC
-  k.emplace_back("nmpc");
-#endif
-  return k;
-}
+std::vector<std::string> kinds() { return io::controller_kinds(); }
 
-std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& f,
-                                             const io::ControllerOverrides& ov) {
-  if (kind != "nmpc") return io::make_controller(kind, f, ov);
-#ifdef R2R_HAVE_NMPC
-  // NMPC takes the LMPC's settings (same Q, R, bounds, horizon): nmpc_settings_like.
-  const auto lmpc = io::make_controller("lmpc", f, ov);
-  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
-  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, nmpc_settings_like(l));
-#else
-  throw ConfigError("--controller = nmpc: not built (Ipopt was not found at configure time)");
-#endif
-}
-
+// The keywords are the overrides of the settings schema (io::run_flags, as `r2r run`'s flags) and seed.
 io::ControllerOverrides overrides_from(const py::dict& kw) {
   io::ControllerOverrides o;
-  auto int_in = [](const std::string& key, const py::handle& v, long lo, long hi) {
-    if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v))
-      raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be an integer");
-    const long x = v.cast<long>();
-    if (x < lo || x > hi)
-      raise(config_error, key + " = " + std::to_string(x) + ": must be in [" + std::to_string(lo) + ", " +
-                              std::to_string(hi) + "]");
-    return x;
-  };
-  auto real = [](const std::string& key, const py::handle& v, bool allow_zero) {
-    if (py::isinstance<py::bool_>(v) || !(py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v)))
-      raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be a number");
-    const double x = v.cast<double>();
-    if (!std::isfinite(x) || x < 0 || (!allow_zero && x == 0))
-      raise(config_error, key + " = " + check::fmt(x) + (allow_zero ? ": must be >= 0" : ": must be > 0"));
-    return x;
-  };
   for (auto item : kw) {
-    const auto key = item.first.cast<std::string>();
+    std::string key = item.first.cast<std::string>();
     const py::handle v = item.second;
-    // The flags of `r2r run` (app/cmd_run.cpp) with their rules.
-    if (key == "samples") o.samples = int_in(key, v, 1, 10000000);
-    else if (key == "horizon") o.horizon = int_in(key, v, 2, 10000);
-    else if (key == "threads") o.threads = int_in(key, v, 1, 256);
-    else if (key == "iterations") o.iterations = int_in(key, v, 1, 1000);
-    else if (key == "lambda" || key == "lambda_") o.lambda = real(key, v, false);
-    else if (key == "nu") o.nu = real(key, v, false);
-    else if (key == "target_ess") o.target_ess = real(key, v, true);
-    else if (key == "r_scale") o.r_scale = real(key, v, false);
-    else if (key == "seed") o.seed = static_cast<std::uint64_t>(int_in(key, v, 0, std::numeric_limits<long>::max()));
-    else if (key == "cost") {
-      const std::string c = py::str(v);
-      if (!py::isinstance<py::str>(v) || (c != "quadratic" && c != "quadratic+l1"))
-        raise(config_error, "cost = " + py::repr(v).cast<std::string>() + ": must be 'quadratic' or 'quadratic+l1'");
-      o.cost = c;
-    } else {
-      raise(config_error, "unknown override '" + key +
-                              "' (one of samples, horizon, threads, iterations, lambda, nu, target_ess, seed, cost, r_scale)");
+    if (key == "lambda_") key = "lambda";
+    if (key == "seed") {
+      if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v) || v.cast<py::int_>() < py::int_(0))
+        raise(config_error, "seed = " + py::repr(v).cast<std::string>() + ": must be a non-negative integer");
+      o.seed = v.cast<std::uint64_t>();
+      continue;
+    }
+    const io::RunFlag* flag = nullptr;
+    std::string names;
+    for (const io::RunFlag& f : io::run_flags()) {
+      if (f.name == key) flag = &f;
+      names += f.name + ", ";
+    }
+    if (!flag) raise(config_error, "unknown override '" + key + "' (one of " + names + "seed)");
+    // Python values as the flag's text, checked by the same rules as `r2r run`.
+    std::string text;
+    const bool is_bool = py::isinstance<py::bool_>(v);
+    switch (flag->type) {
+      case io::RunFlag::Type::kInteger:
+        if (is_bool || !py::isinstance<py::int_>(v)) raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be an integer");
+        text = py::str(v).cast<std::string>();
+        break;
+      case io::RunFlag::Type::kNumber:
+        if (is_bool || !(py::isinstance<py::int_>(v) || py::isinstance<py::float_>(v)))
+          raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be a number");
+        text = check::fmt(v.cast<double>());
+        break;
+      case io::RunFlag::Type::kBool:
+        if (!is_bool) raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be True or False");
+        text = v.cast<bool>() ? "true" : "false";
+        break;
+      case io::RunFlag::Type::kChoice:
+        if (!py::isinstance<py::str>(v)) raise(config_error, key + " = " + py::repr(v).cast<std::string>() + ": must be a string");
+        text = v.cast<std::string>();
+        break;
+    }
+    try {
+      io::set_override(o, *flag, text, key + " = " + py::repr(v).cast<std::string>());
+    } catch (const ConfigError& e) {
+      raise(config_error, e.what());
     }
   }
   return o;
@@ -438,7 +427,7 @@ void bind_controllers(py::module_& m) {
       "_make_controller",
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
         const io::ControllerOverrides ov = overrides_from(kw);
-        std::unique_ptr<Controller> c = build_controller(kind, s.file, ov);
+        std::unique_ptr<Controller> c = io::make_controller(kind, s.file, ov);
         py::object o = py::cast(std::move(c));
         o.attr("_n") = s.file.scenario.line.n();
         return o;

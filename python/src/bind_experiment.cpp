@@ -22,12 +22,12 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec) {
     const auto kind = spec[py::int_(0)].cast<std::string>();
     const io::ControllerOverrides ov = overrides_from(spec[py::int_(1)].cast<py::dict>());
     // Validate once here (clear error before any thread starts), like the CLI does per run.
-    (void)build_controller(kind, s.file, ov);
+    (void)io::make_controller(kind, s.file, ov);
     const io::ScenarioFile file = s.file;
     return ControllerFactory([file, kind, ov](std::uint64_t seed) {
       io::ControllerOverrides o = ov;
       o.seed = seed;  // as `r2r run --seed` and `r2r paper`: the run seed keys the controller's sampling
-      return build_controller(kind, file, o);
+      return io::make_controller(kind, file, o);
     });
   }
   if (!PyCallable_Check(spec.ptr()))

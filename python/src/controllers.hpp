@@ -40,11 +40,8 @@ class HeldController final : public Controller {
   Controller* c_;
 };
 
-/// What `r2r run -c kind` builds with these overrides (nmpc: the CLI's mapping from the LMPC's settings).
-std::unique_ptr<Controller> build_controller(const std::string& kind, const io::ScenarioFile& file,
-                                             const io::ControllerOverrides& ov);
-/// Overrides from Python keyword arguments (samples=, iterations=, target_ess=, cost=, ...), with the
-/// CLI's flag rules. Raises ConfigError for unknown names or values breaking a rule.
+/// Overrides from Python keyword arguments (samples=, iterations=, target_ess=, cost=, ...): the
+/// settings schema's overrides (io::run_flags) with the CLI's flag rules. Raises ConfigError for unknown names or values breaking a rule.
 io::ControllerOverrides overrides_from(const py::dict& kw);
 std::vector<std::string> kinds();
 

@@ -3,52 +3,27 @@
 
 #include <optional>
 
+#include "cost_config.hpp"
 #include "r2r/error.hpp"
-#include "r2r/io/limits.hpp"
-#include "toml_reader.hpp"
+#include "schema.hpp"
 
 namespace r2r::io {
 
 namespace {
 
-// Reads a per-roller key (a number or an array of n numbers) only if present.
-void per_roller(TableReader& r, const char* key, int n, Rule rule, std::vector<double>& out) {
-  if (r.has(key)) out = r.numbers(key, n, 0.0, rule);
-}
-
 void read_lmpc_table(TableReader& r, int n, bool l1_keys, LmpcSettings& s) {
-  s.horizon = static_cast<int>(r.integer("horizon", s.horizon, 2, limits::kMaxHorizon));
-  if (r.has("q_tension") || r.has("q_speed")) {
-    const auto def = s.q.empty() ? LmpcSettings::default_q(n) : s.q;
-    const auto qt = r.numbers("q_tension", n, def[0], Rule::kPositive);
-    const auto qv = r.numbers("q_speed", n, def[static_cast<std::size_t>(n)], Rule::kPositive);
-    s.q.assign(static_cast<std::size_t>(2 * n), 0.0);
-    for (int i = 0; i < n; ++i) {
-      s.q[static_cast<std::size_t>(i)] = qt[static_cast<std::size_t>(i)];
-      s.q[static_cast<std::size_t>(n + i)] = qv[static_cast<std::size_t>(i)];
-    }
+  const auto& keys = l1_keys ? lmpc_l1_keys() : lmpc_keys();
+  read_keys(r, keys, n, s);
+  // This controller's own Q entries, over [cost]'s.
+  for (const Key<LmpcSettings>& k : keys) {
+    if (k.key != "q_tension" && k.key != "q_velocity") continue;
+    const std::string_view name = key_in(r, k);
+    if (!r.has(name)) continue;
+    const auto v = r.numbers(name, n, 0.0, Rule::kPositive);
+    const std::size_t off = k.key == "q_tension" ? 0 : static_cast<std::size_t>(n);
+    for (std::size_t i = 0; i < v.size(); ++i) s.q[off + i] = v[i];
   }
-  s.terminal_weight = r.number("terminal_weight", s.terminal_weight, Rule::kPositive);
-  per_roller(r, "du_max", n, Rule::kPositive, s.du_max);
-  s.r_weight = r.number("r_weight", s.r_weight, Rule::kPositive);
-  s.r_scale = r.number("r_scale", s.r_scale, Rule::kPositive);
-  per_roller(r, "u_min", n, Rule::kAny, s.u_min);
-  per_roller(r, "u_max", n, Rule::kAny, s.u_max);
-  if (!r.boolean("torque_limits", true)) {
-    s.u_min.clear();
-    s.u_max.clear();
-  }
-  s.warm_start = r.boolean("warm_start", s.warm_start);
-  const std::string solver = r.string("solver", to_string(s.solver), {"auto", "dense", "sparse"});
-  s.solver = solver == "dense" ? LmpcSolver::kDense : solver == "sparse" ? LmpcSolver::kSparse : LmpcSolver::kAuto;
-  s.sparse_qp.max_iter = static_cast<int>(r.integer("sparse_qp_max_iter", s.sparse_qp.max_iter, 1, limits::kMaxQpIterations));
-  s.time_limit_s = r.number("time_limit_s", s.time_limit_s, Rule::kNonNegative);
-  s.qp.max_iter = static_cast<int>(r.integer("qp_max_iter", s.qp.max_iter, 1, limits::kMaxQpIterations));
-  s.qp.feasibility_tol = r.number("qp_feasibility_tol", s.qp.feasibility_tol, Rule::kPositive);
-  if (l1_keys) {
-    s.q_l1 = r.number("q_l1", s.q_l1, Rule::kNonNegative);
-    s.l1_regularization = r.number("l1_regularization", s.l1_regularization, Rule::kPositive);
-  }
+  read_torque_limits(r, n, s.u_min, s.u_max);
   r.finish();
 }
 
@@ -65,6 +40,10 @@ void validate_in(const S& s, int n, const toml::table& doc, const std::string& f
 LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int n, LmpcVariant variant) {
   LmpcSettings s;
   s.variant = variant;
+  const TrackingWeights w = tracking_weights(read_cost_settings(doc, file, n), n);
+  s.q.assign(w.q.data(), w.q.data() + w.q.size());
+  if (variant == LmpcVariant::kL1) s.q_l1 = w.q_l1;
+  shared_torque_limits(read_shared_settings(doc, file, n), s.u_min, s.u_max);
   TableReader root(doc, file, "");
   if (auto t = root.table("lmpc")) read_lmpc_table(*t, n, false, s);
   if (variant == LmpcVariant::kL1)
@@ -75,31 +54,15 @@ LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int 
 
 PiSettings pi_from_doc(const toml::table& doc, const std::string& file, int n) {
   PiSettings s;
+  shared_torque_limits(read_shared_settings(doc, file, n), s.u_min, s.u_max);
   TableReader root(doc, file, "");
   if (auto t = root.table("pi")) {
-    TableReader& r = *t;
-    per_roller(r, "kp", n, Rule::kNonNegative, s.kp);
-    per_roller(r, "ki", n, Rule::kNonNegative, s.ki);
-    per_roller(r, "kv", n, Rule::kNonNegative, s.kv);
-    per_roller(r, "u_min", n, Rule::kAny, s.u_min);
-    per_roller(r, "u_max", n, Rule::kAny, s.u_max);
-    if (!r.boolean("torque_limits", true)) {
-      s.u_min.clear();
-      s.u_max.clear();
-    }
-    const std::string aw = r.string("anti_windup", to_string(s.anti_windup), {"clamping", "back-calculation"});
-    s.anti_windup = aw == "clamping" ? AntiWindup::kClamping : AntiWindup::kBackCalculation;
-    s.tracking_time = r.number("tracking_time", s.tracking_time, Rule::kNonNegative);
-    s.feed_forward = r.boolean("feed_forward", s.feed_forward);
-    r.finish();
+    read_keys(*t, pi_keys(), n, s);
+    read_torque_limits(*t, n, s.u_min, s.u_max);
+    t->finish();
   }
   validate_in(s, n, doc, file);
   return s;
-}
-
-const toml::table& document_of(const ScenarioFile& file) {
-  if (!file.document) throw ConfigError(file.path + ": no parsed document (scenario not loaded from TOML)");
-  return *static_cast<const toml::table*>(file.document.get());
 }
 
 toml::table parse_text(const std::string& text, const std::string& name) {
@@ -124,25 +87,6 @@ PiSettings read_pi_settings(const ScenarioFile& file) {
 LmpcSettings parse_lmpc_settings(const std::string& toml_text, const std::string& name, int n, LmpcVariant variant) {
   const toml::table doc = parse_text(toml_text, name);
   return lmpc_from_doc(doc, name, n, variant);
-}
-
-std::vector<std::string> baseline_controller_kinds() { return {"lmpc", "lmpc-l1", "pi"}; }
-
-std::unique_ptr<Controller> make_baseline_controller(const std::string& kind, const ScenarioFile& file,
-                                                     std::optional<double> r_scale, std::optional<long> horizon) {
-  const LineModel model(file.scenario.line);
-  const double dt = file.scenario.dt;
-  if (kind == "lmpc" || kind == "lmpc-l1") {
-    LmpcSettings s = read_lmpc_settings(file, kind == "lmpc" ? LmpcVariant::kQuadratic : LmpcVariant::kL1);
-    if (r_scale) s.r_scale = *r_scale;
-    if (horizon) {
-      check::at_least("--horizon", *horizon, 2L);
-      s.horizon = static_cast<int>(*horizon);
-    }
-    return std::make_unique<LmpcController>(model, dt, s);
-  }
-  if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));
-  return nullptr;
 }
 
 PiSettings parse_pi_settings(const std::string& toml_text, const std::string& name, int n) {

@@ -13,7 +13,12 @@
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
+#include "cost_config.hpp"
+#include "schema.hpp"
 #include "toml_reader.hpp"
+#ifdef R2R_HAVE_NMPC
+#include "r2r/nmpc.hpp"
+#endif
 
 namespace r2r::io {
 
@@ -36,47 +41,16 @@ class FeedForward final : public Controller {
   ControlOutput out_;
 };
 
-const toml::table& document(const ScenarioFile& f) {
-  if (!f.document) throw ConfigError(f.path + ": scenario document missing (load it with load_scenario)");
-  return *static_cast<const toml::table*>(f.document.get());
-}
+const toml::table& document(const ScenarioFile& f) { return document_of(f); }
 
 bool section_has(const ScenarioFile& f, const char* section, const char* key) {
   const auto* t = document(f)[section].as_table();
   return t != nullptr && t->contains(key);
 }
 
-/// The MPPI settings and cost of a scenario ([mppi], [cost]) with the command-line overrides.
+/// The MPPI settings and cost of a scenario ([mppi], [cost], [controller]) with the command-line overrides.
 void mppi_config(const ScenarioFile& f, const ControllerOverrides& o, MppiSettings& s, CostSpec& cost) {
-  const toml::table& doc = document(f);
-  std::optional<TableReader> m, c;
-  if (const auto* t = doc["mppi"].as_table()) m.emplace(*t, f.path, "mppi");
-  if (const auto* t = doc["cost"].as_table()) c.emplace(*t, f.path, "cost");
-  std::optional<bool> l1;
-  if (o.cost) l1 = *o.cost == "quadratic+l1";
-  const LineModel model(f.scenario.line);
-  read_mppi_config(m ? &*m : nullptr, c ? &*c : nullptr, model, s, cost, l1);
-  if (o.samples) s.samples = static_cast<int>(*o.samples);
-  if (o.horizon) s.horizon = static_cast<int>(*o.horizon);
-  if (o.threads) s.threads = static_cast<int>(*o.threads);
-  if (o.iterations) s.iterations = static_cast<int>(*o.iterations);
-  if (o.lambda) s.lambda = *o.lambda;
-  if (o.nu) s.nu = *o.nu;
-  if (o.target_ess) s.target_ess = *o.target_ess;
-  if (o.r_follows_temperature) s.r_follows_temperature = *o.r_follows_temperature;
-  if (o.on_collapse) s.on_collapse = *o.on_collapse == "none" ? CollapseRemedy::kNone : CollapseRemedy::kEssTemperature;
-  // The run seed keys the controller's sampling unless [mppi] fixes its own seed.
-  if (o.seed && !section_has(f, "mppi", "seed")) s.seed = *o.seed * 0x9E3779B97F4A7C15ull + 1;
-  s.validate(model.n());
-}
-
-/// Q diagonal and L1 weight of an MPPI cost (the terms read from [cost]).
-void cost_weights(const CostSpec& cost, Eigen::VectorXd& q, double& q_l1) {
-  q_l1 = 0.0;
-  for (const auto& e : cost.stage) {
-    if (const auto* quad = dynamic_cast<const QuadraticTracking*>(e.term.get())) q = e.weight * quad->q();
-    if (dynamic_cast<const L1Tension*>(e.term.get()) != nullptr) q_l1 = e.weight;
-  }
+  read_mppi_config(f, s, cost, o);
 }
 
 std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
@@ -179,7 +153,13 @@ MppiSettings make_mppi_settings(const ScenarioFile& file) {
   return s;
 }
 
-std::vector<std::string> controller_kinds() { return {"mppi", "lmpc", "lmpc-l1", "pi", "ff"}; }
+std::vector<std::string> controller_kinds() {
+#ifdef R2R_HAVE_NMPC
+  return {"mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"};
+#else
+  return {"mppi", "lmpc", "lmpc-l1", "pi", "ff"};
+#endif
+}
 
 namespace {
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o);
@@ -194,7 +174,12 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
     std::string list;
     for (const auto& k : kinds) list += (list.empty() ? "" : ", ") + k;
-    throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")");
+    // The kind is spelt with '-', its section and result label with '_' ([lmpc_l1], "lmpc_l1").
+    std::string hint;
+    if (kind == "lmpc_l1") hint = "; the controller is lmpc-l1, its section [lmpc_l1]";
+    if (kind == "nmpc") hint = "; nmpc is not built (Ipopt was not found at configure time)";
+    if (kind == "lmpc_same_q") hint = "; the paper tables' lmpc_same_q row is -c lmpc (r_scale = 1)";
+    throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")" + hint);
   }
   try {
     return build(kind, file, o);
@@ -218,40 +203,22 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
-  if (kind == "lmpc" || kind == "lmpc-l1") {
+  if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
+    // Q and q_L1 come from [cost] (the same as MPPI's) unless [lmpc] / [lmpc_l1] set their own.
     const bool l1 = kind == "lmpc-l1";
     LmpcSettings s = read_lmpc_settings(file, l1 ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
-    // One Q for every controller (paper, 5.1): unless [lmpc] sets its own, the LMPC takes the state
-    // weights of [cost], and lmpc-l1 the L1 weight of [cost] (as MPPI with --cost quadratic+l1).
-    MppiSettings ms;
-    CostSpec cost;
-    ControllerOverrides co;
-    co.cost = "quadratic+l1";
-    mppi_config(file, co, ms, cost);
-    Eigen::VectorXd q;
-    double q_l1 = 0.0;
-    cost_weights(cost, q, q_l1);
-    const bool own_q = section_has(file, "lmpc", "q_tension") || section_has(file, "lmpc", "q_speed") ||
-                       section_has(file, "lmpc_l1", "q_tension") || section_has(file, "lmpc_l1", "q_speed");
-    if (!own_q && q.size() == model.nx()) {
-      s.q.assign(q.data(), q.data() + q.size());
-      // The LMPC's Q must be positive definite; name the [cost] key it came from.
-      for (int i = 0; i < model.nx(); ++i)
-        if (!(q[i] > 0.0))
-          throw_located(document(file), file.path,
-                        std::string(i < model.n() ? "cost.q_tension" : "cost.q_velocity") + ": entry " +
-                            std::to_string(i % model.n() + 1) + " = " + check::fmt(q[i]) + ": must be > 0 for " + kind +
-                            " (its Q must be positive definite; [lmpc] q_tension/q_speed can set its own)");
-    }
-    if (l1 && !section_has(file, "lmpc", "q_l1") && !section_has(file, "lmpc_l1", "q_l1") && q_l1 > 0) s.q_l1 = q_l1;
-    if (o.r_scale) s.r_scale = *o.r_scale;
+    apply_overrides(lmpc_keys(), o, s);
     // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
     if (l1) {
       const QualitySettings qs = read_quality_settings(file);
       if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
     }
-    if (o.horizon) s.horizon = static_cast<int>(*o.horizon);
-    return std::make_unique<LmpcController>(model, dt, s);
+    if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
+#ifdef R2R_HAVE_NMPC
+    // The NMPC (offline quality bound) mirrors the LMPC: same Q, R, torque limits and horizon.
+    const LmpcController lmpc(model, dt, s);
+    return std::make_unique<NmpcController>(model, dt, nmpc_settings_like(lmpc));
+#endif
   }
   if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));
   return nullptr;

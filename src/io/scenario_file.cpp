@@ -22,7 +22,7 @@ namespace {
 // validates them all at load (validate_controller_sections), whichever command runs.
 using limits::kMaxSteps;
 
-const std::vector<std::string> kControllerSections = {"mppi", "lmpc", "lmpc_l1", "pi", "cost", "estimator", "quality"};
+const std::vector<std::string> kControllerSections = {"controller", "mppi", "lmpc", "lmpc_l1", "pi", "cost", "estimator", "quality"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);

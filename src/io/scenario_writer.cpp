@@ -143,7 +143,7 @@ q_l1_factor = 100.0       # q_L1 = 100 Q_11 (section 5.1), used with --cost quad
 
 [mppi]
 samples = 30000           # K (size it to the period with `r2r bench --budget-ms 10 -n N`)
-horizon = 9
+horizon = 8               # control moves (Algorithm 1's H = 9)
 lambda = 1.0
 nu = 1.0
 u_min = -50.0

@@ -8,8 +8,11 @@
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <type_traits>
+#include <variant>
 
 #include "r2r/error.hpp"
+#include "r2r/io/settings_keys.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -20,7 +23,7 @@ namespace fs = std::filesystem;
 
 constexpr std::size_t kMaxSuiteBytes = 4u << 20;
 constexpr std::int64_t kMaxSeeds = 100000;
-const std::vector<std::string> kSections = {"mppi", "cost", "lmpc", "lmpc_l1", "pi"};
+const std::vector<std::string> kSections = {"controller", "mppi", "cost", "lmpc", "lmpc_l1", "pi"};
 
 std::string at_line(const std::string& file, const toml::node* n) {
   if (n != nullptr && n->source().begin.line > 0) return file + ":" + std::to_string(n->source().begin.line);
@@ -44,16 +47,6 @@ std::int64_t bounded(TableReader& r, std::string_view key, std::int64_t def, std
   const std::int64_t v = r.integer(key, def, lo);
   if (v > hi) r.fail(key, "must be <= " + std::to_string(hi) + " (got " + std::to_string(v) + ")");
   return v;
-}
-
-std::optional<long> opt_int(TableReader& r, std::string_view key, std::int64_t hi) {
-  if (!r.has(key)) return std::nullopt;
-  return static_cast<long>(bounded(r, key, 1, 1, hi));
-}
-
-std::optional<double> opt_num(TableReader& r, std::string_view key, Rule rule) {
-  if (!r.has(key)) return std::nullopt;
-  return r.number(key, rule);
 }
 
 /// The array of tables `key` ([[key]]); fails unless every entry is a table.
@@ -107,15 +100,23 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   row.kind = r.string("kind", "", controller_kinds());
   if (!r.has("kind")) r.fail("kind", "is required");
   row.description = r.string("description", "", {});
-  row.ov.samples = opt_int(r, "samples", 100000000);
-  row.ov.horizon = opt_int(r, "horizon", 100000);
-  row.ov.threads = opt_int(r, "threads", 1024);
-  row.ov.iterations = opt_int(r, "iterations", 100000);
-  row.ov.lambda = opt_num(r, "lambda", Rule::kPositive);
-  row.ov.nu = opt_num(r, "nu", Rule::kPositive);
-  row.ov.target_ess = opt_num(r, "target_ess", Rule::kNonNegative);
-  row.ov.r_scale = opt_num(r, "r_scale", Rule::kPositive);
-  if (r.has("cost")) row.ov.cost = r.string("cost", "", {"quadratic", "quadratic+l1"});
+  // The controller overrides: the settings schema's (the `r2r run` flags, io::run_flags), same rules.
+  for (const RunFlag& f : run_flags()) {
+    if (!r.has(f.name)) continue;
+    std::visit(
+        [&](auto m) {
+          using M = decltype(m);
+          if constexpr (std::is_same_v<M, std::optional<long> ControllerOverrides::*>)
+            row.ov.*m = static_cast<long>(r.integer(f.name, 0, f.min, f.max));
+          else if constexpr (std::is_same_v<M, std::optional<double> ControllerOverrides::*>)
+            row.ov.*m = r.number(f.name, f.positive ? Rule::kPositive : Rule::kNonNegative);
+          else if constexpr (std::is_same_v<M, std::optional<bool> ControllerOverrides::*>)
+            row.ov.*m = r.boolean(f.name, false);
+          else
+            row.ov.*m = r.string(f.name, "", f.choices);
+        },
+        f.member);
+  }
   row.match_amplitude = r.string("match_amplitude", "", {});
   row.calibration_seeds = static_cast<int>(bounded(r, "calibration_seeds", 3, 1, kMaxSeeds));
   row.paper_row = r.string("paper_row", "", {"lmpc", "mppi", "mppi_l1"});

@@ -37,6 +37,12 @@ void TableReader::fail_node(const toml::node* n, std::string_view key, std::stri
   throw ConfigError(where + ": " + check::printable(field(key), 120) + ": " + std::string(rule));
 }
 
+std::string TableReader::location(std::string_view key) const {
+  const toml::node* n = t_->get(key);
+  const toml::source_region& src = n ? n->source() : t_->source();
+  return src.begin.line > 0 ? file_ + ":" + std::to_string(src.begin.line) : file_;
+}
+
 void TableReader::fail(std::string_view key, std::string_view rule) const {
   fail_node(t_->get(key), key, rule);
 }

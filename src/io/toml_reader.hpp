@@ -24,6 +24,8 @@ class TableReader {
   /// Full dotted name of key under this table, e.g. "mppi.samples".
   std::string field(std::string_view key) const;
   const std::string& file() const { return file_; }
+  /// "file:line" of the key (or of the table where the key is absent or toml++ has no line).
+  std::string location(std::string_view key) const;
 
   double number(std::string_view key, double def, Rule rule = Rule::kAny);
   double number(std::string_view key, Rule rule = Rule::kAny);  // required

@@ -6,6 +6,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
+#include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
 
 namespace {
@@ -25,7 +26,7 @@ TEST(BaselineConfig, LmpcKeysAndL1Overrides) {
 [lmpc]
 horizon = 12
 q_tension = 100.0
-q_speed = [1, 2, 3, 4, 5, 6]
+q_velocity = [1, 2, 3, 4, 5, 6]
 terminal_weight = 2.5
 du_max = 0.5
 r_scale = 10
@@ -50,7 +51,7 @@ q_l1 = 250.0
   EXPECT_EQ(q.u_min, std::vector<double>(6, -30.0));
   EXPECT_EQ(q.u_max, std::vector<double>(6, 40.0));
   EXPECT_FALSE(q.warm_start);
-  EXPECT_EQ(q.q_l1, 0.0);  // [lmpc_l1] is not read for the quadratic variant
+  EXPECT_EQ(q.q_l1, 0.0);  // [lmpc_l1] is not read for the quadratic variant (nor [cost]'s q_L1)
   const auto l1 = r2r::io::parse_lmpc_settings(text, "cfg.toml", 6, r2r::LmpcVariant::kL1);
   EXPECT_EQ(l1.variant, r2r::LmpcVariant::kL1);
   EXPECT_EQ(l1.horizon, 7);       // overridden
@@ -61,7 +62,7 @@ q_l1 = 250.0
 TEST(BaselineConfig, DefaultsWithoutSectionsAndTorqueLimitsOff) {
   const auto d = r2r::io::parse_lmpc_settings("", "cfg.toml", 6);
   EXPECT_EQ(d.horizon, 9);
-  EXPECT_TRUE(d.q.empty());
+  EXPECT_EQ(d.q, r2r::LmpcSettings::default_q(6));  // [cost]'s defaults: the same Bryson Q
   EXPECT_EQ(d.u_max, std::vector<double>{50.0});
   const auto off = r2r::io::parse_lmpc_settings("[lmpc]\ntorque_limits = false\n", "cfg.toml", 6);
   EXPECT_TRUE(off.u_min.empty());
@@ -117,21 +118,28 @@ TEST(BaselineConfig, ShippedScenariosReadWithDefaults) {
 
 namespace {
 
+// The one factory (io::make_controller) builds the baselines from the same sections.
 TEST(BaselineConfig, FactoryBuildsTheBaselines) {
   const auto f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml");
-  for (const auto& kind : r2r::io::baseline_controller_kinds()) {
-    const auto c = r2r::io::make_baseline_controller(kind, f);
+  for (const std::string kind : {"lmpc", "lmpc-l1", "pi"}) {
+    const auto c = r2r::io::make_controller(kind, f);
     ASSERT_NE(c, nullptr) << kind;
     EXPECT_EQ(c->name(), kind);
   }
-  EXPECT_EQ(r2r::io::make_baseline_controller("mppi", f), nullptr);
-  const auto c = r2r::io::make_baseline_controller("lmpc", f, 2.0, 5L);
+  r2r::io::ControllerOverrides o;
+  o.r_scale = 2.0;
+  o.horizon = 5;
+  const auto c = r2r::io::make_controller("lmpc", f, o);
   auto* l = dynamic_cast<r2r::LmpcController*>(c.get());
   ASSERT_NE(l, nullptr);
   EXPECT_EQ(l->settings().horizon, 5);
   EXPECT_EQ(l->settings().r_scale, 2.0);
-  EXPECT_THROW(r2r::io::make_baseline_controller("lmpc", f, -1.0), r2r::ConfigError);
-  EXPECT_THROW(r2r::io::make_baseline_controller("lmpc-l1", f, std::nullopt, 1L), r2r::ConfigError);
+  o = {};
+  o.r_scale = -1.0;
+  EXPECT_THROW(r2r::io::make_controller("lmpc", f, o), r2r::ConfigError);
+  o = {};
+  o.horizon = 1;
+  EXPECT_THROW(r2r::io::make_controller("lmpc-l1", f, o), r2r::ConfigError);
 }
 
 }  // namespace

@@ -23,6 +23,7 @@
 #include "csv_cells.hpp"
 
 #include "shell_util.hpp"
+#include "r2r/io/settings_keys.hpp"
 
 namespace {
 
@@ -152,7 +153,20 @@ TEST_F(Cli, RunHelp) {
   for (const char* flag : {"--scenario", "--controller", "--out", "--seed", "--noise", "--samples", "--horizon",
                            "--threads", "--lambda"})
     EXPECT_NE(r.out.find(flag), std::string::npos) << flag << " not in:\n" << r.out;
+  // Every override of the settings schema is a flag (the flags come from the key tables).
+  for (const r2r::io::RunFlag& f : r2r::io::run_flags()) EXPECT_NE(r.out.find(f.flag + " "), std::string::npos) << f.flag;
   EXPECT_NE(r.out.find("compute_time_s"), std::string::npos) << r.out;
+}
+
+TEST_F(Cli, KeysPrintsTheSchemaTables) {
+  for (const std::string& section : r2r::io::settings_sections()) {
+    const Result r = r2r("keys " + section);
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(r.out, r2r::io::settings_keys_markdown(section));
+  }
+  const Result bad = r2r("keys mpc");
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("has no key table"), std::string::npos) << bad.err;
 }
 
 TEST_F(Cli, NoSubcommandIsBadInput) {
@@ -518,10 +532,34 @@ TEST_F(Cli, CoreValidationErrorsNameFileLineAndOneBasedKey) {
       write("b.toml", "[line]\nb = [0.01, 0.01, 0, 0.01, 0.01, 0.01]\n" + std::string(hardening::kShort));
   const std::string out = path("out.csv");
   expect_bad_input("run -c mppi -s " + quote(sc) + " -o " + quote(out), out, {"b.toml:2:", "line.b[3]", "must be > 0"});
-  // The LMPC takes Q from [cost]; a zero weight there is named where it is.
-  const std::string sq = write("q.toml", std::string(hardening::kShort) + "[cost]\nq_velocity = 0\n");
-  expect_bad_input("run -c lmpc -s " + quote(sq) + " -o " + quote(out), out,
-                   {"q.toml:9:", "cost.q_velocity", "entry 1", "must be > 0"});
+  // Q comes from [cost] for every controller, with one rule (> 0): a zero weight is named where it
+  // is, whichever controller runs (it used to pass MPPI and fail only the LMPC).
+  const std::string sq = write("q.toml", std::string(hardening::kShort) + "[cost]\nq_velocity = [1, 0, 1, 1, 1, 1]\n");
+  for (const char* c : {"lmpc", "mppi", "pi"})
+    expect_bad_input(std::string("run -c ") + c + " -s " + quote(sq) + " -o " + quote(out), out,
+                     {"q.toml:9:", "cost.q_velocity", "entry 2", "must be > 0"});
+}
+
+// Trap: `r2r run -c lmpc` is what the paper tables call lmpc_same_q; it says which it is.
+TEST_F(Cli, RunLmpcSaysWhichLmpcItIs) {
+  const std::string sc = write("s.toml", hardening::kShort);
+  const Result r = r2r("run -c lmpc -s " + quote(sc) + " -o " + quote(path("l.csv")));
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.err.find("lmpc_same_q"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("r_scale = 1"), std::string::npos) << r.err;
+  const Result m = r2r("run -c lmpc-l1 -s " + quote(sc) + " -o " + quote(path("m.csv")));
+  EXPECT_EQ(m.status, 0) << m.err;
+  EXPECT_EQ(m.err.find("lmpc_same_q"), std::string::npos) << m.err;
+}
+
+// Trap: [lmpc] q_speed (now q_velocity, as in [cost]) still runs, with one warning naming file:line, old and new key.
+TEST_F(Cli, DeprecatedKeyWarnsWithFileLineOldAndNew) {
+  const std::string sc = write("d.toml", std::string(hardening::kShort) + "[lmpc]\nq_speed = 1e4\n");
+  const Result r = r2r("run -c lmpc -s " + quote(sc) + " -o " + quote(path("d.csv")));
+  EXPECT_EQ(r.status, 0) << r.err;
+  const std::string w = "d.toml:9: warning: lmpc.q_speed is deprecated, use lmpc.q_velocity";
+  EXPECT_NE(r.err.find(w), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(w), r.err.rfind(w)) << "warned more than once:\n" << r.err;
 }
 
 TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {

@@ -43,7 +43,7 @@ TEST(ControllerFactory, LmpcTakesTheStateWeightsOfCost) {
 
 TEST(ControllerFactory, LmpcOwnWeightsWin) {
   const ScenarioFile f =
-      parse_scenario(shipped("paper-tension-step.toml") + "\n[lmpc]\nq_tension = 50.0\nq_speed = 2.0\n", "ts.toml");
+      parse_scenario(shipped("paper-tension-step.toml") + "\n[lmpc]\nq_tension = 50.0\nq_velocity = 2.0\n", "ts.toml");
   auto c = make_controller("lmpc", f);
   const auto* lmpc = dynamic_cast<const LmpcController*>(c.get());
   ASSERT_NE(lmpc, nullptr);
@@ -62,7 +62,8 @@ TEST(ControllerFactory, OverridesAndUnknownKind) {
   const auto* mppi = dynamic_cast<const MppiController*>(c.get());
   ASSERT_NE(mppi, nullptr);
   EXPECT_EQ(mppi->settings().samples, 128);
-  EXPECT_EQ(mppi->settings().horizon, 5);
+  EXPECT_EQ(mppi->settings().horizon, 6);  // --horizon 5 = 5 control moves: Algorithm 1's H = 6
+  EXPECT_EQ(mppi->nominal().rows(), 5);
   EXPECT_EQ(mppi->settings().iterations, 2);
   EXPECT_DOUBLE_EQ(mppi->settings().target_ess, 40.0);
   try {

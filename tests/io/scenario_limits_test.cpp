@@ -120,13 +120,15 @@ TEST(ScenarioLimits, EquilibriumTorquesOutsideTheTorqueLimitsAreWarned) {
   // Roller 6 holds f v_6 / R + R T_6 = 10 * 0.06 / 0.04 + 0.04 * 2000 = 95 N m at equilibrium
   // (v = 2400 / (2400 - 2000) * 0.01 = 0.06 m/s), beyond the default +/-50 N m; rollers 1-5 hold 15 N m.
   const auto f = r2r::io::parse_scenario(base("", "", "tension = 2000\n"), kFile);
-  for (const char* kind : {"pi", "lmpc", "lmpc-l1"}) {
+  // One default for every controller (the [controller] torque limits, +/-50 N m): MPPI too.
+  for (const char* kind : {"pi", "lmpc", "lmpc-l1", "mppi"}) {
     const auto w = r2r::io::reference_torque_warnings(kind, f);
     ASSERT_EQ(w.size(), 1u) << kind;
     EXPECT_NE(w[0].find("roller 6"), std::string::npos) << w[0];
     EXPECT_NE(w[0].find("is 95 N m, outside"), std::string::npos) << w[0];
   }
-  EXPECT_TRUE(r2r::io::reference_torque_warnings("mppi", f).empty());  // no limits by default
+  const auto off = r2r::io::parse_scenario(base("", "[controller]\ntorque_limits = false\n", "tension = 2000\n"), kFile);
+  for (const char* kind : {"pi", "lmpc", "lmpc-l1", "mppi"}) EXPECT_TRUE(r2r::io::reference_torque_warnings(kind, off).empty()) << kind;
   EXPECT_TRUE(r2r::io::reference_torque_warnings("pi", r2r::io::parse_scenario(base(), kFile)).empty());
 }
 

@@ -3,7 +3,6 @@
 
 #include <string>
 
-#include "../../src/io/toml_reader.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/io/scenario_file.hpp"
@@ -21,12 +20,7 @@ tension = [30, 20]
 
 void read(const std::string& extra, MppiSettings& s, CostSpec& c) {
   const ScenarioFile f = parse_scenario(std::string(kBase) + extra, "test.toml");
-  const auto& doc = *static_cast<const toml::table*>(f.document.get());
-  const LineModel model(f.scenario.line);
-  std::optional<TableReader> m, cost;
-  if (const auto* t = doc["mppi"].as_table()) m.emplace(*t, "test.toml", "mppi");
-  if (const auto* t = doc["cost"].as_table()) cost.emplace(*t, "test.toml", "cost");
-  read_mppi_config(m ? &*m : nullptr, cost ? &*cost : nullptr, model, s, c);
+  read_mppi_config(f, s, c);
 }
 
 TEST(MppiConfig, ReadsEveryKey) {
@@ -67,7 +61,7 @@ limits_weight = 1e5
 terminal_weight = 2
 )", s, c);
   EXPECT_EQ(s.samples, 500);
-  EXPECT_EQ(s.horizon, 5);
+  EXPECT_EQ(s.horizon, 6);  // horizon = 5 control moves: Algorithm 1's H = 6 (docs/mppi.md)
   EXPECT_EQ(s.lambda, 2.0);
   EXPECT_EQ(s.nu, 1.5);
   EXPECT_EQ(s.iterations, 2);
@@ -122,7 +116,7 @@ TEST(MppiConfig, DefaultsAndErrors) {
   expect_error("[mppi]\nsamples = 0\n", "mppi.samples");
   expect_error("[mppi]\nsampels = 10\n", "sampels");
   expect_error("[mppi]\nfill = \"last\"\n", "mppi.fill");
-  expect_error("[mppi]\nu_min = 1\n", "u_max");
+  expect_error("[controller]\ntorque_limits = false\n[mppi]\nu_min = 1\n", "mppi.u_max");
   expect_error("[mppi]\nu_min = 1\nu_max = 0\n", "u_max");
   expect_error("[mppi]\nr_follows_temperature = true\n", "mppi.r_follows_temperature");  // needs target_ess
   expect_error("[mppi]\nr_follows_temperature = 1\n", "r_follows_temperature");

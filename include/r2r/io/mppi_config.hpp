@@ -1,25 +1,23 @@
 #pragma once
-// Reading MPPI settings ([mppi]) and cost terms ([cost]) from a scenario file. Keys and defaults
-// are documented in docs/mppi.md ("Scenario file keys").
-#include <optional>
-
+// Reading MPPI settings ([mppi]) and its cost ([cost]) from a scenario file. Keys, rules and
+// defaults: `r2r keys mppi`, `r2r keys cost` (docs/mppi.md, "Scenario file keys").
 #include "r2r/cost.hpp"
-#include "r2r/line.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
 
 namespace r2r::io {
 
-class TableReader;  // private to r2r_io (src/io/toml_reader.hpp)
+/// Fills `settings` from [mppi] (with the torque limits of [controller]) and `cost` from [cost],
+/// then applies the overrides (`cost` picks the L1 term like [cost] l1). `horizon` in the file and
+/// the overrides counts control moves: settings.horizon = H = moves + 1 (Algorithm 1's H counts the
+/// measured state). Throws ConfigError "file:line: mppi.key: rule"; validates (MppiSettings::validate).
+void read_mppi_config(const ScenarioFile& file, MppiSettings& settings, CostSpec& cost,
+                      const ControllerOverrides& overrides = {});
 
-/// Fills `settings` from the [mppi] table and `cost` from the [cost] table. Either may be null
-/// (defaults). Every key of both tables is consumed: unknown keys throw ConfigError
-/// "file:line: mppi.key: ..." (finish() is called on both). `l1` overrides the [cost] key `l1`
-/// (the `--cost quadratic|quadratic+l1` flag). Settings are validated (MppiSettings::validate).
-void read_mppi_config(TableReader* mppi_section, TableReader* cost_section, const LineModel& model,
-                      MppiSettings& settings, CostSpec& cost, std::optional<bool> l1 = std::nullopt);
-
-/// The default cost: Bryson's rule with |T - T_ref| <= 30 N (weight 3e5) and |v - v_ref| <=
-/// 0.01 m/s (weight 1), i.e. Q_T = 333 N^-2, Q_v = 1e4 (s/m)^2; with l1, q_L1 = l1_factor * Q_11.
-CostSpec default_mppi_cost(int n, bool l1 = false, double l1_factor = 1.0);
+/// The default cost of a scenario without [cost]: Bryson's rule with |T - T_ref| <= 30 N (weight
+/// 3e5) and |v - v_ref| <= 0.01 m/s (weight 1), i.e. Q_T = 333 N^-2, Q_v = 1e4 (s/m)^2; with l1,
+/// q_L1 = 100 Q_11 (the paper's, and lmpc-l1's default).
+CostSpec default_mppi_cost(int n, bool l1 = false);
 
 }  // namespace r2r::io

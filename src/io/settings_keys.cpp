@@ -1,0 +1,419 @@
+// The settings schema: one table per section ([controller], [cost], [mppi], [lmpc], [lmpc_l1],
+// [pi]). The readers, the `r2r run` flags and the key tables of docs/ come from these tables
+// (schema.hpp); defaults are read from the structs themselves.
+#include <cmath>
+#include <iostream>
+#include <string>
+#include <mutex>
+#include <set>
+
+#include "cost_config.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/io/settings_keys.hpp"
+#include "schema.hpp"
+
+namespace r2r::io {
+
+using O = ControllerOverrides;
+
+namespace {
+template <class S>
+Choice<S> choice(std::string (*get)(const S&), void (*set)(S&, const std::string&), std::string_view options) {
+  return Choice<S>{get, set, options};
+}
+
+constexpr std::string_view kLimitsDoc = "torque limit (absolute torque); overrides [controller]'s for this controller";
+constexpr std::string_view kLimitsOffDoc = "false: no torque limits for this controller";
+constexpr std::string_view kHorizonDoc =
+    "control moves = predicted steps after the measured state (the same meaning for every controller)";
+constexpr std::string_view kHorizonRule = "integer in [2, 10000]";
+}  // namespace
+
+const std::vector<Key<SharedSettings>>& shared_keys() {
+  using S = SharedSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "u_min", .field = R2R_FIELD(S, u_min), .unit = "N m",
+       .doc = "lower torque limit of every controller (MPPI, LMPC, LMPC-L1, PI, NMPC) unless its section sets one"},
+      {.key = "u_max", .field = R2R_FIELD(S, u_max), .unit = "N m", .doc = "upper torque limit of every controller; u_min < u_max"},
+      {.key = "torque_limits", .field = R2R_FIELD(S, torque_limits), .doc = "false: no torque limits unless a section sets them"},
+  };
+  return k;
+}
+
+const std::vector<Key<CostSettings>>& cost_keys() {
+  using S = CostSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "tension_max", .field = R2R_FIELD(S, tension_max), .rule = Rule::kPositive, .unit = "N",
+       .doc = "Bryson scale of tension errors: Q_T = tension_weight / tension_max^2"},
+      {.key = "tension_weight", .field = R2R_FIELD(S, tension_weight), .rule = Rule::kNonNegative, .doc = "Bryson weight of tension errors"},
+      {.key = "velocity_max", .field = R2R_FIELD(S, velocity_max), .rule = Rule::kPositive, .unit = "m/s",
+       .doc = "Bryson scale of speed errors: Q_v = velocity_weight / velocity_max^2"},
+      {.key = "velocity_weight", .field = R2R_FIELD(S, velocity_weight), .rule = Rule::kNonNegative, .doc = "Bryson weight of speed errors"},
+      {.key = "q_tension", .field = R2R_FIELD(S, q_tension), .rule = Rule::kPositive, .unit = "N^-2",
+       .doc = "Q of the tensions given directly (replaces Bryson's); every controller's", .default_text = "Bryson (333.3)"},
+      {.key = "q_velocity", .field = R2R_FIELD(S, q_velocity), .rule = Rule::kPositive, .unit = "s^2/m^2",
+       .doc = "Q of the roller speeds given directly (replaces Bryson's); every controller's", .default_text = "Bryson (10^4)"},
+      {.key = "l1", .field = R2R_FIELD(S, l1), .doc = "MPPI adds the L1 tension term (cost 14.B); `r2r run --cost quadratic|quadratic+l1` overrides"},
+      {.key = "q_l1", .rule = Rule::kPositive, .unit = "N^-1",
+       .doc = "q_L1, the L1 tension weight of MPPI (with l1) and of lmpc-l1", .default_text = "q_l1_factor * Q_11",
+       .rule_text = "number > 0"},
+      {.key = "q_l1_factor", .field = R2R_FIELD(S, q_l1_factor), .rule = Rule::kPositive,
+       .doc = "q_L1 = q_l1_factor * Q_11 unless q_l1 is given (the paper's 100)"},
+      {.key = "band", .unit = "N", .doc = "adds the TensionBand term sum_i max(0, |T_i - T_ref,i| - band) (MPPI)",
+       .default_text = "none", .rule_text = "number >= 0"},
+      {.key = "band_weight", .field = R2R_FIELD(S, band_weight), .rule = Rule::kNonNegative, .doc = "weight of the band term"},
+      {.key = "band_count", .field = R2R_FIELD(S, band_count), .doc = "the band term counts the spans outside the band instead"},
+      {.key = "t_min", .unit = "N", .doc = "adds the TensionLimits term (spans below t_min or above t_max) (MPPI)",
+       .default_text = "0", .rule_text = "number < t_max"},
+      {.key = "t_max", .unit = "N", .doc = "upper tension limit of that term", .default_text = "min E A", .rule_text = "number > t_min"},
+      {.key = "limits_weight", .field = R2R_FIELD(S, limits_weight), .rule = Rule::kNonNegative, .doc = "weight of the limits term"},
+      {.key = "terminal_weight", .field = R2R_FIELD(S, terminal_weight), .rule = Rule::kNonNegative,
+       .doc = "MPPI: phi = terminal_weight * q(x_H)"},
+  };
+  return k;
+}
+
+const std::vector<Key<MppiSettings>>& mppi_keys() {
+  using S = MppiSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "samples", .field = R2R_FIELD(S, samples), .min = 1, .max = limits::kMaxSamples, .doc = "K rollouts",
+       .flag = &O::samples},
+      {.key = "horizon", .unit = "steps", .doc = kHorizonDoc, .flag = &O::horizon, .default_text = "9",
+       .rule_text = kHorizonRule},
+      {.key = "lambda", .field = R2R_FIELD(S, lambda), .rule = Rule::kPositive, .doc = "temperature; also scales R (eq. 8)",
+       .flag = &O::lambda},
+      {.key = "nu", .field = R2R_FIELD(S, nu), .rule = Rule::kPositive, .doc = "exploration variance scale (eq. 10)", .flag = &O::nu},
+      {.key = "iterations", .field = R2R_FIELD(S, iterations), .min = 1, .max = limits::kMaxIterations,
+       .doc = "MPPI iterations per control step (new noise per iteration)", .flag = &O::iterations},
+      {.key = "seed", .field = R2R_FIELD(S, seed), .min = 0, .max = limits::kMaxSeed,
+       .doc = "Philox key of the sampling; absent: derived from the run seed (`--seed`)"},
+      {.key = "threads", .field = R2R_FIELD(S, threads), .min = 1, .max = limits::kMaxThreads,
+       .doc = "worker threads (results do not depend on it)", .flag = &O::threads},
+      {.key = "cost_integration",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.cost_integration); },
+                          [](S& s, const std::string& v) { s.cost_integration = v == "dt" ? CostIntegration::kDt : CostIntegration::kLiteral; },
+                          "dt|literal"),
+       .doc = "\"dt\": S = phi dt + sum q~ dt; \"literal\": eq. (12) as printed"},
+      {.key = "control_cost",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.control_cost); },
+                          [](S& s, const std::string& v) {
+                            s.control_cost = v == "deviation" ? ControlCostReference::kDeviation : ControlCostReference::kAbsolute;
+                          },
+                          "deviation|absolute"),
+       .doc = "control cost on u - u_eq (\"deviation\") or on the absolute torque"},
+      {.key = "fill",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.fill); },
+                          [](S& s, const std::string& v) {
+                            s.fill = v == "repeat" ? FillRule::kRepeatLast : v == "equilibrium" ? FillRule::kEquilibrium : FillRule::kZero;
+                          },
+                          "repeat|equilibrium|zero"),
+       .doc = "last control after the shift"},
+      {.key = "u_min", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (-50)", .rule_text = "number or N numbers"},
+      {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
+      {.key = "torque_limits", .doc = kLimitsOffDoc, .default_text = "true", .rule_text = "true or false"},
+      {.key = "target_ess", .field = R2R_FIELD(S, target_ess), .rule = Rule::kNonNegative,
+       .doc = "> 0: temperature per step for this effective sample size (0 = off)", .flag = &O::target_ess},
+      {.key = "exploration_std", .field = R2R_FIELD(S, exploration_std), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "std of the applied perturbation per step, replacing sqrt(nu) D / sqrt(dt)"},
+      {.key = "r_follows_temperature", .field = R2R_FIELD(S, r_follows_temperature),
+       .doc = "R of the path cost follows the ESS temperature (eq. 8; needs target_ess)", .flag = &O::r_follows_temperature},
+      {.key = "collapse_ess", .field = R2R_FIELD(S, collapse_ess), .rule = Rule::kPositive,
+       .doc = "a step with ESS below this (>= 1) is a low-ESS step"},
+      {.key = "collapse_steps", .field = R2R_FIELD(S, collapse_steps), .min = 1,
+       .doc = "consecutive low-ESS steps after which the weights count as collapsed"},
+      {.key = "on_collapse",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.on_collapse); },
+                          [](S& s, const std::string& v) {
+                            s.on_collapse = v == "none" ? CollapseRemedy::kNone : CollapseRemedy::kEssTemperature;
+                          },
+                          "none|ess_temperature"),
+       .doc = "remedy while collapsed", .flag = &O::on_collapse},
+      {.key = "collapse_target_ess", .field = R2R_FIELD(S, collapse_target_ess), .rule = Rule::kPositive,
+       .doc = "ESS target of the ess_temperature remedy (<= samples)"},
+  };
+  return k;
+}
+
+namespace {
+std::vector<Key<LmpcSettings>> lmpc_table(bool l1) {
+  using S = LmpcSettings;
+  std::vector<Key<S>> k = {
+      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = 2, .max = limits::kMaxHorizon, .unit = "steps",
+       .doc = kHorizonDoc, .flag = &O::horizon},
+      {.key = "q_tension", .rule = Rule::kPositive, .unit = "N^-2", .doc = "this controller's Q of the tensions (overrides [cost]'s)",
+       .default_text = "[cost]'s", .rule_text = "number or N numbers, > 0"},
+      {.key = "q_velocity", .rule = Rule::kPositive, .unit = "s^2/m^2", .doc = "this controller's Q of the speeds (overrides [cost]'s)",
+       .old_key = "q_speed", .default_text = "[cost]'s", .rule_text = "number or N numbers, > 0"},
+      {.key = "terminal_weight", .field = R2R_FIELD(S, terminal_weight), .rule = Rule::kPositive,
+       .doc = "w_H: weight of x_H (and of the L1 term at H)"},
+      {.key = "du_max", .field = R2R_FIELD(S, du_max), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "Bryson's rule R_ii = r_scale r_weight / du_max^2", .default_text = "b J / R (= 0.2375)"},
+      {.key = "r_weight", .field = R2R_FIELD(S, r_weight), .rule = Rule::kPositive, .doc = "Bryson weight of R"},
+      {.key = "r_scale", .field = R2R_FIELD(S, r_scale), .rule = Rule::kPositive,
+       .doc = "calibration multiplier of R (1: the paper tables' lmpc_same_q; their lmpc row scales it to MPPI's amplitude)",
+       .flag = &O::r_scale},
+      {.key = "u_min", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (-50)", .rule_text = "number or N numbers"},
+      {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
+      {.key = "torque_limits", .doc = kLimitsOffDoc, .default_text = "true", .rule_text = "true or false"},
+      {.key = "warm_start", .field = R2R_FIELD(S, warm_start), .doc = "hot-start the QP from the previous (shifted) solution"},
+      {.key = "solver",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.solver); },
+                          [](S& s, const std::string& v) {
+                            s.solver = v == "dense" ? LmpcSolver::kDense : v == "sparse" ? LmpcSolver::kSparse : LmpcSolver::kAuto;
+                          },
+                          "auto|dense|sparse"),
+       .doc = "QP path; auto: sparse for lmpc-l1 from N = 12, for lmpc from N = 100"},
+      {.key = "sparse_qp_max_iter", .field = R2R_FIELD(S, sparse_qp.max_iter), .min = 1, .max = limits::kMaxQpIterations,
+       .doc = "interior-point iteration cap of the sparse path"},
+      {.key = "time_limit_s", .field = R2R_FIELD(S, time_limit_s), .rule = Rule::kNonNegative, .unit = "s",
+       .doc = "wall-time cap per QP solve, 0 = off (deployment only: breaks reproducibility)"},
+      {.key = "qp_max_iter", .field = R2R_FIELD(S, qp.max_iter), .min = 1, .max = limits::kMaxQpIterations,
+       .doc = "dense QP iteration cap"},
+      {.key = "qp_feasibility_tol", .field = R2R_FIELD(S, qp.feasibility_tol), .rule = Rule::kPositive,
+       .doc = "dense QP constraint tolerance (relative)"},
+  };
+  if (l1) {
+    k.push_back({.key = "q_l1", .field = R2R_FIELD(S, q_l1), .rule = Rule::kPositive, .unit = "N^-1",
+                 .doc = "this controller's q_L1 (overrides [cost]'s)", .default_text = "[cost]'s"});
+    k.push_back({.key = "l1_regularization", .field = R2R_FIELD(S, l1_regularization), .rule = Rule::kPositive,
+                 .doc = "slack Hessian eps relative to min Q_T (< 1)"});
+  }
+  return k;
+}
+}  // namespace
+
+const std::vector<Key<LmpcSettings>>& lmpc_keys() {
+  static const std::vector<Key<LmpcSettings>> k = lmpc_table(false);
+  return k;
+}
+const std::vector<Key<LmpcSettings>>& lmpc_l1_keys() {
+  static const std::vector<Key<LmpcSettings>> k = lmpc_table(true);
+  return k;
+}
+
+const std::vector<Key<PiSettings>>& pi_keys() {
+  using S = PiSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "kp", .field = R2R_FIELD(S, kp), .rule = Rule::kNonNegative, .unit = "N m/N", .doc = "proportional tension gain"},
+      {.key = "ki", .field = R2R_FIELD(S, ki), .rule = Rule::kNonNegative, .unit = "N m/(N s)", .doc = "integral tension gain"},
+      {.key = "kv", .field = R2R_FIELD(S, kv), .rule = Rule::kNonNegative, .unit = "N m s/m", .doc = "speed-loop gain (0: pure tension PI)"},
+      {.key = "u_min", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (-50)", .rule_text = "number or N numbers"},
+      {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
+      {.key = "torque_limits", .doc = kLimitsOffDoc, .default_text = "true", .rule_text = "true or false"},
+      {.key = "anti_windup",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.anti_windup); },
+                          [](S& s, const std::string& v) {
+                            s.anti_windup = v == "clamping" ? AntiWindup::kClamping : AntiWindup::kBackCalculation;
+                          },
+                          "clamping|back-calculation"),
+       .doc = "anti-windup rule"},
+      {.key = "tracking_time", .field = R2R_FIELD(S, tracking_time), .rule = Rule::kNonNegative, .unit = "s",
+       .doc = "back-calculation T_t; 0 = kp / ki of each loop"},
+      {.key = "feed_forward", .field = R2R_FIELD(S, feed_forward), .doc = "add the reference's equilibrium torque"},
+  };
+  return k;
+}
+
+std::vector<std::string> split_options(std::string_view options) {
+  std::vector<std::string> out;
+  for (std::size_t p = 0; p <= options.size();) {
+    const std::size_t e = std::min(options.find('|', p), options.size());
+    out.emplace_back(options.substr(p, e - p));
+    p = e + 1;
+  }
+  return out;
+}
+
+// ---- markdown -----------------------------------------------------------------------------------
+
+namespace {
+std::string flag_of(std::string_view key) {
+  std::string f = "--" + std::string(key);
+  for (char& c : f)
+    if (c == '_') c = '-';
+  return f;
+}
+
+std::string rule_words(Rule r) { return r == Rule::kPositive ? " > 0" : r == Rule::kNonNegative ? " >= 0" : ""; }
+
+std::string numbers_text(const std::vector<double>& v) {
+  if (v.empty()) return "none";
+  std::string s;
+  for (double x : v) s += (s.empty() ? "" : ", ") + check::fmt(x);
+  return v.size() == 1 ? s : "[" + s + "]";
+}
+}  // namespace
+
+template <class S>
+std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
+  std::string out = "| key | type and rule | default | unit | flag | meaning |\n|---|---|---|---|---|---|\n";
+  for (const Key<S>& k : keys) {
+    std::string type, def;
+    std::visit(
+        [&](auto&& f) {
+          using F = std::decay_t<decltype(f)>;
+          if constexpr (std::is_same_v<F, double& (*)(S&)>) type = "number" + rule_words(k.rule), def = check::fmt(f(d));
+          else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
+            type = k.max == INT32_MAX ? "integer >= " + std::to_string(k.min)
+                                      : "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
+            def = std::to_string(f(d));
+          } else if constexpr (std::is_same_v<F, bool& (*)(S&)>) type = "true or false", def = f(d) ? "true" : "false";
+          else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) {
+            type = "number or N numbers" + (k.rule == Rule::kAny ? std::string() : "," + rule_words(k.rule));
+            def = numbers_text(f(d));
+          } else if constexpr (std::is_same_v<F, Choice<S>>) {
+            for (const auto& o : split_options(f.options)) type += (type.empty() ? "" : ", ") + ("`\"" + o + "\"`");
+            def = "`\"" + f.get(d) + "\"`";
+          }
+        },
+        k.field.v);
+    if (!k.rule_text.empty()) type = k.rule_text;
+    if (!k.default_text.empty()) def = k.default_text;
+    std::string doc(k.doc);
+    if (!k.old_key.empty()) doc += " (`" + std::string(k.old_key) + "`: deprecated spelling, read with a warning)";
+    const std::string flag = std::holds_alternative<std::monostate>(k.flag.v) ? "" : "`" + flag_of(k.key) + "`";
+    out += "| `" + std::string(k.key) + "` | " + type + " | " + def + " | " + std::string(k.unit) + " | " + flag + " | " + doc + " |\n";
+  }
+  return out;
+}
+
+std::vector<std::string> settings_sections() { return {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi"}; }
+
+std::string settings_keys_markdown(const std::string& section) {
+  if (section == "controller") return markdown_rows(shared_keys(), SharedSettings{});
+  if (section == "cost") return markdown_rows(cost_keys(), CostSettings{});
+  if (section == "mppi") return markdown_rows(mppi_keys(), MppiSettings{});
+  if (section == "lmpc") return markdown_rows(lmpc_keys(), LmpcSettings{});
+  if (section == "lmpc_l1") return markdown_rows(lmpc_l1_keys(), LmpcSettings{});
+  if (section == "pi") return markdown_rows(pi_keys(), PiSettings{});
+  std::string list;
+  for (const auto& s : settings_sections()) list += (list.empty() ? "" : ", ") + s;
+  throw ConfigError("section = " + check::quote(section, 40) + ": has no key table (one of " + list + ")");
+}
+
+// ---- overrides ----------------------------------------------------------------------------------
+
+namespace {
+template <class S>
+void add_flags(std::vector<RunFlag>& out, const std::vector<Key<S>>& keys, const char* section) {
+  for (const Key<S>& k : keys) {
+    if (std::holds_alternative<std::monostate>(k.flag.v)) continue;
+    const std::string name(k.key);
+    bool seen = false;
+    for (RunFlag& f : out)
+      if (f.name == name) {
+        f.doc += std::string(", [") + section + "]";
+        seen = true;
+      }
+    if (seen) continue;
+    RunFlag f;
+    f.name = name;
+    f.flag = flag_of(k.key);
+    f.doc = std::string(k.doc) + " (overrides " + section + "." + name + "; applies to [" + section + "]";
+    f.min = k.min;
+    f.max = k.max;
+    f.positive = k.rule == Rule::kPositive;
+    std::visit(
+        [&](auto&& m) {
+          using M = std::decay_t<decltype(m)>;
+          if constexpr (!std::is_same_v<M, std::monostate>) f.member = m;
+          if constexpr (std::is_same_v<M, std::optional<long> O::*>) f.type = RunFlag::Type::kInteger;
+          if constexpr (std::is_same_v<M, std::optional<bool> O::*>) f.type = RunFlag::Type::kBool;
+          if constexpr (std::is_same_v<M, std::optional<std::string> O::*>) f.type = RunFlag::Type::kChoice;
+        },
+        k.flag.v);
+    if (const auto* c = std::get_if<Choice<S>>(&k.field.v)) f.choices = split_options(c->options);
+    if (k.key == "horizon") f.min = 2, f.max = limits::kMaxHorizon;
+    out.push_back(std::move(f));
+  }
+}
+}  // namespace
+
+const std::vector<RunFlag>& run_flags() {
+  static const std::vector<RunFlag> flags = [] {
+    std::vector<RunFlag> out;
+    add_flags(out, mppi_keys(), "mppi");
+    add_flags(out, lmpc_keys(), "lmpc");
+    RunFlag cost;
+    cost.name = "cost";
+    cost.flag = "--cost";
+    cost.doc = "MPPI cost: \"quadratic\" (14.A) or \"quadratic+l1\" (14.B) (overrides cost.l1";
+    cost.type = RunFlag::Type::kChoice;
+    cost.choices = {"quadratic", "quadratic+l1"};
+    cost.member = &O::cost;
+    out.push_back(cost);
+    for (RunFlag& f : out) f.doc += ")";
+    return out;
+  }();
+  return flags;
+}
+
+void set_override(ControllerOverrides& o, const RunFlag& f, const std::string& text, const std::string& where) {
+  auto bad = [&](const std::string& rule) { throw ConfigError(where + ": " + rule + " (got " + check::quote(text, 40) + ")"); };
+  std::visit(
+      [&](auto&& m) {
+        using M = std::decay_t<decltype(m)>;
+        if constexpr (std::is_same_v<M, std::optional<long> O::*>) {
+          std::size_t used = 0;
+          long long v = 0;
+          try {
+            v = std::stoll(text, &used);
+          } catch (const std::exception&) {
+            used = 0;
+          }
+          if (used == 0 || used != text.size() || v < f.min || v > f.max)
+            bad("must be an integer in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]");
+          o.*m = static_cast<long>(v);
+        } else if constexpr (std::is_same_v<M, std::optional<double> O::*>) {
+          std::size_t used = 0;
+          double v = 0;
+          try {
+            v = std::stod(text, &used);
+          } catch (const std::exception&) {
+            used = 0;
+          }
+          if (used == 0 || used != text.size() || !std::isfinite(v)) bad("must be a finite number");
+          if (f.positive ? !(v > 0) : !(v >= 0)) bad(f.positive ? "must be > 0" : "must be >= 0");
+          o.*m = v;
+        } else if constexpr (std::is_same_v<M, std::optional<bool> O::*>) {
+          if (text != "true" && text != "false") bad("must be true or false");
+          o.*m = text == "true";
+        } else {
+          std::string list;
+          bool ok = false;
+          for (const auto& c : f.choices) {
+            ok = ok || c == text;
+            list += (list.empty() ? "\"" : ", \"") + c + "\"";
+          }
+          if (!ok) bad("must be one of " + list);
+          o.*m = text;
+        }
+      },
+      f.member);
+}
+
+// ---- warnings -----------------------------------------------------------------------------------
+
+namespace {
+std::mutex g_warn_mutex;
+std::function<void(const std::string&)> g_sink;
+std::set<std::string> g_warned;
+}  // namespace
+
+void set_warning_sink(std::function<void(const std::string&)> sink) {
+  std::lock_guard<std::mutex> lock(g_warn_mutex);
+  g_sink = std::move(sink);
+  g_warned.clear();
+}
+
+void warn_deprecated(const TableReader& r, std::string_view old_key, std::string_view new_key) {
+  const std::string msg = r.location(old_key) + ": warning: " + r.field(old_key) + " is deprecated, use " + r.field(new_key) +
+                          " (the old spelling is read until the next release)";
+  std::lock_guard<std::mutex> lock(g_warn_mutex);
+  if (!g_warned.insert(msg).second) return;
+  if (g_sink) g_sink(msg);
+  else std::cerr << "r2r: " << msg << "\n";
+}
+
+}  // namespace r2r::io
