@@ -12,7 +12,8 @@ void register_keys(CLI::App& app) {
   auto section = std::make_shared<std::string>();
   CLI::App* sub = app.add_subcommand(
       "keys",
-      "Print the keys of a scenario settings section ([controller], [cost], [mppi], [lmpc], [lmpc_l1], [pi])\n"
+      "Print the keys of a scenario settings section ([controller], [cost], [mppi], [lmpc], [lmpc_l1], [pi],\n"
+      "[quality], [estimator]) "
       "as a markdown table: key, type and rule, default, unit, `r2r run` flag, meaning. Without a section,\n"
       "all of them. These tables are the ones in docs/ (a test checks that they agree).");
   sub->add_option("section", *section, "Section name (without brackets)");

@@ -6,7 +6,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/line_effects.hpp"
-#include "toml_reader.hpp"
+#include "schema.hpp"
 
 namespace r2r::io {
 
@@ -36,13 +36,7 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
     return s;
   }
   TableReader r(*t, f.path, "estimator");
-  if (r.has("tension_sigma")) s.tension_sigma = r.numbers("tension_sigma", n, 0.0, Rule::kPositive);
-  if (r.has("speed_sigma")) s.speed_sigma = r.numbers("speed_sigma", n, 0.0, Rule::kPositive);
-  s.tension_process_sigma = r.number("tension_process_sigma", s.tension_process_sigma, Rule::kNonNegative);
-  s.speed_process_scale = r.number("speed_process_scale", s.speed_process_scale, Rule::kNonNegative);
-  s.disturbance_sigma = r.number("disturbance_sigma", s.disturbance_sigma, Rule::kPositive);
-  s.offset_sigma = r.number("offset_sigma", s.offset_sigma, Rule::kPositive);
-  s.output_offset = r.boolean("output_offset", s.output_offset);
+  read_keys(r, estimator_keys(), n, s);
   r.finish();
   try {
     s.validate(n);

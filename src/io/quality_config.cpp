@@ -2,7 +2,7 @@
 #include "r2r/io/quality_config.hpp"
 
 #include "r2r/error.hpp"
-#include "toml_reader.hpp"
+#include "schema.hpp"
 
 namespace r2r::io {
 
@@ -16,17 +16,9 @@ QualitySettings read_quality_settings(const ScenarioFile& f) {
     return q;
   }
   TableReader r(*t, f.path, "quality");
-  const std::string c = r.string("criterion", "l1", {"l1", "band", "limits", "max"});
-  q.criterion = c == "band" ? Criterion::kBand : c == "limits" ? Criterion::kLimits : c == "max" ? Criterion::kMax : Criterion::kL1;
-  q.band = r.number("band", q.band, Rule::kNonNegative);
-  q.t_min = r.number("t_min", q.t_min);
+  read_keys(r, quality_keys(), 0, q);
   if (r.has("t_max")) q.t_max = r.number("t_max");
   if (!(q.t_min < q.t_max)) r.fail("t_max", "must be > t_min");
-  q.p = static_cast<int>(r.integer("p", q.p, 2));
-  if (q.p > 32) r.fail("p", "must be <= 32");
-  q.scale = r.number("scale", q.scale, Rule::kPositive);
-  q.weight = r.number("weight", q.weight, Rule::kNonNegative);
-  q.lmpc_dead_zone = r.boolean("lmpc_dead_zone", q.lmpc_dead_zone);
   r.finish();
   q.validate();
   return q;

@@ -12,7 +12,9 @@
 #include <variant>
 #include <vector>
 
+#include "r2r/estimator.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/quality.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
@@ -139,5 +141,7 @@ const std::vector<Key<LmpcSettings>>& lmpc_l1_keys();  ///< [lmpc_l1]: [lmpc]'s 
 const std::vector<Key<PiSettings>>& pi_keys();
 const std::vector<Key<CostSettings>>& cost_keys();
 const std::vector<Key<SharedSettings>>& shared_keys();  ///< [controller]
+const std::vector<Key<QualitySettings>>& quality_keys();
+const std::vector<Key<EstimatorSettings>>& estimator_keys();
 
 }  // namespace r2r::io

@@ -215,6 +215,51 @@ const std::vector<Key<PiSettings>>& pi_keys() {
   return k;
 }
 
+const std::vector<Key<QualitySettings>>& quality_keys() {
+  using S = QualitySettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "criterion",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.criterion); },
+                          [](S& s, const std::string& v) {
+                            s.criterion = v == "band" ? Criterion::kBand : v == "limits" ? Criterion::kLimits
+                                          : v == "max"                  ? Criterion::kMax
+                                                                        : Criterion::kL1;
+                          },
+                          "l1|band|limits|max"),
+       .doc = "the criterion the scenario is judged by (tables; docs/where-mppi-wins.md)"},
+      {.key = "band", .field = R2R_FIELD(S, band), .rule = Rule::kNonNegative, .unit = "N", .doc = "half-width of the tolerance band"},
+      {.key = "t_min", .field = R2R_FIELD(S, t_min), .unit = "N", .doc = "wrinkle/slack threshold"},
+      {.key = "t_max", .unit = "N", .doc = "tear threshold", .default_text = "none", .rule_text = "number > t_min"},
+      {.key = "p", .field = R2R_FIELD(S, p), .min = 2, .max = 32, .doc = "exponent of the max surrogate"},
+      {.key = "scale", .field = R2R_FIELD(S, scale), .rule = Rule::kPositive, .unit = "N", .doc = "deviation scale of the max surrogate"},
+      {.key = "weight", .field = R2R_FIELD(S, weight), .rule = Rule::kNonNegative,
+       .doc = "MPPI weight of the criterion's cost term (0: not added)"},
+      {.key = "lmpc_dead_zone", .field = R2R_FIELD(S, lmpc_dead_zone),
+       .doc = "band criterion: lmpc-l1 gets the dead-zone L1 (measured worse; off)"},
+  };
+  return k;
+}
+
+const std::vector<Key<EstimatorSettings>>& estimator_keys() {
+  using S = EstimatorSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "tension_sigma", .field = R2R_FIELD(S, tension_sigma), .rule = Rule::kPositive, .unit = "N",
+       .doc = "load-cell noise sigma the filter assumes", .default_text = "[effects.measurement]'s, else 0.05"},
+      {.key = "speed_sigma", .field = R2R_FIELD(S, speed_sigma), .rule = Rule::kPositive, .unit = "m/s",
+       .doc = "speed-measurement noise sigma", .default_text = "encoder quantum / sqrt(12), at least 1e-4"},
+      {.key = "tension_process_sigma", .field = R2R_FIELD(S, tension_process_sigma), .rule = Rule::kNonNegative, .unit = "N",
+       .doc = "per-step model error of the tension equations"},
+      {.key = "speed_process_scale", .field = R2R_FIELD(S, speed_process_scale), .rule = Rule::kNonNegative,
+       .doc = "times b_i sqrt(dt): the velocity noise of eq. (2) per step"},
+      {.key = "disturbance_sigma", .field = R2R_FIELD(S, disturbance_sigma), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "per-step random walk of the input disturbance d_u"},
+      {.key = "offset_sigma", .field = R2R_FIELD(S, offset_sigma), .rule = Rule::kPositive, .unit = "m/s",
+       .doc = "per-step random walk of the output offset d_y"},
+      {.key = "output_offset", .field = R2R_FIELD(S, output_offset), .doc = "estimate d_y (offset-free tensions)"},
+  };
+  return k;
+}
+
 std::vector<std::string> split_options(std::string_view options) {
   std::vector<std::string> out;
   for (std::size_t p = 0; p <= options.size();) {
@@ -278,7 +323,9 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
   return out;
 }
 
-std::vector<std::string> settings_sections() { return {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi"}; }
+std::vector<std::string> settings_sections() {
+  return {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi", "quality", "estimator"};
+}
 
 std::string settings_keys_markdown(const std::string& section) {
   if (section == "controller") return markdown_rows(shared_keys(), SharedSettings{});
@@ -287,6 +334,8 @@ std::string settings_keys_markdown(const std::string& section) {
   if (section == "lmpc") return markdown_rows(lmpc_keys(), LmpcSettings{});
   if (section == "lmpc_l1") return markdown_rows(lmpc_l1_keys(), LmpcSettings{});
   if (section == "pi") return markdown_rows(pi_keys(), PiSettings{});
+  if (section == "quality") return markdown_rows(quality_keys(), QualitySettings{});
+  if (section == "estimator") return markdown_rows(estimator_keys(), EstimatorSettings{});
   std::string list;
   for (const auto& s : settings_sections()) list += (list.empty() ? "" : ", ") + s;
   throw ConfigError("section = " + check::quote(section, 40) + ": has no key table (one of " + list + ")");

@@ -14,7 +14,8 @@
 
 namespace r2r::io {
 
-/// The sections that have a key table: "controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi".
+/// The sections that have a key table: "controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi",
+/// "quality", "estimator".
 std::vector<std::string> settings_sections();
 /// The key table of a section as markdown (header and one row per key); ConfigError for an unknown section.
 std::string settings_keys_markdown(const std::string& section);
