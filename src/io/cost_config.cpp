@@ -14,6 +14,14 @@ const toml::table& document_of(const ScenarioFile& file) {
   return *static_cast<const toml::table*>(file.document.get());
 }
 
+const toml::table* section_table(const ScenarioFile& file, const char* name) {
+  if (!file.document) return nullptr;
+  const toml::table& doc = document_of(file);
+  const auto* t = doc[name].as_table();
+  if (!t && doc.contains(name)) throw ConfigError(file.path + ": " + name + ": must be a table");
+  return t;
+}
+
 CostSettings read_cost_settings(const toml::table& doc, const std::string& file, int n) {
   CostSettings c;
   const auto* t = doc["cost"].as_table();

@@ -59,5 +59,8 @@ void shared_torque_limits(const SharedSettings& shared, std::vector<double>& u_m
 void read_torque_limits(TableReader& section, int n, std::vector<double>& u_min, std::vector<double>& u_max);
 
 const toml::table& document_of(const ScenarioFile& file);
+/// The table [name] of the file's document; nullptr if the file has none (or no document).
+/// Throws ConfigError "file: name: must be a table" if the key holds something else.
+const toml::table* section_table(const ScenarioFile& file, const char* name);
 
 }  // namespace r2r::io

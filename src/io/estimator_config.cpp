@@ -6,6 +6,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/line_effects.hpp"
+#include "cost_config.hpp"
 #include "schema.hpp"
 
 namespace r2r::io {
@@ -28,13 +29,8 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
       s.speed_sigma[static_cast<std::size_t>(i)] = std::max(1e-4, q / std::sqrt(12.0));
     }
   }
-  if (!f.document) return s;
-  const auto& doc = *static_cast<const toml::table*>(f.document.get());
-  const auto* t = doc["estimator"].as_table();
-  if (!t) {
-    if (doc.contains("estimator")) throw ConfigError(f.path + ": estimator: must be a table");
-    return s;
-  }
+  const toml::table* t = section_table(f, "estimator");
+  if (!t) return s;
   TableReader r(*t, f.path, "estimator");
   read_keys(r, estimator_keys(), n, s);
   r.finish();

@@ -2,19 +2,15 @@
 #include "r2r/io/quality_config.hpp"
 
 #include "r2r/error.hpp"
+#include "cost_config.hpp"
 #include "schema.hpp"
 
 namespace r2r::io {
 
 QualitySettings read_quality_settings(const ScenarioFile& f) {
   QualitySettings q;
-  if (!f.document) return q;
-  const auto& doc = *static_cast<const toml::table*>(f.document.get());
-  const auto* t = doc["quality"].as_table();
-  if (!t) {
-    if (doc.contains("quality")) throw ConfigError(f.path + ": quality: must be a table");
-    return q;
-  }
+  const toml::table* t = section_table(f, "quality");
+  if (!t) return q;
   TableReader r(*t, f.path, "quality");
   read_keys(r, quality_keys(), 0, q);
   if (r.has("t_max")) q.t_max = r.number("t_max");

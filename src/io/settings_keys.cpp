@@ -359,7 +359,7 @@ void add_flags(std::vector<RunFlag>& out, const std::vector<Key<S>>& keys, const
     RunFlag f;
     f.name = name;
     f.flag = flag_of(k.key);
-    f.doc = std::string(k.doc) + " (overrides " + section + "." + name + "; applies to [" + section + "]";
+    f.doc = std::string(k.doc) + " (overrides " + name + " of [" + section + "]";
     f.min = k.min;
     f.max = k.max;
     f.positive = k.rule == Rule::kPositive;
@@ -387,7 +387,7 @@ const std::vector<RunFlag>& run_flags() {
     RunFlag cost;
     cost.name = "cost";
     cost.flag = "--cost";
-    cost.doc = "MPPI cost: \"quadratic\" (14.A) or \"quadratic+l1\" (14.B) (overrides cost.l1";
+    cost.doc = "MPPI cost: \"quadratic\" (14.A) or \"quadratic+l1\" (14.B) (overrides l1 of [cost]";
     cost.type = RunFlag::Type::kChoice;
     cost.choices = {"quadratic", "quadratic+l1"};
     cost.member = &O::cost;
