@@ -13,7 +13,7 @@ import sys
 
 root = pathlib.Path(__file__).resolve().parent.parent
 r2r = sys.argv[1] if len(sys.argv) > 1 else str(root / "build/release/r2r")
-pattern = re.compile(r"(<!-- keys:(\w+):[^\n]*-->\n)(.*?)(<!-- /keys -->)", re.S)
+pattern = re.compile(r"(<!-- keys:([\w.]+):[^\n]*-->\n)(.*?)(<!-- /keys -->)", re.S)
 for doc in sorted((root / "docs").glob("*.md")):
     text = doc.read_text()
     new = pattern.sub(lambda m: m.group(1) + subprocess.run([r2r, "keys", m.group(2)], check=True, capture_output=True,

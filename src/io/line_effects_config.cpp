@@ -4,35 +4,24 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "schema.hpp"
 
 namespace r2r::io {
 
-namespace {
-
-// A number (all rollers) or an array of n numbers, each >= 0 (0 = off for that roller).
-std::vector<double> per_roller(TableReader& r, const char* key, int n) {
-  if (!r.has(key)) return {};
-  return r.numbers(key, n, 0.0, Rule::kNonNegative);
-}
-
-}  // namespace
-
 void read_line_effects(TableReader& e, int n, LineEffects& fx) {
   if (auto s = e.table("slack")) {
-    fx.slack.enabled = s->boolean("enabled", true);
+    fx.slack.enabled = true;  // a section given is on unless it says enabled = false
+    read_keys(*s, slack_keys(), n, fx.slack);
     s->finish();
   }
   if (auto d = e.table("drive")) {
-    fx.drive.rate_limit = per_roller(*d, "rate_limit", n);
-    fx.drive.lag = per_roller(*d, "lag", n);
+    read_keys(*d, drive_keys(), n, fx.drive);
     for (double v : fx.drive.lag)
       if (v > 10.0) d->fail("lag", "must be <= 10 s (got " + check::fmt(v) + ")");
-    fx.drive.delay = d->boolean("delay", false);
     d->finish();
   }
   if (auto m = e.table("measurement")) {
-    fx.measurement.tension_sigma = per_roller(*m, "tension_sigma", n);
-    fx.measurement.encoder_counts = per_roller(*m, "encoder_counts", n);
+    read_keys(*m, measurement_keys(), n, fx.measurement);
     for (double v : fx.measurement.encoder_counts)
       if (v > 0.0 && v < 16.0)
         m->fail("encoder_counts", "must be 0 (exact speed) or >= 16 counts per revolution (got " + check::fmt(v) + ")");
@@ -40,12 +29,8 @@ void read_line_effects(TableReader& e, int n, LineEffects& fx) {
   }
   if (auto w = e.table("rewind")) {
     RewindSettings& rw = fx.rewind;
-    rw.enabled = w->boolean("enabled", true);
-    rw.thickness = w->number("thickness", rw.thickness, Rule::kPositive);
-    rw.density = w->number("density", rw.density, Rule::kPositive);
-    rw.width = w->number("width", rw.width, Rule::kPositive);
-    rw.core_radius = w->number("core_radius", rw.core_radius, Rule::kPositive);
-    rw.core_inertia = w->number("core_inertia", rw.core_inertia, Rule::kPositive);
+    rw.enabled = true;
+    read_keys(*w, rewind_keys(), n, rw);
     rw.radius = w->number("radius", rw.core_radius, Rule::kPositive);
     if (rw.radius < rw.core_radius) w->fail("radius", "must be >= core_radius = " + check::fmt(rw.core_radius));
     if (rw.radius > 10.0) w->fail("radius", "must be <= 10 m");
@@ -64,10 +49,7 @@ void read_line_effects(TableReader& e, int n, LineEffects& fx) {
       if (fx.rewind.enabled && static_cast<int>(r) == n) b->fail("rollers", "must not include the rewind roll (roller N)");
       bl.rollers.push_back(static_cast<int>(r));
     }
-    bl.gap = b->number("gap", bl.gap, Rule::kNonNegative);
-    bl.stiffness = b->number("stiffness", bl.stiffness, Rule::kPositive);
-    bl.damping = b->number("damping", bl.damping, Rule::kNonNegative);
-    bl.motor_fraction = b->number("motor_fraction", bl.motor_fraction, Rule::kPositive);
+    read_keys(*b, backlash_keys(), n, bl);
     if (!(bl.motor_fraction < 1.0)) b->fail("motor_fraction", "must be in (0, 1)");
     b->finish();
   }

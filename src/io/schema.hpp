@@ -14,6 +14,7 @@
 
 #include "r2r/estimator.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/line_effects.hpp"
 #include "r2r/quality.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
@@ -143,5 +144,10 @@ const std::vector<Key<CostSettings>>& cost_keys();
 const std::vector<Key<SharedSettings>>& shared_keys();  ///< [controller]
 const std::vector<Key<QualitySettings>>& quality_keys();
 const std::vector<Key<EstimatorSettings>>& estimator_keys();
+const std::vector<Key<SlackSettings>>& slack_keys();              ///< [effects.slack]
+const std::vector<Key<DriveSettings>>& drive_keys();              ///< [effects.drive]
+const std::vector<Key<MeasurementSettings>>& measurement_keys();  ///< [effects.measurement]
+const std::vector<Key<RewindSettings>>& rewind_keys();            ///< [effects.rewind]
+const std::vector<Key<BacklashSettings>>& backlash_keys();        ///< [effects.backlash]
 
 }  // namespace r2r::io

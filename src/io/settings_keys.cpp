@@ -260,6 +260,70 @@ const std::vector<Key<EstimatorSettings>>& estimator_keys() {
   return k;
 }
 
+constexpr std::string_view kEnabledDoc = "false: the section is given but the effect is off";
+
+const std::vector<Key<SlackSettings>>& slack_keys() {
+  using S = SlackSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "enabled", .field = R2R_FIELD(S, enabled), .doc = kEnabledDoc, .default_text = "true"},
+  };
+  return k;
+}
+
+const std::vector<Key<DriveSettings>>& drive_keys() {
+  using S = DriveSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "rate_limit", .field = R2R_FIELD(S, rate_limit), .rule = Rule::kNonNegative, .unit = "N m/s",
+       .doc = "max abs(du/dt) of the applied torque, 0 = none", .default_text = "0"},
+      {.key = "lag", .field = R2R_FIELD(S, lag), .rule = Rule::kNonNegative, .unit = "s",
+       .doc = "time constant of the current loop, 0 = none", .default_text = "0", .rule_text = "number or N numbers, 0 .. 10"},
+      {.key = "delay", .field = R2R_FIELD(S, delay), .doc = "the command of period k acts in period k+1"},
+  };
+  return k;
+}
+
+const std::vector<Key<MeasurementSettings>>& measurement_keys() {
+  using S = MeasurementSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "tension_sigma", .field = R2R_FIELD(S, tension_sigma), .rule = Rule::kNonNegative, .unit = "N",
+       .doc = "load-cell noise sigma per span, 0 = exact", .default_text = "0"},
+      {.key = "encoder_counts", .field = R2R_FIELD(S, encoder_counts), .rule = Rule::kNonNegative,
+       .doc = "encoder counts per revolution per roller, 0 = exact speed", .default_text = "0",
+       .rule_text = "number or N numbers, 0 or >= 16"},
+  };
+  return k;
+}
+
+const std::vector<Key<RewindSettings>>& rewind_keys() {
+  using S = RewindSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "enabled", .field = R2R_FIELD(S, enabled), .doc = kEnabledDoc, .default_text = "true"},
+      {.key = "thickness", .field = R2R_FIELD(S, thickness), .rule = Rule::kPositive, .unit = "m", .doc = "web thickness h"},
+      {.key = "density", .field = R2R_FIELD(S, density), .rule = Rule::kPositive, .unit = "kg/m^3", .doc = "web density rho"},
+      {.key = "width", .field = R2R_FIELD(S, width), .rule = Rule::kPositive, .unit = "m", .doc = "web width w"},
+      {.key = "core_radius", .field = R2R_FIELD(S, core_radius), .rule = Rule::kPositive, .unit = "m", .doc = "R_core"},
+      {.key = "core_inertia", .field = R2R_FIELD(S, core_inertia), .rule = Rule::kPositive, .unit = "kg m^2",
+       .doc = "J_core: inertia of core, shaft and motor"},
+      {.key = "radius", .unit = "m", .doc = "R(0), the wound radius at the start", .default_text = "core_radius",
+       .rule_text = "number in [core_radius, 10]"},
+  };
+  return k;
+}
+
+const std::vector<Key<BacklashSettings>>& backlash_keys() {
+  using S = BacklashSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "rollers", .doc = "1-based rollers with backlash (not the rewind roll)", .default_text = "required",
+       .rule_text = "array of distinct integers 1..N"},
+      {.key = "gap", .field = R2R_FIELD(S, gap), .rule = Rule::kNonNegative, .unit = "rad", .doc = "alpha: half-width of the dead band"},
+      {.key = "stiffness", .field = R2R_FIELD(S, stiffness), .rule = Rule::kPositive, .unit = "N m/rad", .doc = "shaft stiffness k"},
+      {.key = "damping", .field = R2R_FIELD(S, damping), .rule = Rule::kNonNegative, .unit = "N m s/rad", .doc = "shaft damping c"},
+      {.key = "motor_fraction", .field = R2R_FIELD(S, motor_fraction), .rule = Rule::kPositive, .doc = "J_m / J_i",
+       .rule_text = "number in (0, 1)"},
+  };
+  return k;
+}
+
 std::vector<std::string> split_options(std::string_view options) {
   std::vector<std::string> out;
   for (std::size_t p = 0; p <= options.size();) {
@@ -324,7 +388,8 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
 }
 
 std::vector<std::string> settings_sections() {
-  return {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi", "quality", "estimator"};
+  return {"controller",     "cost",         "mppi",        "lmpc",           "lmpc_l1",        "pi", "quality",
+          "estimator",      "effects.slack", "effects.drive", "effects.measurement", "effects.rewind", "effects.backlash"};
 }
 
 std::string settings_keys_markdown(const std::string& section) {
@@ -336,6 +401,11 @@ std::string settings_keys_markdown(const std::string& section) {
   if (section == "pi") return markdown_rows(pi_keys(), PiSettings{});
   if (section == "quality") return markdown_rows(quality_keys(), QualitySettings{});
   if (section == "estimator") return markdown_rows(estimator_keys(), EstimatorSettings{});
+  if (section == "effects.slack") return markdown_rows(slack_keys(), SlackSettings{});
+  if (section == "effects.drive") return markdown_rows(drive_keys(), DriveSettings{});
+  if (section == "effects.measurement") return markdown_rows(measurement_keys(), MeasurementSettings{});
+  if (section == "effects.rewind") return markdown_rows(rewind_keys(), RewindSettings{});
+  if (section == "effects.backlash") return markdown_rows(backlash_keys(), BacklashSettings{});
   std::string list;
   for (const auto& s : settings_sections()) list += (list.empty() ? "" : ", ") + s;
   throw ConfigError("section = " + check::quote(section, 40) + ": has no key table (one of " + list + ")");
