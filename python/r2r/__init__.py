@@ -109,9 +109,10 @@ def make_controller(scenario, name, **overrides):
     Builds exactly what `r2r run -s FILE -c name` builds from the scenario's sections ([mppi],
     [cost], [lmpc], [lmpc_l1], [pi]) with the C++ factory. name: one of controller_kinds()
     ("mppi", "lmpc", "lmpc-l1", "pi", "ff", and "nmpc" when built with Ipopt). overrides: the CLI's
-    flags, with their rules: samples, horizon, threads, iterations, lambda (or lambda_), nu,
-    target_ess, seed (the controller part of `--seed`), cost ("quadratic" | "quadratic+l1"),
-    r_scale. Unknown names or broken rules raise ConfigError.
+    flags (the settings schema's overrides, `r2r run --help`), with their rules: samples, horizon
+    (control moves, for every controller), threads, iterations, lambda (or lambda_), nu,
+    target_ess, r_follows_temperature, on_collapse, r_scale, cost ("quadratic" | "quadratic+l1"),
+    seed (the controller part of `--seed`). Unknown names or broken rules raise ConfigError.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError("make_controller: scenario must be an r2r.Scenario, got %r" % type(scenario).__name__)
