@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -242,6 +243,55 @@ TEST(SettingsSchema, OverridesFollowTheKeyRules) {
       EXPECT_THROW(set_override(o, f, "l1", "--cost"), ConfigError);
     }
   }
+}
+
+}  // namespace
+}  // namespace r2r::io
+
+namespace r2r::io {
+namespace {
+
+// The reader and the table agree: every key the table documents is read by its section's reader
+// (a key documented but not read fails as "unknown key"), here at its documented default or, where
+// the default is words, at a valid value.
+TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
+  const std::map<std::string, std::string> words = {
+      {"cost.q_tension", "333.3"},      {"cost.q_velocity", "1e4"},         {"cost.q_l1", "5000"},
+      {"cost.band", "0.5"},             {"cost.t_max", "100"},              {"mppi.u_min", "-50"},
+      {"mppi.u_max", "50"},             {"mppi.exploration_std", "1.0"},    {"lmpc.q_tension", "333"},
+      {"lmpc.q_velocity", "1e4"},       {"lmpc.du_max", "0.2"},             {"lmpc.u_min", "-50"},
+      {"lmpc.u_max", "50"},             {"lmpc_l1.q_tension", "333"},       {"lmpc_l1.q_velocity", "1e4"},
+      {"lmpc_l1.du_max", "0.2"},        {"lmpc_l1.u_min", "-50"},           {"lmpc_l1.u_max", "50"},
+      {"lmpc_l1.q_l1", "5000"},         {"pi.u_min", "-50"},                {"pi.u_max", "50"},
+      {"quality.t_max", "100"},         {"estimator.tension_sigma", "0.05"}, {"estimator.speed_sigma", "1e-4"},
+      {"effects.rewind.radius", "0.05"}, {"effects.backlash.rollers", "[2]"}};
+  int checked = 0;
+  for (const std::string& section : settings_sections()) {
+    std::istringstream rows(settings_keys_markdown(section));
+    std::string row;
+    std::getline(rows, row);
+    std::getline(rows, row);  // header and rule
+    while (std::getline(rows, row)) {
+      // | `key` | type and rule | default | ...
+      std::vector<std::string> cells;
+      for (std::size_t p = 1, q; (q = row.find(" | ", p)) != std::string::npos || p < row.size(); p = q + 3) {
+        if (q == std::string::npos) q = row.size();
+        cells.push_back(row.substr(p, q - p));
+        if (q == row.size()) break;
+      }
+      ASSERT_GE(cells.size(), 3u) << row;
+      const std::string key = cells[0].substr(2, cells[0].size() - 3);  // " `key`" -> key
+      std::string value = cells[2];
+      if (value.size() > 2 && value.front() == '`') value = value.substr(1, value.size() - 2);
+      if (const auto w = words.find(section + "." + key); w != words.end()) value = w->second;
+      std::string text = "[" + section + "]\n" + key + " = " + value + "\n";
+      if (section == "effects.backlash" && key != "rollers") text += "rollers = [2]\n";
+      SCOPED_TRACE(text);
+      EXPECT_NO_THROW((void)scenario(text));
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 90);
 }
 
 }  // namespace
