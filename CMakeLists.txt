@@ -115,10 +115,10 @@ if(IPOPT_FOUND)
     target_compile_definitions(r2r_nmpc PUBLIC R2R_HAVE_NMPC=1)
   endif()
 endif()
-# make_controller builds "nmpc" when the NMPC library exists. (BUILD_INTERFACE until r2r_nmpc is
-# in the install export set: then link it plainly, so the installed r2r::io brings it along.)
+# make_controller builds "nmpc" when the NMPC library exists; r2r_nmpc is installed and exported
+# with r2r_io, so the installed r2r::io brings it (and Ipopt) along.
 if(TARGET r2r_nmpc)
-  target_link_libraries(r2r_io PRIVATE $<BUILD_INTERFACE:r2r_nmpc>)
+  target_link_libraries(r2r_io PRIVATE r2r_nmpc)
 endif()
 
 # Command-line tool.
