@@ -78,6 +78,25 @@ struct LmpcSettings {
   /// the convex envelope of the band count, used for the band criterion ([quality]). 0 = plain L1.
   /// The dead zone is built on the dense path only (solver = "sparse" with l1_band > 0 is refused).
   double l1_band = 0.0;
+  /// Drive limits the controller plans with (docs/where-mppi-wins.md, "Controllers that know the
+  /// drive"; dense path only, solver = "sparse" refuses them and "auto" keeps the dense path):
+  /// [N m/s] torque rate limit per roller (1 or N entries, each > 0; empty = none): rows
+  /// |u_k - u_{k-1}| <= rate_limit dt for k = 1..H-1, and u_0 within rate_limit dt of the last
+  /// emitted torque (at the first step after reset(): reference[0]'s equilibrium torque).
+  std::vector<double> rate_limit;
+  /// One-period actuation delay: the command of period k acts in period k+1. u_0 is fixed to the
+  /// last emitted command (the known delayed input: the delay as an augmented state) and the
+  /// controller emits u_1.
+  bool input_delay = false;
+  /// Exact LMPC forms of the [quality] criteria (dense path; either variant):
+  /// limit_weight > 0 [1/N]: exact-penalty slacks p_k,i >= 0, p >= T_k,i - t_max, p >= t_min - T_k,i,
+  /// cost limit_weight * sum_k w_k sum_i p (the convex envelope, up to scale, of the defect count).
+  double limit_weight = 0.0;
+  double t_min = 0.0;    ///< [N] wrinkle threshold of the limit slacks
+  double t_max = 1e300;  ///< [N] tear threshold (> t_min)
+  /// max_weight > 0 [1/N]: the epigraph variable s >= |T_k,i - T_ref,k,i| for all k = 1..H, i, cost
+  /// max_weight * s (the max deviation over the horizon, exactly).
+  double max_weight = 0.0;
   bool warm_start = true;  ///< hand the previous (shifted) active set / solution to the QP solver
   qp::QpSettings qp;       ///< dense path (qp.max_iter: its deterministic iteration cap)
   qp::SparseQpSettings sparse_qp;  ///< sparse path (sparse_qp.max_iter: its iteration cap)
@@ -88,6 +107,8 @@ struct LmpcSettings {
 
   /// Throws ConfigError naming the field (lmpc.<name>), value and rule. n = rollers.
   void validate(int n) const;
+  /// True if an option needs the dense path (l1_band, rate_limit, input_delay, limit/max weights).
+  bool dense_only() const;
   /// FINDINGS.md's Q for the paper's line: w_T / 30^2 for tensions, w_v / 0.01^2 for speeds.
   static std::vector<double> default_q(int n, double w_t = 3e5, double w_v = 1.0);
 };
@@ -131,6 +152,10 @@ class LmpcController final : public Controller {
   static bool auto_uses_sparse(LmpcVariant variant, int n);
   static constexpr int kAutoSparseFromQuadratic = 100;
   static constexpr int kAutoSparseFromL1 = 12;
+  /// [1/N] Hessian entry of the limit slacks and the epigraph variable, per unit of their weight:
+  /// keeps the QP strictly convex and well scaled (the unconstrained slack minimiser sits at
+  /// -1/kExactSlackRegularization N); adds kExactSlackRegularization/2 p^2 per unit weight.
+  static constexpr double kExactSlackRegularization = 1e-4;
   /// The diagonal R actually used [1/(N m)^2].
   const Eigen::VectorXd& r_diag() const { return r_; }
   /// Q diagonal used.
@@ -147,11 +172,27 @@ class LmpcController final : public Controller {
   /// Chooses and applies the fallback after a capped solve; du = the capped iterate (N H).
   void apply_fallback(const Eigen::VectorXd& x, Eigen::VectorXd& du, std::span<const ReferencePoint> ref);
   const ReferencePoint& ref_at(std::span<const ReferencePoint> ref, int k) const;
+  // Drive limits and exact criterion forms (lmpc_constraints.cpp).
+  void build_extra_rows();  ///< rate, limit and max rows of A and their Hessian entries (linearize)
+  void extra_bounds(std::span<const ReferencePoint> ref);  ///< their bounds and gradient (per step)
+  void shift_warm_start(const std::vector<int>& active);   ///< the active set shifted by one step
+  /// The torque the plan's first move starts from: the last emitted one, or reference[0]'s
+  /// equilibrium after reset().
+  void first_move_bounds(std::span<const ReferencePoint> ref);
+  /// Clamps the plan (H x N, absolute) in place to the rate limits from u_prev (no-op when none).
+  void rate_clamp_plan(Eigen::MatrixXd& plan) const;
+  bool has_extra_rows() const { return rate_rows_ + lim_rows_ + max_rows_ > 0; }
 
   LineModel model_;
   double dt_;
   LmpcSettings settings_;
   int n_, nx_, h_, nz_, nrows_;
+  // Layout: variables [du (N H)][L1 slacks (N H, lmpc-l1)][limit slacks (N H)][epigraph s (1)],
+  // rows [L1 (2 N H)][rate (N (H-1))][limit (2 N H)][max (2 N H)].
+  int lim_var0_ = 0, max_var_ = -1, rate_row0_ = 0, rate_rows_ = 0, lim_row0_ = 0, lim_rows_ = 0, max_row0_ = 0,
+      max_rows_ = 0;
+  Eigen::VectorXd rate_step_;  // rate_limit dt per roller (+inf where none)
+  Eigen::VectorXd u_prev_;     // the torque the first move starts from (this step)
   Eigen::VectorXd q_, r_, u_min_, u_max_;
   double q_l1_ = 0.0, eps_slack_ = 0.0;
 

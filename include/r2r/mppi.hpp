@@ -80,6 +80,15 @@ struct MppiSettings {
   /// Opt-in remedy while collapsed; collapse_target_ess (>= 1, <= samples) is its ESS target.
   CollapseRemedy on_collapse = CollapseRemedy::kNone;
   double collapse_target_ess = 100.0;
+  /// Drive limits the controller plans with (off by default; docs/where-mppi-wins.md,
+  /// "Controllers that know the drive"). rate_limit [N m/s] (1 or N entries, each > 0; empty =
+  /// none): every sampled torque sequence is clamped along the horizon to
+  /// |u_i - u_{i-1}| <= rate_limit dt, u_0 = the last emitted torque (reference[0]'s equilibrium
+  /// torque after reset()); the clamped perturbation is the one the path cost and the update use.
+  std::vector<double> rate_limit;
+  /// One-period actuation delay: the first control of every rollout is the last emitted torque
+  /// (it acts during this period) and the controller emits the second one. Needs horizon >= 3.
+  bool input_delay = false;
 
   /// Throws ConfigError naming field (mppi.<name>), value and rule. n = rollers.
   void validate(int n) const;

@@ -34,6 +34,9 @@ struct QualitySettings {
   /// band criterion: give lmpc-l1 the dead-zone L1 (the convex envelope of the band count) instead
   /// of its plain L1. Off by default: measured worse in closed loop (docs/where-mppi-wins.md).
   bool lmpc_dead_zone = false;
+  /// limits / max criterion: give lmpc and lmpc-l1 the exact convex form of the criterion (dense
+  /// path): exact-penalty slacks outside [t_min, t_max], or the epigraph s >= |e_k| minimising s.
+  bool lmpc_exact = false;
   /// Throws ConfigError naming "quality.<field>" and the rule.
   void validate() const;
 };

@@ -79,13 +79,35 @@ void LmpcSettings::validate(int n) const {
   check::non_negative("lmpc.time_limit_s", time_limit_s);
   if (l1_band > 0.0 && solver == LmpcSolver::kSparse)
     check::fail("lmpc.l1_band", l1_band, "the dead-zone L1 is built on the dense path only (solver = \"dense\" or \"auto\")");
+  check::per_roller_size("lmpc.rate_limit", rate_limit, n, true);
+  for (std::size_t i = 0; i < rate_limit.size(); ++i) check::positive("lmpc.rate_limit[" + std::to_string(i + 1) + "]", rate_limit[i]);
+  check::non_negative("lmpc.limit_weight", limit_weight);
+  check::non_negative("lmpc.max_weight", max_weight);
+  if (limit_weight > 0.0 && !(t_min < t_max)) check::fail("lmpc.t_max", t_max, "must be > lmpc.t_min = " + check::fmt(t_min));
+  if (solver == LmpcSolver::kSparse) {
+    if (!rate_limit.empty()) check::fail("lmpc.rate_limit", rate_limit[0], "rate constraints are built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (input_delay) check::fail("lmpc.input_delay", 1.0, "the delayed first move is built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (limit_weight > 0.0) check::fail("lmpc.limit_weight", limit_weight, "the exact limit penalty is built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (max_weight > 0.0) check::fail("lmpc.max_weight", max_weight, "the max-deviation epigraph is built on the dense path only (solver = \"dense\" or \"auto\")");
+  }
+}
+
+bool LmpcSettings::dense_only() const {
+  return l1_band > 0.0 || !rate_limit.empty() || input_delay || limit_weight > 0.0 || max_weight > 0.0;
 }
 
 // ---------------------------------------------------------------------------------------------
 
 namespace {
-int rows_for(const LmpcSettings& s, int n) { return s.variant == LmpcVariant::kL1 ? 2 * n * s.horizon : 0; }
-int vars_for(const LmpcSettings& s, int n) { return (s.variant == LmpcVariant::kL1 ? 2 : 1) * n * s.horizon; }
+int rows_for(const LmpcSettings& s, int n) {
+  const int nu = n * s.horizon;
+  return (s.variant == LmpcVariant::kL1 ? 2 * nu : 0) + (s.rate_limit.empty() ? 0 : n * (s.horizon - 1)) +
+         (s.limit_weight > 0.0 ? 2 * nu : 0) + (s.max_weight > 0.0 ? 2 * nu : 0);
+}
+int vars_for(const LmpcSettings& s, int n) {
+  const int nu = n * s.horizon;
+  return (s.variant == LmpcVariant::kL1 ? 2 : 1) * nu + (s.limit_weight > 0.0 ? nu : 0) + (s.max_weight > 0.0 ? 1 : 0);
+}
 const LmpcSettings& validated(const LmpcSettings& s, int n, double dt) {
   check::positive("lmpc.dt", dt);
   s.validate(n);
@@ -103,10 +125,26 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
       nz_(vars_for(settings, model.n())),
       nrows_(rows_for(settings, model.n())) {
   const int n = n_, nx = nx_, H = h_;
-  // The dead-zone L1 (l1_band > 0) exists on the dense path only, so auto keeps it there.
+  // The dead-zone L1, drive limits and exact criterion forms exist on the dense path only, so
+  // auto keeps them there.
   const bool use_sparse = settings_.solver == LmpcSolver::kSparse ||
-                          (settings_.solver == LmpcSolver::kAuto && settings_.l1_band == 0.0 &&
+                          (settings_.solver == LmpcSolver::kAuto && !settings_.dense_only() &&
                            auto_uses_sparse(settings_.variant, n));
+  {
+    const int nu = n * H;
+    const int nl1 = settings_.variant == LmpcVariant::kL1 ? nu : 0;
+    lim_var0_ = nu + nl1;
+    max_var_ = settings_.max_weight > 0.0 ? lim_var0_ + (settings_.limit_weight > 0.0 ? nu : 0) : -1;
+    rate_row0_ = settings_.variant == LmpcVariant::kL1 ? 2 * nu : 0;
+    rate_rows_ = settings_.rate_limit.empty() ? 0 : n * (H - 1);
+    lim_row0_ = rate_row0_ + rate_rows_;
+    lim_rows_ = settings_.limit_weight > 0.0 ? 2 * nu : 0;
+    max_row0_ = lim_row0_ + lim_rows_;
+    max_rows_ = settings_.max_weight > 0.0 ? 2 * nu : 0;
+    rate_step_ = settings_.rate_limit.empty() ? Eigen::VectorXd::Constant(n, kInf)
+                                              : Eigen::VectorXd(expand_per_roller(settings_.rate_limit, n, 0.0) * dt);
+    u_prev_.setZero(n);
+  }
   const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
   q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);
   // Bryson's rule: R_ii = r_scale * r_weight / du_max_i^2, du_max default D_ii = b_i J_i / R_i.
@@ -156,7 +194,9 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   qp_.lb.setConstant(nz_, -kInf);
   qp_.ub.setConstant(nz_, kInf);
   // Dead-zone L1 (l1_band > 0): s >= |e| - band needs s >= 0 as well.
-  if (settings_.variant == LmpcVariant::kL1 && settings_.l1_band > 0.0) qp_.lb.tail(nz_ - n * H).setZero();
+  if (settings_.variant == LmpcVariant::kL1 && settings_.l1_band > 0.0) qp_.lb.segment(n * H, n * H).setZero();
+  if (settings_.limit_weight > 0.0) qp_.lb.segment(lim_var0_, n * H).setZero();  // p >= 0
+  if (max_var_ >= 0) qp_.lb(max_var_) = 0.0;                                      // s >= 0
   qp_.lA.setConstant(nrows_, -kInf);
   qp_.uA.setConstant(nrows_, kInf);
   shifted_.reserve(static_cast<std::size_t>(2 * nz_));
@@ -259,6 +299,10 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
         qp_.A(2 * blk, nu + blk) = 1.0;       // e + s >= 0
         qp_.A(2 * blk + 1, nu + blk) = -1.0;  // e - s <= 0
       }
+    if (!has_extra_rows()) solver_->set_constraint_matrix(qp_.A);
+  }
+  if (has_extra_rows()) {
+    build_extra_rows();
     solver_->set_constraint_matrix(qp_.A);
   }
   solver_->set_hessian(qp_.H);
@@ -303,6 +347,7 @@ void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::sp
     qp_.lb.segment(k * n, n) = u_min_ - rk.u_eq;
     qp_.ub.segment(k * n, n) = u_max_ - rk.u_eq;
   }
+  if (rate_rows_ > 0 || settings_.input_delay) first_move_bounds(ref);
   if (settings_.variant == LmpcVariant::kL1) {
     for (int k = 1; k <= H; ++k) {
       const double wk = k == H ? settings_.terminal_weight : 1.0;
@@ -317,12 +362,14 @@ void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::sp
       }
     }
   }
+  if (has_extra_rows()) extra_bounds(ref);
 }
 
 void LmpcController::safe_control(std::span<const ReferencePoint> ref) {
   const int n = n_;
   if (have_prev_) {
-    out_.u = plan_prev_.row(std::min(1, h_ - 1)).transpose();  // previous plan, shifted by one step
+    // The previous plan, shifted by one step (with the delay its move 1 was emitted: move 2 next).
+    out_.u = plan_prev_.row(std::min(settings_.input_delay ? 2 : 1, h_ - 1)).transpose();
   } else if (!ref.empty() && ref[0].u_eq.size() == n && ref[0].u_eq.allFinite()) {
     out_.u = ref[0].u_eq;
   } else if (have_last_) {
@@ -372,7 +419,9 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
 
   // Warm start: the previous active set shifted by one step (codes 2*idx + side, see qp.hpp);
   // the constraints of the last step are also kept in place as the guess for the new last step.
-  if (settings_.warm_start) {
+  if (settings_.warm_start && (has_extra_rows() || max_var_ >= 0)) {
+    shift_warm_start(solver_->active_set());
+  } else if (settings_.warm_start) {
     shifted_.clear();
     for (int c : solver_->active_set()) {
       const int idx = c >> 1, side = c & 1;
@@ -416,7 +465,8 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
       const ReferencePoint& rk = ref_at(in.reference, k);
       diag_.plan.row(k) = (rk.u_eq + du_cand_.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
     }
-    out_.u = diag_.plan.row(0).transpose();
+    rate_clamp_plan(diag_.plan);
+    out_.u = diag_.plan.row(settings_.input_delay ? 1 : 0).transpose();
     out_.status = capped ? ControlStatus::kMaxIterations : ControlStatus::kOk;
     out_.cost = capped ? plan_cost(*in.x, du_cand_, in.reference) : info.objective + plan_const_;
     plan_prev_ = diag_.plan;

@@ -15,7 +15,7 @@ double LmpcController::plan_cost(const Eigen::VectorXd& x, const Eigen::VectorXd
   const int n = n_, nx = nx_, H = h_;
   xsim_.head(n) = x.head(n) - t_lin_;
   xsim_.tail(n) = x.tail(n) - v_lin_;
-  double cost = 0.0;
+  double cost = 0.0, max_dev = 0.0;
   for (int k = 0; k < H; ++k) {
     const ReferencePoint& rk = ref_at(ref, k);
     du_tmp_ = rk.u_eq - u_lin_ + du.segment(k * n, n);
@@ -30,9 +30,17 @@ double LmpcController::plan_cost(const Eigen::VectorXd& x, const Eigen::VectorXd
       const double ev = xsim_(n + i) - (r1.v(i) - v_lin_(i));
       cost += qbar_(k * nx + i) * et * et + qbar_(k * nx + n + i) * ev * ev;
       if (settings_.variant == LmpcVariant::kL1) cost += q_l1_ * wk * std::abs(et) + 0.5 * eps_slack_ * et * et;
+      if (settings_.limit_weight > 0.0) {  // exact limit penalty (lmpc_constraints.cpp)
+        const double t = t_lin_(i) + xsim_(i);
+        const double p = std::max({0.0, t - settings_.t_max, settings_.t_min - t});
+        cost += settings_.limit_weight * (wk * p + 0.5 * kExactSlackRegularization * p * p);
+      }
+      max_dev = std::max(max_dev, std::abs(et));
     }
     cost += 0.5 * du.segment(k * n, n).cwiseProduct(r_).dot(du.segment(k * n, n));
   }
+  if (settings_.max_weight > 0.0)  // the epigraph term
+    cost += settings_.max_weight * (max_dev + 0.5 * kExactSlackRegularization * max_dev * max_dev);
   return cost;
 }
 

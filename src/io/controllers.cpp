@@ -1,5 +1,7 @@
 #include "r2r/io/controllers.hpp"
 
+#include "drive_limits.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -182,7 +184,10 @@ MppiSettings make_mppi_settings(const ScenarioFile& file) {
 std::vector<std::string> controller_kinds() { return {"mppi", "lmpc", "lmpc-l1", "pi", "ff"}; }
 
 namespace {
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o);
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive = false);
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
+                                          const ControllerOverrides& o, bool knows_drive);
 }  // namespace
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
@@ -190,14 +195,27 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   // "<kind>+kf": the controller acting on a Kalman estimate (estimator_config.hpp).
   if (kind.size() > 3 && kind.ends_with("+kf"))
     return with_estimator(make_controller(kind.substr(0, kind.size() - 3), file, o), file);
+  // "<kind>+drive": lmpc, lmpc-l1 or mppi planning with the scenario's [effects.drive] rate limits
+  // and delay (drive_limits.hpp, docs/where-mppi-wins.md).
+  const bool knows_drive = kind.size() > 6 && kind.ends_with("+drive");
+  const std::string base = knows_drive ? kind.substr(0, kind.size() - 6) : kind;
+  if (knows_drive && base != "lmpc" && base != "lmpc-l1" && base != "mppi")
+    throw ConfigError("--controller = " + check::quote(kind, 40) + ": '+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)");
+  if (knows_drive) return build_located(base, file, o, true);
   const std::vector<std::string> kinds = controller_kinds();
   if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
     std::string list;
     for (const auto& k : kinds) list += (list.empty() ? "" : ", ") + k;
     throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")");
   }
+  return build_located(kind, file, o, false);
+}
+
+namespace {
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                          bool knows_drive) {
   try {
-    return build(kind, file, o);
+    return build(kind, file, o, knows_drive);
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
@@ -205,9 +223,10 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   }
 }
 
-namespace {
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o) {
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive) {
   check_controller_memory(kind, file, o);
+  const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
   const LineModel model(file.scenario.line);
   const double dt = file.scenario.dt;
   if (kind == "ff") return std::make_unique<FeedForward>(model.n());
@@ -216,6 +235,8 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     CostSpec cost;
     mppi_config(file, o, s, cost);
     add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
   if (kind == "lmpc" || kind == "lmpc-l1") {
@@ -251,6 +272,9 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
       if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
     }
     if (o.horizon) s.horizon = static_cast<int>(*o.horizon);
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
+    apply_exact_criterion(read_quality_settings(file), q_l1, s, model.n());
     return std::make_unique<LmpcController>(model, dt, s);
   }
   if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));

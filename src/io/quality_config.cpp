@@ -27,6 +27,9 @@ QualitySettings read_quality_settings(const ScenarioFile& f) {
   q.scale = r.number("scale", q.scale, Rule::kPositive);
   q.weight = r.number("weight", q.weight, Rule::kNonNegative);
   q.lmpc_dead_zone = r.boolean("lmpc_dead_zone", q.lmpc_dead_zone);
+  q.lmpc_exact = r.boolean("lmpc_exact", q.lmpc_exact);
+  if (q.lmpc_exact && q.criterion != Criterion::kLimits && q.criterion != Criterion::kMax)
+    r.fail("lmpc_exact", "needs criterion = \"limits\" or \"max\" (the criteria with an exact LMPC form)");
   r.finish();
   q.validate();
   return q;

@@ -13,6 +13,8 @@
 #include "r2r/io/estimator_config.hpp"
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
 
 namespace {
 
@@ -83,6 +85,45 @@ TEST(EffectsConfig, BadInputNamesFileLineKeyAndRule) {
   expect_error("[quality]\np = 40\n", {"fx.toml:5", "quality.p", "<= 32"});
   expect_error("[estimator]\ndisturbance_sigma = 0\n", {"fx.toml:5", "estimator.disturbance_sigma", "> 0"});
   expect_error("[estimator]\nbogus = 0\n", {"fx.toml:5", "estimator.bogus", "unknown"});
+  expect_error("[quality]\ncriterion = \"band\"\nlmpc_exact = true\n", {"fx.toml:6", "quality.lmpc_exact", "\"limits\" or \"max\""});
+  expect_error("[quality]\ncriterion = \"max\"\nlmpc_exact = 1\n", {"fx.toml:6", "quality.lmpc_exact"});
+}
+
+// "+drive" kinds hand [effects.drive]'s rate limit and delay to lmpc, lmpc-l1 and mppi; [quality]
+// lmpc_exact hands the criterion's exact form to the LMPCs. Refusals name the kind and the rule.
+TEST(EffectsConfig, DriveKindsAndExactCriterionReachTheControllers) {
+  const auto f = r2r::io::parse_scenario(kHead + "[effects.drive]\nrate_limit = [10, 10, 10, 10, 10, 0]\ndelay = true\n"
+                                                 "[quality]\ncriterion = \"limits\"\nt_min = 19\nt_max = 45\nlmpc_exact = true\n",
+                                         "fx.toml");
+  for (const char* kind : {"lmpc+drive", "lmpc-l1+drive"}) {
+    auto c = r2r::io::make_controller(kind, f);
+    const auto* l = dynamic_cast<const r2r::LmpcController*>(c.get());
+    ASSERT_NE(l, nullptr) << kind;
+    EXPECT_EQ(l->settings().rate_limit, (std::vector<double>{10, 10, 10, 10, 10, 1e30}));
+    EXPECT_TRUE(l->settings().input_delay);
+    EXPECT_GT(l->settings().limit_weight, 0.0);
+    EXPECT_DOUBLE_EQ(l->settings().t_max, 45.0);
+  }
+  r2r::io::ControllerOverrides ov;
+  ov.samples = 64;
+  auto m = r2r::io::make_controller("mppi+drive", f, ov);
+  const auto* mp = dynamic_cast<const r2r::MppiController*>(m.get());
+  ASSERT_NE(mp, nullptr);
+  EXPECT_TRUE(mp->settings().input_delay);
+  EXPECT_EQ(mp->settings().rate_limit.size(), 6u);
+  auto plain = r2r::io::make_controller("lmpc", f);
+  EXPECT_TRUE(dynamic_cast<const r2r::LmpcController*>(plain.get())->settings().rate_limit.empty());
+  auto err = [&](const std::string& kind, const r2r::io::ScenarioFile& file) -> std::string {
+    try {
+      (void)r2r::io::make_controller(kind, file, ov);
+    } catch (const r2r::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(err("pi+drive", f).find("'+drive' needs lmpc, lmpc-l1 or mppi"), std::string::npos);
+  const auto none = r2r::io::parse_scenario(kHead, "fx.toml");
+  EXPECT_NE(err("lmpc+drive", none).find("no [effects.drive] rate_limit or delay"), std::string::npos);
 }
 
 // `r2r run` on each new scenario works for every controller: each builds from the file and runs
@@ -98,7 +139,10 @@ TEST(EffectsConfig, EveryNewScenarioRunsWithEveryController) {
     f.scenario.event_time = 0.0;
     r2r::io::ControllerOverrides ov;
     ov.samples = 64;
-    for (const std::string& kind : {"pi", "ff", "lmpc", "lmpc-l1", "mppi", "lmpc+kf", "lmpc-l1+kf", "mppi+kf", "pi+kf"}) {
+    std::vector<std::string> kinds = {"pi", "ff", "lmpc", "lmpc-l1", "mppi", "lmpc+kf", "lmpc-l1+kf", "mppi+kf", "pi+kf"};
+    if (f.scenario.plant.effects.drive.enabled())
+      for (const char* k : {"lmpc+drive", "lmpc-l1+drive", "mppi+drive", "lmpc+drive+kf"}) kinds.push_back(k);
+    for (const std::string& kind : kinds) {
       auto c = r2r::io::make_controller(kind, f, ov);
       const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
       ASSERT_EQ(tr.steps(), 5) << name << " " << kind;

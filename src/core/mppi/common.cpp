@@ -70,6 +70,9 @@ void MppiSettings::validate(int n) const {
   if (on_collapse != CollapseRemedy::kNone &&
       (!(collapse_target_ess >= 1.0) || collapse_target_ess > static_cast<double>(samples)))
     check::fail("mppi.collapse_target_ess", collapse_target_ess, "must be in [1, samples = " + std::to_string(samples) + "]");
+  check_per_roller("mppi.rate_limit", rate_limit, n);
+  for (std::size_t i = 0; i < rate_limit.size(); ++i) check::positive("mppi.rate_limit[" + std::to_string(i + 1) + "]", rate_limit[i]);
+  if (input_delay && horizon < 3) check::fail("mppi.horizon", horizon, "must be >= 3 with input_delay (the first control is fixed)");
   if (static_cast<long long>(samples) * horizon * n > 4'000'000'000LL)
     check::fail("mppi.samples", samples, "samples * horizon * N must be <= 4e9");
 }

@@ -34,6 +34,51 @@ struct MppiController::Impl {
       for (const auto& e : ws.cost.terminal) diag.term_names.push_back("phi:" + e.term->name());
     diag.term_names.push_back("control");
     diag.term_share.assign(diag.term_names.size(), 0.0);
+    // Drive limits (off by default): the per-roller rate step and the rollouts' start torque.
+    ws.drive_clamp = !ws.settings.rate_limit.empty() || ws.settings.input_delay;
+    ws.rate_step.assign(static_cast<std::size_t>(ws.n), mppi_detail::kInf);
+    for (int r = 0; r < ws.n && !ws.settings.rate_limit.empty(); ++r)
+      ws.rate_step[static_cast<std::size_t>(r)] = static_cast<float>(
+          ws.settings.rate_limit[ws.settings.rate_limit.size() == 1 ? 0 : static_cast<std::size_t>(r)] * ws.dt);
+    ws.u_start.assign(static_cast<std::size_t>(ws.n), 0.0f);
+    u_last.setZero(ws.n);
+    u_start.setZero(ws.n);
+    rate_step.setConstant(ws.n, std::numeric_limits<double>::infinity());
+    for (int r = 0; r < ws.n && !ws.settings.rate_limit.empty(); ++r)
+      rate_step[r] = ws.settings.rate_limit[ws.settings.rate_limit.size() == 1 ? 0 : static_cast<std::size_t>(r)] * ws.dt;
+  }
+  bool have_last = false;  // u_last holds the last emitted torque
+  Eigen::VectorXd u_last, u_start;  // u_start: this step's start torque (double; ws.u_start in float)
+  Eigen::VectorXd rate_step;        // rate_limit dt (double; ws.rate_step in float)
+
+  /// Drive limits: the start torque of this step, and the nominal clamped along the horizon to
+  /// the rate limit from it (the first control pinned under the delay), in double. Used before
+  /// sampling (so that the zero-noise rollout is feasible) and after the update (which is a
+  /// weighted mean of feasible sequences, so this only removes float round-off).
+  void start_torque(const ControlInput& in) {
+    for (int r = 0; r < ws.n; ++r) {
+      const auto ur = static_cast<std::size_t>(r);
+      const double u0 = have_last ? u_last[r] : in.reference[0].u_eq[r];
+      u_start[r] = std::clamp(u0, ws.constants.lo[ur], ws.constants.hi[ur]);
+      ws.u_start[ur] = static_cast<float>(u_start[r]);
+    }
+  }
+  void clamp_nominal_to_drive() {
+    const int n = ws.n;
+    for (int r = 0; r < n; ++r) {
+      const auto ur = static_cast<std::size_t>(r);
+      const double d = rate_step[r];
+      double prev = u_start[r];
+      for (int i = 0; i < ws.h - 1; ++i) {
+        const std::size_t j = static_cast<std::size_t>(i * n + r);
+        const double base = ws.deviation() ? ws.u_eq_d[j] : 0.0;
+        double u = base + ws.nominal[j];
+        u = ws.settings.input_delay && i == 0 ? prev : std::clamp(u, prev - d, prev + d);
+        u = std::clamp(u, ws.constants.lo[ur], ws.constants.hi[ur]);
+        ws.nominal[j] = u - base;
+        prev = u;
+      }
+    }
   }
 
   const ControlOutput& step(const ControlInput& in) {
@@ -42,6 +87,10 @@ struct MppiController::Impl {
     out.iterations = 0;
     if (!input_valid(in)) return reject(in, ControlStatus::kInvalidState, t0);
     prepare_step(in);
+    if (ws.drive_clamp) {
+      start_torque(in);
+      clamp_nominal_to_drive();
+    }
     ControlStatus status = ControlStatus::kOk;
     double ess_at_lambda = 0.0;
     for (int it = 0; it < ws.settings.iterations; ++it) {
@@ -181,6 +230,7 @@ struct MppiController::Impl {
       const double u_abs = std::clamp(base + ws.nominal[u] + ws.update[u] / c.sum_w, k.lo[r], k.hi[r]);
       ws.nominal[u] = u_abs - base;
     }
+    if (ws.drive_clamp) clamp_nominal_to_drive();
     return true;
   }
 
@@ -191,7 +241,9 @@ struct MppiController::Impl {
         const std::size_t j = static_cast<std::size_t>(i * ws.n + r);
         diag.controls(i, r) = (ws.deviation() ? ws.u_eq_d[j] : 0.0) + ws.nominal[j];
       }
-    for (int r = 0; r < ws.n; ++r) out.u[r] = diag.controls(0, r);
+    // Under the delay the first control is the one acting now (the last command): send the second.
+    const int first = ws.settings.input_delay ? 1 : 0;
+    for (int r = 0; r < ws.n; ++r) out.u[r] = diag.controls(first, r);
     if (!out.u.allFinite()) {
       safe_output(in, ControlStatus::kSolverFailed);
       status = ControlStatus::kSolverFailed;
@@ -240,6 +292,8 @@ struct MppiController::Impl {
   }
   const ControlOutput& reject(const ControlInput& in, ControlStatus st, Clock::time_point t0) {
     safe_output(in, st);
+    u_last = out.u;
+    have_last = true;
     out.compute_time_s = seconds(t0, Clock::now());
     diag.time_total_s = out.compute_time_s;
     ++ws.step_count;
@@ -248,6 +302,8 @@ struct MppiController::Impl {
 
   const ControlOutput& finish(Clock::time_point t0) {
     ++ws.step_count;
+    u_last = out.u;
+    have_last = true;
     diag.status = out.status;
     diag.iterations = out.iterations;
     diag.time_sampling_s = diag.time_rollout_s = diag.time_update_s = 0.0;
@@ -265,6 +321,7 @@ struct MppiController::Impl {
     std::fill(ws.nominal.begin(), ws.nominal.end(), 0.0);
     ws.step_count = 0;
     have_good = false;
+    have_last = false;
     remedy_active = false;
     diag.low_ess_run = 0;
     diag.collapsed = false;

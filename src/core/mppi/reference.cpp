@@ -239,7 +239,9 @@ struct MppiReferenceController::Impl {
 
 MppiReferenceController::MppiReferenceController(const LineModel& model, double dt, MppiSettings settings,
                                                  CostSpec cost)
-    : impl_(std::make_unique<Impl>(model, dt, std::move(settings), std::move(cost))) {}
+    : impl_((settings.rate_limit.empty() && !settings.input_delay)
+                ? std::make_unique<Impl>(model, dt, std::move(settings), std::move(cost))
+                : throw ConfigError("mppi.rate_limit / mppi.input_delay: not supported by the reference controller (MppiController only)")) {}
 MppiReferenceController::~MppiReferenceController() = default;
 int MppiReferenceController::horizon() const { return impl_->h; }
 void MppiReferenceController::reset() {

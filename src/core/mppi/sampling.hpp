@@ -8,7 +8,8 @@
 
 namespace r2r::mppi_detail {
 
-/// The block's clamped perturbations into w.perturbation. need (nullable): per 16-lane group,
+/// The block's clamped perturbations into w.perturbation (with ws.drive_clamp also clamped along
+/// each sequence to the rate limit from ws.u_start, the first control pinned under the delay). need (nullable): per 16-lane group,
 /// whether it is used (the ESS path's second pass skips groups whose weights are all exactly
 /// zero; their stale, finite values get weight 0).
 void sample_block(const Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration,

@@ -126,6 +126,10 @@ struct Workspace {
   std::vector<float> v0;         ///< H unwind speeds
   std::vector<float> x_measured; ///< 2N
   std::uint32_t step_count = 0;
+  /// Drive limits (MppiSettings::rate_limit / input_delay; set by the controller, sampling.cpp):
+  bool drive_clamp = false;        ///< clamp the samples to the rate limit / the delayed first move
+  std::vector<float> rate_step;    ///< N: rate_limit dt (+inf where none)
+  std::vector<float> u_start;      ///< N: the torque the rollouts start from (last emitted)
 
   // ---- per iteration: the nominal sequence and its control-cost coefficients ----
   std::vector<double> nominal;       ///< (H-1) x N, stored as deviation or absolute
