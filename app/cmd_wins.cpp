@@ -18,10 +18,28 @@
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/quality.hpp"
+#ifdef R2R_HAVE_NMPC
+#include "r2r/lmpc.hpp"
+#include "r2r/nmpc.hpp"
+#endif
 
 namespace r2r::app {
 
 namespace {
+
+/// make_controller's kinds plus "nmpc" (Ipopt, an offline bound: the quadratic LMPC's settings on
+/// the nonlinear model, as `r2r run -c nmpc`), which exists only when Ipopt was found.
+std::unique_ptr<Controller> wins_controller(const std::string& kind, const io::ScenarioFile& f,
+                                            const io::ControllerOverrides& ov) {
+  if (kind != "nmpc") return io::make_controller(kind, f, ov);
+#ifdef R2R_HAVE_NMPC
+  const auto lmpc = io::make_controller("lmpc", f, ov);
+  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
+  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, nmpc_settings_like(l));
+#else
+  throw ConfigError("--controllers: nmpc: not built (Ipopt was not found at configure time)");
+#endif
+}
 
 struct Row {
   std::string scenario, controller, criterion;
@@ -61,7 +79,7 @@ void register_wins(CLI::App& app) {
       "and the quality criteria (band steps, limit violations, max deviation, offset). Writes\n"
       "OUT/summary.csv and OUT/tables.md. See docs/where-mppi-wins.md.");
   sub->add_option("-s,--scenario", o->scenarios, "Scenario files (TOML)")->required();
-  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator)")
+  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], 'nmpc' = Ipopt offline bound)")
       ->capture_default_str();
   sub->add_option("--seeds", o->seeds, "Seeds 1..n")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();
@@ -75,7 +93,7 @@ void register_wins(CLI::App& app) {
       files.push_back(io::load_scenario(path));
       quality.push_back(io::read_quality_settings(files.back()));
       // Fail early on a kind the factory does not know (or bad controller sections).
-      for (const auto& k : kinds) (void)io::make_controller(k, files.back());
+      for (const auto& k : kinds) (void)wins_controller(k, files.back(), {});
     }
     std::vector<ExperimentJob> jobs;
     const std::vector<std::uint64_t> seeds = seed_range(o->seeds);
@@ -86,7 +104,7 @@ void register_wins(CLI::App& app) {
           ControllerFactory make = [fp, k](std::uint64_t s) {
             io::ControllerOverrides ov;
             ov.seed = s;
-            return io::make_controller(k, *fp, ov);
+            return wins_controller(k, *fp, ov);
           };
           jobs.push_back(ExperimentJob{f.scenario, k, make, seed});
         }
