@@ -2,6 +2,7 @@
 // controllers x seeds through the experiment runner (common random numbers), computes the paper's
 // metrics and the quality criteria (include/r2r/quality.hpp) on the true state, and writes
 // DIR/summary.csv (one row per scenario x controller) and DIR/tables.md (one table per scenario).
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
@@ -110,6 +111,11 @@ void register_wins(CLI::App& app) {
         }
     ExperimentOptions eo;
     eo.workers = o->workers;
+    // Ipopt's linear solver (MUMPS) is not thread-safe: two NMPC jobs at once crash. One at a time.
+    if (std::find(kinds.begin(), kinds.end(), "nmpc") != kinds.end() && eo.workers > 1) {
+      std::cerr << "note: --workers 1 (nmpc: Ipopt's MUMPS is not thread-safe)\n";
+      eo.workers = 1;
+    }
     eo.progress = [](const ExperimentProgress& p) {
       std::cerr << "\r" << p.done << "/" << p.total << " jobs, " << std::fixed << std::setprecision(0) << p.elapsed_s
                 << " s" << std::flush;

@@ -22,6 +22,14 @@ METRIC = {  # criterion -> (column, axis label)
 }
 
 
+ORDER = ["pi", "lmpc", "lmpc+kf", "lmpc+drive", "lmpc-l1", "lmpc-l1+kf", "lmpc-l1+drive", "mppi", "mppi+kf",
+         "mppi+drive", "nmpc"]
+
+
+def rank(controller):
+    return ORDER.index(controller) if controller in ORDER else len(ORDER)
+
+
 def colour(controller):
     if controller.startswith("mppi"):
         return "#d62728"
@@ -54,7 +62,7 @@ def main(argv):
     nrow = math.ceil(len(scenarios) / cols)
     fig, axes = plt.subplots(nrow, cols, figsize=(5.2 * cols, 3.4 * nrow), squeeze=False)
     for ax, sc in zip(axes.flat, scenarios):
-        rs = [r for r in rows if r["scenario"] == sc]
+        rs = sorted((r for r in rows if r["scenario"] == sc), key=lambda r: rank(r["controller"]))
         col, label = METRIC[rs[0]["criterion"]]
         names = [r["controller"] for r in rs]
         mean = [float(r[col + "_mean"]) for r in rs]
