@@ -16,7 +16,7 @@ CTRL=pi,lmpc,lmpc+kf,lmpc-l1,lmpc-l1+kf,mppi,mppi+kf
      scenarios/real-mismatch.toml scenarios/real-backlash.toml \
      scenarios/criterion-band.toml scenarios/criterion-limits.toml scenarios/criterion-max.toml
 "$R2R" wins --seeds 3 --workers 2 -c pi,lmpc,lmpc+kf,lmpc-l1+kf,mppi+kf -o "$OUT/rewind" -s scenarios/real-rewind.toml
-DRIVE=pi,lmpc,lmpc+kf,lmpc+drive,lmpc-l1,lmpc-l1+kf,lmpc-l1+drive,mppi,mppi+kf,mppi+drive
+DRIVE=pi,lmpc,lmpc+kf,lmpc+drive,lmpc-l1,lmpc-l1+kf,lmpc-l1+drive,mppi,mppi+kf,mppi+drive,lmpc+drive+kf,lmpc-l1+drive+kf,mppi+drive+kf
 "$R2R" wins --seeds "$SEEDS" --workers 2 -c "$DRIVE" -o "$OUT/drive" \
   -s scenarios/real-drive-limits.toml scenarios/real-drive-rate-delay.toml
 "$R2R" wins --seeds "$SEEDS" --workers 2 -c lmpc,lmpc-l1 -o "$OUT/exact" \

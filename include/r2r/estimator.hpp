@@ -34,6 +34,10 @@ struct EstimatorSettings {
   double disturbance_sigma = 0.05;      ///< [N m] per step random walk of d_u (slowest filter mode < 1 s on the paper line)
   double offset_sigma = 1e-5;           ///< [m/s] per step random walk of d_y
   bool output_offset = true;            ///< include d_y (needed for offset-free tensions, see above)
+  /// The drive applies each command one period late ([effects.drive] delay): the time update uses
+  /// the previous command (reference[0]'s equilibrium torque at the first step). Set by "+kf" for
+  /// an inner controller that plans with the delay ("+drive"). Off by default.
+  bool input_delay = false;
   int riccati_iterations = 60;          ///< cap of the doubling iterations (quadratic convergence)
   double riccati_tolerance = 1e-13;     ///< relative change of P that ends it
   /// Throws ConfigError naming "estimator.<field>" and the rule. n = rollers.
@@ -95,7 +99,7 @@ class EstimatingController final : public Controller {
   double dt_;
   EstimatorSettings s_;
   std::unique_ptr<SteadyStateKalman> kf_;
-  Eigen::VectorXd xh_, u_prev_;
+  Eigen::VectorXd xh_, u_prev_, u_delayed_;  // u_delayed_: the command acting now (input_delay)
   double v0_prev_ = 0.0;
   bool have_prev_ = false;
   ControlOutput out_;

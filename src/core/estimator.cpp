@@ -133,6 +133,7 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
   kf_ = std::make_unique<SteadyStateKalman>(model_, dt_, op.x(), op.u_eq, op.v0, s_);
   xh_.setZero(model_.nx());
   u_prev_.setZero(model_.n());
+  u_delayed_.setZero(model_.n());
   out_.u.setZero(model_.n());
 }
 
@@ -162,7 +163,14 @@ const ControlOutput& EstimatingController::step(const ControlInput& in) {
   out_.u = o.u - kf_->d_u();
   for (int i = 0; i < out_.u.size(); ++i)
     if (!std::isfinite(out_.u[i])) out_.u[i] = o.u[i];
-  kf_->predict(out_.u, in.reference[0].v0);
+  if (s_.input_delay) {
+    // The command of the previous period acts during this one (the first: the drive's history).
+    if (!have_prev_) u_delayed_ = in.reference[0].u_eq;
+    kf_->predict(u_delayed_, in.reference[0].v0);
+    u_delayed_ = out_.u;
+  } else {
+    kf_->predict(out_.u, in.reference[0].v0);
+  }
   have_prev_ = true;
   return out_;
 }

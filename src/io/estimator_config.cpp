@@ -6,6 +6,8 @@
 
 #include "r2r/error.hpp"
 #include "r2r/line_effects.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -55,9 +57,12 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
 std::unique_ptr<Controller> with_estimator(std::unique_ptr<Controller> inner, const ScenarioFile& f) {
   const Scenario& sc = f.scenario;
   const ReferencePoint op = sc.reference().at(0.0);
+  EstimatorSettings es = read_estimator_settings(f);
+  // An inner controller that plans with the drive's delay ("+drive"): the filter knows it too.
+  if (const auto* l = dynamic_cast<const LmpcController*>(inner.get())) es.input_delay = l->settings().input_delay;
+  if (const auto* m = dynamic_cast<const MppiController*>(inner.get())) es.input_delay = m->settings().input_delay;
   try {
-    return std::make_unique<EstimatingController>(std::move(inner), LineModel(sc.line), sc.dt, op,
-                                                  read_estimator_settings(f));
+    return std::make_unique<EstimatingController>(std::move(inner), LineModel(sc.line), sc.dt, op, es);
   } catch (const ConfigError& e) {
     const std::string msg = e.what();
     if (msg.rfind(f.path, 0) == 0) throw;

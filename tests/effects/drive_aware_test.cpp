@@ -10,6 +10,7 @@
 #include "mppi/workspace.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
+#include "r2r/estimator.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/simulation.hpp"
@@ -187,6 +188,41 @@ TEST(DriveAware, LmpcTinyRateLimitAndDelayedFirstMoveByHand) {
   LmpcSettings bad;
   bad.rate_limit = {-1.0};
   EXPECT_THROW({ LmpcController b(model, sc.dt, bad); }, r2r::ConfigError);
+}
+
+// A constant torque, for the estimator's time update.
+class Constant final : public r2r::Controller {
+ public:
+  explicit Constant(Eigen::VectorXd u) { out_.u = std::move(u); }
+  std::string name() const override { return "const"; }
+  int horizon() const override { return 1; }
+  void reset() override {}
+  const r2r::ControlOutput& step(const r2r::ControlInput&) override { return out_; }
+
+ private:
+  r2r::ControlOutput out_;
+};
+
+// With input_delay the filter's first time update uses the drive's history (the equilibrium
+// torque), not the command just emitted; without it, the command.
+TEST(DriveAware, DelayAwareEstimatorPredictsWithThePreviousCommand) {
+  r2r::Scenario sc = r2r::paper_tension_step();
+  const r2r::LineModel model(sc.line);
+  const auto ref = sc.reference().at(0.0);
+  Eigen::VectorXd y(12);
+  y << ref.T, ref.v;
+  y[2] += 1.0;
+  const Eigen::VectorXd cmd = ref.u_eq.array() + 2.0;
+  std::vector<r2r::ReferencePoint> refs(1, ref);
+  for (bool delay : {false, true}) {
+    r2r::EstimatorSettings es;
+    es.input_delay = delay;
+    r2r::EstimatingController ec(std::make_unique<Constant>(cmd), model, sc.dt, ref, es);
+    ec.reset();
+    (void)ec.step({0.0, &y, refs});
+    const Eigen::VectorXd want = model.step(y, delay ? ref.u_eq : cmd, ref.v0, sc.dt);
+    EXPECT_LT((ec.filter()->x_hat() - want).cwiseAbs().maxCoeff(), 1e-9) << "delay " << delay;
+  }
 }
 
 }  // namespace
