@@ -109,6 +109,8 @@ struct LmpcSettings {
   void validate(int n) const;
   /// True if an option needs the dense path (l1_band, rate_limit, input_delay, limit/max weights).
   bool dense_only() const;
+  /// The rules of the drive-limit and exact-criterion fields (part of validate()).
+  void validate_drive_and_exact(int n) const;
   /// FINDINGS.md's Q for the paper's line: w_T / 30^2 for tensions, w_v / 0.01^2 for speeds.
   static std::vector<double> default_q(int n, double w_t = 3e5, double w_v = 1.0);
 };
@@ -173,6 +175,7 @@ class LmpcController final : public Controller {
   void apply_fallback(const Eigen::VectorXd& x, Eigen::VectorXd& du, std::span<const ReferencePoint> ref);
   const ReferencePoint& ref_at(std::span<const ReferencePoint> ref, int k) const;
   // Drive limits and exact criterion forms (lmpc_constraints.cpp).
+  void init_layout(double dt);  ///< the variable/row layout below and the rate steps
   void build_extra_rows();  ///< rate, limit and max rows of A and their Hessian entries (linearize)
   void extra_bounds(std::span<const ReferencePoint> ref);  ///< their bounds and gradient (per step)
   void shift_warm_start(const std::vector<int>& active);   ///< the active set shifted by one step

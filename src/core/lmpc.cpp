@@ -79,21 +79,7 @@ void LmpcSettings::validate(int n) const {
   check::non_negative("lmpc.time_limit_s", time_limit_s);
   if (l1_band > 0.0 && solver == LmpcSolver::kSparse)
     check::fail("lmpc.l1_band", l1_band, "the dead-zone L1 is built on the dense path only (solver = \"dense\" or \"auto\")");
-  check::per_roller_size("lmpc.rate_limit", rate_limit, n, true);
-  for (std::size_t i = 0; i < rate_limit.size(); ++i) check::positive("lmpc.rate_limit[" + std::to_string(i + 1) + "]", rate_limit[i]);
-  check::non_negative("lmpc.limit_weight", limit_weight);
-  check::non_negative("lmpc.max_weight", max_weight);
-  if (limit_weight > 0.0 && !(t_min < t_max)) check::fail("lmpc.t_max", t_max, "must be > lmpc.t_min = " + check::fmt(t_min));
-  if (solver == LmpcSolver::kSparse) {
-    if (!rate_limit.empty()) check::fail("lmpc.rate_limit", rate_limit[0], "rate constraints are built on the dense path only (solver = \"dense\" or \"auto\")");
-    if (input_delay) check::fail("lmpc.input_delay", 1.0, "the delayed first move is built on the dense path only (solver = \"dense\" or \"auto\")");
-    if (limit_weight > 0.0) check::fail("lmpc.limit_weight", limit_weight, "the exact limit penalty is built on the dense path only (solver = \"dense\" or \"auto\")");
-    if (max_weight > 0.0) check::fail("lmpc.max_weight", max_weight, "the max-deviation epigraph is built on the dense path only (solver = \"dense\" or \"auto\")");
-  }
-}
-
-bool LmpcSettings::dense_only() const {
-  return l1_band > 0.0 || !rate_limit.empty() || input_delay || limit_weight > 0.0 || max_weight > 0.0;
+  validate_drive_and_exact(n);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -130,21 +116,7 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   const bool use_sparse = settings_.solver == LmpcSolver::kSparse ||
                           (settings_.solver == LmpcSolver::kAuto && !settings_.dense_only() &&
                            auto_uses_sparse(settings_.variant, n));
-  {
-    const int nu = n * H;
-    const int nl1 = settings_.variant == LmpcVariant::kL1 ? nu : 0;
-    lim_var0_ = nu + nl1;
-    max_var_ = settings_.max_weight > 0.0 ? lim_var0_ + (settings_.limit_weight > 0.0 ? nu : 0) : -1;
-    rate_row0_ = settings_.variant == LmpcVariant::kL1 ? 2 * nu : 0;
-    rate_rows_ = settings_.rate_limit.empty() ? 0 : n * (H - 1);
-    lim_row0_ = rate_row0_ + rate_rows_;
-    lim_rows_ = settings_.limit_weight > 0.0 ? 2 * nu : 0;
-    max_row0_ = lim_row0_ + lim_rows_;
-    max_rows_ = settings_.max_weight > 0.0 ? 2 * nu : 0;
-    rate_step_ = settings_.rate_limit.empty() ? Eigen::VectorXd::Constant(n, kInf)
-                                              : Eigen::VectorXd(expand_per_roller(settings_.rate_limit, n, 0.0) * dt);
-    u_prev_.setZero(n);
-  }
+  init_layout(dt);
   const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
   q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);
   // Bryson's rule: R_ii = r_scale * r_weight / du_max_i^2, du_max default D_ii = b_i J_i / R_i.

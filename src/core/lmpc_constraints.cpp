@@ -8,13 +8,50 @@
 #include <algorithm>
 #include <limits>
 
+#include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
+#include "r2r/per_roller.hpp"
 
 namespace r2r {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 }  // namespace
+
+void LmpcSettings::validate_drive_and_exact(int n) const {
+  check::per_roller_size("lmpc.rate_limit", rate_limit, n, true);
+  for (std::size_t i = 0; i < rate_limit.size(); ++i) check::positive("lmpc.rate_limit[" + std::to_string(i + 1) + "]", rate_limit[i]);
+  check::non_negative("lmpc.limit_weight", limit_weight);
+  check::non_negative("lmpc.max_weight", max_weight);
+  if (limit_weight > 0.0 && !(t_min < t_max)) check::fail("lmpc.t_max", t_max, "must be > lmpc.t_min = " + check::fmt(t_min));
+  if (solver == LmpcSolver::kSparse) {
+    if (!rate_limit.empty()) check::fail("lmpc.rate_limit", rate_limit[0], "rate constraints are built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (input_delay) check::fail("lmpc.input_delay", 1.0, "the delayed first move is built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (limit_weight > 0.0) check::fail("lmpc.limit_weight", limit_weight, "the exact limit penalty is built on the dense path only (solver = \"dense\" or \"auto\")");
+    if (max_weight > 0.0) check::fail("lmpc.max_weight", max_weight, "the max-deviation epigraph is built on the dense path only (solver = \"dense\" or \"auto\")");
+  }
+}
+
+bool LmpcSettings::dense_only() const {
+  return l1_band > 0.0 || !rate_limit.empty() || input_delay || limit_weight > 0.0 || max_weight > 0.0;
+}
+
+void LmpcController::init_layout(double dt) {
+  const int n = n_, H = h_;
+  const int nu = n * H;
+  const int nl1 = settings_.variant == LmpcVariant::kL1 ? nu : 0;
+  lim_var0_ = nu + nl1;
+  max_var_ = settings_.max_weight > 0.0 ? lim_var0_ + (settings_.limit_weight > 0.0 ? nu : 0) : -1;
+  rate_row0_ = settings_.variant == LmpcVariant::kL1 ? 2 * nu : 0;
+  rate_rows_ = settings_.rate_limit.empty() ? 0 : n * (H - 1);
+  lim_row0_ = rate_row0_ + rate_rows_;
+  lim_rows_ = settings_.limit_weight > 0.0 ? 2 * nu : 0;
+  max_row0_ = lim_row0_ + lim_rows_;
+  max_rows_ = settings_.max_weight > 0.0 ? 2 * nu : 0;
+  rate_step_ = settings_.rate_limit.empty() ? Eigen::VectorXd::Constant(n, kInf)
+                                            : Eigen::VectorXd(expand_per_roller(settings_.rate_limit, n, 0.0) * dt);
+  u_prev_.setZero(n);
+}
 
 void LmpcController::build_extra_rows() {
   const int n = n_, H = h_;
