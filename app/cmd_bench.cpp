@@ -88,7 +88,7 @@ void print(const BenchResult& r, int k, int h, int n, int threads) {
 
 void register_bench(CLI::App& app) {
   struct Opts {
-    int samples = 30000, horizon = 9, rollers = 6, threads = 1, steps = 200, warmup = 20;
+    int samples = 30000, horizon = 8, rollers = 6, threads = 1, steps = 200, warmup = 20;
     double budget_ms = 0.0;
     std::string budget_on = "p99";
   };
@@ -99,7 +99,9 @@ void register_bench(CLI::App& app) {
       "p99 time per step and rollout-steps/s. With --budget-ms B, find the largest K whose p99 (or\n"
       "median, --budget-on) fits B (how the paper chose K = 30 000 for its 10 ms period).");
   sub->add_option("-k,--samples", o->samples, "Rollouts K")->check(cli::integer_in(1, io::limits::kMaxSamples))->capture_default_str();
-  sub->add_option("--horizon", o->horizon, "Horizon H (steps)")->check(cli::integer_in(2, io::limits::kMaxHorizon))->capture_default_str();
+  sub->add_option("--horizon", o->horizon, "Control moves, as [mppi] horizon and r2r run --horizon (Algorithm 1's H = moves + 1)")
+      ->check(cli::integer_in(1, io::limits::kMaxHorizon - 1))
+      ->capture_default_str();
   sub->add_option("-n,--rollers", o->rollers, "Rollers / spans N")->check(cli::integer_in(1, io::limits::kMaxSpans))->capture_default_str();
   sub->add_option("-t,--threads", o->threads, "Worker threads")->check(cli::integer_in(1, io::limits::kMaxThreads))->capture_default_str();
   sub->add_option("--steps", o->steps, "Timed control steps")->check(cli::integer_in(1, 1000000))->capture_default_str();
@@ -112,6 +114,7 @@ void register_bench(CLI::App& app) {
       ->check(CLI::IsMember({"p99", "median"}))
       ->capture_default_str();
   sub->callback([o] {
+    o->horizon += 1;  // from here on Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
     ms.samples = o->samples;
     ms.horizon = o->horizon;

@@ -1,5 +1,7 @@
 #include "r2r/io/controllers.hpp"
 
+#include "drive_limits.hpp"
+
 #include <algorithm>
 #include <cmath>
 
@@ -162,7 +164,10 @@ std::vector<std::string> controller_kinds() {
 }
 
 namespace {
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o);
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive = false);
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
+                                          const ControllerOverrides& o, bool knows_drive);
 }  // namespace
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
@@ -170,6 +175,13 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   // "<kind>+kf": the controller acting on a Kalman estimate (estimator_config.hpp).
   if (kind.size() > 3 && kind.ends_with("+kf"))
     return with_estimator(make_controller(kind.substr(0, kind.size() - 3), file, o), file);
+  // "<kind>+drive": lmpc, lmpc-l1 or mppi planning with the scenario's [effects.drive] rate limits
+  // and delay (drive_limits.hpp, docs/where-mppi-wins.md).
+  const bool knows_drive = kind.size() > 6 && kind.ends_with("+drive");
+  const std::string base = knows_drive ? kind.substr(0, kind.size() - 6) : kind;
+  if (knows_drive && base != "lmpc" && base != "lmpc-l1" && base != "mppi")
+    throw ConfigError("--controller = " + check::quote(kind, 40) + ": '+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)");
+  if (knows_drive) return build_located(base, file, o, true);
   const std::vector<std::string> kinds = controller_kinds();
   if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
     std::string list;
@@ -181,8 +193,14 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
     if (kind == "lmpc_same_q") hint = "; the paper tables' lmpc_same_q row is -c lmpc (r_scale = 1)";
     throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")" + hint);
   }
+  return build_located(kind, file, o, false);
+}
+
+namespace {
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                          bool knows_drive) {
   try {
-    return build(kind, file, o);
+    return build(kind, file, o, knows_drive);
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
@@ -190,9 +208,10 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   }
 }
 
-namespace {
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o) {
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive) {
   check_controller_memory(kind, file, o);
+  const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
   const LineModel model(file.scenario.line);
   const double dt = file.scenario.dt;
   if (kind == "ff") return std::make_unique<FeedForward>(model.n());
@@ -201,6 +220,8 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     CostSpec cost;
     mppi_config(file, o, s, cost);
     add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
   if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
@@ -213,6 +234,11 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
       const QualitySettings qs = read_quality_settings(file);
       if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
     }
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
+    // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
+    const double q_l1 = tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1;
+    apply_exact_criterion(read_quality_settings(file), q_l1, s, model.n());
     if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
 #ifdef R2R_HAVE_NMPC
     // The NMPC (offline quality bound) mirrors the LMPC: same Q, R, torque limits and horizon.

@@ -15,6 +15,8 @@ QualitySettings read_quality_settings(const ScenarioFile& f) {
   read_keys(r, quality_keys(), 0, q);
   if (r.has("t_max")) q.t_max = r.number("t_max");
   if (!(q.t_min < q.t_max)) r.fail("t_max", "must be > t_min");
+  if (q.lmpc_exact && q.criterion != Criterion::kLimits && q.criterion != Criterion::kMax)
+    r.fail("lmpc_exact", "needs criterion = \"limits\" or \"max\" (the criteria with an exact LMPC form)");
   r.finish();
   q.validate();
   return q;

@@ -232,6 +232,9 @@ const std::vector<Key<QualitySettings>>& quality_keys() {
        .doc = "MPPI weight of the criterion's cost term (0: not added)"},
       {.key = "lmpc_dead_zone", .field = R2R_FIELD(S, lmpc_dead_zone),
        .doc = "band criterion: lmpc-l1 gets the dead-zone L1 (measured worse; off)"},
+      {.key = "lmpc_exact", .field = R2R_FIELD(S, lmpc_exact),
+       .doc = "limits/max criterion: the LMPCs get its exact form (exact-penalty slacks / epigraph; dense path)",
+       .rule_text = "true needs criterion = \"limits\" or \"max\""},
   };
   return k;
 }

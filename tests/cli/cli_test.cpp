@@ -563,7 +563,7 @@ TEST_F(Cli, DeprecatedKeyWarnsWithFileLineOldAndNew) {
 }
 
 TEST_F(Cli, BenchRefusesAWorkspaceBeyondTheMemoryLimit) {
-  const Result r = r2r("bench -k 10000000 --horizon 10000 -n 40 --steps 1 --warmup 0");
+  const Result r = r2r("bench -k 10000000 --horizon 9999 -n 40 --steps 1 --warmup 0");
   EXPECT_EQ(r.status, 2) << r.err;
   EXPECT_NE(r.err.find("MB, must be <="), std::string::npos) << r.err;
 }
