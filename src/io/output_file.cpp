@@ -38,6 +38,27 @@ struct Slot {
 Slot g_slots[kSlots];
 std::atomic<int> g_in_flight{0};
 
+/// Reserves a free slot (state 1: being filled, ignored by the handler); -1 when all are taken.
+int claim_slot() {
+  for (int k = 0; k < kSlots; ++k) {
+    int expected = 0;
+    if (g_slots[k].state.compare_exchange_strong(expected, 1)) return k;
+  }
+  return -1;
+}
+/// Hands a reserved slot to the handler: `path` (with its NUL, < PATH_MAX) is unlinked, or removed
+/// as a tree when `directory`, on SIGINT/SIGTERM/SIGHUP.
+void activate_slot(int k, const char* path, std::size_t size_with_nul, bool directory) {
+  std::memcpy(g_slots[k].path, path, size_with_nul);
+  g_slots[k].directory = directory;
+  g_slots[k].state.store(2, std::memory_order_release);
+}
+/// Frees slot k (if any) and sets k to -1.
+void free_slot(int& k) {
+  if (k >= 0) g_slots[k].state.store(0, std::memory_order_release);
+  k = -1;
+}
+
 constexpr int kSignals[] = {SIGINT, SIGTERM, SIGHUP};
 struct sigaction g_previous[3];
 
@@ -135,10 +156,7 @@ class TempFile {
     const fs::path dir = t.has_parent_path() ? t.parent_path() : fs::path(".");
     std::string tmpl = (dir / ("." + t.filename().string() + ".tmp-XXXXXX")).string();
     if (tmpl.size() >= PATH_MAX) throw ConfigError(check::quote(target) + ": path too long");
-    for (int k = 0; k < kSlots && slot_ < 0; ++k) {
-      int expected = 0;
-      if (g_slots[k].state.compare_exchange_strong(expected, 1)) slot_ = k;
-    }
+    slot_ = claim_slot();
     std::vector<char> buf(tmpl.begin(), tmpl.end());
     buf.push_back('\0');
     // No signal between creating the file and registering it for the handler.
@@ -147,11 +165,7 @@ class TempFile {
     for (const int sig : kSignals) sigaddset(&block, sig);
     ::pthread_sigmask(SIG_BLOCK, &block, &old);
     fd_ = ::mkstemp(buf.data());  // O_CREAT | O_EXCL, mode 0600
-    if (fd_ >= 0 && slot_ >= 0) {
-      std::memcpy(g_slots[slot_].path, buf.data(), buf.size());
-      g_slots[slot_].directory = false;
-      g_slots[slot_].state.store(2, std::memory_order_release);
-    }
+    if (fd_ >= 0 && slot_ >= 0) activate_slot(slot_, buf.data(), buf.size(), false);
     ::pthread_sigmask(SIG_SETMASK, &old, nullptr);
     if (fd_ < 0) {
       const int e = errno;
@@ -183,10 +197,7 @@ class TempFile {
   }
 
  private:
-  void release() {
-    if (slot_ >= 0) g_slots[slot_].state.store(0, std::memory_order_release);
-    slot_ = -1;
-  }
+  void release() { free_slot(slot_); }
   int fd_ = -1;
   int slot_ = -1;
   bool committed_ = false;
@@ -313,21 +324,13 @@ int output_temp_files_in_flight() { return g_in_flight.load(); }
 RemovedOnSignal::RemovedOnSignal(const std::string& directory) {
   install_handlers();
   if (directory.size() >= PATH_MAX) throw ConfigError(check::quote(directory) + ": path too long");
-  for (int k = 0; k < kSlots && slot_ < 0; ++k) {
-    int expected = 0;
-    if (g_slots[k].state.compare_exchange_strong(expected, 1)) slot_ = k;
-  }
+  slot_ = claim_slot();
   if (slot_ < 0) throw std::runtime_error("too many staging directories in flight (" + std::to_string(kSlots) + ")");
-  std::memcpy(g_slots[slot_].path, directory.c_str(), directory.size() + 1);
-  g_slots[slot_].directory = true;
-  g_slots[slot_].state.store(2, std::memory_order_release);
+  activate_slot(slot_, directory.c_str(), directory.size() + 1, true);
 }
 
 RemovedOnSignal::~RemovedOnSignal() { release(); }
 
-void RemovedOnSignal::release() {
-  if (slot_ >= 0) g_slots[slot_].state.store(0, std::memory_order_release);
-  slot_ = -1;
-}
+void RemovedOnSignal::release() { free_slot(slot_); }
 
 }  // namespace r2r::io
