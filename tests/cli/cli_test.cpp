@@ -24,6 +24,7 @@
 
 #include "shell_util.hpp"
 #include "r2r/io/settings_keys.hpp"
+#include "temp_dir_test.hpp"
 
 namespace {
 
@@ -42,18 +43,9 @@ struct Result {
   std::string out, err;
 };
 
-class Cli : public ::testing::Test {
+class Cli : public r2r_test::TempDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("r2r-cli-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
+  Cli() : TempDirTest("cli") {}
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   std::string write(const std::string& name, const std::string& text) const {
     const std::string p = path(name);
@@ -89,7 +81,6 @@ class Cli : public ::testing::Test {
     }
   }
 
-  fs::path dir_;
 };
 
 struct Csv {

@@ -12,23 +12,16 @@
 #include <sstream>
 #include <string>
 
+#include "temp_dir_test.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 const std::string kCli = R2R_CLI_PATH;
 
-class ScenarioCli : public ::testing::Test {
+class ScenarioCli : public r2r_test::TempDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("r2r-scen-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
+  ScenarioCli() : TempDirTest("scen") {}
   int r2r(const std::string& args, std::string* err = nullptr) const {
     const std::string e = (dir_ / ".stderr").string();
     const std::string cmd = "cd '" + dir_.string() + "' && '" + kCli + "' " + args + " >/dev/null 2>'" + e + "'";
@@ -41,7 +34,6 @@ class ScenarioCli : public ::testing::Test {
     }
     return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
   }
-  fs::path dir_;
 };
 
 TEST_F(ScenarioCli, WritesLoadableScenarioForEveryController) {

@@ -19,31 +19,19 @@
 
 #include "r2r/error.hpp"
 #include "r2r/io/output_file.hpp"
+#include "shell_util.hpp"
+#include "temp_dir_test.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using r2r::io::write_output_file;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using r2r_test::slurp;
 
-class OutputFile : public ::testing::Test {
+class OutputFile : public r2r_test::TempDirTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() / ("r2r-out-" + std::to_string(::getpid()) + "-" + info->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
-  }
+  OutputFile() : TempDirTest("out") {}
   fs::path p(const std::string& name) const { return dir_ / name; }
   void put(const std::string& name, const std::string& text) const { std::ofstream(p(name), std::ios::binary) << text; }
   /// Names in the directory that look like temporaries.
@@ -62,7 +50,6 @@ class OutputFile : public ::testing::Test {
     ADD_FAILURE() << "expected ConfigError for " << path;
     return "";
   }
-  fs::path dir_;
 };
 
 TEST_F(OutputFile, WritesNewAndReplacesExistingKeepingItsMode) {

@@ -13,6 +13,7 @@
 #include "r2r/error.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/line_generator.hpp"
+#include "temp_dir_test.hpp"
 
 namespace {
 
@@ -61,25 +62,18 @@ TEST(FileComponent, RejectsPathsAndControlCharacters) {
     EXPECT_NE(r2r::io::file_component_rule(bad), "") << "accepted \"" << bad << "\"";
 }
 
-class SuiteFile : public ::testing::Test {
+class SuiteFile : public r2r_test::TempDirTest {
  protected:
+  SuiteFile() : TempDirTest("suite") {}
   void SetUp() override {
-    dir_ = fs::temp_directory_path() / ("r2r-suite-" + std::to_string(::getpid()) + "-" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
+    TempDirTest::SetUp();
     for (const char* f : {"tiny-step.toml", "tiny-speed-up.toml"}) fs::copy_file(kData + "/" + f, dir_ / f);
-  }
-  void TearDown() override {
-    std::error_code ec;
-    fs::remove_all(dir_, ec);
   }
   std::string write(const std::string& text) const {
     const std::string p = (dir_ / "s.toml").string();
     std::ofstream(p) << text;
     return p;
   }
-  fs::path dir_;
 };
 
 const std::string kHead = "[suite]\nname = \"t\"\nseeds = 2\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n\n";
