@@ -229,16 +229,14 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     const bool l1 = kind == "lmpc-l1";
     LmpcSettings s = read_lmpc_settings(file, l1 ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
     apply_overrides(lmpc_keys(), o, s);
+    const QualitySettings qs = read_quality_settings(file);
     // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
-    if (l1) {
-      const QualitySettings qs = read_quality_settings(file);
-      if (qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
-    }
+    if (l1 && qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
     const double q_l1 = tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1;
-    apply_exact_criterion(read_quality_settings(file), q_l1, s, model.n());
+    apply_exact_criterion(qs, q_l1, s, model.n());
     if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
 #ifdef R2R_HAVE_NMPC
     // The NMPC (offline quality bound) mirrors the LMPC: same Q, R, torque limits and horizon.

@@ -25,7 +25,6 @@ DriveLimits drive_limits_for(const std::string& kind, const ScenarioFile& file) 
 
 void apply_exact_criterion(const QualitySettings& q, double l1, LmpcSettings& s, int n) {
   if (!q.lmpc_exact) return;
-  if (!(l1 > 0.0)) l1 = s.q_l1 > 0.0 ? s.q_l1 : 100.0 * (s.q.empty() ? LmpcSettings::default_q(n)[0] : s.q[0]);
   if (q.criterion == Criterion::kLimits) {
     s.limit_weight = 10.0 * l1;
     s.t_min = q.t_min;

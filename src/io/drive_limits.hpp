@@ -21,8 +21,9 @@ DriveLimits drive_limits_for(const std::string& kind, const ScenarioFile& file);
 
 /// [quality] lmpc_exact = true: the LMPC's exact form of the criterion (limits: exact-penalty
 /// slacks with limit_weight = 10 l1; max: the epigraph with max_weight = l1 N (H - 1 + w_H), the
-/// L1 term's cost of raising every deviation by the same amount). l1 = the L1 weight of [cost]
-/// (0: 100 Q_11, the paper's factor). Nothing for other criteria or lmpc_exact = false.
+/// L1 term's cost of raising every deviation by the same amount). l1 = the q_L1 of [cost]
+/// (TrackingWeights::q_l1, > 0 by [cost]'s rules: the one q_L1 default lives there). Nothing for
+/// other criteria or lmpc_exact = false.
 void apply_exact_criterion(const QualitySettings& q, double l1, LmpcSettings& s, int n);
 
 }  // namespace r2r::io
