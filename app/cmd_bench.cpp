@@ -114,20 +114,20 @@ void register_bench(CLI::App& app) {
       ->check(CLI::IsMember({"p99", "median"}))
       ->capture_default_str();
   sub->callback([o] {
-    o->horizon += 1;  // from here on Algorithm 1's H (MppiSettings::horizon), as printed
+    const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
     ms.samples = o->samples;
-    ms.horizon = o->horizon;
+    ms.horizon = h;
     ms.threads = o->threads;
     const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
     if (bytes > io::limits::kMaxMemoryBytes)
       throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +
-                        std::to_string(o->horizon) + ", N = " + std::to_string(o->rollers) + " needs about " +
+                        std::to_string(h) + ", N = " + std::to_string(o->rollers) + " needs about " +
                         check::fmt(std::ceil(bytes / 1e6)) + " MB, must be <= " +
                         check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
     if (o->budget_ms <= 0.0) {
-      const BenchResult r = bench_once(o->samples, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
-      print(r, o->samples, o->horizon, o->rollers, o->threads);
+      const BenchResult r = bench_once(o->samples, h, o->rollers, o->threads, o->steps, o->warmup);
+      print(r, o->samples, h, o->rollers, o->threads);
       return;
     }
     // Doubling, then bisection on K (to 1 %), each probe with a shorter run.
@@ -135,7 +135,7 @@ void register_bench(CLI::App& app) {
     const int probe_steps = std::max(20, o->steps / 4);
     const bool on_median = o->budget_on == "median";
     auto fits = [&](int k) {
-      const BenchResult r = bench_once(k, o->horizon, o->rollers, o->threads, probe_steps, 5);
+      const BenchResult r = bench_once(k, h, o->rollers, o->threads, probe_steps, 5);
       const double t = on_median ? r.median_s : r.p99_s;
       std::printf("  K=%-8d p99 %.3f ms  median %.3f ms  %s\n", k, 1e3 * r.p99_s, 1e3 * r.median_s,
                   t <= budget ? "fits" : "too slow");
@@ -152,13 +152,13 @@ void register_bench(CLI::App& app) {
     }
     if (lo == 0) {
       std::printf("no K >= 1000 fits %s <= %.3f ms (H=%d N=%d threads=%d)\n", o->budget_on.c_str(), o->budget_ms,
-                  o->horizon, o->rollers, o->threads);
+                  h, o->rollers, o->threads);
       return;
     }
     std::printf("largest K with %s <= %.3f ms: %d (H=%d N=%d threads=%d)\n", o->budget_on.c_str(), o->budget_ms, lo,
-                o->horizon, o->rollers, o->threads);
-    const BenchResult r = bench_once(lo, o->horizon, o->rollers, o->threads, o->steps, o->warmup);
-    print(r, lo, o->horizon, o->rollers, o->threads);
+                h, o->rollers, o->threads);
+    const BenchResult r = bench_once(lo, h, o->rollers, o->threads, o->steps, o->warmup);
+    print(r, lo, h, o->rollers, o->threads);
   });
 }
 
