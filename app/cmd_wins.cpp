@@ -19,28 +19,10 @@
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/quality.hpp"
-#ifdef R2R_HAVE_NMPC
-#include "r2r/lmpc.hpp"
-#include "r2r/nmpc.hpp"
-#endif
 
 namespace r2r::app {
 
 namespace {
-
-/// make_controller's kinds plus "nmpc" (Ipopt, an offline bound: the quadratic LMPC's settings on
-/// the nonlinear model, as `r2r run -c nmpc`), which exists only when Ipopt was found.
-std::unique_ptr<Controller> wins_controller(const std::string& kind, const io::ScenarioFile& f,
-                                            const io::ControllerOverrides& ov) {
-  if (kind != "nmpc") return io::make_controller(kind, f, ov);
-#ifdef R2R_HAVE_NMPC
-  const auto lmpc = io::make_controller("lmpc", f, ov);
-  const auto& l = dynamic_cast<const LmpcController&>(*lmpc);
-  return std::make_unique<NmpcController>(LineModel(f.scenario.line), f.scenario.dt, nmpc_settings_like(l));
-#else
-  throw ConfigError("--controllers: nmpc: not built (Ipopt was not found at configure time)");
-#endif
-}
 
 struct Row {
   std::string scenario, controller, criterion;
@@ -94,7 +76,7 @@ void register_wins(CLI::App& app) {
       files.push_back(io::load_scenario(path));
       quality.push_back(io::read_quality_settings(files.back()));
       // Fail early on a kind the factory does not know (or bad controller sections).
-      for (const auto& k : kinds) (void)wins_controller(k, files.back(), {});
+      for (const auto& k : kinds) (void)io::make_controller(k, files.back(), {});
     }
     std::vector<ExperimentJob> jobs;
     const std::vector<std::uint64_t> seeds = seed_range(o->seeds);
@@ -105,7 +87,7 @@ void register_wins(CLI::App& app) {
           ControllerFactory make = [fp, k](std::uint64_t s) {
             io::ControllerOverrides ov;
             ov.seed = s;
-            return wins_controller(k, *fp, ov);
+            return io::make_controller(k, *fp, ov);
           };
           jobs.push_back(ExperimentJob{f.scenario, k, make, seed});
         }
