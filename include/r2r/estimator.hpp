@@ -99,7 +99,7 @@ class EstimatingController final : public Controller {
   double dt_;
   EstimatorSettings s_;
   std::unique_ptr<SteadyStateKalman> kf_;
-  Eigen::VectorXd xh_, u_prev_, u_delayed_;  // u_delayed_: the command acting now (input_delay)
+  Eigen::VectorXd xh_, u_delayed_;  // u_delayed_: the command acting now (input_delay)
   double v0_prev_ = 0.0;
   bool have_prev_ = false;
   ControlOutput out_;

@@ -132,7 +132,6 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
   if (!inner_) throw ConfigError("estimator: no inner controller");
   kf_ = std::make_unique<SteadyStateKalman>(model_, dt_, op.x(), op.u_eq, op.v0, s_);
   xh_.setZero(model_.nx());
-  u_prev_.setZero(model_.n());
   u_delayed_.setZero(model_.n());
   out_.u.setZero(model_.n());
 }

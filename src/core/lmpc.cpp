@@ -271,12 +271,9 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
         qp_.A(2 * blk, nu + blk) = 1.0;       // e + s >= 0
         qp_.A(2 * blk + 1, nu + blk) = -1.0;  // e - s <= 0
       }
-    if (!has_extra_rows()) solver_->set_constraint_matrix(qp_.A);
   }
-  if (has_extra_rows()) {
-    build_extra_rows();
-    solver_->set_constraint_matrix(qp_.A);
-  }
+  if (has_extra_rows()) build_extra_rows();
+  if (nrows_ > 0) solver_->set_constraint_matrix(qp_.A);  // the L1 rows and/or the extra rows
   solver_->set_hessian(qp_.H);
   have_lin_ = true;
 }
@@ -391,33 +388,10 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
 
   // Warm start: the previous active set shifted by one step (codes 2*idx + side, see qp.hpp);
   // the constraints of the last step are also kept in place as the guess for the new last step.
-  if (settings_.warm_start && (has_extra_rows() || max_var_ >= 0)) {
+  if (settings_.warm_start)
     shift_warm_start(solver_->active_set());
-  } else if (settings_.warm_start) {
-    shifted_.clear();
-    for (int c : solver_->active_set()) {
-      const int idx = c >> 1, side = c & 1;
-      int nidx = -1;
-      bool last = false;
-      if (idx < nu) {
-        nidx = idx >= n ? idx - n : -1;
-        last = idx >= nu - n;
-      } else if (idx < nz_) {
-        const int local = idx - nu;
-        nidx = local >= n ? nu + local - n : -1;
-        last = local >= nu - n;
-      } else {
-        const int r = idx - nz_;
-        nidx = r >= 2 * n ? nz_ + r - 2 * n : -1;
-        last = r >= nrows_ - 2 * n;
-      }
-      if (nidx >= 0) shifted_.push_back(2 * nidx + side);
-      if (last) shifted_.push_back(c);
-    }
-    solver_->set_warm_start(shifted_);
-  } else {
+  else
     solver_->reset_warm_start();
-  }
   const qp::QpInfo& info = solver_->solve(qp_.g, qp_.lb, qp_.ub, qp_.lA, qp_.uA);
   diag_.qp_status = info.status;
   diag_.qp_iterations = info.iterations;

@@ -46,7 +46,6 @@ SparseLmpcQp::SparseLmpcQp(int n, int horizon, bool l1, const Eigen::VectorXd& q
   zlb_.setConstant(nv_, -kInf);
   zub_.setConstant(nv_, kInf);
   centre_.setZero(l1 ? n * h_ : 0);
-  shifted_.setZero(nv_);
   a_.setZero(nx, nx);
   ax0_.setZero(nx);
   // Row order: groups g = 0..N of [v_{g-1},k, T_g,k] interleaved in k (the rows a state variable

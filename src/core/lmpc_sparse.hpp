@@ -50,7 +50,7 @@ class SparseLmpcQp {
   double wh_, q_l1_, eps_;
   double cost_const_ = 0.0;
   qp::SparseRowMatrix aeq_;
-  Eigen::VectorXd hdiag_, g_, beq_, zlb_, zub_, centre_, shifted_;
+  Eigen::VectorXd hdiag_, g_, beq_, zlb_, zub_, centre_;
   Eigen::MatrixXd a_;  // copy of A for beq's A x_0 term
   Eigen::VectorXd ax0_;
   std::vector<int> row_t_, row_v_;  // equality row of T_i,k / v_i,k (index i H + k - 1)
