@@ -43,16 +43,9 @@ class FeedForward final : public Controller {
   ControlOutput out_;
 };
 
-const toml::table& document(const ScenarioFile& f) { return document_of(f); }
-
 bool section_has(const ScenarioFile& f, const char* section, const char* key) {
-  const auto* t = document(f)[section].as_table();
+  const auto* t = document_of(f)[section].as_table();
   return t != nullptr && t->contains(key);
-}
-
-/// The MPPI settings and cost of a scenario ([mppi], [cost], [controller]) with the command-line overrides.
-void mppi_config(const ScenarioFile& f, const ControllerOverrides& o, MppiSettings& s, CostSpec& cost) {
-  read_mppi_config(f, s, cost, o);
 }
 
 std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
@@ -80,9 +73,9 @@ double lmpc_bytes(const LmpcSettings& s, int n) {
 // that is never built must not refuse a large line); make_controller checks the one it builds.
 void check_memory(const ScenarioFile& f, const char* section, const char* key, const std::string& what, double bytes) {
   if (bytes <= limits::kMaxMemoryBytes) return;
-  if (!document(f)[section].as_table()) return;
+  if (!document_of(f)[section].as_table()) return;
   std::string where = f.path;
-  if (const auto* t = document(f)[section].as_table()) {
+  if (const auto* t = document_of(f)[section].as_table()) {
     const toml::node* n = t->get(key);
     const auto line = (n ? n->source() : t->source()).begin.line;
     if (line > 0) where += ":" + std::to_string(line);
@@ -99,7 +92,7 @@ void validate_controller_sections(const ScenarioFile& file) {
   try {
     validate_sections(file);
   } catch (const ConfigError& e) {
-    throw_located(document(file), file.path, e.what());
+    throw_located(document_of(file), file.path, e.what());
   }
 }
 
@@ -108,7 +101,7 @@ void validate_sections(const ScenarioFile& file) {
   const int n = file.scenario.line.n();
   MppiSettings ms;
   CostSpec cost;
-  mppi_config(file, {}, ms, cost);
+  read_mppi_config(file, ms, cost, {});
   check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                                             std::to_string(ms.horizon) + ", N = " + std::to_string(n),
                mppi_workspace_bytes(ms, n));
@@ -131,7 +124,7 @@ void check_controller_memory(const std::string& kind, const ScenarioFile& file, 
   if (kind == "mppi") {
     MppiSettings ms;
     CostSpec cost;
-    mppi_config(file, o, ms, cost);
+    read_mppi_config(file, ms, cost, o);
     const double bytes = mppi_workspace_bytes(ms, n);
     if (bytes > limits::kMaxMemoryBytes)
       throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
@@ -151,7 +144,7 @@ void check_controller_memory(const std::string& kind, const ScenarioFile& file, 
 MppiSettings make_mppi_settings(const ScenarioFile& file) {
   MppiSettings s;
   CostSpec cost;
-  mppi_config(file, {}, s, cost);
+  read_mppi_config(file, s, cost, {});
   return s;
 }
 
@@ -204,7 +197,7 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
-    throw_located(document(file), file.path, e.what());
+    throw_located(document_of(file), file.path, e.what());
   }
 }
 
@@ -218,7 +211,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
   if (kind == "mppi") {
     MppiSettings s;
     CostSpec cost;
-    mppi_config(file, o, s, cost);
+    read_mppi_config(file, s, cost, o);
     add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
@@ -235,8 +228,9 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
-    const double q_l1 = tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1;
-    apply_exact_criterion(qs, q_l1, s, model.n());
+    if (qs.lmpc_exact)
+      apply_exact_criterion(qs, tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1,
+                            s, model.n());
     if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
 #ifdef R2R_HAVE_NMPC
     // The NMPC (offline quality bound) mirrors the LMPC: same Q, R, torque limits and horizon.

@@ -136,7 +136,6 @@ void add_flags(std::vector<RunFlag>& out, const std::vector<Key<S>>& keys, const
         },
         k.flag.v);
     if (const auto* c = std::get_if<Choice<S>>(&k.field.v)) f.choices = split_options(c->options);
-    if (k.key == "horizon") f.min = 2, f.max = limits::kMaxHorizon;
     out.push_back(std::move(f));
   }
 }

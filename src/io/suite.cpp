@@ -129,7 +129,11 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
     for (const auto& [key, node] : *t.get("sections")->as_table()) {
       const std::string section(key.str());
       if (std::find(kSections.begin(), kSections.end(), section) == kSections.end())
-        st->fail(section, "unknown section (one of mppi, cost, lmpc, lmpc_l1, pi)");
+      {
+        std::string list;
+        for (const auto& name : kSections) list += (list.empty() ? "" : ", ") + name;
+        st->fail(section, "unknown section (one of " + list + ")");
+      }
       std::optional<TableReader> one = st->table(section);  // checks that it is a table
       sections->insert_or_assign(section, *node.as_table());
     }
