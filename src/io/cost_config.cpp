@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "r2r/error.hpp"
+#include "r2r/per_roller.hpp"
 #include "schema.hpp"
 
 namespace r2r::io {
@@ -54,9 +55,10 @@ SharedSettings read_shared_settings(const toml::table& doc, const std::string& f
   if (!t) return s;
   TableReader r(*t, file, "controller");
   read_keys(r, shared_keys(), n, s);
-  for (std::size_t i = 0; s.torque_limits && i < static_cast<std::size_t>(n); ++i) {
-    const double lo = s.u_min[s.u_min.size() == 1 ? 0 : i], hi = s.u_max[s.u_max.size() == 1 ? 0 : i];
-    if (!(lo < hi)) r.fail("u_max", "must be > u_min for every roller (roller " + std::to_string(i + 1) + ")");
+  if (s.torque_limits) {
+    const Eigen::VectorXd lo = expand_per_roller(s.u_min, n, 0.0), hi = expand_per_roller(s.u_max, n, 0.0);
+    for (int i = 0; i < n; ++i)
+      if (!(lo[i] < hi[i])) r.fail("u_max", "must be > u_min for every roller (roller " + std::to_string(i + 1) + ")");
   }
   r.finish();
   return s;
@@ -65,10 +67,8 @@ SharedSettings read_shared_settings(const toml::table& doc, const std::string& f
 TrackingWeights tracking_weights(const CostSettings& c, int n) {
   TrackingWeights w;
   w.q = bryson_q(n, c.tension_max, c.tension_weight, c.velocity_max, c.velocity_weight);
-  for (int i = 0; i < n; ++i) {
-    if (!c.q_tension.empty()) w.q[i] = c.q_tension[c.q_tension.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-    if (!c.q_velocity.empty()) w.q[n + i] = c.q_velocity[c.q_velocity.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-  }
+  if (!c.q_tension.empty()) w.q.head(n) = expand_per_roller(c.q_tension, n, 0.0);
+  if (!c.q_velocity.empty()) w.q.tail(n) = expand_per_roller(c.q_velocity, n, 0.0);
   w.q_l1 = c.q_l1 ? *c.q_l1 : c.q_l1_factor * w.q[0];
   return w;
 }
