@@ -329,8 +329,6 @@ RemovedOnSignal::RemovedOnSignal(const std::string& directory) {
   activate_slot(slot_, directory.c_str(), directory.size() + 1, true);
 }
 
-RemovedOnSignal::~RemovedOnSignal() { release(); }
-
-void RemovedOnSignal::release() { free_slot(slot_); }
+RemovedOnSignal::~RemovedOnSignal() { free_slot(slot_); }
 
 }  // namespace r2r::io

@@ -40,15 +40,14 @@ int output_temp_files_in_flight();
 
 /// While it lives, `directory` (a staging directory: `r2r study` and `r2r paper` write into one
 /// beside --out) is removed with its contents, three levels deep, by the SIGINT/SIGTERM/SIGHUP
-/// handler above before the signal's previous disposition runs. release() (or destruction) ends
-/// the guard; removing the directory on the normal paths stays the owner's job.
+/// handler above before the signal's previous disposition runs. Destruction ends the guard;
+/// removing the directory on the normal paths stays the owner's job.
 class RemovedOnSignal {
  public:
   explicit RemovedOnSignal(const std::string& directory);
   ~RemovedOnSignal();
   RemovedOnSignal(const RemovedOnSignal&) = delete;
   RemovedOnSignal& operator=(const RemovedOnSignal&) = delete;
-  void release();
 
  private:
   int slot_ = -1;
