@@ -7,6 +7,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
+#include "r2r/per_roller.hpp"
 #include "rollout.hpp"
 #include "sampling.hpp"
 #include "weights.hpp"
@@ -36,16 +37,12 @@ struct MppiController::Impl {
     diag.term_share.assign(diag.term_names.size(), 0.0);
     // Drive limits (off by default): the per-roller rate step and the rollouts' start torque.
     ws.drive_clamp = !ws.settings.rate_limit.empty() || ws.settings.input_delay;
-    ws.rate_step.assign(static_cast<std::size_t>(ws.n), mppi_detail::kInf);
-    for (int r = 0; r < ws.n && !ws.settings.rate_limit.empty(); ++r)
-      ws.rate_step[static_cast<std::size_t>(r)] = static_cast<float>(
-          ws.settings.rate_limit[ws.settings.rate_limit.size() == 1 ? 0 : static_cast<std::size_t>(r)] * ws.dt);
+    rate_step = expand_per_roller(ws.settings.rate_limit, ws.n, std::numeric_limits<double>::infinity()) * ws.dt;
+    ws.rate_step.resize(static_cast<std::size_t>(ws.n));
+    for (int r = 0; r < ws.n; ++r) ws.rate_step[static_cast<std::size_t>(r)] = static_cast<float>(rate_step[r]);
     ws.u_start.assign(static_cast<std::size_t>(ws.n), 0.0f);
     u_last.setZero(ws.n);
     u_start.setZero(ws.n);
-    rate_step.setConstant(ws.n, std::numeric_limits<double>::infinity());
-    for (int r = 0; r < ws.n && !ws.settings.rate_limit.empty(); ++r)
-      rate_step[r] = ws.settings.rate_limit[ws.settings.rate_limit.size() == 1 ? 0 : static_cast<std::size_t>(r)] * ws.dt;
   }
   bool have_last = false;  // u_last holds the last emitted torque
   Eigen::VectorXd u_last, u_start;  // u_start: this step's start torque (double; ws.u_start in float)
