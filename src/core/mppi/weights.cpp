@@ -13,6 +13,83 @@
 
 namespace r2r::mppi_detail {
 
+#if defined(R2R_MPPI_AVX512)
+namespace {
+/// 16 x 16 floats in registers transposed: r[j] lane l becomes r[l] lane j.
+inline void transpose16(__m512 (&r)[16]) {
+  __m512 t[16], u[16];
+  for (int i = 0; i < 8; ++i) {
+    t[2 * i] = _mm512_unpacklo_ps(r[2 * i], r[2 * i + 1]);
+    t[2 * i + 1] = _mm512_unpackhi_ps(r[2 * i], r[2 * i + 1]);
+  }
+  for (int i = 0; i < 4; ++i) {  // per 128-bit chunk: column 4 chunk + k of rows 4i..4i+3 into u[4i + k]
+    u[4 * i + 0] = _mm512_shuffle_ps(t[4 * i], t[4 * i + 2], 0x44);
+    u[4 * i + 1] = _mm512_shuffle_ps(t[4 * i], t[4 * i + 2], 0xEE);
+    u[4 * i + 2] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0x44);
+    u[4 * i + 3] = _mm512_shuffle_ps(t[4 * i + 1], t[4 * i + 3], 0xEE);
+  }
+  for (int k = 0; k < 4; ++k) {  // 4 x 4 transpose of 128-bit chunks among u[k], u[4 + k], u[8 + k], u[12 + k]
+    const __m512 v0 = _mm512_shuffle_f32x4(u[k], u[4 + k], 0x44), v1 = _mm512_shuffle_f32x4(u[k], u[4 + k], 0xEE);
+    const __m512 v2 = _mm512_shuffle_f32x4(u[8 + k], u[12 + k], 0x44), v3 = _mm512_shuffle_f32x4(u[8 + k], u[12 + k], 0xEE);
+    r[k] = _mm512_shuffle_f32x4(v0, v2, 0x88);
+    r[4 + k] = _mm512_shuffle_f32x4(v0, v2, 0xDD);
+    r[8 + k] = _mm512_shuffle_f32x4(v1, v3, 0x88);
+    r[12 + k] = _mm512_shuffle_f32x4(v1, v3, 0xDD);
+  }
+}
+
+/// swe[j] = the sum over lanes l in order (in double) of the 16 float lane partials
+/// sum_s w[s + l] x_j[s + l], x_j = rows + j stride: the same values as lane_dot_partials and
+/// the lane-order double sum per row, but 16 rows at a time (independent FMA chains, one load of
+/// w for 16 rows) and the partials transposed in registers so that the double sums run 8 rows
+/// per instruction.
+void weighted_row_sums16(const float* __restrict wt, const float* __restrict rows, std::size_t stride, int nrows,
+                         double* __restrict swe) {
+  for (int j0 = 0; j0 < nrows; j0 += 16) {
+    const int m = std::min(16, nrows - j0);
+    const float* x[16];
+    for (int r = 0; r < 16; ++r) x[r] = rows + static_cast<std::size_t>(j0 + std::min(r, m - 1)) * stride;
+    __m512 acc[16];
+    for (int r = 0; r < 16; ++r) acc[r] = _mm512_setzero_ps();
+    for (std::size_t s = 0; s < stride; s += 16) {
+      const __m512 wv = _mm512_load_ps(wt + s);
+#pragma GCC unroll 16
+      for (int r = 0; r < 16; ++r) acc[r] = _mm512_fmadd_ps(wv, _mm512_load_ps(x[r] + s), acc[r]);
+    }
+    transpose16(acc);
+    __m512d lo = _mm512_setzero_pd(), hi = _mm512_setzero_pd();
+    for (int l = 0; l < 16; ++l) {
+      lo = _mm512_add_pd(lo, _mm512_cvtps_pd(_mm512_castps512_ps256(acc[l])));
+      hi = _mm512_add_pd(hi, _mm512_cvtps_pd(_mm256_castpd_ps(_mm512_extractf64x4_pd(_mm512_castps_pd(acc[l]), 1))));
+    }
+    alignas(64) double out[16];
+    _mm512_store_pd(out, lo);
+    _mm512_store_pd(out + 8, hi);
+    for (int r = 0; r < m; ++r) swe[j0 + r] = out[r];
+  }
+}
+}  // namespace
+#endif
+
+void weighted_row_sums_reference(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe,
+                                 float* lanes) {
+  const int b = static_cast<int>(stride);
+  for (int j = 0; j < nrows; ++j)
+    lane_dot_partials(wt, rows + static_cast<std::size_t>(j) * stride, b, lanes + static_cast<std::size_t>(j) * kLanes);
+  for (int j = 0; j < nrows; ++j) swe[j] = 0.0;
+  for (int l = 0; l < kLanes; ++l)
+    for (int j = 0; j < nrows; ++j) swe[j] += static_cast<double>(lanes[static_cast<std::size_t>(j) * kLanes + static_cast<std::size_t>(l)]);
+}
+
+void weighted_row_sums(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe, float* lanes) {
+#if defined(R2R_MPPI_AVX512)
+  (void)lanes;
+  weighted_row_sums16(wt, rows, stride, nrows, swe);
+#else
+  weighted_row_sums_reference(wt, rows, stride, nrows, swe, lanes);
+#endif
+}
+
 namespace {
 
 // Plain statistics of the block's costs (finite count and sum).
@@ -76,19 +153,15 @@ void weighted_sums(Workspace& ws, BlockScratch& w, int blk, double ref_min, Bloc
   const auto ub = static_cast<std::size_t>(b);
   const float* __restrict wt = w.weight.p;
   rec.reference_min = ref_min;
-  // Same values as lane_sum / lane_dot per row (b is a multiple of kLanes): first every row's
-  // 16 float partials, then their double sums in lane order, rows interleaved (the serial
-  // chains of the rows are independent, so they overlap instead of running one after another).
+  // Same values as lane_sum / lane_dot per row (b is a multiple of kLanes): every row's 16 float
+  // lane partials, then their double sum in lane order (on AVX-512 16 rows at a time).
   float* __restrict ra = w.sum_lanes.p;
-  for (int j = 0; j < nflat; ++j)
-    lane_dot_partials(wt, w.perturbation + static_cast<std::size_t>(j) * ub, b, ra + static_cast<std::size_t>(j) * kLanes);
+  double* swe = ws.sums(blk);
+  weighted_row_sums(wt, w.perturbation.p, ub, nflat, swe, ra);
   lane_sum_partials(wt, b, ra + static_cast<std::size_t>(nflat) * kLanes);
   lane_dot_partials(wt, wt, b, ra + static_cast<std::size_t>(nflat + 1) * kLanes);
-  double* swe = ws.sums(blk);
   double tot_sw = 0.0, tot_sw2 = 0.0;
-  for (int j = 0; j < nflat; ++j) swe[j] = 0.0;
   for (int l = 0; l < kLanes; ++l) {
-    for (int j = 0; j < nflat; ++j) swe[j] += static_cast<double>(ra[static_cast<std::size_t>(j) * kLanes + static_cast<std::size_t>(l)]);
     tot_sw += static_cast<double>(ra[static_cast<std::size_t>(nflat) * kLanes + static_cast<std::size_t>(l)]);
     tot_sw2 += static_cast<double>(ra[static_cast<std::size_t>(nflat + 1) * kLanes + static_cast<std::size_t>(l)]);
   }

@@ -9,6 +9,14 @@
 
 namespace r2r::mppi_detail {
 
+/// swe[j] = sum over lanes l in order, in double, of the float lane partials
+/// sum_s w[s + l] x_j[s + l] (s in steps of 16), x_j = rows + j stride, j < nrows; stride a
+/// multiple of 16 and 64-byte aligned rows. lanes: nrows x 16 floats of scratch (portable path).
+/// On AVX-512 16 rows at a time, bitwise the same as weighted_row_sums_reference (tested).
+void weighted_row_sums(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe, float* lanes);
+void weighted_row_sums_reference(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe,
+                                 float* lanes);
+
 /// Fused path (fixed temperature): the block's own minimum is the reference; weights and sums
 /// while the block's perturbations are still in cache.
 void accumulate_block(Workspace& ws, BlockScratch& w, int blk, double temperature);
