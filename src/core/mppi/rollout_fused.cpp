@@ -76,80 +76,104 @@ void fused_pass_n(const Workspace& ws, BlockScratch& w, const std::vector<Rollou
   float* __restrict sb = w.cost.p;
   const __m512 vscale = _mm512_set1_ps(scale);
   const __m512 absmask = _mm512_castsi512_ps(_mm512_set1_epi32(0x7fffffff));
-  for (int l0 = 0; l0 < bb; l0 += 16) {
-    const __mmask16 vm = lane_mask(valid, l0);
-    __m512 acc[kMaxFused + 1];
+  // G lane groups of 16 per pass over the rollers, so that each roller's constants are
+  // broadcast once for 16 G lanes (every lane sees the same operations whatever G).
+  auto lanes = [&]<int G>(int l0) {
+    __mmask16 vm[G];
+    __m512 acc[G][kMaxFused + 1], ctrl[G], T[G], v[G], vp[G], tvp[G];
+    for (int g = 0; g < G; ++g) {
+      const std::size_t lg = static_cast<std::size_t>(l0 + 16 * g);
+      vm[g] = lane_mask(valid, l0 + 16 * g);
 #pragma GCC unroll 5
-    for (int e = 0; e <= kMaxFused; ++e) acc[e] = _mm512_setzero_ps();
-    __m512 ctrl = _mm512_setzero_ps();
-    __m512 T = _mm512_load_ps(xa + l0), v = _mm512_load_ps(xa + sn * ub + l0);
-    __m512 vp, tvp;
-    if constexpr (!kTerminal) {
-      vp = _mm512_set1_ps(v0r);
-      tvp = _mm512_setzero_ps();
+      for (int e = 0; e <= kMaxFused; ++e) acc[g][e] = _mm512_setzero_ps();
+      ctrl[g] = _mm512_setzero_ps();
+      T[g] = _mm512_load_ps(xa + lg);
+      v[g] = _mm512_load_ps(xa + sn * ub + lg);
+      if constexpr (!kTerminal) {
+        vp[g] = _mm512_set1_ps(v0r);
+        tvp[g] = _mm512_setzero_ps();
+      }
     }
     for (int r = 0; r < nn; ++r) {
       const auto u = static_cast<std::size_t>(r);
-      // Built-in stage terms at x_i.
-      const __m512 eT = _mm512_sub_ps(T, _mm512_set1_ps(xr[u]));
-      const __m512 ev = _mm512_sub_ps(v, _mm512_set1_ps(xr[sn + u]));
+      const __m512 xrT = _mm512_set1_ps(xr[u]), xrv = _mm512_set1_ps(xr[sn + u]);
+      __m512 qT[kMaxFused + 1], qv2[kMaxFused + 1];
+#pragma GCC unroll 4
+      for (int e = 0; e < nfe; ++e)
+        if (is_quadratic[e]) {
+          qT[e] = _mm512_set1_ps(qv[e][u]);
+          qv2[e] = _mm512_set1_ps(qv[e][sn + u]);
+        }
+#pragma GCC unroll 2
+      for (int g = 0; g < G; ++g) {
+        const std::size_t lg = static_cast<std::size_t>(l0 + 16 * g);
+        // Built-in stage terms at x_i.
+        const __m512 eT = _mm512_sub_ps(T[g], xrT);
+        const __m512 ev = _mm512_sub_ps(v[g], xrv);
+#pragma GCC unroll 4
+        for (int e = 0; e < nfe; ++e) {
+          if (is_quadratic[e]) {
+            acc[g][e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), qT[e], acc[g][e]);
+            acc[g][e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), qv2[e], acc[g][e]);
+          } else {
+            acc[g][e] = _mm512_add_ps(acc[g][e], _mm512_and_ps(eT, absmask));
+          }
+        }
+        __m512 Tq, vq;
+        if (r + 1 < nn) {
+          Tq = _mm512_load_ps(xa + (u + 1) * ub + lg);
+          vq = _mm512_load_ps(xa + (sn + u + 1) * ub + lg);
+        } else {
+          Tq = _mm512_setzero_ps();
+          vq = _mm512_setzero_ps();
+        }
+        if constexpr (!kTerminal) {
+          const std::size_t j = static_cast<std::size_t>(ri) * sn + u;
+          const __m512 d = _mm512_load_ps(du + u * ub + lg);
+          // Control part: du (1/2 coef du + R ubar); sum_r 1/2 R ubar^2 is added once below.
+          ctrl[g] = _mm512_fmadd_ps(_mm512_fmadd_ps(_mm512_set1_ps(quad_half[u]), d, _mm512_set1_ps(linear[j])), d, ctrl[g]);
+          const RollerStep& mc = steps[u];
+          const __m512 tv = _mm512_mul_ps(T[g], v[g]);
+          // T_n = T + dt (EA/L (v - v_prev) + (T_prev v_prev - T v) / L)
+          __m512 Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc.ea_over_l_dt), _mm512_sub_ps(v[g], vp[g]), T[g]);
+          Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc.dt_over_l), _mm512_sub_ps(tvp[g], tv), Tn);
+          // v_n = v (1 - f/J dt) + R^2/J dt (T_next - T) + R/J dt (u_nom + du)
+          __m512 vn = _mm512_fmadd_ps(v[g], _mm512_set1_ps(mc.keep), _mm512_set1_ps(drive[j]));
+          vn = _mm512_fmadd_ps(_mm512_set1_ps(mc.r2_over_j_dt), _mm512_sub_ps(Tq, T[g]), vn);
+          vn = _mm512_fmadd_ps(_mm512_set1_ps(mc.r_over_j_dt), d, vn);
+          _mm512_store_ps(xb + u * ub + lg, Tn);
+          _mm512_store_ps(xb + (sn + u) * ub + lg, vn);
+          vp[g] = v[g];
+          tvp[g] = tv;
+        }
+        T[g] = Tq;
+        v[g] = vq;
+      }
+    }
+    for (int g = 0; g < G; ++g) {
+      const std::size_t lg = static_cast<std::size_t>(l0 + 16 * g);
+      __m512 S = _mm512_load_ps(sb + lg);
 #pragma GCC unroll 4
       for (int e = 0; e < nfe; ++e) {
-        if (is_quadratic[e]) {
-          acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(eT, eT), _mm512_set1_ps(qv[e][u]), acc[e]);
-          acc[e] = _mm512_fmadd_ps(_mm512_mul_ps(ev, ev), _mm512_set1_ps(qv[e][sn + u]), acc[e]);
-        } else {
-          acc[e] = _mm512_add_ps(acc[e], _mm512_and_ps(eT, absmask));
-        }
-      }
-      __m512 Tq, vq;
-      if (r + 1 < nn) {
-        Tq = _mm512_load_ps(xa + (u + 1) * ub + l0);
-        vq = _mm512_load_ps(xa + (sn + u + 1) * ub + l0);
-      } else {
-        Tq = _mm512_setzero_ps();
-        vq = _mm512_setzero_ps();
+        const __m512 val = _mm512_mul_ps(acc[g][e], _mm512_set1_ps(weight[e]));
+        S = _mm512_add_ps(S, val);
+        float* pa = part[e];
+        _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm[g], _mm512_load_ps(pa), val));
       }
       if constexpr (!kTerminal) {
-        const std::size_t j = static_cast<std::size_t>(ri) * sn + u;
-        const __m512 d = _mm512_load_ps(du + u * ub + l0);
-        // Control part: du (1/2 coef du + R ubar); sum_r 1/2 R ubar^2 is added once below.
-        ctrl = _mm512_fmadd_ps(_mm512_fmadd_ps(_mm512_set1_ps(quad_half[u]), d, _mm512_set1_ps(linear[j])), d, ctrl);
-        const RollerStep& mc = steps[u];
-        const __m512 tv = _mm512_mul_ps(T, v);
-        // T_n = T + dt (EA/L (v - v_prev) + (T_prev v_prev - T v) / L)
-        __m512 Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc.ea_over_l_dt), _mm512_sub_ps(v, vp), T);
-        Tn = _mm512_fmadd_ps(_mm512_set1_ps(mc.dt_over_l), _mm512_sub_ps(tvp, tv), Tn);
-        // v_n = v (1 - f/J dt) + R^2/J dt (T_next - T) + R/J dt (u_nom + du)
-        __m512 vn = _mm512_fmadd_ps(v, _mm512_set1_ps(mc.keep), _mm512_set1_ps(drive[j]));
-        vn = _mm512_fmadd_ps(_mm512_set1_ps(mc.r2_over_j_dt), _mm512_sub_ps(Tq, T), vn);
-        vn = _mm512_fmadd_ps(_mm512_set1_ps(mc.r_over_j_dt), d, vn);
-        _mm512_store_ps(xb + u * ub + l0, Tn);
-        _mm512_store_ps(xb + (sn + u) * ub + l0, vn);
-        vp = v;
-        tvp = tv;
+        const __m512 val = _mm512_mul_ps(_mm512_add_ps(ctrl[g], _mm512_set1_ps(const_sum)), vscale);
+        S = _mm512_add_ps(S, val);
+        float* pa = control_part;
+        _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm[g], _mm512_load_ps(pa), val));
+        if (control_lanes != nullptr)
+          _mm512_store_ps(control_lanes + lg, _mm512_add_ps(_mm512_load_ps(control_lanes + lg), val));
       }
-      T = Tq;
-      v = vq;
+      _mm512_store_ps(sb + lg, S);
     }
-    __m512 S = _mm512_load_ps(sb + l0);
-#pragma GCC unroll 4
-    for (int e = 0; e < nfe; ++e) {
-      const __m512 val = _mm512_mul_ps(acc[e], _mm512_set1_ps(weight[e]));
-      S = _mm512_add_ps(S, val);
-      float* pa = part[e];
-      _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
-    }
-    if constexpr (!kTerminal) {
-      const __m512 val = _mm512_mul_ps(_mm512_add_ps(ctrl, _mm512_set1_ps(const_sum)), vscale);
-      S = _mm512_add_ps(S, val);
-      float* pa = control_part;
-      _mm512_store_ps(pa, _mm512_mask_add_ps(_mm512_load_ps(pa), vm, _mm512_load_ps(pa), val));
-      if (control_lanes != nullptr)
-        _mm512_store_ps(control_lanes + l0, _mm512_add_ps(_mm512_load_ps(control_lanes + l0), val));
-    }
-    _mm512_store_ps(sb + l0, S);
-  }
+  };
+  int l0 = 0;
+  for (; l0 + 32 <= bb; l0 += 32) lanes.template operator()<2>(l0);
+  for (; l0 < bb; l0 += 16) lanes.template operator()<1>(l0);
 }
 
 // Dispatch on the number of built-in terms (same operations in the same order for each).
