@@ -27,12 +27,9 @@ struct BenchResult {
 
 /// Times `steps` control steps (after `warmup`) of MPPI on a uniform Table 2 line of n rollers,
 /// 30 N everywhere, started 2 N off its set-point on span 1 (closed loop on the model itself).
-BenchResult bench_once(int k, int h, int n, int threads, int steps, int warmup) {
+BenchResult bench_once(const MppiSettings& s, int n, int steps, int warmup) {
+  const int h = s.horizon;
   const LineModel model(LineParams::paper(n));
-  MppiSettings s;
-  s.samples = k;
-  s.horizon = h;
-  s.threads = threads;
   MppiController c(model, 0.01, s, CostSpec::quadratic(bryson_q(n, 30.0, 3e5, 0.01, 1.0)));
   const Eigen::VectorXd t_ref = Eigen::VectorXd::Constant(n, 30.0);
   const Equilibrium eq = model.equilibrium(t_ref, 0.01);
@@ -73,13 +70,14 @@ BenchResult bench_once(int k, int h, int n, int threads, int steps, int warmup) 
   return r;
 }
 
-void print(const BenchResult& r, int k, int h, int n, int threads) {
+void print(const BenchResult& r, const MppiSettings& s, int n) {
+  const int k = s.samples, h = s.horizon;
   const double rollout_steps = static_cast<double>(k) * (h - 1);
-  std::printf("K=%d H=%d N=%d threads=%d: median %.3f ms  p99 %.3f ms  mean %.3f ms\n", k, h, n, threads,
+  std::printf("K=%d H=%d N=%d threads=%d: median %.3f ms  p99 %.3f ms  mean %.3f ms\n", k, h, n, s.threads,
               1e3 * r.median_s, 1e3 * r.p99_s, 1e3 * r.mean_s);
   std::printf("  rollout-steps/s %.3g  (%.2f ns per rollout-roller-step)\n", rollout_steps / r.median_s,
               1e9 * r.median_s / (rollout_steps * n));
-  std::printf("  MPPI backend %s (configure option R2R_MPPI_BACKEND)\n", mppi_backend());
+  std::printf("  MPPI backend %s (configure option R2R_MPPI_BACKEND), normals %s\n", mppi_backend(), to_string(s.normals));
   std::printf("  per step (CPU, all workers): sampling %.3f ms  rollouts %.3f ms  update %.3f ms;  mean ESS %.0f\n",
               1e3 * r.sampling_s, 1e3 * r.rollout_s, 1e3 * r.update_s, r.ess);
 }
@@ -91,6 +89,7 @@ void register_bench(CLI::App& app) {
     int samples = 30000, horizon = 8, rollers = 6, threads = 1, steps = 200, warmup = 20;
     double budget_ms = 0.0;
     std::string budget_on = "p99";
+    std::string normals = "box_muller";
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -113,12 +112,16 @@ void register_bench(CLI::App& app) {
                   "p99 measures the other jobs' preemptions more than MPPI)")
       ->check(CLI::IsMember({"p99", "median"}))
       ->capture_default_str();
+  sub->add_option("--normals", o->normals, "Normals from the Philox words, as [mppi] normals: box_muller or icdf16")
+      ->check(CLI::IsMember({"box_muller", "icdf16"}))
+      ->capture_default_str();
   sub->callback([o] {
     const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
     ms.samples = o->samples;
     ms.horizon = h;
     ms.threads = o->threads;
+    ms.normals = o->normals == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
     const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
     if (bytes > io::limits::kMaxMemoryBytes)
       throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +
@@ -126,8 +129,8 @@ void register_bench(CLI::App& app) {
                         check::fmt(std::ceil(bytes / 1e6)) + " MB, must be <= " +
                         check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
     if (o->budget_ms <= 0.0) {
-      const BenchResult r = bench_once(o->samples, h, o->rollers, o->threads, o->steps, o->warmup);
-      print(r, o->samples, h, o->rollers, o->threads);
+      const BenchResult r = bench_once(ms, o->rollers, o->steps, o->warmup);
+      print(r, ms, o->rollers);
       return;
     }
     // Doubling, then bisection on K (to 1 %), each probe with a shorter run.
@@ -135,7 +138,9 @@ void register_bench(CLI::App& app) {
     const int probe_steps = std::max(20, o->steps / 4);
     const bool on_median = o->budget_on == "median";
     auto fits = [&](int k) {
-      const BenchResult r = bench_once(k, h, o->rollers, o->threads, probe_steps, 5);
+      MppiSettings mk = ms;
+      mk.samples = k;
+      const BenchResult r = bench_once(mk, o->rollers, probe_steps, 5);
       const double t = on_median ? r.median_s : r.p99_s;
       std::printf("  K=%-8d p99 %.3f ms  median %.3f ms  %s\n", k, 1e3 * r.p99_s, 1e3 * r.median_s,
                   t <= budget ? "fits" : "too slow");
@@ -157,8 +162,9 @@ void register_bench(CLI::App& app) {
     }
     std::printf("largest K with %s <= %.3f ms: %d (H=%d N=%d threads=%d)\n", o->budget_on.c_str(), o->budget_ms, lo,
                 h, o->rollers, o->threads);
-    const BenchResult r = bench_once(lo, h, o->rollers, o->threads, o->steps, o->warmup);
-    print(r, lo, h, o->rollers, o->threads);
+    ms.samples = lo;
+    const BenchResult r = bench_once(ms, o->rollers, o->steps, o->warmup);
+    print(r, ms, o->rollers);
   });
 }
 

@@ -43,6 +43,13 @@ enum class CollapseRemedy {
   kEssTemperature,  ///< weights use the ESS temperature search (target collapse_target_ess)
 };
 
+/// How the sampling turns Philox words into normals (docs/mppi.md, "Noise").
+enum class NormalTransform {
+  kBoxMuller,  ///< Box-Muller on 24-bit uniforms, 4 normals per Philox call (default; the paper rows)
+  kIcdf16,     ///< inverse normal CDF of 16-bit words, 8 normals per call: (h + 1/2)/65536 quantiles
+};
+
+const char* to_string(NormalTransform v);
 const char* to_string(CostIntegration v);
 const char* to_string(ControlCostReference v);
 const char* to_string(FillRule v);
@@ -55,6 +62,10 @@ struct MppiSettings {
   double nu = 1.0;       ///< exploration variance scale nu of eq. (10)
   int iterations = 1;    ///< MPPI iterations per control step (re-sample around the update)
   std::uint64_t seed = 1;  ///< noise seed (Philox key)
+  /// Normals from the Philox words: Box-Muller (default) or icdf16 (opt-in, about 1/3 cheaper:
+  /// half the Philox calls; 65536 equally likely values within 1.5e-6 of the exact quantiles,
+  /// |eps| <= 4.33). A different stream: results differ from the default's.
+  NormalTransform normals = NormalTransform::kBoxMuller;
   int threads = 1;       ///< worker threads (results do not depend on it)
   CostIntegration cost_integration = CostIntegration::kDt;
   ControlCostReference control_cost = ControlCostReference::kDeviation;
@@ -170,12 +181,15 @@ class MppiReferenceController final : public Controller {
   std::unique_ptr<Impl> impl_;
 };
 
-/// The MPPI noise stream. Normal eps of (step, iteration, sample k, time i = 1..H-1, roller r) is
-/// Box-Muller on Philox4x32-10 (Random123) with key = seed and counter
-/// (k, g, iteration, step), g = ((i-1) N + r) / 4; word pair (0,1) or (2,3) gives the cos/sin
-/// normals of flat indices 4g..4g+3. This is the double-precision form (the oracle's).
+/// The MPPI noise stream. Normal eps of (step, iteration, sample k, time i = 1..H-1, roller r),
+/// flat index f = (i-1) N + r, from Philox4x32-10 (Random123) with key = seed and counter
+/// (k, g, iteration, step):
+///  * kBoxMuller: g = f / 4; word pair (0,1) or (2,3) gives the cos/sin normals of f = 4g..4g+3;
+///  * kIcdf16: g = f / 8; f = 8g + j is the 16-bit half j % 2 (0: low) of word j / 2, h, mapped
+///    to Phi^-1((h + 1/2) / 65536).
+/// This is the double-precision form (the oracle's; icdf16 by exact quantiles).
 double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
-                   std::uint32_t flat_index);
+                   std::uint32_t flat_index, NormalTransform normals = NormalTransform::kBoxMuller);
 /// Eq. (11) weights with the minimum subtracted: w_k = exp(-(S_k - min S) / temperature).
 /// Returns the effective sample size (sum w)^2 / sum w^2.
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights);

@@ -46,6 +46,7 @@ r_follows_temperature = true
 collapse_ess = 2.5
 collapse_steps = 7
 collapse_target_ess = 40
+normals = "icdf16"
 [cost]
 tension_max = 10
 tension_weight = 100
@@ -78,6 +79,7 @@ terminal_weight = 2
   EXPECT_EQ(s.collapse_ess, 2.5);
   EXPECT_EQ(s.collapse_steps, 7);
   EXPECT_EQ(s.collapse_target_ess, 40.0);
+  EXPECT_EQ(s.normals, NormalTransform::kIcdf16);
   ASSERT_EQ(c.stage.size(), 4u);  // quadratic, l1, band, limits
   const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
   ASSERT_NE(q, nullptr);
@@ -98,6 +100,7 @@ TEST(MppiConfig, DefaultsAndErrors) {
   EXPECT_EQ(s.samples, 30000);
   EXPECT_FALSE(s.r_follows_temperature);  // the paper rows: R stays at lambda
   EXPECT_EQ(s.on_collapse, CollapseRemedy::kNone);
+  EXPECT_EQ(s.normals, NormalTransform::kBoxMuller);  // the paper rows' stream
   ASSERT_EQ(c.stage.size(), 1u);
   const auto* q = dynamic_cast<const QuadraticTracking*>(c.stage[0].term.get());
   ASSERT_NE(q, nullptr);
@@ -121,6 +124,7 @@ TEST(MppiConfig, DefaultsAndErrors) {
   expect_error("[mppi]\nr_follows_temperature = true\n", "mppi.r_follows_temperature");  // needs target_ess
   expect_error("[mppi]\nr_follows_temperature = 1\n", "r_follows_temperature");
   expect_error("[mppi]\non_collapse = \"retry\"\n", "on_collapse");
+  expect_error("[mppi]\nnormals = \"ziggurat\"\n", "mppi.normals");
   expect_error("[mppi]\non_collapse = \"ess_temperature\"\ntarget_ess = 10\n", "mppi.on_collapse");
   expect_error("[mppi]\ncollapse_ess = 0.5\n", "mppi.collapse_ess");
   expect_error("[cost]\ntension_max = -1\n", "cost.tension_max");

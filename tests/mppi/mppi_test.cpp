@@ -221,6 +221,7 @@ struct CompareVariant {
   int iterations;
   bool limits, l1;
   FillRule fill;
+  NormalTransform normals = NormalTransform::kBoxMuller;
 };
 
 class MppiFastVsReference : public ::testing::TestWithParam<CompareVariant> {};
@@ -238,6 +239,7 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
   s.cost_integration = v.integ;
   s.control_cost = v.ref;
   s.fill = v.fill;
+  s.normals = v.normals;
   if (v.limits) {
     s.u_min = {-5.0};
     s.u_max = {5.0};
@@ -281,7 +283,15 @@ INSTANTIATE_TEST_SUITE_P(
         CompareVariant{"l1_nu2_iter2", CostIntegration::kDt, ControlCostReference::kDeviation, 2.0, 0.0, 2, false, true, FillRule::kEquilibrium},
         CompareVariant{"target_ess", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 60.0, 1, false, false, FillRule::kRepeatLast},
         CompareVariant{"limits_absolute", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 0.0, 1, true, false, FillRule::kZero},
-        CompareVariant{"literal", CostIntegration::kLiteral, ControlCostReference::kDeviation, 1.0, 0.0, 1, false, false, FillRule::kZero}),
+        CompareVariant{"literal", CostIntegration::kLiteral, ControlCostReference::kDeviation, 1.0, 0.0, 1, false, false, FillRule::kZero},
+        // The icdf16 normals (8 rows per Philox call): the fused path, the ESS path's regeneration
+        // (target_ess) and the clamp, each against the oracle's exact quantiles.
+        CompareVariant{"icdf16", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 0.0, 2, false, true, FillRule::kRepeatLast,
+                       NormalTransform::kIcdf16},
+        CompareVariant{"icdf16_target_ess", CostIntegration::kDt, ControlCostReference::kDeviation, 1.0, 60.0, 1, false, false,
+                       FillRule::kRepeatLast, NormalTransform::kIcdf16},
+        CompareVariant{"icdf16_limits", CostIntegration::kDt, ControlCostReference::kAbsolute, 1.0, 0.0, 1, true, false, FillRule::kZero,
+                       NormalTransform::kIcdf16}),
     [](const auto& p) { return std::string(p.param.name); });
 
 TEST(Mppi, BitwiseIdenticalForAnyThreadCount) {
@@ -294,6 +304,7 @@ TEST(Mppi, BitwiseIdenticalForAnyThreadCount) {
       s.samples = 3001;
       s.horizon = 9;
       s.threads = threads;
+      s.normals = ess > 0.0 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;  // both streams
       s.iterations = 2;
       s.target_ess = ess;
       MppiController c(pc.model, pc.dt, s, pc.cost(true));

@@ -75,6 +75,89 @@ TEST(MppiNoise, FastNormalMomentsAndTails) {
   EXPECT_NEAR(out3 / n, 0.0027, 0.0003);
 }
 
+// ---- icdf16: Phi^-1((h + 1/2) / 65536) of 16-bit words ----
+
+TEST(MppiNoise, NormalQuantileOracleInvertsErfc) {
+  // The oracle itself: known quantiles, and Phi(quantile(p)) = p (erfc, independent of bisection).
+  EXPECT_NEAR(mppi_detail::normal_quantile(0.975), 1.959963984540054, 1e-13);
+  EXPECT_NEAR(mppi_detail::normal_quantile(0.5), 0.0, 1e-15);
+  EXPECT_NEAR(mppi_detail::normal_quantile(0.158655253931457), -1.0, 1e-12);
+  for (double p : {1e-300, 7.62939453125e-06, 1e-3, 0.3, 0.999, 1.0 - 1e-12}) {
+    const double z = mppi_detail::normal_quantile(p);
+    EXPECT_NEAR(0.5 * std::erfc(-z / std::numbers::sqrt2), p, 1e-14 * (1.0 + p / 1e-3)) << p;
+  }
+}
+
+TEST(MppiNoise, Icdf16WithinItsBoundOfTheExactQuantile) {
+  // Every one of the 65536 values, scalar and vector kernels: within 2e-6 of the exact quantile
+  // (the fit's bound is 1.5e-6), exactly odd (h and 65535 - h), and non-decreasing in h.
+  std::vector<float> vec(65536);
+  for (std::uint32_t h0 = 0; h0 < 65536; h0 += 16) {
+    std::uint32_t lo[16], hi[16];
+    for (std::uint32_t l = 0; l < 16; ++l) {
+      lo[l] = 0xABCD0000u | (h0 + l);      // junk in the other half must not matter
+      hi[l] = ((h0 + l) << 16) | 0x1234u;
+    }
+    float zl[16], zh[16];
+    mppi_detail::icdf16_words16(lo, false, zl);
+    mppi_detail::icdf16_words16(hi, true, zh);
+    for (std::uint32_t l = 0; l < 16; ++l) {
+      ASSERT_EQ(zl[l], zh[l]) << h0 + l;
+      vec[h0 + l] = zl[l];
+    }
+  }
+  double worst = 0.0;
+  for (std::uint32_t h = 0; h < 65536; ++h) {
+    const double exact = mppi_detail::icdf16_exact(h);
+    const float scalar = mppi_detail::icdf16(h);
+    worst = std::max(worst, std::abs(vec[h] - exact));
+    ASSERT_NEAR(vec[h], exact, 2e-6) << "vector kernel, h = " << h;
+    ASSERT_NEAR(scalar, exact, 2e-6) << "scalar kernel, h = " << h;
+    ASSERT_EQ(vec[h], -vec[65535 - h]) << h;
+    if (h > 0) ASSERT_GE(vec[h], vec[h - 1]) << h;
+  }
+  EXPECT_GT(worst, 0.0);  // a polynomial, not the table itself
+  EXPECT_NEAR(vec[65535], 4.32492, 1e-4);  // the largest value: Phi^-1(1 - 2^-17)
+}
+
+TEST(MppiNoise, Icdf16DistributionMoments) {
+  // The 65536 equally likely values: mean exactly 0 (odd), variance 1 - 2.7e-4 (the mass beyond
+  // 4.33 sigma is folded into the outermost values), kurtosis close to 3.
+  double m2 = 0.0, m4 = 0.0, m1 = 0.0;
+  for (std::uint32_t h = 0; h < 65536; ++h) {
+    const double z = mppi_detail::icdf16(h);
+    m1 += z;
+    m2 += z * z;
+    m4 += z * z * z * z;
+  }
+  m1 /= 65536.0;
+  m2 /= 65536.0;
+  m4 /= 65536.0;
+  EXPECT_EQ(m1, 0.0);
+  EXPECT_NEAR(m2, 1.0, 5e-4);
+  EXPECT_LT(m2, 1.0);
+  EXPECT_NEAR(m4, 3.0, 1e-2);
+}
+
+TEST(MppiNoise, Icdf16StreamLayoutIsTheDocumentedOne) {
+  // mppi_normal(..., kIcdf16): flat index f = 8 g + j is half j % 2 (0: low) of word j / 2 of
+  // Philox4x32-10 at counter (k, g, iteration, step), key = seed (Random123 itself here).
+  r123::Philox4x32 rng;
+  const std::uint64_t seed = 0x0123456789abcdefull;
+  for (std::uint32_t f = 0; f < 40; ++f) {
+    const std::uint32_t k = 17 + 3 * f, it = f % 3, step = 1000 + f;
+    r123::Philox4x32::ctr_type c = {{k, f / 8, it, step}};
+    r123::Philox4x32::key_type key = {{static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32)}};
+    const auto w = rng(c, key);
+    const std::uint32_t j = f % 8;
+    const std::uint32_t h = (w.v[j / 2] >> (16 * (j % 2))) & 0xFFFFu;
+    EXPECT_EQ(mppi_normal(seed, step, it, k, f, NormalTransform::kIcdf16), mppi_detail::icdf16_exact(h)) << f;
+  }
+  // And the default stream is untouched by the new argument.
+  EXPECT_EQ(mppi_normal(seed, 3, 1, 5, 9), mppi_normal(seed, 3, 1, 5, 9, NormalTransform::kBoxMuller));
+  EXPECT_NE(mppi_normal(seed, 3, 1, 5, 9), mppi_normal(seed, 3, 1, 5, 9, NormalTransform::kIcdf16));
+}
+
 TEST(MppiNoise, DistinctCountersGiveIndependentStreams) {
   // Correlation between the streams of two different steps (and two iterations) is ~0 +- 5/sqrt(n).
   const int count = 1 << 16;

@@ -22,6 +22,7 @@ struct ControllerOverrides {
   std::optional<double> r_scale;       ///< LMPC control-penalty multiplier
   std::optional<bool> r_follows_temperature;  ///< MPPI: R follows the ESS temperature (eq. 8)
   std::optional<std::string> on_collapse;     ///< MPPI: "none" | "ess_temperature"
+  std::optional<std::string> normals;         ///< MPPI: "box_muller" | "icdf16"
 };
 
 /// Names accepted by make_controller.

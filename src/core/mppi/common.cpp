@@ -4,6 +4,7 @@
 #include <limits>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "common.hpp"
 #include "kernels.hpp"
@@ -18,6 +19,7 @@ const char* to_string(ControlCostReference v) {
   return v == ControlCostReference::kDeviation ? "deviation" : "absolute";
 }
 const char* to_string(CollapseRemedy v) { return v == CollapseRemedy::kNone ? "none" : "ess_temperature"; }
+const char* to_string(NormalTransform v) { return v == NormalTransform::kBoxMuller ? "box_muller" : "icdf16"; }
 const char* to_string(FillRule v) {
   switch (v) {
     case FillRule::kRepeatLast: return "repeat";
@@ -113,11 +115,41 @@ MppiConstants make_constants(const LineModel& model, double dt, const MppiSettin
 
 }  // namespace mppi_detail
 
+namespace mppi_detail {
+
+double normal_quantile(double p) {
+  // Phi(z) = erfc(-z / sqrt 2) / 2 is increasing: bisection on [-40, 40] to the double's resolution.
+  double lo = -40.0, hi = 40.0;
+  for (int it = 0; it < 200 && hi - lo > 1e-16 * (1.0 + std::abs(lo)); ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (0.5 * std::erfc(-mid / std::numbers::sqrt2) < p ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+double icdf16_exact(std::uint32_t h) {
+  // The 32768 quantiles of the lower half, computed once (h and 65535 - h are mirror images).
+  static const std::vector<double> lower = [] {
+    std::vector<double> z(32768);
+    for (std::size_t q = 0; q < z.size(); ++q) z[q] = normal_quantile((static_cast<double>(q) + 0.5) / 65536.0);
+    return z;
+  }();
+  h &= 0xFFFFu;
+  return h < 32768u ? lower[h] : -lower[65535u - h];
+}
+
+}  // namespace mppi_detail
+
 double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
-                   std::uint32_t flat_index) {
-  const std::uint32_t ctr[4] = {sample, flat_index / 4u, iteration, step};
+                   std::uint32_t flat_index, NormalTransform normals) {
+  const std::uint32_t per_call = normals == NormalTransform::kIcdf16 ? 8u : 4u;
+  const std::uint32_t ctr[4] = {sample, flat_index / per_call, iteration, step};
   std::uint32_t out[4];
   mppi_detail::philox_scalar(ctr, static_cast<std::uint32_t>(seed), static_cast<std::uint32_t>(seed >> 32), out);
+  if (normals == NormalTransform::kIcdf16) {
+    const std::uint32_t j = flat_index % 8u;
+    return mppi_detail::icdf16_exact(out[j / 2u] >> (16u * (j % 2u)));
+  }
   const std::uint32_t j = flat_index % 4u;
   const std::uint32_t a = j < 2 ? out[0] : out[2];
   const std::uint32_t b = j < 2 ? out[1] : out[3];

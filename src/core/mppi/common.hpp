@@ -3,6 +3,7 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "r2r/line.hpp"
@@ -18,6 +19,11 @@ struct MppiConstants {
   std::vector<double> lo, hi;  ///< [N m] torque limits (+-inf when none)
   bool has_limits = false;
 };
+
+/// Phi^-1(p), 0 < p < 1, by bisection on std::erfc (double resolution; the icdf16 oracle).
+double normal_quantile(double p);
+/// The icdf16 normal of the low 16 bits of h, exact: Phi^-1((h + 1/2) / 65536).
+double icdf16_exact(std::uint32_t h);
 
 /// Validates settings (throws ConfigError) and derives R, sigma and the limits.
 MppiConstants make_constants(const LineModel& model, double dt, const MppiSettings& s);

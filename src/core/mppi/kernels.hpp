@@ -5,6 +5,8 @@
 #include <bit>
 #include <cmath>
 #include <cstdint>
+
+#include "icdf16_table.hpp"
 // The ISA path is chosen at configure time (R2R_MPPI_BACKEND, see CMakeLists.txt):
 // R2R_MPPI_BACKEND_AVX512 selects the AVX-512 intrinsics below; otherwise every kernel is the
 // portable loop (which the compiler may still vectorise for the target).
@@ -110,7 +112,61 @@ inline float fast_exp_neg(float x) {
   return under ? 0.0f : p * scale;
 }
 
+/// The icdf16 normal of the low 16 bits h of w: Phi^-1((h + 1/2) / 65536) by the octave
+/// polynomials of icdf16_table.hpp (within 1.5e-6 of the exact quantile; exactly odd:
+/// icdf16(65535 - h) = -icdf16(h)). q = min(h, 65535 - h), x = q + 1/2 in octave
+/// o = bit length of 2q + 1, minus 1, t = x / 2^(o-1) - 3/2.
+inline float icdf16(std::uint32_t w) {
+  const std::uint32_t h = w & 0xFFFFu;
+  const bool upper = (h & 0x8000u) != 0;  // p > 1/2: the mirror image
+  const std::uint32_t q = upper ? 65535u - h : h;
+  const int o = 31 - std::countl_zero(2u * q + 1u);
+  const float x = static_cast<float>(q) + 0.5f;
+  const float t = x * std::bit_cast<float>(static_cast<std::uint32_t>(128 - o) << 23) - 1.5f;  // x 2^(1-o) exactly
+  float z = kIcdf16Coef[0][o];
+  for (int k = 1; k <= kIcdf16Degree; ++k) z = z * t + kIcdf16Coef[k][o];
+  return upper ? -z : z;
+}
+
 #if defined(R2R_MPPI_AVX512)
+/// The icdf16 coefficient rows as vpermps tables indexed by the biased exponent of x: lane j
+/// holds octave (j + 2) mod 16 (x in octave o has biased exponent 126 + o, whose low 4 bits
+/// are (o - 2) mod 16).
+struct Icdf16Tables {
+  __m512 c[kIcdf16Degree + 1];
+  Icdf16Tables() {
+    alignas(64) float row[16];
+    for (int k = 0; k <= kIcdf16Degree; ++k) {
+      for (int j = 0; j < 16; ++j) row[j] = kIcdf16Coef[k][(j + 2) & 15];
+      c[k] = _mm512_load_ps(row);
+    }
+  }
+};
+
+/// icdf16 of 16 lanes: the low 16 bits of w (kHigh: the high 16 bits), as icdf16() does.
+template <bool kHigh>
+inline __m512 icdf16_16(__m512i w, const Icdf16Tables& tab) {
+  // m: all ones where h >= 32768 (bit 15 of h); q = (h ^ m) & 0x7FFF = min(h, 65535 - h).
+  __m512i m, hv;
+  if constexpr (kHigh) {
+    m = _mm512_srai_epi32(w, 31);
+    hv = _mm512_srli_epi32(w, 16);
+  } else {
+    m = _mm512_srai_epi32(_mm512_slli_epi32(w, 16), 31);
+    hv = w;
+  }
+  const __m512i q = _mm512_ternarylogic_epi32(hv, m, _mm512_set1_epi32(0x7FFF), 0x28);  // (A ^ B) & C
+  const __m512 x = _mm512_add_ps(_mm512_cvtepi32_ps(q), _mm512_set1_ps(0.5f));
+  const __m512i idx = _mm512_srli_epi32(_mm512_castps_si512(x), 23);
+  const __m512 t = _mm512_sub_ps(_mm512_getmant_ps(x, _MM_MANT_NORM_1_2, _MM_MANT_SIGN_zero), _mm512_set1_ps(1.5f));
+  __m512 z = _mm512_permutexvar_ps(idx, tab.c[0]);
+#pragma GCC unroll 8
+  for (int k = 1; k <= kIcdf16Degree; ++k) z = _mm512_fmadd_ps(z, t, _mm512_permutexvar_ps(idx, tab.c[k]));
+  // Negate where h >= 32768: z ^ (m & sign bit).
+  return _mm512_castsi512_ps(
+      _mm512_ternarylogic_epi32(_mm512_castps_si512(z), m, _mm512_set1_epi32(static_cast<int>(0x80000000u)), 0x78));  // A ^ (B & C)
+}
+
 /// Philox4x32-10 on 16 lanes held in registers (bit-identical to Random123's philox4x32).
 /// mulhilo: even lanes' 64-bit products from vpmuludq, odd lanes' from the input shifted down;
 /// hi and lo words are put in place with one merge-masked pair swap each (5 ops per product).

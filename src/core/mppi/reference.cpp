@@ -109,7 +109,7 @@ struct MppiReferenceController::Impl {
         for (int j = 0; j < (h - 1) * n; ++j) {
           const int r = j % n;
           const double e = c.sigma[r] * mppi_normal(s.seed, step_count, static_cast<std::uint32_t>(it),
-                                                      static_cast<std::uint32_t>(kk), static_cast<std::uint32_t>(j));
+                                                      static_cast<std::uint32_t>(kk), static_cast<std::uint32_t>(j), s.normals);
           const double v = std::clamp(ua[static_cast<std::size_t>(j)] + e, c.lo[static_cast<std::size_t>(r)],
                                       c.hi[static_cast<std::size_t>(r)]);
           d[static_cast<std::size_t>(j)] = c.has_limits ? v - ua[static_cast<std::size_t>(j)] : e;

@@ -21,6 +21,52 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
 #if defined(R2R_MPPI_AVX512)
   const __m512i iota = _mm512_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   const __m512i vi = _mm512_set1_epi32(static_cast<int>(iteration)), vs = _mm512_set1_epi32(static_cast<int>(step_count));
+  if (ws.group_rows == 8) {  // icdf16: 8 rows per Philox call, each word's two 16-bit halves
+    const Icdf16Tables tab;
+    for (int g = 0; g < groups; ++g) {
+      float* dst = w.perturbation + static_cast<std::size_t>(g) * 8 * ub;
+      const float* sg = &ws.row_sigma[static_cast<std::size_t>(g) * 8];
+      const float* un = &ws.u_nominal[static_cast<std::size_t>(g) * 8];
+      const float* lo = &ws.row_lo[static_cast<std::size_t>(g) * 8];
+      const float* hi = &ws.row_hi[static_cast<std::size_t>(g) * 8];
+      const __m512i vg = _mm512_set1_epi32(g);
+      auto do_lanes = [&]<int Q>(int l0) {
+        __m512i x[4][Q];
+        for (int q = 0; q < Q; ++q) {
+          x[0][q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
+          x[1][q] = vg;
+          x[2][q] = vi;
+          x[3][q] = vs;
+        }
+        philox16xq<Q>(x, k0, k1);
+        for (int q = 0; q < Q; ++q)
+#pragma GCC unroll 8
+          for (int j = 0; j < 8; ++j) {
+            const __m512 z = j % 2 == 0 ? icdf16_16<false>(x[j / 2][q], tab) : icdf16_16<true>(x[j / 2][q], tab);
+            __m512 v;
+            if constexpr (kLimits) {
+              const __m512 u = _mm512_set1_ps(un[j]);
+              v = _mm512_fmadd_ps(_mm512_set1_ps(sg[j]), z, u);
+              v = _mm512_min_ps(_mm512_max_ps(v, _mm512_set1_ps(lo[j])), _mm512_set1_ps(hi[j]));
+              v = _mm512_sub_ps(v, u);
+            } else {
+              v = _mm512_mul_ps(_mm512_set1_ps(sg[j]), z);
+            }
+            _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
+          }
+      };
+      int l0 = 0;
+      for (; l0 + 64 <= b; l0 += 64) {
+        if (need != nullptr && (need[l0 / 16] | need[l0 / 16 + 1] | need[l0 / 16 + 2] | need[l0 / 16 + 3]) == 0) continue;
+        do_lanes.template operator()<4>(l0);
+      }
+      for (; l0 < b; l0 += 16) {
+        if (need != nullptr && need[l0 / 16] == 0) continue;
+        do_lanes.template operator()<1>(l0);
+      }
+    }
+    return;
+  }
   for (int g = 0; g < groups; ++g) {
     float* dst = w.perturbation + static_cast<std::size_t>(g) * 4 * ub;
     const std::size_t j0 = static_cast<std::size_t>(g) * 4;
@@ -65,14 +111,25 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
 #else
   (void)need;
   for (int l = 0; l < b; ++l) w.counter[static_cast<std::size_t>(l)] = base + static_cast<std::uint32_t>(l);
+  const bool icdf = ws.group_rows == 8;
   for (int g = 0; g < groups; ++g) {
     philox_lanes(w.counter.data(), b, static_cast<std::uint32_t>(g), iteration, step_count, k0, k1, w.word0.data(),
                  w.word1.data(), w.word2.data(), w.word3.data());
-    float* dst = w.perturbation + static_cast<std::size_t>(g) * 4 * ub;
-    box_muller_lanes(w.word0.data(), w.word1.data(), b, dst, dst + ub);
-    box_muller_lanes(w.word2.data(), w.word3.data(), b, dst + 2 * ub, dst + 3 * ub);
+    float* dst = w.perturbation + static_cast<std::size_t>(g) * static_cast<std::size_t>(ws.group_rows) * ub;
+    if (icdf) {
+      const std::uint32_t* words[4] = {w.word0.data(), w.word1.data(), w.word2.data(), w.word3.data()};
+      for (int j = 0; j < 8; ++j) {
+        const std::uint32_t* wd = words[j / 2];
+        const int shift = 16 * (j % 2);
+        float* e = dst + static_cast<std::size_t>(j) * ub;
+        for (int l = 0; l < b; ++l) e[l] = icdf16(wd[l] >> shift);
+      }
+    } else {
+      box_muller_lanes(w.word0.data(), w.word1.data(), b, dst, dst + ub);
+      box_muller_lanes(w.word2.data(), w.word3.data(), b, dst + 2 * ub, dst + 3 * ub);
+    }
   }
-  for (int j = 0; j < groups * 4; ++j) {
+  for (int j = 0; j < ws.rows(); ++j) {
     float* __restrict e = w.perturbation + static_cast<std::size_t>(j) * ub;
     const float sg = ws.row_sigma[static_cast<std::size_t>(j)];
     if constexpr (kLimits) {
@@ -169,6 +226,16 @@ void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t ite
     box_muller_lanes(w0, w1, m, out + 0 * count + base, out + 1 * count + base);
     box_muller_lanes(w2, w3, m, out + 2 * count + base, out + 3 * count + base);
   }
+#endif
+}
+
+void icdf16_words16(const std::uint32_t* w, bool high, float* z) {
+#if defined(R2R_MPPI_AVX512)
+  const Icdf16Tables tab;
+  const __m512i v = _mm512_loadu_si512(w);
+  _mm512_storeu_ps(z, high ? icdf16_16<true>(v, tab) : icdf16_16<false>(v, tab));
+#else
+  for (int l = 0; l < 16; ++l) z[l] = icdf16(high ? w[l] >> 16 : w[l]);
 #endif
 }
 

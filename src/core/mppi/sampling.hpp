@@ -20,6 +20,10 @@ void sample_block(const Workspace& ws, BlockScratch& w, int blk, std::uint32_t i
 void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
                        int count, std::uint32_t g, float* out);
 
+/// icdf16 of 16 words with the backend's kernel (the vector form on AVX-512): z[l] = the normal
+/// of the low (high: the high) 16 bits of w[l] (for tests against the exact quantiles).
+void icdf16_words16(const std::uint32_t* w, bool high, float* z);
+
 /// Box-Muller of 16 word pairs with the backend's kernel (the vector form on AVX-512): zc, zs
 /// as box_muller_lanes (for edge-case tests).
 void box_muller_words16(const std::uint32_t* a, const std::uint32_t* b, float* zc, float* zs);

@@ -54,7 +54,8 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   h = settings.horizon;
   k = settings.samples;
   nflat = (h - 1) * n;
-  groups = (nflat + 3) / 4;
+  group_rows = settings.normals == NormalTransform::kIcdf16 ? 8 : 4;
+  groups = (nflat + group_rows - 1) / group_rows;
   block = choose_block_size(n, h, k);
   nblocks = (k + block - 1) / block;
   cost_scale = settings.cost_integration == CostIntegration::kDt ? static_cast<float>(dt) : 1.0f;
@@ -90,9 +91,9 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
                            rm.r_over_j * fdt});
     ctrl_quad_half.push_back(static_cast<float>(0.5 * constants.coef_is[i]));
   }
-  fill(row_sigma, groups * 4, 0.f);
-  fill(row_lo, groups * 4, -kInf);
-  fill(row_hi, groups * 4, kInf);
+  fill(row_sigma, rows(), 0.f);
+  fill(row_lo, rows(), -kInf);
+  fill(row_hi, rows(), kInf);
   for (int j = 0; j < nflat; ++j) {
     const auto r = static_cast<std::size_t>(j % n), u = static_cast<std::size_t>(j);
     row_sigma[u] = static_cast<float>(constants.sigma[static_cast<Eigen::Index>(r)]);
@@ -106,7 +107,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   fill(v0, h, 0.f);
   fill(x_measured, 2 * n, 0.f);
   fill(nominal, nflat, 0.0);
-  fill(u_nominal, groups * 4, 0.f);
+  fill(u_nominal, rows(), 0.f);
   fill(ctrl_linear, nflat, 0.f);
   fill(ctrl_const, nflat, 0.f);
   fill(ctrl_const_sum, h, 0.f);
@@ -122,7 +123,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   for (auto& w : scratch) {
     w.x0.alloc(2 * static_cast<std::size_t>(n) * ub);
     w.x1.alloc(2 * static_cast<std::size_t>(n) * ub);
-    w.perturbation.alloc(static_cast<std::size_t>(groups) * 4 * ub);
+    w.perturbation.alloc(static_cast<std::size_t>(rows()) * ub);
     w.cost.alloc(ub);
     w.term_out.alloc(ub);
     w.weight.alloc(ub);

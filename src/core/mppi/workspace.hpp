@@ -47,7 +47,7 @@ struct FloatBuffer {
 /// One worker's scratch for the block it is working on.
 struct alignas(64) BlockScratch {
   FloatBuffer x0, x1;         ///< 2N x B states (current, next)
-  FloatBuffer perturbation;   ///< groups*4 x B clamped du, flat row (i-1)N + r, whole Philox groups
+  FloatBuffer perturbation;   ///< rows() x B clamped du, flat row (i-1)N + r, whole Philox groups
   FloatBuffer cost;           ///< B: S of each lane
   FloatBuffer term_out;       ///< B: one term's values (also index scratch of the regeneration)
   FloatBuffer weight;         ///< B: w of each lane
@@ -104,7 +104,9 @@ struct Workspace {
   int block;         ///< B, samples per block
   int nblocks;       ///< ceil(K / B)
   int nflat;         ///< (H-1) N controls
-  int groups;        ///< Philox groups of 4 flat rows
+  int group_rows;    ///< flat rows per Philox call: 4 (Box-Muller) or 8 (icdf16)
+  int groups;        ///< Philox groups of group_rows flat rows
+  int rows() const { return groups * group_rows; }  ///< flat rows padded to whole groups
   int nparts;        ///< cost parts: stage entries, own terminal entries, control
   int sums_stride;   ///< doubles per block in block_sums
   float cost_scale;  ///< dt (CostIntegration::kDt) or 1
@@ -133,7 +135,7 @@ struct Workspace {
 
   // ---- per iteration: the nominal sequence and its control-cost coefficients ----
   std::vector<double> nominal;       ///< (H-1) x N, stored as deviation or absolute
-  std::vector<float> u_nominal;      ///< groups*4: absolute nominal torque per flat row
+  std::vector<float> u_nominal;      ///< rows(): absolute nominal torque per flat row
   std::vector<float> ctrl_linear;    ///< (H-1) x N: R ubar
   std::vector<float> ctrl_const;     ///< (H-1) x N: 1/2 R ubar^2
   std::vector<float> ctrl_const_sum; ///< H: sum_r 1/2 R ubar^2 per time step
