@@ -104,9 +104,9 @@ TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
 }
 
 // The scaling study's suites (scripts/scaling_suites.py, docs/scaling.md): every N loads, with 10
-// generated lines x both events, the dense LMPC only up to N = 100, and MPPI's K falling with N.
+// generated lines x both events, the dense LMPC only up to N = 100, and MPPI's K per step falling with N.
 TEST_F(SuiteFile, ShippedScalingSuitesLoad) {
-  int previous_k = 1 << 30;
+  long previous_k = 1L << 40;
   for (const int n : {6, 12, 24, 48, 100, 200}) {
     const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/scaling-n" + std::to_string(n) + ".toml");
     EXPECT_EQ(s.scenarios.size(), 20u) << n;
@@ -117,7 +117,8 @@ TEST_F(SuiteFile, ShippedScalingSuitesLoad) {
     EXPECT_EQ(has("lmpc_dense"), n <= 100) << n;
     const auto mppi = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi"; });
     ASSERT_NE(mppi, s.rows.end());
-    const int k = mppi->ov.samples.value_or(0);
+    // The period's budget: rollouts per control step over all iterations (tuned per N).
+    const long k = mppi->ov.samples.value_or(0) * mppi->ov.iterations.value_or(1);
     EXPECT_GT(k, 0) << n;
     EXPECT_LT(k, previous_k) << n;
     previous_k = k;
