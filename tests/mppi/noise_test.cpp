@@ -114,7 +114,9 @@ TEST(MppiNoise, Icdf16WithinItsBoundOfTheExactQuantile) {
     ASSERT_NEAR(vec[h], exact, 2e-6) << "vector kernel, h = " << h;
     ASSERT_NEAR(scalar, exact, 2e-6) << "scalar kernel, h = " << h;
     ASSERT_EQ(vec[h], -vec[65535 - h]) << h;
-    if (h > 0) ASSERT_GE(vec[h], vec[h - 1]) << h;
+    if (h > 0) {
+      ASSERT_GE(vec[h], vec[h - 1]) << h;
+    }
   }
   EXPECT_GT(worst, 0.0);  // a polynomial, not the table itself
   EXPECT_NEAR(vec[65535], 4.32492, 1e-4);  // the largest value: Phi^-1(1 - 2^-17)

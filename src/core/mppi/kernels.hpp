@@ -144,6 +144,7 @@ struct Icdf16Tables {
 };
 
 /// icdf16 of 16 lanes: the low 16 bits of w (kHigh: the high 16 bits), as icdf16() does.
+/// (icdf16_of_word below picks the half of flat row j = 0..7 of a call's words.)
 template <bool kHigh>
 inline __m512 icdf16_16(__m512i w, const Icdf16Tables& tab) {
   // m: all ones where h >= 32768 (bit 15 of h); q = (h ^ m) & 0x7FFF = min(h, 65535 - h).
@@ -165,6 +166,12 @@ inline __m512 icdf16_16(__m512i w, const Icdf16Tables& tab) {
   // Negate where h >= 32768: z ^ (m & sign bit).
   return _mm512_castsi512_ps(
       _mm512_ternarylogic_epi32(_mm512_castps_si512(z), m, _mm512_set1_epi32(static_cast<int>(0x80000000u)), 0x78));  // A ^ (B & C)
+}
+
+/// The icdf16 normal of row j (0..7) of a Philox call's words x: half j % 2 of word j / 2.
+template <int Q>
+inline __m512 icdf16_of_word(const __m512i (&x)[4][Q], int j, int q, const Icdf16Tables& tab) {
+  return j % 2 == 0 ? icdf16_16<false>(x[j / 2][q], tab) : icdf16_16<true>(x[j / 2][q], tab);
 }
 
 /// Philox4x32-10 on 16 lanes held in registers (bit-identical to Random123's philox4x32).
@@ -342,12 +349,10 @@ inline void box_muller16xq(const __m512i (&a)[Q], const __m512i (&b)[Q], __m512 
   }
 }
 
-/// 4 x Q x 16 normals of the MPPI stream: Philox counters (c0[q], g, i, s) -> words -> two
-/// Box-Muller transforms per call; z[j][q] holds the normals of flat index 4 g + j.
+/// The Philox words of Q x 16 lanes of the MPPI stream: counters (c0[q], g, i, s), key (k0, k1).
 template <int Q>
-inline void philox_normals16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, __m512i vs, std::uint32_t k0,
-                               std::uint32_t k1, __m512 (&z)[4][Q]) {
-  __m512i x[4][Q];
+inline void philox_words16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, __m512i vs, std::uint32_t k0,
+                             std::uint32_t k1, __m512i (&x)[4][Q]) {
   for (int q = 0; q < Q; ++q) {
     x[0][q] = c0[q];
     x[1][q] = vg;
@@ -355,6 +360,15 @@ inline void philox_normals16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, _
     x[3][q] = vs;
   }
   philox16xq<Q>(x, k0, k1);
+}
+
+/// 4 x Q x 16 normals of the MPPI stream: Philox counters (c0[q], g, i, s) -> words -> two
+/// Box-Muller transforms per call; z[j][q] holds the normals of flat index 4 g + j.
+template <int Q>
+inline void philox_normals16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, __m512i vs, std::uint32_t k0,
+                               std::uint32_t k1, __m512 (&z)[4][Q]) {
+  __m512i x[4][Q];
+  philox_words16xq<Q>(c0, vg, vi, vs, k0, k1, x);
   box_muller16xq<Q>(x[0], x[1], z[0], z[1]);
   box_muller16xq<Q>(x[2], x[3], z[2], z[3]);
 }

@@ -39,16 +39,9 @@ void regenerate_groups(const Workspace& ws, const std::uint32_t* idx, const floa
         philox_normals16xq<Q>(c0, vg, vi, vs, k0, k1, z);
       } else {
         __m512i x[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          x[0][q] = c0[q];
-          x[1][q] = vg;
-          x[2][q] = vi;
-          x[3][q] = vs;
-        }
-        philox16xq<Q>(x, k0, k1);
+        philox_words16xq<Q>(c0, vg, vi, vs, k0, k1, x);
         for (int q = 0; q < Q; ++q)
-          for (int j = 0; j < 8; ++j)
-            z[j][q] = j % 2 == 0 ? icdf16_16<false>(x[j / 2][q], tab) : icdf16_16<true>(x[j / 2][q], tab);
+          for (int j = 0; j < 8; ++j) z[j][q] = icdf16_of_word<Q>(x, j, q, tab);
       }
       for (int q = 0; q < Q; ++q) {
         const __m512 wq = _mm512_loadu_ps(wc + q0 + 16 * q);

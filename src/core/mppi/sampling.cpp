@@ -10,6 +10,23 @@ namespace r2r::mppi_detail {
 
 namespace {
 
+#if defined(R2R_MPPI_AVX512)
+// The block's lanes in chunks of 64 (four interleaved Philox calls), then 16, skipping the 16-lane
+// groups `need` marks unused (need may be null): do_lanes.operator()<Q>(l0) per chunk.
+template <class F>
+void for_lane_chunks(int b, const std::uint8_t* need, F& do_lanes) {
+  int l0 = 0;
+  for (; l0 + 64 <= b; l0 += 64) {
+    if (need != nullptr && (need[l0 / 16] | need[l0 / 16 + 1] | need[l0 / 16 + 2] | need[l0 / 16 + 3]) == 0) continue;
+    do_lanes.template operator()<4>(l0);
+  }
+  for (; l0 < b; l0 += 16) {
+    if (need != nullptr && need[l0 / 16] == 0) continue;
+    do_lanes.template operator()<1>(l0);
+  }
+}
+#endif
+
 template <bool kLimits>
 void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration, const std::uint8_t* need) {
   const int b = ws.block, groups = ws.groups;
@@ -31,18 +48,14 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
       const float* hi = &ws.row_hi[static_cast<std::size_t>(g) * 8];
       const __m512i vg = _mm512_set1_epi32(g);
       auto do_lanes = [&]<int Q>(int l0) {
-        __m512i x[4][Q];
-        for (int q = 0; q < Q; ++q) {
-          x[0][q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
-          x[1][q] = vg;
-          x[2][q] = vi;
-          x[3][q] = vs;
-        }
-        philox16xq<Q>(x, k0, k1);
+        __m512i c0[Q], x[4][Q];
+        for (int q = 0; q < Q; ++q)
+          c0[q] = _mm512_add_epi32(_mm512_set1_epi32(static_cast<int>(base + static_cast<std::uint32_t>(l0 + 16 * q))), iota);
+        philox_words16xq<Q>(c0, vg, vi, vs, k0, k1, x);
         for (int q = 0; q < Q; ++q)
 #pragma GCC unroll 8
           for (int j = 0; j < 8; ++j) {
-            const __m512 z = j % 2 == 0 ? icdf16_16<false>(x[j / 2][q], tab) : icdf16_16<true>(x[j / 2][q], tab);
+            const __m512 z = icdf16_of_word<Q>(x, j, q, tab);
             __m512 v;
             if constexpr (kLimits) {
               const __m512 u = _mm512_set1_ps(un[j]);
@@ -55,15 +68,7 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
             _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
           }
       };
-      int l0 = 0;
-      for (; l0 + 64 <= b; l0 += 64) {
-        if (need != nullptr && (need[l0 / 16] | need[l0 / 16 + 1] | need[l0 / 16 + 2] | need[l0 / 16 + 3]) == 0) continue;
-        do_lanes.template operator()<4>(l0);
-      }
-      for (; l0 < b; l0 += 16) {
-        if (need != nullptr && need[l0 / 16] == 0) continue;
-        do_lanes.template operator()<1>(l0);
-      }
+      for_lane_chunks(b, need, do_lanes);
     }
     return;
   }
@@ -98,15 +103,7 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
           _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
         }
     };
-    int l0 = 0;
-    for (; l0 + 64 <= b; l0 += 64) {
-      if (need != nullptr && (need[l0 / 16] | need[l0 / 16 + 1] | need[l0 / 16 + 2] | need[l0 / 16 + 3]) == 0) continue;
-      do_lanes.template operator()<4>(l0);
-    }
-    for (; l0 < b; l0 += 16) {
-      if (need != nullptr && need[l0 / 16] == 0) continue;
-      do_lanes.template operator()<1>(l0);
-    }
+    for_lane_chunks(b, need, do_lanes);
   }
 #else
   (void)need;
