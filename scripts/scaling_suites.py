@@ -2,21 +2,27 @@
 """Writes the scaling study's suite files suites/scaling-n<N>.toml (docs/scaling.md).
 
 Usage: /usr/bin/python3 scripts/scaling_suites.py [OUTDIR] [--tuned TUNED.json] [N=K ...]
-K is MPPI's total rollouts per control step at N: 0.6 x the largest K whose one-iteration step fits
-8 ms median on 2 threads with the icdf16 normals (`r2r bench --budget-ms 8 --budget-on median -n N
--t 2 --normals icdf16`). TUNED.json (scripts/scaling_tune.py) holds each family's per-N setting
+K is MPPI's total rollouts per control step at N: 0.5 (0.4 at N = 200) x the largest K whose
+one-iteration step fits 8 ms median on 2 threads with the icdf16 normals (`r2r bench --budget-ms 8
+--budget-on median -n N -t 2 --normals icdf16`; see BENCH_K below). TUNED.json (scripts/scaling_tune.py) holds each family's per-N setting
 (PI gains, LMPC r_scale, MPPI iterations and target ESS); without it the rows use the defaults
 (PI, LMPC) and 3 iterations at ESS 300 (MPPI). One suite per N because K and the tuned settings
 depend on N and a suite row's settings apply to every scenario of the suite.
 """
 import sys
 
-# K per N: `r2r bench --budget-ms 8 --budget-on median -n N -t 2 --normals icdf16`, measured on the
-# quiet 2-core machine on 2026-12-16 (load ~1), times 0.6: with the full 0.7 x K of the first study
-# the rows' 3 iterations with the ESS temperature search ran at a 9.1 ms median at N = 100
-# (docs/scaling.md, "Sizing K").
+# K per N: `r2r bench --budget-ms 8 --budget-on median -n N -t 2 --normals icdf16` (one iteration,
+# fixed temperature), measured on the quiet 2-core machine on 2026-12-16 (load ~1).
 BENCH_K = {6: 392000, 12: 187000, 24: 113000, 48: 55000, 100: 29500, 200: 14625}
-DEFAULT_K = {n: int(round(0.6 * k, -2)) for n, k in BENCH_K.items()}
+# The tuning (scripts/scaling_tune.py) ran at 0.6 x BENCH_K. Its choice for both MPPI rows was 24
+# iterations at ESS 100, whose per-iteration costs (ESS search, second pass, thread hand-offs) do
+# not fit the period at 0.6 x K (N = 200: 34 deadline misses in 300 steps). The study's K is the
+# largest multiple of 0.1 x BENCH_K at which that row, on tuning line 101 (tension step), runs at
+# a median <= 8 ms with <= 1 % deadline misses: 0.5 for N <= 100 (N = 6: 5.9 ms median, 1 miss;
+# N = 100: 7.6 ms, 1 miss), 0.4 at N = 200 (7.4 ms, 0 misses; 0.5 gave 5 misses).
+TUNE_K = {n: int(round(0.6 * k, -2)) for n, k in BENCH_K.items()}
+STUDY_FACTOR = {200: 0.4}
+DEFAULT_K = {n: int(round(STUDY_FACTOR.get(n, 0.5) * k, -2)) for n, k in BENCH_K.items()}
 SEEDS = {6: 10, 12: 10, 24: 10, 48: 10, 100: 10, 200: 10}
 DENSE_MAX_N = 100  # the dense (condensed) quadratic LMPC: p99 > 0.1 s from N = 100, not run at N = 200
 

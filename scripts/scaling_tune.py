@@ -5,17 +5,22 @@ Usage: /usr/bin/python3 scripts/scaling_tune.py OUT [r2r-binary] [N ...]
 For each N (default 6 12 24 48 100 200) writes OUT/tune-n<N>.toml: two tuning lines (generator
 seeds 101 and 102, not among the study's 1..10) x both events, and four candidate settings per
 family:
-  PI:        kp, ki scaled by 0.25, 0.5, 1, 2, 4 (kv at its default);
-  LMPC:      r_scale 0.1, 0.3, 1, 3, 10 (quadratic, sparse QP; the dense path solves the same QP);
-  LMPC-L1:   r_scale 0.1, 0.3, 1, 3, 10 (exact L1, sparse QP);
-  MPPI, MPPI-L1: the period's K spent as (iterations, target ESS) = (1, 300), (3, 300), (3, 100),
-             (6, 100), (12, 100) (icdf16 normals).
-runs it with `r2r study` (--workers 2: only the metrics count here, not the step times) and picks per
+seven candidate settings per family, the same number for every family (the first five were the
+first pass; the last two extend it where the first pass found its best candidate at an edge):
+  PI:        kp, ki scaled by 0.25, 0.5, 1, 2, 4, then 0.7, 1.4 (kv at its default);
+  LMPC:      r_scale 0.1, 0.3, 1, 3, 10, then 0.03, 0.01 (quadratic, sparse QP; the dense path
+             solves the same QP);
+  LMPC-L1:   r_scale 0.1, 0.3, 1, 3, 10, then 0.03, 0.01 (exact L1, sparse QP);
+  MPPI, MPPI-L1: the period's K (scaling_suites.TUNE_K) spent as (iterations, target ESS) = (1, 300), (3, 300), (3, 100),
+             (6, 100), (12, 100), then (24, 100), (12, 30) (icdf16 normals).
+runs it with `r2r study` (--workers 2: only the metrics count here, not the step times; candidates
+already run in an earlier OUT/tune-n<N>*/ are not run again) and picks per
 family the candidate with the smallest mean IAE over the four runs (the integral of |T - T_ref|
 over the spans after the event: it counts the deviation and its duration; ties: mean maximum
 deviation; a diverged run disqualifies). Writes OUT/tuned.json, read by
 scripts/scaling_suites.py --tuned OUT/tuned.json, and prints the table of candidates.
 """
+import glob
 import json
 import math
 import os
@@ -25,19 +30,19 @@ from collections import defaultdict
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from plot_scaling import read_manifest  # noqa: E402
-from scaling_suites import DEFAULT_K  # noqa: E402
+from scaling_suites import TUNE_K  # noqa: E402
 
 NS = [6, 12, 24, 48, 100, 200]
 TUNE_SEEDS = (101, 102)
 PI_KP, PI_KI = 30.0, 10.0  # [pi] defaults (r2r keys pi)
-PI_SCALES = (0.25, 0.5, 1.0, 2.0, 4.0)
-R_SCALES = (0.1, 0.3, 1.0, 3.0, 10.0)
-MPPI_GRID = ((1, 300), (3, 300), (3, 100), (6, 100), (12, 100))
+PI_SCALES = (0.25, 0.5, 1.0, 2.0, 4.0, 0.7, 1.4)
+R_SCALES = (0.1, 0.3, 1.0, 3.0, 10.0, 0.03, 0.01)
+MPPI_GRID = ((1, 300), (3, 300), (3, 100), (6, 100), (12, 100), (24, 100), (12, 30))
 
 
 def candidates(n):
     """(family, label, suite lines, settings for tuned.json)."""
-    k = DEFAULT_K[n]
+    k = TUNE_K[n]
     out = []
     for s in PI_SCALES:
         out.append(("pi", f"pi_x{s:g}", ['kind = "pi"', f"sections.pi = {{ kp = {PI_KP * s:g}, ki = {PI_KI * s:g} }}"],
@@ -56,14 +61,15 @@ def candidates(n):
     return out
 
 
-def tune_suite(n):
+def tune_suite(n, name, labels):
     lines = ["# Tuning suite of the scaling study (scripts/scaling_tune.py): tuning lines, candidate settings.",
-             "[suite]", f'name = "tune-n{n}"', "seeds = 1", ""]
+             "[suite]", f'name = "{name}"', "seeds = 1", ""]
     for ev in ("tension-step", "speed-ramp"):
         for s in TUNE_SEEDS:
             lines += ["[[scenario]]", f'generate = {{ spans = {n}, event = "{ev}", seed = {s} }}', ""]
     for _fam, label, body, _set in candidates(n):
-        lines += ["[[controller]]", f'label = "{label}"'] + body + [""]
+        if label in labels:
+            lines += ["[[controller]]", f'label = "{label}"'] + body + [""]
     return "\n".join(lines)
 
 
@@ -78,14 +84,22 @@ def main(argv):
     tuned = json.load(open(tuned_path)) if os.path.exists(tuned_path) else {}
     report = []
     for n in ns:
-        suite = os.path.join(out, f"tune-n{n}.toml")
-        open(suite, "w").write(tune_suite(n))
-        res = os.path.join(out, f"tune-n{n}")
-        subprocess.run([r2r, "study", suite, "--out", res, "--workers", "2", "--no-plots"], check=True,
-                       stdout=subprocess.DEVNULL)
         by = defaultdict(list)
-        for r in read_manifest(os.path.join(res, "manifest.txt")):
-            by[r["controller"]].append(r)
+        passes = sorted(glob.glob(os.path.join(out, f"tune-n{n}", "manifest.txt")) +
+                        glob.glob(os.path.join(out, f"tune-n{n}-*", "manifest.txt")))
+        for m in passes:
+            for r in read_manifest(m):
+                by[r["controller"]].append(r)
+        todo = [c[1] for c in candidates(n) if c[1] not in by]
+        if todo:
+            name = f"tune-n{n}" if not passes else f"tune-n{n}-{len(passes) + 1}"
+            suite = os.path.join(out, name + ".toml")
+            open(suite, "w").write(tune_suite(n, name, set(todo)))
+            res = os.path.join(out, name)
+            subprocess.run([r2r, "study", suite, "--out", res, "--workers", "2", "--no-plots"], check=True,
+                           stdout=subprocess.DEVNULL)
+            for r in read_manifest(os.path.join(res, "manifest.txt")):
+                by[r["controller"]].append(r)
         choice = {}
         for fam, label, _body, settings in candidates(n):
             rs = by[label]
