@@ -40,6 +40,7 @@ from ._r2r import (  # noqa: F401  (re-exported API)
     MetricOptions,
     MppiController,
     MppiSettings,
+    NormalTransform,
     PiController,
     PiSettings,
     Plant,

@@ -68,6 +68,9 @@ void bind_settings(py::module_& m) {
   py::enum_<FillRule> fr(m, "FillRule", "How the last control is filled after the shift.");
   fr.value("repeat_last", FillRule::kRepeatLast).value("equilibrium", FillRule::kEquilibrium).value("zero", FillRule::kZero);
   enum_by_name(fr, {{"repeat_last", FillRule::kRepeatLast}, {"equilibrium", FillRule::kEquilibrium}, {"zero", FillRule::kZero}});
+  py::enum_<NormalTransform> nt(m, "NormalTransform", "How MPPI turns Philox words into normals (docs/mppi.md, Noise).");
+  nt.value("box_muller", NormalTransform::kBoxMuller).value("icdf16", NormalTransform::kIcdf16);
+  enum_by_name(nt, {{"box_muller", NormalTransform::kBoxMuller}, {"icdf16", NormalTransform::kIcdf16}});
   py::enum_<LmpcVariant> lv(m, "LmpcVariant", "lmpc (14.A) or lmpc-l1 (14.B, exact L1 via slacks).");
   lv.value("quadratic", LmpcVariant::kQuadratic).value("l1", LmpcVariant::kL1);
   enum_by_name(lv, {{"quadratic", LmpcVariant::kQuadratic}, {"l1", LmpcVariant::kL1}});
@@ -78,7 +81,7 @@ void bind_settings(py::module_& m) {
   py::class_<MppiSettings> ms(m, "MppiSettings",
                               "MPPI settings (docs/mppi.md): samples K, horizon H, lambda, nu, iterations, seed, threads,\n"
                               "cost_integration, control_cost, fill, u_min/u_max [N m] (1 or N entries), target_ess (0 = off),\n"
-                              "exploration_std [N m] (1 or N; empty = eq. 10). MppiSettings(**settings).");
+                              "exploration_std [N m] (1 or N; empty = eq. 10), normals. MppiSettings(**settings).");
   ms.def_readwrite("samples", &MppiSettings::samples, "K rollouts")
       .def_readwrite("horizon", &MppiSettings::horizon, "H (>= 2)")
       .def_readwrite("lambda_", &MppiSettings::lambda, "temperature lambda (also scales R)")
@@ -93,10 +96,11 @@ void bind_settings(py::module_& m) {
       .def_readwrite("u_max", &MppiSettings::u_max, "[N m]")
       .def_readwrite("target_ess", &MppiSettings::target_ess, "effective sample size target (0 = off)")
       .def_readwrite("exploration_std", &MppiSettings::exploration_std, "[N m] per-step perturbation std")
+      .def_readwrite("normals", &MppiSettings::normals, "box_muller (default) or icdf16 (cheaper; another stream)")
       .def("validate", &MppiSettings::validate, py::arg("n"));
   settings_class(ms, "MppiSettings",
                  {"samples", "horizon", "lambda_", "nu", "iterations", "seed", "threads", "cost_integration",
-                  "control_cost", "fill", "u_min", "u_max", "target_ess", "exploration_std"});
+                  "control_cost", "fill", "u_min", "u_max", "target_ess", "exploration_std", "normals"});
 
   py::class_<qp::QpSettings> qs(m, "QpSettings", "Dense QP solver settings (docs/baselines.md).");
   qs.def_readwrite("max_iter", &qp::QpSettings::max_iter)

@@ -373,7 +373,11 @@ QpStatus SparseQpSolver::iterate(const Vec& h, const Vec& g, const Vec& beq, int
     residuals(h, g, beq);
     const double mu = mi ? ti.dot(li) / mi : 0.0;
     const double obj = 0.5 * z_.dot(h.cwiseProduct(z_)) + g.dot(z_);
-    const bool converged = inf_norm(rd_) <= tol * (1.0 + g_norm) && inf_norm(rp_) <= tol * (1.0 + b_norm) &&
+    // The dual residual relative to its largest terms, not only to g: with a small g (a state near
+    // the reference) and a stiff H its rounding floor, ~eps ||H z||, lies above tol (1 + ||g||),
+    // and the solve used to run into the iteration cap at a residual of ~1.5e-9 (docs/scaling.md).
+    const double rd_scale = std::max(g_norm, inf_norm(h.cwiseProduct(z_)));
+    const bool converged = inf_norm(rd_) <= tol * (1.0 + rd_scale) && inf_norm(rp_) <= tol * (1.0 + b_norm) &&
                            (mi == 0 || ri_.head(mi).cwiseAbs().maxCoeff() <= tol * (1.0 + d_norm)) &&
                            mu * mi <= tol * (1.0 + std::abs(obj));
     info_.objective = obj;

@@ -24,6 +24,19 @@ def test_keywords_are_the_cli_flags_with_their_rules(sc):
         r2r.make_controller(sc, "mppi", horizn=3)
 
 
+def test_normals_keyword_picks_the_stream(sc):
+    default = r2r.make_controller(sc, "mppi", samples=64, horizon=4)
+    fast = r2r.make_controller(sc, "mppi", samples=64, horizon=4, normals="icdf16")
+    assert default.settings.normals == r2r.NormalTransform.box_muller
+    assert fast.settings.normals == r2r.NormalTransform.icdf16
+    with pytest.raises(r2r.ConfigError, match="must be one of"):
+        r2r.make_controller(sc, "mppi", normals="ziggurat")
+    # The two streams plan differently from the same state and seed.
+    a = r2r.run_closed_loop(sc, default)
+    b = r2r.run_closed_loop(sc, fast)
+    assert list(a.u[-1]) != list(b.u[-1])
+
+
 def test_one_horizon_and_one_torque_limit_for_every_controller(tmp_path):
     path = tmp_path / "bare.toml"
     path.write_text("[simulation]\nduration = 0.2\n[reference]\nv0 = 0.01\ntension = 30\n", encoding="utf-8")

@@ -118,6 +118,30 @@ TEST(SparseQp, MatchesDenseActiveSetOnRandomBandedQps) {
   }
 }
 
+// A stiff Hessian with a zero linear term (an MPC whose state sits near its reference, with
+// Bryson-scaled weights): the dual residual's rounding floor, ~eps ||H z||, is far above
+// tol (1 + ||g||), so a dual tolerance relative to g alone never converged and the solve ran into
+// its iteration cap (the sparse LMPC at N = 100 after a state jump: 40 iterations, then the
+// fallback). Relative to the residual's own terms it converges in the usual count, to the dense
+// solver's solution.
+TEST(SparseQp, StiffHessianWithZeroGradientConverges) {
+  Rng rng{11};
+  for (int rep = 0; rep < 5; ++rep) {
+    Random r = random_problem(rng, 40, 0, 20, 3);
+    r.h *= 1e8;
+    r.g.setZero();
+    SparseQpSolver s(r.n, r.pairs);
+    s.set_equalities(r.aeq);
+    const auto& info = s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
+    ASSERT_EQ(info.status, QpStatus::kSolved) << "rep " << rep << " it " << info.iterations;
+    EXPECT_LT(info.iterations, 30) << rep;
+    r2r::qp::DenseQpSolver d(r.n, 20);
+    const auto& di = d.solve(dense_of(r));
+    ASSERT_EQ(di.status, QpStatus::kSolved) << rep;
+    EXPECT_LT((s.x() - d.x()).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + d.x().cwiseAbs().maxCoeff())) << "rep " << rep;
+  }
+}
+
 #ifdef R2R_HAVE_IPOPT
 TEST(SparseQp, MatchesIpoptOnRandomBandedQps) {
   Rng rng{7};
