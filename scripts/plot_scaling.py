@@ -77,7 +77,7 @@ def main(src, outdir):
     ns = sorted({k[1] for k in agg})
     lines = ["Means over the lines (one run each); conv. = average convergence time over the spans (2.5 s = not",
              "converged), max dev. = average over the spans of the maximum deviation after the event, outside =",
-             "average time outside the band; step times are wall clock on the shared machine.", ""]
+             "average time outside the band; step times are wall clock on the 2-core machine of the run.", ""]
     for ev in EVENTS:
         lines += [f"### {ev}", "", "| controller | N | runs | conv. [s] | max dev. [%] | IAE [N s] | outside [s] | diverged | "
                   "step median [ms] | step p99 [ms] | misses/run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -102,9 +102,21 @@ def main(src, outdir):
         p = fit(pts)
         lines.append(f"| {c} | {p:.2f} | {pts[0][0]}-{pts[-1][0]} | {pts[0][1]:.3g} | {pts[-1][1]:.3g} |")
         ax.loglog([n for n, _ in pts], [t for _, t in pts], "o-", label=f"{c} (p = {p:.2f})")
+    # MPPI at a fixed K (r2r bench, OUT/mppi_fixed_k.csv: label,n,median_ms), if measured: the
+    # study sizes K to the period, so its own MPPI rows are flat by construction.
+    fixed = os.path.join(src, "mppi_fixed_k.csv")
+    if os.path.exists(fixed):
+        series = defaultdict(list)
+        for r in csv.DictReader(open(fixed)):
+            series[r["label"]].append((int(r["n"]), float(r["median_ms"])))
+        for label, pts in sorted(series.items()):
+            pts.sort()
+            p = fit(pts)
+            lines.append(f"| {label} | {p:.2f} | {pts[0][0]}-{pts[-1][0]} | {pts[0][1]:.3g} | {pts[-1][1]:.3g} |")
+            ax.loglog([n for n, _ in pts], [t for _, t in pts], "s--", label=f"{label} (p = {p:.2f})")
     ax.axhline(10.0, color="k", ls="--", lw=0.8, label="10 ms period")
     ax.set_xlabel("spans N")
-    ax.set_ylabel("median step time [ms] (wall, shared 2-core machine)")
+    ax.set_ylabel("median step time [ms] (wall, 2-core machine)")
     ax.set_title("Compute per control step vs line size", fontsize=9)
     ax.legend(fontsize=7)
     ax.grid(True, which="both", lw=0.3)

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The scaling study of docs/scaling.md as suites: suites/scaling-n<N>.toml (one per N, written by
-# scripts/scaling_suites.py: 5 generated lines x both events x PI, dense LMPC (N <= 100), sparse
-# LMPC, sparse LMPC-L1, MPPI quadratic and quadratic+L1 with K sized per N). Each suite runs with
+# scripts/scaling_suites.py from the per-N tuning of scripts/scaling_tune.py: 10 generated lines x
+# both events x PI, dense LMPC (N <= 100), sparse LMPC, sparse LMPC-L1, MPPI quadratic and
+# quadratic+L1 with K sized per N). Each suite runs with
 # `r2r study` into OUT/n<N>/ (run CSVs, manifest.txt, summary.csv, tables.md); then
 # scripts/plot_scaling.py reads the manifests.
 # Usage: scripts/scaling_study.sh OUT [r2r-binary]
