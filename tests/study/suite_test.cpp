@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/line_generator.hpp"
 #include "temp_dir_test.hpp"
@@ -122,6 +123,23 @@ TEST_F(SuiteFile, ShippedScalingSuitesLoad) {
     EXPECT_GT(k, 0) << n;
     EXPECT_LT(k, previous_k) << n;
     previous_k = k;
+  }
+}
+
+// The normals comparison suite (docs/mppi.md, "Noise"): each paper MPPI row twice, the second
+// with [mppi] normals = "icdf16" through its sections, which builds an icdf16 controller.
+TEST_F(SuiteFile, ShippedNormalsSuitePairsEveryRow) {
+  const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/paper-normals.toml");
+  ASSERT_EQ(s.rows.size(), 6u);
+  EXPECT_EQ(s.scenarios.size(), 2u);
+  for (std::size_t i = 0; i < s.rows.size(); i += 2) {
+    EXPECT_EQ(s.rows[i + 1].label, s.rows[i].label + "_icdf16");
+    EXPECT_TRUE(s.rows[i].sections == nullptr) << s.rows[i].label;
+    ASSERT_TRUE(s.rows[i + 1].sections != nullptr) << s.rows[i + 1].label;
+    const auto f = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[i + 1]);
+    EXPECT_EQ(r2r::io::make_mppi_settings(f).normals, r2r::NormalTransform::kIcdf16) << s.rows[i + 1].label;
+    EXPECT_EQ(r2r::io::make_mppi_settings(r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[i])).normals,
+              r2r::NormalTransform::kBoxMuller);
   }
 }
 
