@@ -27,10 +27,14 @@ double max_rate_step(const r2r::Trajectory& tr, const Eigen::VectorXd& u_start) 
   return m;
 }
 
-Eigen::VectorXd start_torque(const r2r::Scenario& sc) {
-  const r2r::LineModel model(sc.line);
-  const auto ref = sc.reference().at(0.0);
-  return ref.u_eq;
+Eigen::VectorXd start_torque(const r2r::Scenario& sc) { return sc.reference().at(0.0).u_eq; }
+
+// The reference point's state (T, v) with span 3's tension raised by dt3 [N].
+Eigen::VectorXd state_off_reference(const r2r::ReferencePoint& ref, double dt3) {
+  Eigen::VectorXd x(ref.T.size() + ref.v.size());
+  x << ref.T, ref.v;
+  x[2] += dt3;
+  return x;
 }
 
 TEST(DriveAware, MppiSampleClampMatchesASequentialClampOfTheSameNoise) {
@@ -103,9 +107,7 @@ TEST(DriveAware, MppiClosedLoopKeepsTheRateLimitAndTheDelayedFirstMove) {
   cd.reset();
   const auto ref = sc.reference().at(0.0);
   std::vector<r2r::ReferencePoint> refs(static_cast<std::size_t>(cd.horizon()), ref);
-  Eigen::VectorXd x(12);
-  x << ref.T, ref.v;
-  x[2] += 3.0;
+  Eigen::VectorXd x = state_off_reference(ref, 3.0);
   Eigen::VectorXd prev = ref.u_eq;
   for (int k = 0; k < 5; ++k) {
     const r2r::ControlOutput& o = cd.step({0.01 * k, &x, refs});
@@ -155,9 +157,7 @@ TEST(DriveAware, LmpcTinyRateLimitAndDelayedFirstMoveByHand) {
   r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
   const auto ref = sc.reference().at(0.0);
-  Eigen::VectorXd x(12);
-  x << ref.T, ref.v;
-  x[2] += 3.0;
+  Eigen::VectorXd x = state_off_reference(ref, 3.0);
   LmpcSettings s;
   s.variant = r2r::LmpcVariant::kL1;
   s.rate_limit = {1e-9};
@@ -209,9 +209,7 @@ TEST(DriveAware, DelayAwareEstimatorPredictsWithThePreviousCommand) {
   r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
   const auto ref = sc.reference().at(0.0);
-  Eigen::VectorXd y(12);
-  y << ref.T, ref.v;
-  y[2] += 1.0;
+  Eigen::VectorXd y = state_off_reference(ref, 1.0);
   const Eigen::VectorXd cmd = ref.u_eq.array() + 2.0;
   std::vector<r2r::ReferencePoint> refs(1, ref);
   for (bool delay : {false, true}) {
