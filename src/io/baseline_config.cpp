@@ -44,10 +44,9 @@ LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int 
   s.q.assign(w.q.data(), w.q.data() + w.q.size());
   if (variant == LmpcVariant::kL1) s.q_l1 = w.q_l1;
   shared_torque_limits(read_shared_settings(doc, file, n), s.u_min, s.u_max);
-  TableReader root(doc, file, "");
-  if (auto t = root.table("lmpc")) read_lmpc_table(*t, n, false, s);
+  if (auto t = section_reader(doc, file, "lmpc")) read_lmpc_table(*t, n, false, s);
   if (variant == LmpcVariant::kL1)
-    if (auto t = root.table("lmpc_l1")) read_lmpc_table(*t, n, true, s);
+    if (auto t = section_reader(doc, file, "lmpc_l1")) read_lmpc_table(*t, n, true, s);
   validate_in(s, n, doc, file);
   return s;
 }
@@ -55,8 +54,7 @@ LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int 
 PiSettings pi_from_doc(const toml::table& doc, const std::string& file, int n) {
   PiSettings s;
   shared_torque_limits(read_shared_settings(doc, file, n), s.u_min, s.u_max);
-  TableReader root(doc, file, "");
-  if (auto t = root.table("pi")) {
+  if (auto t = section_reader(doc, file, "pi")) {
     read_keys(*t, pi_keys(), n, s);
     read_torque_limits(*t, n, s.u_min, s.u_max);
     t->finish();

@@ -15,19 +15,20 @@ const toml::table& document_of(const ScenarioFile& file) {
   return *static_cast<const toml::table*>(file.document.get());
 }
 
-const toml::table* section_table(const ScenarioFile& file, const char* name) {
-  if (!file.document) return nullptr;
-  const toml::table& doc = document_of(file);
-  const auto* t = doc[name].as_table();
-  if (!t && doc.contains(name)) throw ConfigError(file.path + ": " + name + ": must be a table");
-  return t;
+std::optional<TableReader> section_reader(const toml::table& doc, const std::string& file, const char* name) {
+  return TableReader(doc, file, "").table(name);
+}
+
+std::optional<TableReader> section_reader(const ScenarioFile& file, const char* name) {
+  if (!file.document) return std::nullopt;
+  return section_reader(document_of(file), file.path, name);
 }
 
 CostSettings read_cost_settings(const toml::table& doc, const std::string& file, int n) {
   CostSettings c;
-  const auto* t = doc["cost"].as_table();
-  if (!t) return c;
-  TableReader r(*t, file, "cost");
+  std::optional<TableReader> section = section_reader(doc, file, "cost");
+  if (!section) return c;
+  TableReader& r = *section;
   read_keys(r, cost_keys(), n, c);
   if (r.has("q_l1")) c.q_l1 = r.number("q_l1", Rule::kPositive);
   if (r.has("band")) c.band = r.number("band", Rule::kNonNegative);
@@ -51,9 +52,9 @@ CostSettings read_cost_settings(const toml::table& doc, const std::string& file,
 
 SharedSettings read_shared_settings(const toml::table& doc, const std::string& file, int n) {
   SharedSettings s;
-  const auto* t = doc["controller"].as_table();
-  if (!t) return s;
-  TableReader r(*t, file, "controller");
+  std::optional<TableReader> section = section_reader(doc, file, "controller");
+  if (!section) return s;
+  TableReader& r = *section;
   read_keys(r, shared_keys(), n, s);
   if (s.torque_limits) {
     const Eigen::VectorXd lo = expand_per_roller(s.u_min, n, 0.0), hi = expand_per_roller(s.u_max, n, 0.0);

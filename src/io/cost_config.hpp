@@ -59,8 +59,10 @@ void shared_torque_limits(const SharedSettings& shared, std::vector<double>& u_m
 void read_torque_limits(TableReader& section, int n, std::vector<double>& u_min, std::vector<double>& u_max);
 
 const toml::table& document_of(const ScenarioFile& file);
-/// The table [name] of the file's document; nullptr if the file has none (or no document).
-/// Throws ConfigError "file: name: must be a table" if the key holds something else.
-const toml::table* section_table(const ScenarioFile& file, const char* name);
+/// A reader of the section [name] of a document (TableReader::table on its root); nullopt if the
+/// document has none. Throws ConfigError "file:line: name: must be a table (got ...)" if the key
+/// holds something else. The ScenarioFile form also gives nullopt for a file without a document.
+std::optional<TableReader> section_reader(const toml::table& doc, const std::string& file, const char* name);
+std::optional<TableReader> section_reader(const ScenarioFile& file, const char* name);
 
 }  // namespace r2r::io

@@ -31,9 +31,9 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
       s.speed_sigma[static_cast<std::size_t>(i)] = std::max(1e-4, q / std::sqrt(12.0));
     }
   }
-  const toml::table* t = section_table(f, "estimator");
-  if (!t) return s;
-  TableReader r(*t, f.path, "estimator");
+  std::optional<TableReader> section = section_reader(f, "estimator");
+  if (!section) return s;
+  TableReader& r = *section;
   read_keys(r, estimator_keys(), n, s);
   r.finish();
   try {

@@ -24,8 +24,7 @@ void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, co
   const int n = f.scenario.line.n();
   const LineModel model(f.scenario.line);
   const SharedSettings shared = read_shared_settings(doc, f.path, n);
-  std::optional<TableReader> m;
-  if (const auto* t = doc["mppi"].as_table()) m.emplace(*t, f.path, "mppi");
+  std::optional<TableReader> m = section_reader(doc, f.path, "mppi");
   shared_torque_limits(shared, s.u_min, s.u_max);
   s.horizon = kDefaultMoves + 1;
   if (m) {

@@ -9,9 +9,9 @@ namespace r2r::io {
 
 QualitySettings read_quality_settings(const ScenarioFile& f) {
   QualitySettings q;
-  const toml::table* t = section_table(f, "quality");
-  if (!t) return q;
-  TableReader r(*t, f.path, "quality");
+  std::optional<TableReader> section = section_reader(f, "quality");
+  if (!section) return q;
+  TableReader& r = *section;
   read_keys(r, quality_keys(), 0, q);
   if (r.has("t_max")) q.t_max = r.number("t_max");
   if (!(q.t_min < q.t_max)) r.fail("t_max", "must be > t_min");

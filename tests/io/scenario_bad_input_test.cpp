@@ -137,6 +137,10 @@ TEST(ScenarioBadInput, WrongTypeTableForNumber) {
   // A section given as a number.
   expect_error("simulation = 3\n[reference]\nv0 = 0.01\ntension = 30\n",
                {"bad.toml:1:", "simulation", "must be a table"});
+  // Every settings section read through the one section reader, [cost], [mppi] and [controller]
+  // included (they were ignored when not a table).
+  for (const char* section : {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi", "quality", "estimator"})
+    expect_error(std::string(section) + " = 3\n" + base(), {"bad.toml:1:", section, "must be a table (got an integer)"});
 }
 
 TEST(ScenarioBadInput, WrongArrayLength) {
