@@ -80,25 +80,43 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
   return out;
 }
 
+namespace {
+// Every settings section with its key table's markdown: the one list settings_sections() and
+// settings_keys_markdown() read (a section cannot be in one and missing from the other).
+struct SectionTable {
+  const char* name;
+  std::string (*markdown)();
+};
+template <class S>
+std::string rows_of(const std::vector<Key<S>>& (*keys)()) {
+  return markdown_rows(keys(), S{});
+}
+const SectionTable kSectionTables[] = {
+    {"controller", [] { return rows_of(shared_keys); }},
+    {"cost", [] { return rows_of(cost_keys); }},
+    {"mppi", [] { return rows_of(mppi_keys); }},
+    {"lmpc", [] { return rows_of(lmpc_keys); }},
+    {"lmpc_l1", [] { return rows_of(lmpc_l1_keys); }},
+    {"pi", [] { return rows_of(pi_keys); }},
+    {"quality", [] { return rows_of(quality_keys); }},
+    {"estimator", [] { return rows_of(estimator_keys); }},
+    {"effects.slack", [] { return rows_of(slack_keys); }},
+    {"effects.drive", [] { return rows_of(drive_keys); }},
+    {"effects.measurement", [] { return rows_of(measurement_keys); }},
+    {"effects.rewind", [] { return rows_of(rewind_keys); }},
+    {"effects.backlash", [] { return rows_of(backlash_keys); }},
+};
+}  // namespace
+
 std::vector<std::string> settings_sections() {
-  return {"controller",     "cost",         "mppi",        "lmpc",           "lmpc_l1",        "pi", "quality",
-          "estimator",      "effects.slack", "effects.drive", "effects.measurement", "effects.rewind", "effects.backlash"};
+  std::vector<std::string> out;
+  for (const SectionTable& t : kSectionTables) out.emplace_back(t.name);
+  return out;
 }
 
 std::string settings_keys_markdown(const std::string& section) {
-  if (section == "controller") return markdown_rows(shared_keys(), SharedSettings{});
-  if (section == "cost") return markdown_rows(cost_keys(), CostSettings{});
-  if (section == "mppi") return markdown_rows(mppi_keys(), MppiSettings{});
-  if (section == "lmpc") return markdown_rows(lmpc_keys(), LmpcSettings{});
-  if (section == "lmpc_l1") return markdown_rows(lmpc_l1_keys(), LmpcSettings{});
-  if (section == "pi") return markdown_rows(pi_keys(), PiSettings{});
-  if (section == "quality") return markdown_rows(quality_keys(), QualitySettings{});
-  if (section == "estimator") return markdown_rows(estimator_keys(), EstimatorSettings{});
-  if (section == "effects.slack") return markdown_rows(slack_keys(), SlackSettings{});
-  if (section == "effects.drive") return markdown_rows(drive_keys(), DriveSettings{});
-  if (section == "effects.measurement") return markdown_rows(measurement_keys(), MeasurementSettings{});
-  if (section == "effects.rewind") return markdown_rows(rewind_keys(), RewindSettings{});
-  if (section == "effects.backlash") return markdown_rows(backlash_keys(), BacklashSettings{});
+  for (const SectionTable& t : kSectionTables)
+    if (section == t.name) return t.markdown();
   std::string list;
   for (const auto& s : settings_sections()) list += (list.empty() ? "" : ", ") + s;
   throw ConfigError("section = " + check::quote(section, 40) + ": has no key table (one of " + list + ")");
