@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <sstream>
 #include <string>
@@ -23,6 +24,16 @@
 
 namespace r2r::io {
 namespace {
+
+// f must throw a ConfigError whose message contains `piece`; `what` names the case otherwise.
+void expect_config_error(const std::function<void()>& f, const std::string& piece, const std::string& what) {
+  try {
+    f();
+    ADD_FAILURE() << "accepted: " << what;
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(piece), std::string::npos) << e.what();
+  }
+}
 
 std::string slurp(const std::string& path) {
   std::ifstream in(path);
@@ -92,24 +103,14 @@ TEST(SettingsSchema, DeprecatedSpellingIsReadWithAWarning) {
   const LmpcSettings s = read_lmpc_settings(f);
   EXPECT_EQ(s.q[3], 7.0);
   EXPECT_EQ(s.q[0], 5.0);
-  try {
-    (void)scenario("[lmpc]\nq_speed = 7\nq_velocity = 7\n");
-    FAIL() << "both spellings accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("lmpc.q_speed"), std::string::npos) << e.what();
-  }
+  expect_config_error([] { (void)scenario("[lmpc]\nq_speed = 7\nq_velocity = 7\n"); }, "lmpc.q_speed", "both spellings");
 }
 
 // Trap: q_tension >= 0 in [cost] and > 0 in [lmpc]. One rule (> 0), in every section.
 TEST(SettingsSchema, OneRuleForQ) {
   for (const char* extra : {"[cost]\nq_tension = 0\n", "[lmpc]\nq_tension = 0\n", "[lmpc_l1]\nq_velocity = 0\n",
                             "[cost]\nvelocity_weight = 0\n"}) {
-    try {
-      (void)scenario(extra);
-      ADD_FAILURE() << "accepted: " << extra;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find("must be > 0"), std::string::npos) << e.what();
-    }
+    expect_config_error([&] { (void)scenario(extra); }, "must be > 0", extra);
   }
 }
 
@@ -170,12 +171,7 @@ TEST(SettingsSchema, OneTorqueLimitDefault) {
   EXPECT_EQ(limits(scenario("[controller]\ntorque_limits = false\n")), std::vector<double>(4, -1.0));
   // A section overrides the shared value for its controller only.
   EXPECT_EQ(limits(scenario("[pi]\nu_max = 30\n")), (std::vector<double>{50.0, 50.0, 50.0, 30.0}));
-  try {
-    (void)scenario("[controller]\nu_min = 5\nu_max = 5\n");
-    FAIL() << "empty interval accepted";
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("controller.u_max"), std::string::npos) << e.what();
-  }
+  expect_config_error([] { (void)scenario("[controller]\nu_min = 5\nu_max = 5\n"); }, "controller.u_max", "empty interval");
 }
 
 // Trap: MPPI horizon = 9 meant 8 moves, LMPC horizon = 9 meant 9. One meaning: control moves.
@@ -198,14 +194,8 @@ TEST(SettingsSchema, OneHorizonMeaning) {
 // Trap: lmpc-l1 / [lmpc_l1] / lmpc_l1 and the paper's lmpc vs lmpc_same_q: the wrong name says the right one.
 TEST(SettingsSchema, ControllerNamesPointToTheRightOne) {
   const ScenarioFile f = scenario("");
-  for (const auto& [kind, hint] : std::vector<std::pair<std::string, std::string>>{{"lmpc_l1", "lmpc-l1"},
-                                                                                   {"lmpc_same_q", "-c lmpc"}}) {
-    try {
-      (void)make_controller(kind, f);
-      ADD_FAILURE() << kind;
-    } catch (const ConfigError& e) {
-      EXPECT_NE(std::string(e.what()).find(hint), std::string::npos) << e.what();
-    }
+  for (const auto& kh : std::vector<std::pair<std::string, std::string>>{{"lmpc_l1", "lmpc-l1"}, {"lmpc_same_q", "-c lmpc"}}) {
+    expect_config_error([&] { (void)make_controller(kh.first, f); }, kh.second, kh.first);
   }
 }
 
