@@ -79,6 +79,18 @@ class Study : public ::testing::Test {
   }
   Result r2r(const std::string& args) const { return run(args, dir_); }
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  // `r2r study TINY --out o ARGS` in dir_, stopped by `timeout -s SIGNAL DELAY` (output discarded).
+  void run_stopped(const std::string& signal, const std::string& delay, const std::string& args) const {
+    const int raw = std::system(("cd " + quote(dir_.string()) + " && timeout -s " + signal + " " + delay + " " +
+                                 quote(kCli) + " study " + quote(kTiny) + " --out o " + args + " >/dev/null 2>&1")
+                                    .c_str());
+    (void)raw;
+  }
+  // No staging directory (a name containing `piece`) is left in dir_.
+  void expect_no_staging_dir(const std::string& piece) const {
+    for (const auto& e : fs::directory_iterator(dir_))
+      EXPECT_EQ(e.path().filename().string().find(piece), std::string::npos) << "staging dir left behind: " << e.path();
+  }
   // One unsharded run of the tiny suite, made on first use and shared by the tests of this process.
   static fs::path full() {
     static const bool done = [] {
@@ -230,8 +242,7 @@ TEST_F(Study, BadInputExitsTwoAndWritesNothing) {
   const Result p = r2r("study paperish.toml --out o");
   EXPECT_EQ(p.status, 2);
   EXPECT_NE(p.err.find("paperish.toml:9: scenario: layout = \"paper\""), std::string::npos) << p.err;
-  for (const auto& e : fs::directory_iterator(dir_))
-    EXPECT_EQ(e.path().filename().string().find(".o.tmp"), std::string::npos) << "staging dir left behind";
+  expect_no_staging_dir(".o.tmp");
   EXPECT_FALSE(fs::exists(dir_ / "o"));
 }
 
@@ -248,8 +259,7 @@ TEST_F(Study, RerunRemovesStaleRunFilesItOwnsAndKeepsOthers) {
   EXPECT_EQ(slurp(dir_ / "o/runs/notes.txt"), "mine");
   EXPECT_TRUE(fs::exists(dir_ / "o/runs/tiny-step__pi__seed1.csv"));
   EXPECT_NE(slurp(dir_ / "o/summary.csv").find("tiny-step,pi,1,"), std::string::npos);
-  for (const auto& e : fs::directory_iterator(dir_))
-    EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << "staging dir left behind";
+  expect_no_staging_dir(".tmp");
 }
 
 TEST_F(Study, KilledStudyLeavesTheOldOutputOrTheWholeNewOne) {
@@ -258,9 +268,7 @@ TEST_F(Study, KilledStudyLeavesTheOldOutputOrTheWholeNewOne) {
   for (const char* delay : {"0.05", "0.3"}) {
     SCOPED_TRACE(delay);
     // SIGKILL: no handler runs, so only the write order protects the output.
-    const int raw = std::system(("cd " + quote(dir_.string()) + " && timeout -s KILL " + delay + " " + quote(kCli) +
-                                 " study " + quote(kTiny) + " --out o --workers 2 >/dev/null 2>&1").c_str());
-    (void)raw;
+    run_stopped("KILL", delay, "--workers 2");
     const std::string summary = slurp(dir_ / "o" / "summary.csv");
     if (summary == "OLD\n") continue;  // killed before the move into place
     EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 6) << "partial summary:\n" << summary;
@@ -276,11 +284,8 @@ TEST_F(Study, InterruptedStudyRemovesItsStagingDirectory) {
     SCOPED_TRACE(sig);
     // The study is still running after 0.6 s (320 jobs, ~3 s); the signal handler removes the staging
     // directory before the default disposition ends the process.
-    const int raw = std::system(("cd " + quote(dir_.string()) + " && timeout -s " + sig + " 0.6 " + quote(kCli) +
-                                 " study " + quote(kTiny) + " --out o --seeds 40 --workers 1 >/dev/null 2>&1").c_str());
-    (void)raw;
-    for (const auto& e : fs::directory_iterator(dir_))
-      EXPECT_EQ(e.path().filename().string().find(".o.tmp"), std::string::npos) << "staging dir left behind";
+    run_stopped(sig, "0.6", "--seeds 40 --workers 1");
+    expect_no_staging_dir(".o.tmp");
     const std::string summary = slurp(dir_ / "o" / "summary.csv");
     if (summary != "OLD\n") {
       EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 40) << "partial summary";
