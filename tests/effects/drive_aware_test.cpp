@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "mppi/sampling.hpp"
+#include "mppi/weights.hpp"
 #include "mppi/workspace.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
@@ -80,6 +81,40 @@ TEST(DriveAware, MppiSampleClampMatchesASequentialClampOfTheSameNoise) {
         }
       }
     EXPECT_GT(changed, 100);  // the clamp binds on most lanes (sigma ~ 1 N m >> 0.1 N m)
+  }
+}
+
+// The ESS path's second pass (target_ess) sums w du over the same drive-clamped perturbations the
+// rollouts used, not over the raw noise: its weighted sums equal a direct sum over sample_block's
+// clamped output with the weights it computed.
+TEST(DriveAware, MppiEssPassSumsTheClampedPerturbations) {
+  const r2r::LineModel model(r2r::LineParams::paper(6));
+  r2r::MppiSettings s;
+  s.samples = 64;
+  s.horizon = 6;
+  s.u_min = {-50.0};
+  s.u_max = {50.0};
+  s.target_ess = 20.0;
+  const Eigen::VectorXd q = r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0);
+  r2r::mppi_detail::Workspace ws(model, 0.01, s, r2r::CostSpec::quadratic(q));
+  const int n = ws.n, nflat = ws.nflat;
+  const auto ub = static_cast<std::size_t>(ws.block);
+  for (int j = 0; j < nflat; ++j) ws.u_nominal[static_cast<std::size_t>(j)] = 1.0f + 0.3f * static_cast<float>(j % 7);
+  ws.drive_clamp = true;
+  ws.rate_step.assign(static_cast<std::size_t>(n), 0.1f);
+  ws.u_start.assign(static_cast<std::size_t>(n), 1.2f);
+  for (int l = 0; l < ws.block; ++l) ws.costs.p[l] = 10.0f + 0.25f * static_cast<float>((l * 37) % 64);
+  auto& w = ws.scratch[0];
+  r2r::mppi_detail::sample_block(ws, w, 0, 0);
+  const std::vector<float> clamped(w.perturbation.p, w.perturbation.p + static_cast<std::size_t>(nflat) * ub);
+  const r2r::mppi_detail::CostSummary summary = r2r::mppi_detail::summarize_costs(ws);
+  r2r::mppi_detail::reweight_block(ws, w, 0, 0, summary, 2.0);
+  const double* sums = ws.sums(0);
+  for (int j = 0; j < nflat; ++j) {
+    double direct = 0.0;
+    for (int l = 0; l < ws.valid_lanes(0); ++l)
+      direct += static_cast<double>(w.weight.p[l]) * clamped[static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l)];
+    ASSERT_NEAR(sums[j], direct, 1e-5 * (1.0 + std::abs(direct))) << "flat row " << j;
   }
 }
 

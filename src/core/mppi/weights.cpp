@@ -316,16 +316,21 @@ void reweight_block(Workspace& ws, BlockScratch& w, int blk, std::uint32_t itera
   }
   const auto b2 = Clock::now();
 #if defined(R2R_MPPI_AVX512)
-  regenerate_weighted_sums(ws, w, blk, iteration, gm, rec);
-  w.t_sampling += seconds(b2, Clock::now());
-  w.t_update += seconds(a, b2);
-#else
+  // The regeneration computes du from the noise alone; the drive clamp (a sequential clamp along
+  // each sample's horizon) needs the whole sequence, so with drive limits the block is re-sampled
+  // through sample_block, which applies it, as on the portable backend.
+  if (!ws.drive_clamp) {
+    regenerate_weighted_sums(ws, w, blk, iteration, gm, rec);
+    w.t_sampling += seconds(b2, Clock::now());
+    w.t_update += seconds(a, b2);
+    return;
+  }
+#endif
   sample_block(ws, w, blk, iteration, w.group_needed.data());
   const auto c2 = Clock::now();
   weighted_sums(ws, w, blk, gm, rec);
   w.t_sampling += seconds(b2, c2);
   w.t_update += seconds(a, b2) + seconds(c2, Clock::now());
-#endif
 }
 
 Combined combine_blocks(Workspace& ws, double temperature, std::span<double> part_sums) {
