@@ -349,6 +349,16 @@ inline void box_muller16xq(const __m512i (&a)[Q], const __m512i (&b)[Q], __m512 
   }
 }
 
+/// The applied perturbation of 16 lanes from their normals z: du = clamp(u_nom + sigma z, lo, hi)
+/// - u_nom with torque limits, sigma z without. kFma: u_nom + sigma z as one FMA (the icdf16
+/// stream) or a multiply, then an add (the Box-Muller stream: its values, bit for bit, since it began).
+template <bool kFma>
+inline __m512 clamped_du16(__m512 z, __m512 sg, __m512 un, __m512 lo, __m512 hi, bool limits) {
+  if (!limits) return _mm512_mul_ps(sg, z);
+  const __m512 u = kFma ? _mm512_fmadd_ps(sg, z, un) : _mm512_add_ps(un, _mm512_mul_ps(sg, z));
+  return _mm512_sub_ps(_mm512_min_ps(_mm512_max_ps(u, lo), hi), un);
+}
+
 /// The Philox words of Q x 16 lanes of the MPPI stream: counters (c0[q], g, i, s), key (k0, k1).
 template <int Q>
 inline void philox_words16xq(const __m512i (&c0)[Q], __m512i vg, __m512i vi, __m512i vs, std::uint32_t k0,

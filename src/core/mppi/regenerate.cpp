@@ -46,14 +46,7 @@ void regenerate_groups(const Workspace& ws, const std::uint32_t* idx, const floa
       for (int q = 0; q < Q; ++q) {
         const __m512 wq = _mm512_loadu_ps(wc + q0 + 16 * q);
         for (int j = 0; j < kRows; ++j) {
-          __m512 v;
-          if (has_limits) {
-            v = kRows == 4 ? _mm512_add_ps(un[j], _mm512_mul_ps(sg[j], z[j][q])) : _mm512_fmadd_ps(sg[j], z[j][q], un[j]);
-            v = _mm512_min_ps(_mm512_max_ps(v, lo[j]), hi[j]);
-            v = _mm512_sub_ps(v, un[j]);
-          } else {
-            v = _mm512_mul_ps(sg[j], z[j][q]);
-          }
+          const __m512 v = clamped_du16<kRows == 8>(z[j][q], sg[j], un[j], lo[j], hi[j], has_limits);
           acc[j] = _mm512_fmadd_ps(wq, v, acc[j]);
         }
       }

@@ -55,16 +55,8 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
         for (int q = 0; q < Q; ++q)
 #pragma GCC unroll 8
           for (int j = 0; j < 8; ++j) {
-            const __m512 z = icdf16_of_word<Q>(x, j, q, tab);
-            __m512 v;
-            if constexpr (kLimits) {
-              const __m512 u = _mm512_set1_ps(un[j]);
-              v = _mm512_fmadd_ps(_mm512_set1_ps(sg[j]), z, u);
-              v = _mm512_min_ps(_mm512_max_ps(v, _mm512_set1_ps(lo[j])), _mm512_set1_ps(hi[j]));
-              v = _mm512_sub_ps(v, u);
-            } else {
-              v = _mm512_mul_ps(_mm512_set1_ps(sg[j]), z);
-            }
+            const __m512 v = clamped_du16<true>(icdf16_of_word<Q>(x, j, q, tab), _mm512_set1_ps(sg[j]), _mm512_set1_ps(un[j]),
+                                                _mm512_set1_ps(lo[j]), _mm512_set1_ps(hi[j]), kLimits);
             _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
           }
       };
@@ -92,14 +84,7 @@ void sample_block_impl(const Workspace& ws, BlockScratch& w, int blk, std::uint3
       philox_normals16xq<Q>(c0, vg, vi, vs, k0, k1, z);
       for (int j = 0; j < 4; ++j)
         for (int q = 0; q < Q; ++q) {
-          __m512 v;
-          if constexpr (kLimits) {
-            v = _mm512_add_ps(un[j], _mm512_mul_ps(sg[j], z[j][q]));
-            v = _mm512_min_ps(_mm512_max_ps(v, lo[j]), hi[j]);
-            v = _mm512_sub_ps(v, un[j]);
-          } else {
-            v = _mm512_mul_ps(sg[j], z[j][q]);
-          }
+          const __m512 v = clamped_du16<false>(z[j][q], sg[j], un[j], lo[j], hi[j], kLimits);
           _mm512_store_ps(dst + static_cast<std::size_t>(j) * ub + static_cast<std::size_t>(l0 + 16 * q), v);
         }
     };
