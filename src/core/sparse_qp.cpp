@@ -376,7 +376,7 @@ QpStatus SparseQpSolver::iterate(const Vec& h, const Vec& g, const Vec& beq, int
     // The dual residual relative to its largest terms, not only to g: with a small g (a state near
     // the reference) and a stiff H its rounding floor, ~eps ||H z||, lies above tol (1 + ||g||),
     // and the solve used to run into the iteration cap at a residual of ~1.5e-9 (docs/scaling.md).
-    const double rd_scale = std::max(g_norm, inf_norm(h.cwiseProduct(z_)));
+    const double rd_scale = std::max(g_norm, h.cwiseProduct(z_).cwiseAbs().maxCoeff());  // no temporary vector
     const bool converged = inf_norm(rd_) <= tol * (1.0 + rd_scale) && inf_norm(rp_) <= tol * (1.0 + b_norm) &&
                            (mi == 0 || ri_.head(mi).cwiseAbs().maxCoeff() <= tol * (1.0 + d_norm)) &&
                            mu * mi <= tol * (1.0 + std::abs(obj));
