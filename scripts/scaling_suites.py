@@ -44,14 +44,14 @@ def suite(n, k, seeds, tuned=None):
     pi_extra = f"sections.pi = {{ kp = {pi['kp']:g}, ki = {pi['ki']:g} }}" if pi else None
     rows = [("pi", "pi", [pi_extra] if pi_extra else [], "decentralised PI")]
 
-    def lmpc_lines(section, r):
-        return ([f"r_scale = {r['r_scale']:g}"] if r else [])
+    def r_scale(r):
+        return [f"r_scale = {r['r_scale']:g}"] if r else []
     if n <= DENSE_MAX_N:
-        rows.append(("lmpc_dense", "lmpc", lmpc_lines("lmpc", lm) + ['sections.lmpc = { solver = "dense" }'],
+        rows.append(("lmpc_dense", "lmpc", r_scale(lm) + ['sections.lmpc = { solver = "dense" }'],
                      "LMPC, condensed QP, dense active-set solver"))
-    rows += [("lmpc_sparse", "lmpc", lmpc_lines("lmpc", lm) + ['sections.lmpc = { solver = "sparse" }'],
+    rows += [("lmpc_sparse", "lmpc", r_scale(lm) + ['sections.lmpc = { solver = "sparse" }'],
               "LMPC, sparse interior-point QP"),
-             ("lmpc_l1_sparse", "lmpc-l1", lmpc_lines("lmpc_l1", l1) + ['sections.lmpc_l1 = { solver = "sparse" }'],
+             ("lmpc_l1_sparse", "lmpc-l1", r_scale(l1) + ['sections.lmpc_l1 = { solver = "sparse" }'],
               "exact-L1 LMPC, sparse interior-point QP")]
     for label, kind, extra, desc in rows:
         out += ["[[controller]]", f'label = "{label}"', f'kind = "{kind}"', f'description = "{desc}"'] + extra + [""]
