@@ -27,6 +27,13 @@ SEEDS = {6: 10, 12: 10, 24: 10, 48: 10, 100: 10, 200: 10}
 DENSE_MAX_N = 100  # the dense (condensed) quadratic LMPC: p99 > 0.1 s from N = 100, not run at N = 200
 
 
+def mppi_row(cost, k, iterations, ess):
+    """The suite lines of an MPPI row spending K rollouts per step as `iterations` x K / iterations
+    (icdf16 normals, 2 threads); the tuning's candidates and the study's rows."""
+    return ['kind = "mppi"', f'cost = "{cost}"', f"samples = {max(16, k // iterations)}", f"iterations = {iterations}",
+            f"target_ess = {ess:g}", "threads = 2", 'sections.mppi = { normals = "icdf16" }']
+
+
 def suite(n, k, seeds, tuned=None):
     t = tuned or {}
     pi = t.get("pi", {})
@@ -57,11 +64,8 @@ def suite(n, k, seeds, tuned=None):
         out += ["[[controller]]", f'label = "{label}"', f'kind = "{kind}"', f'description = "{desc}"'] + extra + [""]
     for label, cost, desc in (("mppi", "quadratic", "MPPI, quadratic cost"), ("mppi_l1", "quadratic+l1", "MPPI, quadratic + L1 cost")):
         m = t.get(label, {})
-        it, ess = m.get("iterations", 3), m.get("target_ess", 300)
-        per_iter = max(16, k // it)
-        out += ["[[controller]]", f'label = "{label}"', 'kind = "mppi"', f'cost = "{cost}"', f"samples = {per_iter}",
-                f"iterations = {it}", f"target_ess = {ess:g}", "threads = 2", 'sections.mppi = { normals = "icdf16" }',
-                f'description = "{desc}, {{iterations}} iterations of {{samples}} samples, ESS {{target_ess}}"', ""]
+        out += (["[[controller]]", f'label = "{label}"'] + mppi_row(cost, k, m.get("iterations", 3), m.get("target_ess", 300)) +
+                [f'description = "{desc}, {{iterations}} iterations of {{samples}} samples, ESS {{target_ess}}"', ""])
     return "\n".join(out)
 
 

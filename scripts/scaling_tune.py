@@ -30,7 +30,7 @@ from collections import defaultdict
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from plot_scaling import read_manifest  # noqa: E402
-from scaling_suites import TUNE_K  # noqa: E402
+from scaling_suites import TUNE_K, mppi_row  # noqa: E402
 
 NS = [6, 12, 24, 48, 100, 200]
 TUNE_SEEDS = (101, 102)
@@ -53,11 +53,7 @@ def candidates(n):
                         {"r_scale": r}))
     for fam, cost in (("mppi", "quadratic"), ("mppi_l1", "quadratic+l1")):
         for it, ess in MPPI_GRID:
-            per = max(16, k // it)
-            out.append((fam, f"{fam}_i{it}_e{ess}",
-                        ['kind = "mppi"', f'cost = "{cost}"', f"samples = {per}", f"iterations = {it}", f"target_ess = {ess}",
-                         "threads = 2", 'sections.mppi = { normals = "icdf16" }'],
-                        {"iterations": it, "target_ess": ess}))
+            out.append((fam, f"{fam}_i{it}_e{ess}", mppi_row(cost, k, it, ess), {"iterations": it, "target_ess": ess}))
     return out
 
 
