@@ -41,11 +41,10 @@ struct MppiController::Impl {
     ws.rate_step.resize(static_cast<std::size_t>(ws.n));
     for (int r = 0; r < ws.n; ++r) ws.rate_step[static_cast<std::size_t>(r)] = static_cast<float>(rate_step[r]);
     ws.u_start.assign(static_cast<std::size_t>(ws.n), 0.0f);
-    u_last.setZero(ws.n);
     u_start.setZero(ws.n);
   }
-  bool have_last = false;  // u_last holds the last emitted torque
-  Eigen::VectorXd u_last, u_start;  // u_start: this step's start torque (double; ws.u_start in float)
+  bool have_last = false;  // out.u holds the last emitted torque (a step since reset())
+  Eigen::VectorXd u_start;  // this step's start torque (double; ws.u_start in float)
   Eigen::VectorXd rate_step;        // rate_limit dt (double; ws.rate_step in float)
 
   /// Drive limits: the start torque of this step, and the nominal clamped along the horizon to
@@ -55,7 +54,7 @@ struct MppiController::Impl {
   void start_torque(const ControlInput& in) {
     for (int r = 0; r < ws.n; ++r) {
       const auto ur = static_cast<std::size_t>(r);
-      const double u0 = have_last ? u_last[r] : in.reference[0].u_eq[r];
+      const double u0 = have_last ? out.u[r] : in.reference[0].u_eq[r];
       u_start[r] = std::clamp(u0, ws.constants.lo[ur], ws.constants.hi[ur]);
       ws.u_start[ur] = static_cast<float>(u_start[r]);
     }
@@ -289,7 +288,6 @@ struct MppiController::Impl {
   }
   const ControlOutput& reject(const ControlInput& in, ControlStatus st, Clock::time_point t0) {
     safe_output(in, st);
-    u_last = out.u;
     have_last = true;
     out.compute_time_s = seconds(t0, Clock::now());
     diag.time_total_s = out.compute_time_s;
@@ -299,7 +297,6 @@ struct MppiController::Impl {
 
   const ControlOutput& finish(Clock::time_point t0) {
     ++ws.step_count;
-    u_last = out.u;
     have_last = true;
     diag.status = out.status;
     diag.iterations = out.iterations;
