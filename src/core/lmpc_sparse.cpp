@@ -149,11 +149,10 @@ const qp::SparseQpInfo& SparseLmpcQp::solve() {
       }
     }
   // Warm start: the previous solution (primal and dual) shifted one step along each span's time
-  // axis (set_shift's maps, linearize); without a solved previous step, the solver starts cold.
-  if (have_prev_) solver_.warm_start_from_shift();
-  const qp::SparseQpInfo& info = solver_.solve(hdiag_, g_, beq_, zlb_, zub_, centre_);
-  have_prev_ = solver_.x().allFinite();
-  return info;
+  // axis (set_shift's maps, linearize); without a solved previous step (the solver keeps only
+  // solved ones) it starts cold.
+  solver_.warm_start_from_shift();
+  return solver_.solve(hdiag_, g_, beq_, zlb_, zub_, centre_);
 }
 
 void SparseLmpcQp::plan_du(Eigen::Ref<Eigen::VectorXd> out) const {

@@ -39,7 +39,7 @@ class SparseLmpcQp {
   void plan_du(Eigen::Ref<Eigen::VectorXd> out) const;
   /// Constant part of the plan cost: sum_k w_k xr_k' Q xr_k.
   double cost_constant() const { return cost_const_; }
-  void reset() { solver_.reset_warm_start(); have_prev_ = false; }
+  void reset() { solver_.reset_warm_start(); }
   const qp::SparseQpSolver& solver() const { return solver_; }
 
  private:
@@ -55,7 +55,6 @@ class SparseLmpcQp {
   Eigen::VectorXd ax0_;
   std::vector<int> row_t_, row_v_;  // equality row of T_i,k / v_i,k (index i H + k - 1)
   qp::SparseQpSolver solver_;
-  bool have_prev_ = false;
 };
 
 }  // namespace r2r::detail
