@@ -38,18 +38,32 @@ Eigen::VectorXd state_off_reference(const r2r::ReferencePoint& ref, double dt3) 
   return x;
 }
 
+// The workspace of the sampling-level tests: the paper's uniform 6-roller line, K = 64, H = 6,
+// +-50 N m, a quadratic Bryson cost and a nominal that differs per flat row.
+struct SmallWorkspace {
+  explicit SmallWorkspace(double target_ess = 0.0)
+      : model(r2r::LineParams::paper(6)),
+        ws(model, 0.01, settings(target_ess), r2r::CostSpec::quadratic(r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0))) {
+    for (int j = 0; j < ws.nflat; ++j) ws.u_nominal[static_cast<std::size_t>(j)] = 1.0f + 0.3f * static_cast<float>(j % 7);
+  }
+  static r2r::MppiSettings settings(double target_ess) {
+    r2r::MppiSettings s;
+    s.samples = 64;
+    s.horizon = 6;
+    s.u_min = {-50.0};
+    s.u_max = {50.0};
+    s.target_ess = target_ess;
+    return s;
+  }
+  r2r::LineModel model;
+  r2r::mppi_detail::Workspace ws;
+};
+
 TEST(DriveAware, MppiSampleClampMatchesASequentialClampOfTheSameNoise) {
-  const r2r::LineModel model(r2r::LineParams::paper(6));
-  r2r::MppiSettings s;
-  s.samples = 64;
-  s.horizon = 6;
-  s.u_min = {-50.0};
-  s.u_max = {50.0};
-  const Eigen::VectorXd q = r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0);
-  r2r::mppi_detail::Workspace ws(model, 0.01, s, r2r::CostSpec::quadratic(q));
+  SmallWorkspace sw;
+  r2r::mppi_detail::Workspace& ws = sw.ws;
   const int n = ws.n, hm1 = ws.h - 1;
   const auto ub = static_cast<std::size_t>(ws.block);
-  for (int j = 0; j < hm1 * n; ++j) ws.u_nominal[static_cast<std::size_t>(j)] = 1.0f + 0.3f * static_cast<float>(j % 7);
   auto& w = ws.scratch[0];
   r2r::mppi_detail::sample_block(ws, w, 0, 0);
   std::vector<float> raw(w.perturbation.p, w.perturbation.p + static_cast<std::size_t>(hm1 * n) * ub);
@@ -88,18 +102,10 @@ TEST(DriveAware, MppiSampleClampMatchesASequentialClampOfTheSameNoise) {
 // rollouts used, not over the raw noise: its weighted sums equal a direct sum over sample_block's
 // clamped output with the weights it computed.
 TEST(DriveAware, MppiEssPassSumsTheClampedPerturbations) {
-  const r2r::LineModel model(r2r::LineParams::paper(6));
-  r2r::MppiSettings s;
-  s.samples = 64;
-  s.horizon = 6;
-  s.u_min = {-50.0};
-  s.u_max = {50.0};
-  s.target_ess = 20.0;
-  const Eigen::VectorXd q = r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0);
-  r2r::mppi_detail::Workspace ws(model, 0.01, s, r2r::CostSpec::quadratic(q));
+  SmallWorkspace sw(20.0);
+  r2r::mppi_detail::Workspace& ws = sw.ws;
   const int n = ws.n, nflat = ws.nflat;
   const auto ub = static_cast<std::size_t>(ws.block);
-  for (int j = 0; j < nflat; ++j) ws.u_nominal[static_cast<std::size_t>(j)] = 1.0f + 0.3f * static_cast<float>(j % 7);
   ws.drive_clamp = true;
   ws.rate_step.assign(static_cast<std::size_t>(n), 0.1f);
   ws.u_start.assign(static_cast<std::size_t>(n), 1.2f);
