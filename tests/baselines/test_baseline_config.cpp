@@ -2,11 +2,28 @@
 // the file, line and key.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
 #include <string>
+#include <vector>
+
+// toml++ itself, configured as r2r_io uses it (the shared library): the oracle's own TOML reader.
+#define TOML_HEADER_ONLY 0
+#define TOML_SHARED_LIB 1
+#include <toml++/toml.h>
 
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/quality_config.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/pi.hpp"
+#include "r2r/quality.hpp"
 #include "r2r/io/scenario_file.hpp"
 
 namespace {
@@ -103,15 +120,238 @@ TEST(BaselineConfig, ErrorsNameFileLineAndKey) {
   EXPECT_NE(e.find("cfg.toml:1"), std::string::npos) << e;
 }
 
-TEST(BaselineConfig, ShippedScenariosReadWithDefaults) {
-  for (const char* name : {"paper-tension-step.toml", "paper-speed-up.toml"}) {
-    const auto f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
-    const auto l = r2r::io::read_lmpc_settings(f, r2r::LmpcVariant::kL1);
-    EXPECT_EQ(l.variant, r2r::LmpcVariant::kL1);
-    EXPECT_GE(l.horizon, 2);
-    const auto p = r2r::io::read_pi_settings(f);
-    EXPECT_FALSE(p.kp.empty());
+// ---- The shipped scenarios, read field by field --------------------------------------------------
+//
+// The oracle: each file read by toml++ directly (not r2r's reader) and the defaults as the docs'
+// key tables state them (docs/baselines.md, docs/mppi.md, docs/scenarios.md), read as text.
+
+// Number as text, for comparing a number from the file or the docs with a setting.
+std::string num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.15g", v);
+  return buf;
+}
+std::string nums(const std::vector<double>& v) {
+  std::string s;
+  for (double x : v) s += (s.empty() ? "" : ",") + num(x);
+  return "[" + s + "]";
+}
+
+// The "default" column of the docs' table of `section`: key -> text (backticks and quotes removed).
+std::map<std::string, std::string> documented_defaults(const std::string& section) {
+  std::map<std::string, std::string> out;
+  for (const char* doc : {"baselines.md", "mppi.md", "scenarios.md"}) {
+    std::ifstream in(std::string(R2R_SOURCE_DIR) + "/docs/" + doc);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    const std::string text = ss.str();
+    const std::size_t open = text.find("<!-- keys:" + section + ":");
+    if (open == std::string::npos) continue;
+    std::istringstream rows(text.substr(text.find("-->\n", open) + 4));
+    std::string row;
+    std::getline(rows, row);
+    std::getline(rows, row);  // header, rule
+    while (std::getline(rows, row) && row.rfind("| `", 0) == 0) {
+      std::vector<std::string> cells;
+      for (std::size_t p = 1; p < row.size();) {
+        const std::size_t q = row.find(" | ", p);
+        cells.push_back(row.substr(p, (q == std::string::npos ? row.size() - 2 : q) - p));
+        if (q == std::string::npos) break;
+        p = q + 3;
+      }
+      auto strip = [](std::string c) {
+        std::string o;
+        for (char ch : c)
+          if (ch != '`' && ch != '"' && ch != ' ') o += ch;
+        return o;
+      };
+      if (cells.size() >= 3) out[strip(cells[0])] = strip(cells[2]);
+    }
   }
+  EXPECT_FALSE(out.empty()) << "no key table of [" << section << "] in docs/";
+  return out;
+}
+
+// One scenario file as toml++ reads it, with the docs' defaults behind it.
+struct Oracle {
+  toml::table doc;
+  std::map<std::string, std::map<std::string, std::string>> defaults;  // section -> key -> text
+  int n = 0;
+
+  const toml::node* node(const std::string& section, const std::string& key) const {
+    const toml::table* t = doc[section].as_table();
+    return t ? t->get(key) : nullptr;
+  }
+  bool has(const std::string& section, const std::string& key) const { return node(section, key) != nullptr; }
+  const std::string& documented(const std::string& section, const std::string& key) {
+    if (!defaults.count(section)) defaults[section] = documented_defaults(section);
+    const auto it = defaults[section].find(key);
+    if (it == defaults[section].end()) {
+      ADD_FAILURE() << section << "." << key << " has no documented default";
+      static const std::string none = "?";
+      return none;
+    }
+    return it->second;
+  }
+  // The value the file gives (first of `sections` that has the key), else the documented default of
+  // the first section, as text: numbers as num(), arrays as nums(), booleans and strings as written.
+  std::string value(const std::vector<std::string>& sections, const std::string& key) {
+    for (const std::string& s : sections)
+      if (const toml::node* v = node(s, key)) {
+        if (auto d = v->value<double>()) return num(*d);
+        if (auto b = v->as_boolean()) return b->get() ? "true" : "false";
+        if (auto str = v->as_string()) return str->get();
+        if (const toml::array* a = v->as_array()) {
+          std::vector<double> xs;
+          for (const auto& e : *a) xs.push_back(e.value<double>().value_or(std::nan("")));
+          return nums(xs);
+        }
+        ADD_FAILURE() << s << "." << key << ": unexpected TOML type";
+      }
+    const std::string d = documented(sections.front(), key);
+    char* end = nullptr;
+    const double x = std::strtod(d.c_str(), &end);
+    return end != d.c_str() && *end == '\0' ? num(x) : d;
+  }
+  double number(const std::vector<std::string>& sections, const std::string& key) {
+    return std::strtod(value(sections, key).c_str(), nullptr);
+  }
+  // A per-roller setting as the vector the readers keep: the file's array or number, else the default.
+  std::string per_roller(const std::vector<std::string>& sections, const std::string& key) {
+    const std::string v = value(sections, key);
+    return v.front() == '[' ? v : "[" + v + "]";
+  }
+  // A documented default "[controller]'s (-50)": the number in the parentheses.
+  static double in_parentheses(const std::string& text) {
+    const std::size_t p = text.find('(');
+    return p == std::string::npos ? std::nan("") : std::strtod(text.c_str() + p + 1, nullptr);
+  }
+};
+
+// Every field of LmpcSettings (both variants) and PiSettings that the shipped scenarios set or leave
+// at their defaults, from the reader (read_lmpc_settings / read_pi_settings) and, for what the factory
+// adds ([quality] lmpc_exact, R from du_max), from make_controller.
+TEST(BaselineConfig, ShippedScenariosReadWithDefaults) {
+  int files = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(R2R_SOURCE_DIR) + "/scenarios")) {
+    if (entry.path().extension() != ".toml") continue;
+    ++files;
+    const std::string path = entry.path().string();
+    SCOPED_TRACE(path);
+    Oracle o{toml::parse_file(path), {}, 0};
+    o.n = static_cast<int>(o.doc["line"]["n"].value<std::int64_t>().value_or(-1));
+    const auto f = r2r::io::load_scenario(path);
+    ASSERT_EQ(f.scenario.line.n(), o.n);
+    const int n = o.n;
+
+    // Q from [cost]: q_tension / q_velocity if given, else Bryson's weight / max^2.
+    auto bryson = [&](const char* q, const char* w, const char* m) {
+      if (o.has("cost", q)) return o.per_roller({"cost"}, q);
+      return "[" + num(o.number({"cost"}, w) / std::pow(o.number({"cost"}, m), 2)) + "]";
+    };
+    const std::string qt = bryson("q_tension", "tension_weight", "tension_max");
+    const std::string qv = bryson("q_velocity", "velocity_weight", "velocity_max");
+    const double q11 = std::strtod(qt.c_str() + 1, nullptr);
+    const double q_l1 = o.has("cost", "q_l1") ? o.number({"cost"}, "q_l1") : o.number({"cost"}, "q_l1_factor") * q11;
+    // Every controller's limits: its section's, else [controller]'s, else the documented ones.
+    auto limit = [&](const std::string& section, const char* key) {
+      for (const std::string& s : {section, std::string("controller")})
+        if (o.has(s, key)) return o.per_roller({s}, key);
+      return nums({Oracle::in_parentheses(o.documented(section, key))});
+    };
+
+    for (const auto variant : {r2r::LmpcVariant::kQuadratic, r2r::LmpcVariant::kL1}) {
+      const bool l1 = variant == r2r::LmpcVariant::kL1;
+      SCOPED_TRACE(l1 ? "lmpc-l1" : "lmpc");
+      const std::string sec = l1 ? "lmpc_l1" : "lmpc";
+      const std::vector<std::string> secs = l1 ? std::vector<std::string>{"lmpc_l1", "lmpc"} : std::vector<std::string>{"lmpc"};
+      const r2r::LmpcSettings s = r2r::io::read_lmpc_settings(f, variant);
+      EXPECT_EQ(s.variant, variant);
+      EXPECT_EQ(num(s.horizon), o.value(secs, "horizon"));
+      std::vector<double> q_want;
+      for (const std::string& part : {qt, qv})
+        for (int i = 0; i < n; ++i) {
+          const std::string one = part.find(',') == std::string::npos ? part : "";
+          ASSERT_FALSE(one.empty()) << "per-span Q in a shipped file: extend this test";
+          q_want.push_back(std::strtod(one.c_str() + 1, nullptr));
+        }
+      EXPECT_EQ(nums(s.q), nums(q_want));
+      EXPECT_EQ(num(s.terminal_weight), o.value(secs, "terminal_weight"));
+      EXPECT_EQ(num(s.r_weight), o.value(secs, "r_weight"));
+      EXPECT_EQ(num(s.r_scale), o.value(secs, "r_scale"));
+      EXPECT_EQ(nums(s.u_min), limit(sec, "u_min"));
+      EXPECT_EQ(nums(s.u_max), limit(sec, "u_max"));
+      EXPECT_EQ(s.warm_start ? "true" : "false", o.value(secs, "warm_start"));
+      EXPECT_EQ(r2r::to_string(s.solver), o.value(secs, "solver"));
+      EXPECT_EQ(num(s.sparse_qp.max_iter), o.value(secs, "sparse_qp_max_iter"));
+      EXPECT_EQ(num(s.time_limit_s), o.value(secs, "time_limit_s"));
+      EXPECT_EQ(num(s.qp.max_iter), o.value(secs, "qp_max_iter"));
+      EXPECT_EQ(num(s.qp.feasibility_tol), o.value(secs, "qp_feasibility_tol"));
+      if (l1) {
+        EXPECT_EQ(num(s.q_l1), o.has("lmpc_l1", "q_l1") ? o.value({"lmpc_l1"}, "q_l1") : num(q_l1));
+        EXPECT_EQ(num(s.l1_regularization), o.value({"lmpc_l1"}, "l1_regularization"));
+      }
+      // du_max: "b J / R" by default, i.e. the reader leaves it empty and the controller's
+      // R_ii = r_scale r_weight / (b_i J_i / R_i)^2 (docs/baselines.md).
+      const std::string du = o.documented(sec, "du_max");
+      EXPECT_EQ(du.rfind("bJ/R", 0), 0u) << du;
+      EXPECT_TRUE(s.du_max.empty());
+      // Not in the key tables (lmpc.hpp): no dead zone, drive limits or exact criterion from the reader.
+      EXPECT_EQ(s.l1_band, 0.0);
+      EXPECT_TRUE(s.rate_limit.empty());
+      EXPECT_FALSE(s.input_delay);
+      EXPECT_EQ(s.limit_weight, 0.0);
+      EXPECT_EQ(s.max_weight, 0.0);
+
+      // What the factory adds.
+      const auto c = r2r::io::make_controller(l1 ? "lmpc-l1" : "lmpc", f);
+      const auto* lc = dynamic_cast<const r2r::LmpcController*>(c.get());
+      ASSERT_NE(lc, nullptr);
+      const auto line = [&](const char* key) { return o.number({"line"}, key); };  // one value for every roller here
+      const double d = line("b") * line("J") / line("R");
+      for (int i = 0; i < n; ++i) EXPECT_NEAR(lc->r_diag()[i], s.r_scale * s.r_weight / (d * d), 1e-9 * lc->r_diag()[i]) << i;
+      const r2r::LmpcSettings& cs = lc->settings();
+      const std::string criterion = o.value({"quality"}, "criterion");
+      const bool exact = o.value({"quality"}, "lmpc_exact") == "true";
+      // [quality] lmpc_exact (docs/where-mppi-wins.md): limits -> exact-penalty slacks weighted
+      // 10 q_L1 of [cost] between t_min and t_max; max -> the epigraph weighted q_L1 N (H - 1 + w_H).
+      const double cost_l1 = q_l1;
+      EXPECT_EQ(num(cs.limit_weight), num(exact && criterion == "limits" ? 10 * cost_l1 : 0.0));
+      if (exact && criterion == "limits") {
+        EXPECT_EQ(num(cs.t_min), o.value({"quality"}, "t_min"));
+        EXPECT_EQ(num(cs.t_max), o.value({"quality"}, "t_max"));
+      }
+      EXPECT_NEAR(cs.max_weight, exact && criterion == "max" ? cost_l1 * n * (s.horizon - 1 + s.terminal_weight) : 0.0,
+                  1e-9 * cs.max_weight);
+      const bool dead_zone = l1 && criterion == "band" && o.value({"quality"}, "lmpc_dead_zone") == "true";
+      EXPECT_EQ(num(cs.l1_band), dead_zone ? o.value({"quality"}, "band") : num(0));
+    }
+
+    const r2r::PiSettings p = r2r::io::read_pi_settings(f);
+    EXPECT_EQ(nums(p.kp), o.per_roller({"pi"}, "kp"));
+    EXPECT_EQ(nums(p.ki), o.per_roller({"pi"}, "ki"));
+    EXPECT_EQ(nums(p.kv), o.per_roller({"pi"}, "kv"));
+    EXPECT_EQ(nums(p.u_min), limit("pi", "u_min"));
+    EXPECT_EQ(nums(p.u_max), limit("pi", "u_max"));
+    EXPECT_EQ(r2r::to_string(p.anti_windup), o.value({"pi"}, "anti_windup"));
+    EXPECT_EQ(num(p.tracking_time), o.value({"pi"}, "tracking_time"));
+    EXPECT_EQ(p.feed_forward ? "true" : "false", o.value({"pi"}, "feed_forward"));
+
+    // [quality], which the factory reads for the LMPCs (and MPPI's cost).
+    const r2r::QualitySettings qs = r2r::io::read_quality_settings(f);
+    EXPECT_EQ(r2r::to_string(qs.criterion), o.value({"quality"}, "criterion"));
+    for (const char* key : {"band", "t_min", "scale", "weight"}) {
+      const double got = std::string(key) == "band" ? qs.band : std::string(key) == "t_min" ? qs.t_min
+                         : std::string(key) == "scale" ? qs.scale : qs.weight;
+      EXPECT_EQ(num(got), o.value({"quality"}, key)) << key;
+    }
+    EXPECT_EQ(num(qs.p), o.value({"quality"}, "p"));
+    if (o.has("quality", "t_max")) EXPECT_EQ(num(qs.t_max), o.value({"quality"}, "t_max"));
+    else EXPECT_EQ(o.documented("quality", "t_max"), "none");
+    EXPECT_EQ(qs.lmpc_dead_zone ? "true" : "false", o.value({"quality"}, "lmpc_dead_zone"));
+    EXPECT_EQ(qs.lmpc_exact ? "true" : "false", o.value({"quality"}, "lmpc_exact"));
+  }
+  EXPECT_GE(files, 14);
 }
 
 }  // namespace

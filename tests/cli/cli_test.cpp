@@ -11,10 +11,12 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cctype>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -73,12 +75,27 @@ class Cli : public r2r_test::TempDirTest {
     EXPECT_EQ(r.status, 2) << r.err;
     for (const auto& p : pieces) EXPECT_NE(r.err.find(p), std::string::npos) << "missing '" << p << "' in stderr: " << r.err;
     EXPECT_FALSE(fs::exists(out)) << out;
-    EXPECT_FALSE(fs::exists(out + ".tmp")) << out;
-    // Nothing at all was left in the temp dir besides the inputs this test wrote.
-    for (const auto& e : fs::directory_iterator(dir_)) {
-      const std::string name = e.path().filename().string();
+    // No temporary of the output (output_file.cpp names them ".<out>.tmp-XXXXXX"), and nothing at
+    // all was left in the temp dir besides the inputs this test wrote.
+    const std::string out_name = fs::path(out).filename().string();
+    for (const std::string& name : names()) {
+      EXPECT_FALSE(is_temporary_of(name, out_name)) << "temporary left behind: " << name;
       EXPECT_TRUE(name.ends_with(".toml") || name.starts_with("in")) << "left behind: " << name;
     }
+  }
+  // Every name in the temp dir.
+  std::set<std::string> names() const {
+    std::set<std::string> out;
+    for (const auto& e : fs::directory_iterator(dir_)) out.insert(e.path().filename().string());
+    return out;
+  }
+  // Whether `name` is one of output_file.cpp's temporaries for an output named `target`:
+  // ".<target>.tmp-" and mkstemp's six characters.
+  static bool is_temporary_of(const std::string& name, const std::string& target) {
+    const std::string head = "." + target + ".tmp-";
+    if (name.size() != head.size() + 6 || name.rfind(head, 0) != 0) return false;
+    return std::all_of(name.begin() + static_cast<std::ptrdiff_t>(head.size()), name.end(),
+                       [](char c) { return std::isalnum(static_cast<unsigned char>(c)) != 0; });
   }
 
 };
@@ -462,8 +479,10 @@ TEST_F(Cli, OutputThroughASymlinkOrAFifoKeepsTheLinkAndTheFifo) {
   EXPECT_EQ(r.status, 0) << r.err;
   EXPECT_TRUE(fs::is_fifo(path("fifo"))) << "the FIFO was replaced";
   EXPECT_EQ(got.rfind("t,v0,", 0), 0u) << "nothing came through the FIFO";
-  for (const auto& e : fs::directory_iterator(dir_))
-    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "left behind: " << e.path();
+  // Exactly what the test made: no temporary (".real.csv.tmp-XXXXXX") nor anything else left behind.
+  EXPECT_EQ(names(), (std::set<std::string>{"in.toml", "real.csv", "link.csv", "victim", "link.csv.tmp", "real.csv.tmp", "fifo"}));
+  for (const std::string& name : names())
+    for (const char* target : {"real.csv", "link.csv", "fifo"}) EXPECT_FALSE(is_temporary_of(name, target)) << name;
 }
 
 TEST_F(Cli, NumericFlagsAreCheckedExactly) {

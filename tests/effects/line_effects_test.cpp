@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdint>
 #include <numbers>
+#include <vector>
 
 #include "../../src/core/plant_effects.hpp"
 #include "r2r/error.hpp"
@@ -21,17 +23,116 @@ Eigen::VectorXd eq_state(const LineModel& m, double T, double v0) {
   return m.equilibrium(Eigen::VectorXd::Constant(m.n(), T), v0).x();
 }
 
+// The paper's line, coded here from eqs. (1)-(2) (docs/model.md) with nothing of LineModel: spans
+// i = 1..N between roller i-1 and roller i, T_0 = T_{N+1} = 0, v_0 = the unwind speed.
+struct PaperLine {
+  std::vector<double> E, A, L, R, J, f, b;
+  int n() const { return static_cast<int>(E.size()); }
+  // dx/dt of eqs. (1)-(2) without the noise, x = [T_1..T_N, v_1..v_N].
+  std::vector<double> rhs(const std::vector<double>& x, const std::vector<double>& u, double v0) const {
+    const int N = n();
+    std::vector<double> d(2 * static_cast<std::size_t>(N));
+    auto T = [&](int i) { return i >= 1 && i <= N ? x[static_cast<std::size_t>(i - 1)] : 0.0; };
+    auto v = [&](int i) { return i == 0 ? v0 : x[static_cast<std::size_t>(N + i - 1)]; };
+    for (int i = 1; i <= N; ++i) {
+      const std::size_t k = static_cast<std::size_t>(i - 1);
+      d[k] = (E[k] * A[k] * (v(i) - v(i - 1)) + T(i - 1) * v(i - 1) - T(i) * v(i)) / L[k];          // (1)
+      d[static_cast<std::size_t>(N) + k] = (R[k] * R[k] * (T(i + 1) - T(i)) - f[k] * v(i) + R[k] * u[k]) / J[k];  // (2)
+    }
+    return d;
+  }
+};
+
+std::vector<double> axpy(const std::vector<double>& x, double a, const std::vector<double>& y) {
+  std::vector<double> out(x);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] += a * y[i];
+  return out;
+}
+
+// One control period of the plant as docs/model.md states it: m sub-steps h = dt / m of forward
+// Euler (eq. 5 for m = 1) or classic RK4 on the drift, each followed by v_i += b_i sqrt(h) eps with
+// eps the Philox draw of (step k, sub-step j, roller i).
+std::vector<double> paper_period(const PaperLine& line, std::vector<double> x, const std::vector<double>& u, double v0,
+                                 double dt, int m, bool rk4, bool noise, std::uint64_t seed, long k) {
+  const double h = dt / m;
+  const int N = line.n();
+  for (int j = 0; j < m; ++j) {
+    const std::vector<double> k1 = line.rhs(x, u, v0);
+    if (!rk4) {
+      x = axpy(x, h, k1);
+    } else {
+      const std::vector<double> k2 = line.rhs(axpy(x, h / 2, k1), u, v0);
+      const std::vector<double> k3 = line.rhs(axpy(x, h / 2, k2), u, v0);
+      const std::vector<double> k4 = line.rhs(axpy(x, h, k3), u, v0);
+      for (std::size_t i = 0; i < x.size(); ++i) x[i] += h / 6 * (k1[i] + 2 * k2[i] + 2 * k3[i] + k4[i]);
+    }
+    if (noise)
+      for (int i = 0; i < N; ++i)
+        x[static_cast<std::size_t>(N + i)] +=
+            line.b[static_cast<std::size_t>(i)] * std::sqrt(h) *
+            r2r::philox_normal(seed, 0u, static_cast<std::uint32_t>(k), static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(i));
+  }
+  return x;
+}
+
+// With every effect off (the default) the plant is the paper's line: eq. (5) for Euler with one
+// sub-step, RK4 with sub-steps otherwise, noise or not. Compared over 30 periods with a line whose
+// spans and rollers all differ, from a state far from equilibrium, under torques and an unwind speed
+// that change every period, against the integration above.
 TEST(LineEffects, OffByDefaultAndThePlantIsThePapersEq5) {
   LineEffects fx;
   EXPECT_FALSE(fx.any());
-  const LineModel m(LineParams::paper(3));
-  r2r::PlantOptions o;
-  o.seed = 7;
-  r2r::Plant p(m.params(), o);
-  const Eigen::VectorXd x0 = eq_state(m, 30.0, 0.01);
-  p.reset(x0);
-  EXPECT_EQ(&p.state(), &p.measured());  // no measurement model: the controllers see the state
-  EXPECT_EQ(p.rewind_radius(), 0.0);
+  const PaperLine line{{200e6, 150e6, 260e6, 180e6}, {1.2e-5, 1.5e-5, 1.0e-5, 1.3e-5}, {1.0, 0.7, 1.4, 0.9},
+                       {0.04, 0.05, 0.035, 0.045},   {0.95, 0.7, 1.2, 0.8},            {10.0, 7.0, 12.0, 9.0},
+                       {0.01, 0.02, 0.005, 0.015}};
+  LineParams params;
+  params.E = line.E, params.A = line.A, params.L = line.L, params.R = line.R, params.J = line.J, params.f = line.f,
+  params.b = line.b;
+  const int N = line.n();
+  const double dt = 0.01;
+  // Tensions 5..40 N off their equilibria (and not ordered), speeds that disagree with each other.
+  const std::vector<double> x0 = {28.0, 11.0, 40.0, 5.0, 0.012, 0.009, 0.016, 0.011};
+  auto torque = [&](int k) {
+    std::vector<double> u(static_cast<std::size_t>(N));
+    for (int i = 0; i < N; ++i) u[static_cast<std::size_t>(i)] = 0.6 + 0.9 * std::sin(0.3 * k + i) - 0.4 * i;
+    return u;
+  };
+  auto unwind = [](int k) { return 0.01 + 0.002 * std::cos(0.2 * k); };
+  struct Case {
+    r2r::Integrator integrator;
+    int substeps;
+    bool noise;
+  };
+  for (const Case c : {Case{r2r::Integrator::kEuler, 1, true}, Case{r2r::Integrator::kEuler, 3, false},
+                       Case{r2r::Integrator::kRk4, 1, false}, Case{r2r::Integrator::kRk4, 4, true}}) {
+    SCOPED_TRACE(::testing::Message() << (c.integrator == r2r::Integrator::kRk4 ? "rk4" : "euler") << " m = " << c.substeps
+                                      << (c.noise ? " noise" : " no noise"));
+    r2r::PlantOptions o;
+    o.seed = 7;
+    o.integrator = c.integrator;
+    o.substeps = c.substeps;
+    o.noise = c.noise;
+    r2r::Plant p(params, o);
+    p.reset(Eigen::Map<const Eigen::VectorXd>(x0.data(), 2 * N));
+    EXPECT_EQ(&p.state(), &p.measured());  // no measurement model: the controllers see the state
+    EXPECT_EQ(p.rewind_radius(), 0.0);
+    std::vector<double> x = x0;
+    double moved = 0.0;
+    for (int k = 0; k < 30; ++k) {
+      const std::vector<double> u = torque(k);
+      p.advance(Eigen::Map<const Eigen::VectorXd>(u.data(), N), unwind(k), dt);
+      x = paper_period(line, x, u, unwind(k), dt, c.substeps, c.integrator == r2r::Integrator::kRk4, c.noise, o.seed, k);
+      ASSERT_EQ(p.state().size(), 2 * N);
+      for (int i = 0; i < 2 * N; ++i) {
+        const double want = x[static_cast<std::size_t>(i)];
+        // Round-off only: 1e-11 of a tension (N) or of a speed's scale (0.01 m/s).
+        const double tol = i < N ? 1e-11 * (1.0 + std::abs(want)) : 1e-13;
+        ASSERT_NEAR(p.state()[i], want, tol) << "period " << k << ", " << (i < N ? "T_" : "v_") << (i % N + 1);
+      }
+      for (int i = 0; i < N; ++i) moved = std::max(moved, std::abs(x[static_cast<std::size_t>(i)] - x0[static_cast<std::size_t>(i)]));
+    }
+    EXPECT_GT(moved, 1.0) << "the tensions hardly moved: the comparison says little";
+  }
 }
 
 // Limit case: with every effect "on" but inactive (slack on, tensions stay positive; an encoder-free

@@ -13,6 +13,8 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <regex>
+#include <set>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -34,12 +36,28 @@ class OutputFile : public r2r_test::TempDirTest {
   OutputFile() : TempDirTest("out") {}
   fs::path p(const std::string& name) const { return dir_ / name; }
   void put(const std::string& name, const std::string& text) const { std::ofstream(p(name), std::ios::binary) << text; }
-  /// Names in the directory that look like temporaries.
+  /// Every name in the directory (files, links, FIFOs, directories).
+  std::set<std::string> names() const {
+    std::set<std::string> out;
+    for (const auto& e : fs::directory_iterator(dir_)) out.insert(e.path().filename().string());
+    return out;
+  }
+  /// Names of output_file.cpp's temporaries, ".<target name>.tmp-XXXXXX" (mkstemp's six characters).
+  static bool is_temporary(const std::string& name, const std::string& target) {
+    static const std::regex six("[A-Za-z0-9]{6}");
+    const std::string head = "." + target + ".tmp-";
+    return name.size() == head.size() + 6 && name.rfind(head, 0) == 0 && std::regex_match(name.substr(head.size()), six);
+  }
   int temporaries() const {
+    static const std::regex re(R"(^\..+\.tmp-[A-Za-z0-9]{6}$)");
     int n = 0;
-    for (const auto& e : fs::directory_iterator(dir_))
-      if (e.path().filename().string().find(".tmp") != std::string::npos) ++n;
+    for (const std::string& name : names()) n += std::regex_match(name, re) ? 1 : 0;
     return n;
+  }
+  /// The directory holds exactly `expected`: no temporary or any other file was left behind.
+  void expect_only(const std::set<std::string>& expected) const {
+    EXPECT_EQ(names(), expected) << "files left behind or missing";
+    EXPECT_EQ(temporaries(), 0);
   }
   std::string error_of(const std::string& path, const std::vector<std::string>& inputs = {}) const {
     try {
@@ -60,7 +78,7 @@ TEST_F(OutputFile, WritesNewAndReplacesExistingKeepingItsMode) {
   EXPECT_EQ(slurp(p("a.csv")), "two\n");
   EXPECT_EQ(fs::status(p("a.csv")).permissions() & fs::perms::all,
             fs::perms::owner_read | fs::perms::owner_write | fs::perms::group_read);
-  EXPECT_EQ(temporaries(), 0);
+  expect_only({"a.csv"});
   EXPECT_EQ(r2r::io::output_temp_files_in_flight(), 0);
 }
 
@@ -82,7 +100,7 @@ TEST_F(OutputFile, RefusesAnInputByPathSymlinkAndHardLink) {
   // And the other way round: the input named through a link.
   EXPECT_NE(error_of(in, {p("link.toml").string()}).find("same file as the input"), std::string::npos);
   EXPECT_EQ(slurp(p("in.toml")), "precious\n");
-  EXPECT_EQ(temporaries(), 0);
+  expect_only({"in.toml", "link.toml", "hard.toml"});
 }
 
 TEST_F(OutputFile, RefusesDirectoryEmptyPathAndPathUnderAFile) {
@@ -92,6 +110,8 @@ TEST_F(OutputFile, RefusesDirectoryEmptyPathAndPathUnderAFile) {
   put("f", "x");
   EXPECT_NE(error_of(p("f/out.csv").string()).find("not a directory"), std::string::npos);
   EXPECT_EQ(slurp(p("f")), "x");
+  expect_only({"d", "f"});
+  EXPECT_TRUE(fs::is_empty(p("d")));
 }
 
 TEST_F(OutputFile, WritesThroughASymlinkAndKeepsTheLink) {
@@ -100,13 +120,14 @@ TEST_F(OutputFile, WritesThroughASymlinkAndKeepsTheLink) {
   write_output_file(p("link.csv").string(), "new\n");
   EXPECT_TRUE(fs::is_symlink(fs::symlink_status(p("link.csv"))));
   EXPECT_EQ(slurp(p("target.csv")), "new\n");
-  EXPECT_EQ(temporaries(), 0);
+  expect_only({"target.csv", "link.csv"});
 }
 
 TEST_F(OutputFile, RefusesADanglingSymlink) {
   fs::create_symlink(p("nowhere/x.csv"), p("dangling.csv"));
   EXPECT_NE(error_of(p("dangling.csv").string()).find("symbolic link"), std::string::npos);
   EXPECT_FALSE(fs::exists(p("nowhere")));
+  expect_only({"dangling.csv"});
 }
 
 TEST_F(OutputFile, DoesNotFollowAPlantedTemporaryName) {
@@ -116,6 +137,8 @@ TEST_F(OutputFile, DoesNotFollowAPlantedTemporaryName) {
   write_output_file(p("out.csv").string(), "data\n");
   EXPECT_EQ(slurp(p("victim")), "keep\n");
   EXPECT_EQ(slurp(p("out.csv")), "data\n");
+  EXPECT_TRUE(fs::is_symlink(fs::symlink_status(p("out.csv.tmp"))));
+  expect_only({"victim", "out.csv.tmp", "out.csv"});
 }
 
 TEST_F(OutputFile, WritesThroughDevNullWithoutReplacingIt) {
@@ -140,6 +163,7 @@ TEST_F(OutputFile, FifoWithoutReaderIsRefusedAndWithReaderWrittenThrough) {
   struct stat st {};
   ASSERT_EQ(::lstat(p("fifo").c_str(), &st), 0);
   EXPECT_TRUE(S_ISFIFO(st.st_mode));
+  expect_only({"fifo"});
 }
 
 TEST_F(OutputFile, SigtermDuringAWriteLeavesTheOldFileAndNoTemporary) {
@@ -168,8 +192,12 @@ TEST_F(OutputFile, SigtermDuringAWriteLeavesTheOldFileAndNoTemporary) {
         exited = true;
         break;
       }
-      if (temporaries() > 0) {
+      if (std::set<std::string> now = names(); now != std::set<std::string>{"big.csv"}) {  // a temporary, whatever its name
         ::kill(pid, SIGTERM);
+        now.erase("big.csv");
+        EXPECT_EQ(now.size(), 1u);
+        for (const std::string& name : now)
+          EXPECT_TRUE(is_temporary(name, "big.csv")) << name << " is not named .big.csv.tmp-XXXXXX";
         break;
       }
       std::this_thread::sleep_for(std::chrono::microseconds(200));
@@ -180,7 +208,7 @@ TEST_F(OutputFile, SigtermDuringAWriteLeavesTheOldFileAndNoTemporary) {
     if (WIFSIGNALED(status) && WTERMSIG(status) == SIGTERM) {
       interrupted = true;
       EXPECT_EQ(slurp(p("big.csv")), "old\n");  // the old file, untouched
-      EXPECT_EQ(temporaries(), 0) << "a temporary file was left behind";
+      expect_only({"big.csv"});
     } else {
       put("big.csv", "old\n");  // the write finished first: retry with more data
     }

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -15,12 +16,15 @@
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/estimator_config.hpp"
 #include "r2r/io/mppi_config.hpp"
+#include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
+#include "r2r/quality.hpp"
 
 namespace r2r::io {
 namespace {
@@ -241,47 +245,396 @@ TEST(SettingsSchema, OverridesFollowTheKeyRules) {
 namespace r2r::io {
 namespace {
 
-// The reader and the table agree: every key the table documents is read by its section's reader
-// (a key documented but not read fails as "unknown key"), here at its documented default or, where
-// the default is words, at a valid value.
-TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
-  const std::map<std::string, std::string> words = {
-      {"cost.q_tension", "333.3"},      {"cost.q_velocity", "1e4"},         {"cost.q_l1", "5000"},
-      {"cost.band", "0.5"},             {"cost.t_max", "100"},              {"mppi.u_min", "-50"},
-      {"mppi.u_max", "50"},             {"mppi.exploration_std", "1.0"},    {"lmpc.q_tension", "333"},
-      {"lmpc.q_velocity", "1e4"},       {"lmpc.du_max", "0.2"},             {"lmpc.u_min", "-50"},
-      {"lmpc.u_max", "50"},             {"lmpc_l1.q_tension", "333"},       {"lmpc_l1.q_velocity", "1e4"},
-      {"lmpc_l1.du_max", "0.2"},        {"lmpc_l1.u_min", "-50"},           {"lmpc_l1.u_max", "50"},
-      {"lmpc_l1.q_l1", "5000"},         {"pi.u_min", "-50"},                {"pi.u_max", "50"},
-      {"quality.t_max", "100"},         {"estimator.tension_sigma", "0.05"}, {"estimator.speed_sigma", "1e-4"},
-      {"effects.rewind.radius", "0.05"}, {"effects.backlash.rollers", "[2]"}};
-  int checked = 0;
-  for (const std::string& section : settings_sections()) {
-    std::istringstream rows(settings_keys_markdown(section));
-    std::string row;
-    std::getline(rows, row);
-    std::getline(rows, row);  // header and rule
-    while (std::getline(rows, row)) {
-      // | `key` | type and rule | default | ...
-      std::vector<std::string> cells;
-      for (std::size_t p = 1, q; (q = row.find(" | ", p)) != std::string::npos || p < row.size(); p = q + 3) {
-        if (q == std::string::npos) q = row.size();
-        cells.push_back(row.substr(p, q - p));
-        if (q == row.size()) break;
-      }
-      ASSERT_GE(cells.size(), 3u) << row;
-      const std::string key = cells[0].substr(2, cells[0].size() - 3);  // " `key`" -> key
-      std::string value = cells[2];
-      if (value.size() > 2 && value.front() == '`') value = value.substr(1, value.size() - 2);
-      if (const auto w = words.find(section + "." + key); w != words.end()) value = w->second;
-      std::string text = "[" + section + "]\n" + key + " = " + value + "\n";
-      if (section == "effects.backlash" && key != "rollers") text += "rollers = [2]\n";
-      SCOPED_TRACE(text);
-      EXPECT_NO_THROW((void)scenario(text));
-      ++checked;
-    }
+// ---- Every documented key reaches its settings struct ----------------------------------------------
+//
+// For every row of every key table (`r2r keys SECTION`, the docs' tables) the table below names a
+// valid value other than the default and where that value must land: a probe of the parsed
+// settings (the public readers and structs) and the value it must read. Each key is set alone in
+// its section (with `context`, the keys it needs, in both files): the probe must read `want` with
+// the key and something else without it. A key that is accepted and ignored, read into the wrong
+// field or dropped by a reader fails here; a new key without a row here fails too.
+
+using Values = std::vector<double>;
+using Probe = std::function<Values(const ScenarioFile&)>;
+
+struct KeyCase {
+  std::string value;           // TOML text of the value
+  Probe probe;                 // what the readers made of the file
+  Values want;                 // what the probe must read with the key set
+  std::string context = {};    // lines both files have in the section
+  bool section_in_base = true; // false: the file without the key has no such section
+};
+
+Values cat(std::initializer_list<Values> parts) {
+  Values out;
+  for (const Values& v : parts) out.insert(out.end(), v.begin(), v.end());
+  return out;
+}
+Values of(const Eigen::VectorXd& v) { return Values(v.data(), v.data() + v.size()); }
+template <class E>
+Values enum_value(E e) {
+  return {static_cast<double>(static_cast<int>(e))};
+}
+Values flag(bool b) { return {b ? 1.0 : 0.0}; }
+Values repeat(double v, int times) { return Values(static_cast<std::size_t>(times), v); }
+
+MppiSettings mppi_of(const ScenarioFile& f, const ControllerOverrides& o = {}) {
+  MppiSettings s;
+  CostSpec c;
+  read_mppi_config(f, s, c, o);
+  return s;
+}
+CostSpec cost_of(const ScenarioFile& f, bool l1 = false) {
+  MppiSettings s;
+  CostSpec c;
+  ControllerOverrides o;
+  if (l1) o.cost = "quadratic+l1";
+  read_mppi_config(f, s, c, o);
+  return c;
+}
+LmpcSettings lmpc_of(const ScenarioFile& f) { return read_lmpc_settings(f); }
+LmpcSettings lmpc_l1_of(const ScenarioFile& f) { return read_lmpc_settings(f, LmpcVariant::kL1); }
+const LineEffects& effects_of(const ScenarioFile& f) { return f.scenario.plant.effects; }
+
+// The term of an MPPI cost named `name` ("band", "band_count", "limits", ...); nullptr if none.
+const CostEntry* term_named(const CostSpec& c, const std::string& name) {
+  for (const auto& e : c.stage)
+    if (e.term->name() == name) return &e;
+  return nullptr;
+}
+// The term's unweighted cost at tensions T (speeds at 0.01) against the reference tensions Tref.
+double term_at(const CostEntry* e, const Values& T, const Values& Tref) {
+  if (e == nullptr) return -1.0;
+  const int n = static_cast<int>(T.size());
+  Values x(T), xr(Tref);
+  x.resize(2 * T.size(), 0.01);
+  xr.resize(2 * T.size(), 0.01);
+  const Values zero(T.size(), 0.0);
+  return e->term->evaluate_reference(n, x.data(), xr.data(), zero.data(), zero.data(), zero.data(), 0, false, 0.01);
+}
+
+// The torque limits of the four controllers a [controller] key reaches, one side.
+Values all_limits(const ScenarioFile& f, bool upper) {
+  const auto side = [&](const std::vector<double>& lo, const std::vector<double>& hi) { return upper ? hi : lo; };
+  const MppiSettings m = mppi_of(f);
+  const LmpcSettings l = lmpc_of(f), l1 = lmpc_l1_of(f);
+  const PiSettings pi = read_pi_settings(f);
+  return cat({side(m.u_min, m.u_max), side(l.u_min, l.u_max), side(l1.u_min, l1.u_max), side(pi.u_min, pi.u_max)});
+}
+Values limit_sizes(const ScenarioFile& f) {
+  const MppiSettings m = mppi_of(f);
+  const LmpcSettings l = lmpc_of(f), l1 = lmpc_l1_of(f);
+  const PiSettings pi = read_pi_settings(f);
+  return {double(m.u_min.size() + m.u_max.size()), double(l.u_min.size() + l.u_max.size()),
+          double(l1.u_min.size() + l1.u_max.size()), double(pi.u_min.size() + pi.u_max.size())};
+}
+// Q as every controller gets it: the LMPCs' Q and MPPI's quadratic term.
+Values shared_q(const ScenarioFile& f) {
+  const CostSpec c = cost_of(f);
+  const auto* qt = dynamic_cast<const QuadraticTracking*>(c.stage.at(0).term.get());
+  return cat({lmpc_of(f).q, lmpc_l1_of(f).q, qt ? of(qt->q()) : Values{}});
+}
+// q_L1 as lmpc-l1 and MPPI (with the L1 term) get it.
+Values shared_q_l1(const ScenarioFile& f) {
+  const CostSpec c = cost_of(f, true);
+  const auto* e = term_named(c, "l1_tension");
+  return {lmpc_l1_of(f).q_l1, e ? e->weight : -1.0};
+}
+
+// The rows of one LMPC section ([lmpc] or [lmpc_l1]), read by `get`.
+void add_lmpc_cases(std::map<std::string, KeyCase>& t, const std::string& sec, LmpcSettings (*get)(const ScenarioFile&)) {
+  const Probe q = [get](const ScenarioFile& f) { return get(f).q; };
+  t[sec + ".horizon"] = {"5", [get](const ScenarioFile& f) { return Values{double(get(f).horizon)}; }, {5}};
+  t[sec + ".q_tension"] = {"[7, 8, 9]", q, {7, 8, 9, 1e4, 1e4, 1e4}};
+  t[sec + ".q_velocity"] = {"[11, 12, 13]", q, {3e5 / 900, 3e5 / 900, 3e5 / 900, 11, 12, 13}};
+  t[sec + ".terminal_weight"] = {"2.5", [get](const ScenarioFile& f) { return Values{get(f).terminal_weight}; }, {2.5}};
+  t[sec + ".du_max"] = {"[0.1, 0.2, 0.3]", [get](const ScenarioFile& f) { return get(f).du_max; }, {0.1, 0.2, 0.3}};
+  t[sec + ".r_weight"] = {"3", [get](const ScenarioFile& f) { return Values{get(f).r_weight}; }, {3}};
+  t[sec + ".r_scale"] = {"4", [get](const ScenarioFile& f) { return Values{get(f).r_scale}; }, {4}};
+  t[sec + ".u_min"] = {"[-10, -11, -12]", [get](const ScenarioFile& f) { return cat({get(f).u_min, get(f).u_max}); },
+                       {-10, -11, -12, 50}};
+  t[sec + ".u_max"] = {"[10, 11, 12]", [get](const ScenarioFile& f) { return cat({get(f).u_min, get(f).u_max}); },
+                       {-50, 10, 11, 12}};
+  t[sec + ".torque_limits"] = {"false", [get](const ScenarioFile& f) { return Values{double(get(f).u_min.size() + get(f).u_max.size())}; },
+                               {0}};
+  t[sec + ".warm_start"] = {"false", [get](const ScenarioFile& f) { return flag(get(f).warm_start); }, {0}};
+  t[sec + ".solver"] = {"\"dense\"", [get](const ScenarioFile& f) { return enum_value(get(f).solver); }, enum_value(LmpcSolver::kDense)};
+  t[sec + ".sparse_qp_max_iter"] = {"77", [get](const ScenarioFile& f) { return Values{double(get(f).sparse_qp.max_iter)}; }, {77}};
+  t[sec + ".time_limit_s"] = {"0.5", [get](const ScenarioFile& f) { return Values{get(f).time_limit_s}; }, {0.5}};
+  t[sec + ".qp_max_iter"] = {"88", [get](const ScenarioFile& f) { return Values{double(get(f).qp.max_iter)}; }, {88}};
+  t[sec + ".qp_feasibility_tol"] = {"1e-7", [get](const ScenarioFile& f) { return Values{get(f).qp.feasibility_tol}; }, {1e-7}};
+}
+
+std::map<std::string, KeyCase> key_cases() {
+  std::map<std::string, KeyCase> t;
+  const double qt = 3e5 / 900.0;  // the default Q_T: Bryson with 30 N, weight 3e5
+  // [controller]: every controller's limits.
+  t["controller.u_min"] = {"[-20, -21, -22]", [](const ScenarioFile& f) { return all_limits(f, false); },
+                           cat({{-20, -21, -22}, {-20, -21, -22}, {-20, -21, -22}, {-20, -21, -22}})};
+  t["controller.u_max"] = {"[20, 21, 22]", [](const ScenarioFile& f) { return all_limits(f, true); },
+                           cat({{20, 21, 22}, {20, 21, 22}, {20, 21, 22}, {20, 21, 22}})};
+  t["controller.torque_limits"] = {"false", limit_sizes, {0, 0, 0, 0}};
+  // [cost]: Q = weight / max^2 (Bryson), shared by MPPI and both LMPCs; the MPPI terms.
+  t["cost.tension_max"] = {"20", shared_q, cat({repeat(3e5 / 400, 3), repeat(1e4, 3), repeat(3e5 / 400, 3), repeat(1e4, 3),
+                                                repeat(3e5 / 400, 3), repeat(1e4, 3)})};
+  t["cost.tension_weight"] = {"1e5", shared_q, cat({repeat(1e5 / 900, 3), repeat(1e4, 3), repeat(1e5 / 900, 3), repeat(1e4, 3),
+                                                    repeat(1e5 / 900, 3), repeat(1e4, 3)})};
+  t["cost.velocity_max"] = {"0.02", shared_q, cat({repeat(qt, 3), repeat(1 / 0.0004, 3), repeat(qt, 3), repeat(1 / 0.0004, 3),
+                                                   repeat(qt, 3), repeat(1 / 0.0004, 3)})};
+  t["cost.velocity_weight"] = {"4", shared_q, cat({repeat(qt, 3), repeat(4e4, 3), repeat(qt, 3), repeat(4e4, 3), repeat(qt, 3),
+                                                   repeat(4e4, 3)})};
+  t["cost.q_tension"] = {"[7, 8, 9]", shared_q, cat({{7, 8, 9}, repeat(1e4, 3), {7, 8, 9}, repeat(1e4, 3), {7, 8, 9}, repeat(1e4, 3)})};
+  t["cost.q_velocity"] = {"[11, 12, 13]", shared_q,
+                          cat({repeat(qt, 3), {11, 12, 13}, repeat(qt, 3), {11, 12, 13}, repeat(qt, 3), {11, 12, 13}})};
+  t["cost.l1"] = {"true", [](const ScenarioFile& f) { return flag(term_named(cost_of(f), "l1_tension") != nullptr); }, {1}};
+  t["cost.q_l1"] = {"500", shared_q_l1, {500, 500}};
+  t["cost.q_l1_factor"] = {"3", shared_q_l1, {3 * qt, 3 * qt}};
+  // The band term: max(0, |e| - band) per span; count = true counts the spans outside.
+  const Probe band = [](const ScenarioFile& f) {
+    const CostSpec c = cost_of(f);
+    const auto* e = term_named(c, "band");
+    return Values{term_at(e, {32, 20, 24}, {30, 20, 25}), e ? e->weight : -1.0};
+  };
+  t["cost.band"] = {"0.7", band, {(2 - 0.7) + (1 - 0.7), 1}};
+  t["cost.band_weight"] = {"3", band, {(2 - 0.7) + (1 - 0.7), 3}, "band = 0.7\n"};
+  t["cost.band_count"] = {"true", [](const ScenarioFile& f) {
+                            const CostSpec c = cost_of(f);
+                            return Values{term_at(term_named(c, "band_count"), {32, 20, 24}, {30, 20, 25})};
+                          },
+                          {2}, "band = 0.7\n"};
+  // The limits term: the number of spans below t_min or above t_max.
+  const Probe limits = [](const ScenarioFile& f) {
+    const CostSpec c = cost_of(f);
+    const auto* e = term_named(c, "limits");
+    return Values{term_at(e, {4.9, 5.1, 30}, {30, 20, 25}), term_at(e, {99.9, 100.1, 30}, {30, 20, 25}), e ? e->weight : -1.0};
+  };
+  t["cost.t_min"] = {"5", limits, {1, 0, 1e4}};
+  t["cost.t_max"] = {"100", limits, {0, 1, 1e4}};
+  t["cost.limits_weight"] = {"7", limits, {1, 0, 7}, "t_min = 5\n"};
+  t["cost.terminal_weight"] = {"2.5", [](const ScenarioFile& f) { return Values{cost_of(f).terminal_weight}; }, {2.5}};
+  // [mppi]: horizon counts control moves (H = moves + 1).
+  auto m = [](auto get) { return [get](const ScenarioFile& f) { return get(mppi_of(f)); }; };
+  t["mppi.samples"] = {"1234", m([](const MppiSettings& s) { return Values{double(s.samples)}; }), {1234}};
+  t["mppi.horizon"] = {"5", m([](const MppiSettings& s) { return Values{double(s.horizon)}; }), {6}};
+  t["mppi.lambda"] = {"2.5", m([](const MppiSettings& s) { return Values{s.lambda}; }), {2.5}};
+  t["mppi.nu"] = {"0.5", m([](const MppiSettings& s) { return Values{s.nu}; }), {0.5}};
+  t["mppi.iterations"] = {"3", m([](const MppiSettings& s) { return Values{double(s.iterations)}; }), {3}};
+  t["mppi.seed"] = {"99", m([](const MppiSettings& s) { return Values{double(s.seed)}; }), {99}};
+  t["mppi.threads"] = {"2", m([](const MppiSettings& s) { return Values{double(s.threads)}; }), {2}};
+  t["mppi.normals"] = {"\"icdf16\"", m([](const MppiSettings& s) { return enum_value(s.normals); }), enum_value(NormalTransform::kIcdf16)};
+  t["mppi.cost_integration"] = {"\"literal\"", m([](const MppiSettings& s) { return enum_value(s.cost_integration); }),
+                                enum_value(CostIntegration::kLiteral)};
+  t["mppi.control_cost"] = {"\"absolute\"", m([](const MppiSettings& s) { return enum_value(s.control_cost); }),
+                            enum_value(ControlCostReference::kAbsolute)};
+  t["mppi.fill"] = {"\"equilibrium\"", m([](const MppiSettings& s) { return enum_value(s.fill); }), enum_value(FillRule::kEquilibrium)};
+  t["mppi.u_min"] = {"[-10, -11, -12]", m([](const MppiSettings& s) { return cat({s.u_min, s.u_max}); }), {-10, -11, -12, 50}};
+  t["mppi.u_max"] = {"[10, 11, 12]", m([](const MppiSettings& s) { return cat({s.u_min, s.u_max}); }), {-50, 10, 11, 12}};
+  t["mppi.torque_limits"] = {"false", m([](const MppiSettings& s) { return Values{double(s.u_min.size() + s.u_max.size())}; }), {0}};
+  t["mppi.target_ess"] = {"50", m([](const MppiSettings& s) { return Values{s.target_ess}; }), {50}};
+  t["mppi.exploration_std"] = {"[0.5, 0.6, 0.7]", m([](const MppiSettings& s) { return s.exploration_std; }), {0.5, 0.6, 0.7}};
+  t["mppi.r_follows_temperature"] = {"true", m([](const MppiSettings& s) { return flag(s.r_follows_temperature); }), {1},
+                                     "target_ess = 50\n"};
+  t["mppi.collapse_ess"] = {"2.5", m([](const MppiSettings& s) { return Values{s.collapse_ess}; }), {2.5}};
+  t["mppi.collapse_steps"] = {"7", m([](const MppiSettings& s) { return Values{double(s.collapse_steps)}; }), {7}};
+  t["mppi.on_collapse"] = {"\"ess_temperature\"", m([](const MppiSettings& s) { return enum_value(s.on_collapse); }),
+                           enum_value(CollapseRemedy::kEssTemperature)};
+  t["mppi.collapse_target_ess"] = {"200", m([](const MppiSettings& s) { return Values{s.collapse_target_ess}; }), {200}};
+  // [lmpc] reaches lmpc (and, under [lmpc_l1], lmpc-l1); [lmpc_l1] reaches lmpc-l1.
+  add_lmpc_cases(t, "lmpc", lmpc_of);
+  add_lmpc_cases(t, "lmpc_l1", lmpc_l1_of);
+  t["lmpc_l1.q_l1"] = {"500", [](const ScenarioFile& f) { return Values{lmpc_l1_of(f).q_l1}; }, {500}};
+  t["lmpc_l1.l1_regularization"] = {"1e-5", [](const ScenarioFile& f) { return Values{lmpc_l1_of(f).l1_regularization}; }, {1e-5}};
+  // [pi].
+  auto p = [](auto get) { return [get](const ScenarioFile& f) { return get(read_pi_settings(f)); }; };
+  t["pi.kp"] = {"[1, 2, 3]", p([](const PiSettings& s) { return s.kp; }), {1, 2, 3}};
+  t["pi.ki"] = {"[4, 5, 6]", p([](const PiSettings& s) { return s.ki; }), {4, 5, 6}};
+  t["pi.kv"] = {"[7, 8, 9]", p([](const PiSettings& s) { return s.kv; }), {7, 8, 9}};
+  t["pi.u_min"] = {"[-10, -11, -12]", p([](const PiSettings& s) { return cat({s.u_min, s.u_max}); }), {-10, -11, -12, 50}};
+  t["pi.u_max"] = {"[10, 11, 12]", p([](const PiSettings& s) { return cat({s.u_min, s.u_max}); }), {-50, 10, 11, 12}};
+  t["pi.torque_limits"] = {"false", p([](const PiSettings& s) { return Values{double(s.u_min.size() + s.u_max.size())}; }), {0}};
+  t["pi.anti_windup"] = {"\"clamping\"", p([](const PiSettings& s) { return enum_value(s.anti_windup); }), enum_value(AntiWindup::kClamping)};
+  t["pi.tracking_time"] = {"0.3", p([](const PiSettings& s) { return Values{s.tracking_time}; }), {0.3}};
+  t["pi.feed_forward"] = {"false", p([](const PiSettings& s) { return flag(s.feed_forward); }), {0}};
+  // [quality].
+  auto q = [](auto get) { return [get](const ScenarioFile& f) { return get(read_quality_settings(f)); }; };
+  t["quality.criterion"] = {"\"band\"", q([](const QualitySettings& s) { return enum_value(s.criterion); }), enum_value(Criterion::kBand)};
+  t["quality.band"] = {"0.7", q([](const QualitySettings& s) { return Values{s.band}; }), {0.7}};
+  t["quality.t_min"] = {"5", q([](const QualitySettings& s) { return Values{s.t_min}; }), {5}};
+  t["quality.t_max"] = {"60", q([](const QualitySettings& s) { return Values{s.t_max}; }), {60}};
+  t["quality.p"] = {"4", q([](const QualitySettings& s) { return Values{double(s.p)}; }), {4}};
+  t["quality.scale"] = {"2", q([](const QualitySettings& s) { return Values{s.scale}; }), {2}};
+  t["quality.weight"] = {"10", q([](const QualitySettings& s) { return Values{s.weight}; }), {10}};
+  t["quality.lmpc_dead_zone"] = {"true", q([](const QualitySettings& s) { return flag(s.lmpc_dead_zone); }), {1}};
+  t["quality.lmpc_exact"] = {"true", q([](const QualitySettings& s) { return flag(s.lmpc_exact); }), {1}, "criterion = \"limits\"\n"};
+  // [estimator].
+  auto e = [](auto get) { return [get](const ScenarioFile& f) { return get(read_estimator_settings(f)); }; };
+  t["estimator.tension_sigma"] = {"[0.1, 0.2, 0.3]", e([](const EstimatorSettings& s) { return s.tension_sigma; }), {0.1, 0.2, 0.3}};
+  t["estimator.speed_sigma"] = {"[2e-4, 3e-4, 4e-4]", e([](const EstimatorSettings& s) { return s.speed_sigma; }), {2e-4, 3e-4, 4e-4}};
+  t["estimator.tension_process_sigma"] = {"0.2", e([](const EstimatorSettings& s) { return Values{s.tension_process_sigma}; }), {0.2}};
+  t["estimator.speed_process_scale"] = {"2", e([](const EstimatorSettings& s) { return Values{s.speed_process_scale}; }), {2}};
+  t["estimator.disturbance_sigma"] = {"0.3", e([](const EstimatorSettings& s) { return Values{s.disturbance_sigma}; }), {0.3}};
+  t["estimator.offset_sigma"] = {"2e-5", e([](const EstimatorSettings& s) { return Values{s.offset_sigma}; }), {2e-5}};
+  t["estimator.output_offset"] = {"false", e([](const EstimatorSettings& s) { return flag(s.output_offset); }), {0}};
+  // [effects.*]: the plant's LineEffects. A section given is on unless enabled = false.
+  t["effects.slack.enabled"] = {"false", [](const ScenarioFile& f) { return flag(effects_of(f).slack.enabled); }, {0}};
+  t["effects.drive.rate_limit"] = {"[10, 20, 30]", [](const ScenarioFile& f) { return effects_of(f).drive.rate_limit; }, {10, 20, 30}};
+  t["effects.drive.lag"] = {"[0.01, 0.02, 0.03]", [](const ScenarioFile& f) { return effects_of(f).drive.lag; }, {0.01, 0.02, 0.03}};
+  t["effects.drive.delay"] = {"true", [](const ScenarioFile& f) { return flag(effects_of(f).drive.delay); }, {1}};
+  t["effects.measurement.tension_sigma"] = {"[0.1, 0.2, 0.3]", [](const ScenarioFile& f) { return effects_of(f).measurement.tension_sigma; },
+                                            {0.1, 0.2, 0.3}};
+  t["effects.measurement.encoder_counts"] = {"[1024, 2048, 4096]",
+                                             [](const ScenarioFile& f) { return effects_of(f).measurement.encoder_counts; },
+                                             {1024, 2048, 4096}};
+  auto rw = [](auto get) { return [get](const ScenarioFile& f) { return get(effects_of(f).rewind); }; };
+  t["effects.rewind.enabled"] = {"false", rw([](const RewindSettings& s) { return flag(s.enabled); }), {0}};
+  t["effects.rewind.thickness"] = {"2e-4", rw([](const RewindSettings& s) { return Values{s.thickness}; }), {2e-4}};
+  t["effects.rewind.density"] = {"1000", rw([](const RewindSettings& s) { return Values{s.density}; }), {1000}};
+  t["effects.rewind.width"] = {"0.2", rw([](const RewindSettings& s) { return Values{s.width}; }), {0.2}};
+  t["effects.rewind.core_radius"] = {"0.03", rw([](const RewindSettings& s) { return Values{s.core_radius, s.radius}; }), {0.03, 0.03}};
+  t["effects.rewind.core_inertia"] = {"0.5", rw([](const RewindSettings& s) { return Values{s.core_inertia}; }), {0.5}};
+  t["effects.rewind.radius"] = {"0.06", rw([](const RewindSettings& s) { return Values{s.core_radius, s.radius}; }), {0.04, 0.06}};
+  auto bl = [](auto get) { return [get](const ScenarioFile& f) { return get(effects_of(f).backlash); }; };
+  t["effects.backlash.rollers"] = {"[1, 3]", bl([](const BacklashSettings& s) { return Values(s.rollers.begin(), s.rollers.end()); }),
+                                   {1, 3}, "", false};
+  t["effects.backlash.gap"] = {"0.01", bl([](const BacklashSettings& s) { return Values{s.gap}; }), {0.01}, "rollers = [2]\n"};
+  t["effects.backlash.stiffness"] = {"2000", bl([](const BacklashSettings& s) { return Values{s.stiffness}; }), {2000}, "rollers = [2]\n"};
+  t["effects.backlash.damping"] = {"7", bl([](const BacklashSettings& s) { return Values{s.damping}; }), {7}, "rollers = [2]\n"};
+  t["effects.backlash.motor_fraction"] = {"0.2", bl([](const BacklashSettings& s) { return Values{s.motor_fraction}; }), {0.2},
+                                          "rollers = [2]\n"};
+  return t;
+}
+
+bool same_values(const Values& a, const Values& b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i)
+    if (!(std::abs(a[i] - b[i]) <= 1e-12 * std::max(1.0, std::abs(b[i])))) return false;
+  return true;
+}
+std::string text_of(const Values& v) {
+  std::ostringstream s;
+  s.precision(12);
+  s << "{";
+  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? ", " : "") << v[i];
+  return s.str() + "}";
+}
+// The probe's reading of a file, or "error: ..." if a reader refused it.
+std::string reading(const KeyCase& c, const std::string& text) {
+  try {
+    return text_of(c.probe(scenario(text)));
+  } catch (const std::exception& e) {
+    return std::string("error: ") + e.what();
   }
-  EXPECT_GT(checked, 90);
+}
+
+// The keys of a section's table (`r2r keys SECTION`, the docs' table).
+std::vector<std::string> table_keys(const std::string& section) {
+  std::vector<std::string> keys;
+  std::istringstream rows(settings_keys_markdown(section));
+  std::string row;
+  std::getline(rows, row);
+  std::getline(rows, row);  // header and rule
+  while (std::getline(rows, row)) {
+    const std::size_t a = row.find('`'), b = row.find('`', a + 1);  // | `key` | ...
+    if (a == std::string::npos || b == std::string::npos) {
+      ADD_FAILURE() << "row without a key: " << row;
+      continue;
+    }
+    keys.push_back(row.substr(a + 1, b - a - 1));
+  }
+  return keys;
+}
+
+TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
+  const std::map<std::string, KeyCase> cases = key_cases();
+  std::set<std::string> documented;
+  for (const std::string& section : settings_sections())
+    for (const std::string& key : table_keys(section)) {
+      const std::string name = section + "." + key;
+      documented.insert(name);
+      const auto it = cases.find(name);
+      if (it == cases.end()) {
+        ADD_FAILURE() << name << " is documented but has no case here: add the value and where it must land";
+        continue;
+      }
+      const KeyCase& c = it->second;
+      const std::string head = "[" + section + "]\n" + c.context;
+      const std::string with = head + key + " = " + c.value + "\n";
+      const std::string without = c.section_in_base ? head : "";
+      SCOPED_TRACE(with);
+      EXPECT_EQ(reading(c, with), text_of(c.want)) << name << " does not reach its setting";
+      EXPECT_NE(reading(c, without), text_of(c.want)) << name << ": the value is the default: the case cannot see it ignored";
+      try {
+        EXPECT_TRUE(same_values(c.probe(scenario(with)), c.want)) << name;
+      } catch (const std::exception& e) {
+        ADD_FAILURE() << name << ": " << e.what();
+      }
+    }
+  for (const auto& [name, c] : cases) EXPECT_TRUE(documented.count(name)) << name << " has a case but is not in the key tables";
+  EXPECT_GT(documented.size(), 100u);
+}
+
+// Every `r2r run` flag (also a suite row key and a Python keyword) reaches the settings of the
+// controllers it names, through set_override and the readers (MPPI) or the factory (LMPCs).
+TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
+  struct FlagCase {
+    std::string text;
+    std::function<Values(const ScenarioFile&, const ControllerOverrides&)> probe;
+    Values want;
+    std::string file = {};  // sections the scenario needs for this flag
+  };
+  auto m = [](auto get) { return [get](const ScenarioFile& f, const ControllerOverrides& o) { return get(mppi_of(f, o)); }; };
+  auto lmpcs = [](auto get) {
+    return [get](const ScenarioFile& f, const ControllerOverrides& o) {
+      return cat({get(as<LmpcController>(make_controller("lmpc", f, o)).settings()),
+                  get(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings())});
+    };
+  };
+  const std::map<std::string, FlagCase> cases = {
+      {"samples", {"1234", m([](const MppiSettings& s) { return Values{double(s.samples)}; }), {1234}}},
+      {"horizon",
+       {"5",
+        [](const ScenarioFile& f, const ControllerOverrides& o) {
+          return cat({{double(mppi_of(f, o).horizon)}, {double(as<LmpcController>(make_controller("lmpc", f, o)).settings().horizon)},
+                      {double(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings().horizon)}});
+        },
+        {6, 5, 5}}},
+      {"lambda", {"2.5", m([](const MppiSettings& s) { return Values{s.lambda}; }), {2.5}}},
+      {"nu", {"0.5", m([](const MppiSettings& s) { return Values{s.nu}; }), {0.5}}},
+      {"iterations", {"3", m([](const MppiSettings& s) { return Values{double(s.iterations)}; }), {3}}},
+      {"threads", {"2", m([](const MppiSettings& s) { return Values{double(s.threads)}; }), {2}}},
+      {"normals", {"icdf16", m([](const MppiSettings& s) { return enum_value(s.normals); }), enum_value(NormalTransform::kIcdf16)}},
+      {"target_ess", {"70", m([](const MppiSettings& s) { return Values{s.target_ess}; }), {70}}},
+      {"r_follows_temperature",
+       {"true", m([](const MppiSettings& s) { return flag(s.r_follows_temperature); }), {1}, "[mppi]\ntarget_ess = 50\n"}},
+      {"on_collapse",
+       {"ess_temperature", m([](const MppiSettings& s) { return enum_value(s.on_collapse); }), enum_value(CollapseRemedy::kEssTemperature)}},
+      {"r_scale", {"4", lmpcs([](const LmpcSettings& s) { return Values{s.r_scale}; }), {4, 4}}},
+      {"cost",
+       {"quadratic+l1",
+        [](const ScenarioFile& f, const ControllerOverrides& o) {
+          MppiSettings s;
+          CostSpec c;
+          read_mppi_config(f, s, c, o);
+          return flag(term_named(c, "l1_tension") != nullptr);
+        },
+        {1}}},
+  };
+  std::set<std::string> flags;
+  for (const RunFlag& rf : run_flags()) {
+    flags.insert(rf.name);
+    const auto it = cases.find(rf.name);
+    if (it == cases.end()) {
+      ADD_FAILURE() << rf.flag << " has no case here";
+      continue;
+    }
+    SCOPED_TRACE(rf.flag + " " + it->second.text);
+    const ScenarioFile f = scenario(it->second.file);
+    ControllerOverrides o;
+    set_override(o, rf, it->second.text, rf.flag);
+    EXPECT_EQ(text_of(it->second.probe(f, o)), text_of(it->second.want)) << rf.flag << " does not reach its setting";
+    EXPECT_NE(text_of(it->second.probe(f, {})), text_of(it->second.want)) << rf.flag << ": the value is the default";
+  }
+  for (const auto& [name, c] : cases) EXPECT_TRUE(flags.count(name)) << name << " has a case but is no flag";
 }
 
 }  // namespace

@@ -1,6 +1,11 @@
 """pytest set-up for the r2r package: the package and the CLI come from the release build
-(R2R_BUILD_DIR, default build/release), so the tests compare Python against the very `r2r` binary."""
+(R2R_BUILD_DIR, default build/release), so the tests compare Python against the very `r2r` binary.
+
+The CLI is, in this order: $R2R_CLI (a path, or a name looked up on PATH) if set; <build>/r2r; and,
+only when R2R_BUILD_DIR is not set (an installed package, say), the `r2r` on PATH. A fixture that
+finds none fails naming every place it looked."""
 import os
+import shutil
 import sys
 
 import pytest
@@ -23,11 +28,40 @@ def root():
     return ROOT
 
 
+def _executable(path):
+    return os.path.isfile(path) and os.access(path, os.X_OK)
+
+
+def find_cli(environ=None):
+    """(path, None) of the r2r CLI, or (None, message naming every place looked at)."""
+    environ = os.environ if environ is None else environ
+    explicit = environ.get("R2R_CLI")
+    if explicit:
+        # An explicit choice is the only candidate: a wrong R2R_CLI must not fall back silently.
+        path = explicit if os.sep in explicit else shutil.which(explicit, path=environ.get("PATH"))
+        if path and _executable(path):
+            return os.path.abspath(path), None
+        return None, "R2R_CLI=%r is not an executable file%s" % (
+            explicit, "" if os.sep in explicit else " (nor a program on PATH)")
+    build = os.path.abspath(environ.get("R2R_BUILD_DIR", os.path.join(ROOT, "build", "release")))
+    looked = [os.path.join(build, "r2r") + (" (R2R_BUILD_DIR)" if "R2R_BUILD_DIR" in environ else
+                                             " (the default build directory; set R2R_BUILD_DIR for another)")]
+    if _executable(os.path.join(build, "r2r")):
+        return os.path.join(build, "r2r"), None
+    if "R2R_BUILD_DIR" not in environ:
+        on_path = shutil.which("r2r", path=environ.get("PATH"))
+        if on_path and _executable(on_path):
+            return os.path.abspath(on_path), None
+        looked.append("`r2r` on PATH=%r" % environ.get("PATH", ""))
+    return None, "the r2r CLI was not found; looked for: " + "; ".join(looked) + \
+        ". Build it (cmake --build build/release --target r2r) or set R2R_CLI to its path"
+
+
 @pytest.fixture(scope="session")
 def cli():
-    path = os.path.join(BUILD, "r2r")
-    if not os.path.exists(path):
-        pytest.fail("the r2r CLI is not built at %s" % path)
+    path, why = find_cli()
+    if path is None:
+        pytest.fail(why)
     return path
 
 

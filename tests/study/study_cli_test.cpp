@@ -15,6 +15,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 #include <string>
@@ -262,19 +263,91 @@ TEST_F(Study, RerunRemovesStaleRunFilesItOwnsAndKeepsOthers) {
   expect_no_staging_dir(".tmp");
 }
 
+// Every entry under `root`: relative path -> contents ("<dir>" for a directory, "<link>" for a link).
+std::map<std::string, std::string> tree(const fs::path& root) {
+  std::map<std::string, std::string> out;
+  std::error_code ec;
+  if (!fs::is_directory(root, ec)) return out;
+  for (const auto& e : fs::recursive_directory_iterator(root)) {
+    const std::string rel = fs::relative(e.path(), root).string();
+    out[rel] = e.is_symlink() ? "<link>" : e.is_directory() ? "<dir>" : slurp(e.path());
+  }
+  return out;
+}
+
+// The entries of `got` and `want` that differ, one line each (empty if none).
+std::string tree_diff(const std::map<std::string, std::string>& got, const std::map<std::string, std::string>& want) {
+  std::string out;
+  for (const auto& [k, v] : want)
+    if (!got.count(k)) out += "  missing: " + k + "\n";
+    else if (got.at(k) != v) out += "  differs: " + k + "\n";
+  for (const auto& [k, v] : got)
+    if (!want.count(k)) out += "  extra: " + k + "\n";
+  return out;
+}
+
+// manifest.txt without the per-run metrics (they hold wall times; summary.csv has the metrics):
+// every line but the "run" ones, and of those the scenario, row and seed.
+std::string without_run_metrics(const std::string& manifest) {
+  std::string out;
+  for (const auto& l : lines(manifest)) {
+    if (l.rfind("run\t", 0) != 0) {
+      out += l + "\n";
+      continue;
+    }
+    std::size_t cut = 0;
+    for (int tab = 0; tab < 4 && cut != std::string::npos; ++tab) cut = l.find('\t', cut + 1);
+    out += l.substr(0, cut) + "\n";
+  }
+  return out;
+}
+
+// SIGKILL at several moments of a rerun into an existing output. Either the old output is there,
+// byte for byte (summary.csv, tables.md, manifest, figures and the whole runs/ tree), or the whole
+// new one: the uninterrupted run's report and run files (less their wall times), the old files a
+// study does not own kept, and nothing else.
 TEST_F(Study, KilledStudyLeavesTheOldOutputOrTheWholeNewOne) {
-  fs::create_directories(dir_ / "o" / "runs");
-  std::ofstream(path("o/summary.csv")) << "OLD\n";
-  for (const char* delay : {"0.05", "0.3"}) {
+  const fs::path o = dir_ / "o";
+  // Files a rerun replaces (the report, a run file of this suite), removes (a stale run file and a
+  // figure of its own) and keeps (the user's files in runs/).
+  const std::map<std::string, std::string> old_files = {
+      {"summary.csv", "OLD summary\n"},           {"tables.md", "OLD tables\n"},
+      {"manifest.txt", "OLD manifest\n"},         {"figure_old.png", "OLD figure"},
+      {"runs/tiny-step__pi__seed1.csv", "OLD run\n"}, {"runs/old-scenario__gone__seed7.csv", "OLD stale run\n"},
+      {"runs/notes.txt", "mine\n"},               {"runs/sub/deep.txt", "mine too\n"}};
+  const std::set<std::string> kept = {"runs/notes.txt", "runs/sub", "runs/sub/deep.txt"};
+  int old_seen = 0;
+  // The tiny study takes about 0.3 s in a release build: killed before it starts writing, in the
+  // middle of its runs, and (in a fast build) after it finished.
+  for (const char* delay : {"0.05", "0.15", "0.6"}) {
     SCOPED_TRACE(delay);
+    fs::remove_all(o);
+    for (const auto& [rel, text] : old_files) {
+      fs::create_directories((o / rel).parent_path());
+      std::ofstream(o / rel, std::ios::binary) << text;
+    }
+    const std::map<std::string, std::string> before = tree(o);
     // SIGKILL: no handler runs, so only the write order protects the output.
     run_stopped("KILL", delay, "--workers 2");
-    const std::string summary = slurp(dir_ / "o" / "summary.csv");
-    if (summary == "OLD\n") continue;  // killed before the move into place
-    EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 6) << "partial summary:\n" << summary;
-    EXPECT_TRUE(fs::exists(dir_ / "o" / "tables.md"));
-    EXPECT_EQ(std::distance(fs::directory_iterator(dir_ / "o" / "runs"), fs::directory_iterator{}), 24);
+    const std::map<std::string, std::string> after = tree(o);
+    if (after.count("summary.csv") && after.at("summary.csv") == old_files.at("summary.csv")) {
+      ++old_seen;
+      EXPECT_EQ(tree_diff(after, before), "") << "the old summary is there but the old output is not";
+      continue;
+    }
+    // Otherwise the whole new output.
+    std::map<std::string, std::string> want = tree(full());
+    for (const std::string& k : kept) want[k] = before.at(k);
+    std::map<std::string, std::string> got = after;
+    for (auto* m : {&want, &got})
+      for (auto& [k, v] : *m) {
+        if (k.rfind("runs/", 0) == 0 && k.ends_with(".csv")) v = without_compute_time(v);
+        if (k == "tables.md") v = without_step_times(v);
+        if (k == "manifest.txt") v = without_run_metrics(v);
+      }
+    EXPECT_EQ(tree_diff(got, want), "") << "neither the old output nor the whole new one";
   }
+  EXPECT_GT(old_seen, 0) << "no kill came before the move into place";
 }
 
 TEST_F(Study, InterruptedStudyRemovesItsStagingDirectory) {
