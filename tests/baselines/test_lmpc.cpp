@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "lmpc_oracle.hpp"
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/simulation.hpp"
@@ -150,6 +151,8 @@ TEST(Lmpc, UnconstrainedPlanMatchesDenseCondensing) {
   EXPECT_NEAR(out.cost, J, 1e-8 * J);
 }
 
+// The slacks against the tension errors of the sent plan, recomputed by separate code: the
+// independent linear prediction of tests/baselines/lmpc_oracle.hpp, not the QP's own rows.
 TEST(Lmpc, L1SlacksEqualTheAbsoluteTensionErrors) {
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
@@ -160,14 +163,18 @@ TEST(Lmpc, L1SlacksEqualTheAbsoluteTensionErrors) {
   Eigen::VectorXd x = reference_points(sc, 0.0, 1)[0].x();
   const auto& out = c.step({0.6, &x, pts});
   ASSERT_EQ(out.status, ControlStatus::kOk);
-  const auto& p = c.last_qp();
   const Eigen::VectorXd& z = c.solver().x();
-  const int nu = 6 * s.horizon;
-  // Row 2b holds [Gamma_T row, +1] with lower bound -e_free: e = Gamma_T du + e_free.
-  for (int b = 0; b < nu; ++b) {
-    const double e = p.A.row(2 * b).head(nu).dot(z.head(nu)) + (-p.lA(2 * b));
-    EXPECT_NEAR(z(nu + b), std::abs(e), 1e-7 * (1 + std::abs(e))) << "slack " << b;
-  }
+  const int n = 6, nu = n * s.horizon;
+  const auto pred = r2r::test::lmpc_prediction(model, sc.dt, x, pts, s.horizon, c.q_diag(), c.r_diag(), s.terminal_weight);
+  const Eigen::VectorXd e = pred.errors(pred.du_of(c.diagnostics().plan));
+  int nonzero = 0;
+  for (int k = 0; k < s.horizon; ++k)
+    for (int i = 0; i < n; ++i) {
+      const double et = e(k * 2 * n + i);
+      EXPECT_NEAR(z(nu + k * n + i), std::abs(et), 1e-6 * (1 + std::abs(et))) << "slack k " << k << " i " << i;
+      nonzero += std::abs(et) > 1e-3;
+    }
+  EXPECT_GT(nonzero, 0) << "the errors must not all vanish";
   EXPECT_EQ(c.name(), "lmpc-l1");
 }
 

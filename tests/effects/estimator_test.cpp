@@ -15,26 +15,66 @@ namespace {
 using r2r::LineModel;
 using r2r::LineParams;
 
+// The oracle builds the augmented model itself from the documented disturbance model (header of
+// r2r/estimator.hpp): A and B by central differences of LineModel::step (not the analytic
+// Jacobians), z = [x; d_u; d_y], y = [T; v + d_y], Q and R from the settings; then it iterates the
+// a-priori Riccati recursion from P = Q until it settles (the filter uses a doubling algorithm).
 TEST(Estimator, RiccatiSolvesItsEquationAndMatchesTheRecursion) {
   const LineModel m(LineParams::paper(3));
+  const int n = 3, nx = 6, na = 12;
+  const double dt = 0.01;
   const auto eq = m.equilibrium(Eigen::VectorXd::Constant(3, 30.0), 0.01);
-  r2r::SteadyStateKalman kf(m, 0.01, eq.x(), eq.u, 0.01, {});
+  r2r::EstimatorSettings es;
+  es.tension_sigma = {0.05, 0.08, 0.03};  // per roller, so a mixed-up index shows
+  es.speed_sigma = {1e-4, 2e-4, 5e-5};
+  r2r::SteadyStateKalman kf(m, dt, eq.x(), eq.u, 0.01, es);
   EXPECT_LT(kf.riccati_residual(), 1e-9);
   EXPECT_LT(kf.riccati_iterations(), 60);
-  // Independent oracle: iterate the a-priori Riccati recursion from P = Q until it settles.
-  const Eigen::MatrixXd& A = kf.a_aug();
-  const Eigen::MatrixXd& C = kf.c_aug();
-  Eigen::MatrixXd P = kf.q_aug();
+  Eigen::MatrixXd A = Eigen::MatrixXd::Identity(na, na), C = Eigen::MatrixXd::Zero(nx, na);
+  for (int j = 0; j < nx + n; ++j) {
+    const double h = j < n ? 1e-3 : (j < nx ? 1e-5 : 1e-3);  // N, m/s, N m
+    Eigen::VectorXd xp = eq.x(), xm = eq.x(), up = eq.u, um = eq.u;
+    if (j < nx) {
+      xp(j) += h;
+      xm(j) -= h;
+    } else {
+      up(j - nx) += h;
+      um(j - nx) -= h;
+    }
+    A.block(0, j, nx, 1) = (m.step(xp, up, 0.01, dt) - m.step(xm, um, 0.01, dt)) / (2 * h);
+  }
+  C.leftCols(nx).setIdentity();
+  C.block(n, nx + n, n, n).setIdentity();
+  Eigen::MatrixXd Q = Eigen::MatrixXd::Zero(na, na), R = Eigen::MatrixXd::Zero(nx, nx);
+  for (int i = 0; i < n; ++i) {
+    R(i, i) = es.tension_sigma[static_cast<std::size_t>(i)] * es.tension_sigma[static_cast<std::size_t>(i)];
+    R(n + i, n + i) = es.speed_sigma[static_cast<std::size_t>(i)] * es.speed_sigma[static_cast<std::size_t>(i)];
+    Q(i, i) = es.tension_process_sigma * es.tension_process_sigma;
+    const double bv = es.speed_process_scale * m.params().b[static_cast<std::size_t>(i)];
+    Q(n + i, n + i) = bv * bv * dt;  // eq. (2)'s velocity noise over one period
+    Q(nx + i, nx + i) = es.disturbance_sigma * es.disturbance_sigma;
+    Q(nx + n + i, nx + n + i) = es.offset_sigma * es.offset_sigma;
+  }
+  // The filter's model is the one written here (the Euler step is affine in x up to the bilinear
+  // transport term, so central differences are exact to round-off).
+  EXPECT_LT((kf.a_aug() - A).cwiseAbs().maxCoeff(), 1e-8 * A.cwiseAbs().maxCoeff());
+  EXPECT_EQ(kf.c_aug(), C);
+  EXPECT_LT((kf.q_aug() - Q).cwiseAbs().maxCoeff(), 1e-20);
+  EXPECT_LT((kf.r_meas() - R).cwiseAbs().maxCoeff(), 1e-20);
+  Eigen::MatrixXd P = Q;
   for (int k = 0; k < 200000; ++k) {
-    const Eigen::MatrixXd S = C * P * C.transpose() + kf.r_meas();
-    const Eigen::MatrixXd Pn = A * (P - P * C.transpose() * S.ldlt().solve(C * P)) * A.transpose() + kf.q_aug();
+    const Eigen::MatrixXd S = C * P * C.transpose() + R;
+    const Eigen::MatrixXd Pn = A * (P - P * C.transpose() * S.ldlt().solve(C * P)) * A.transpose() + Q;
     const double ch = (Pn - P).cwiseAbs().maxCoeff();
     P = Pn;
     if (ch < 1e-15 * P.cwiseAbs().maxCoeff()) break;
   }
   EXPECT_LT((P - kf.covariance()).cwiseAbs().maxCoeff(), 1e-6 * P.cwiseAbs().maxCoeff());
+  // The gain is the a-priori one of this P: K = P C' (C P C' + R)^-1.
+  const Eigen::MatrixXd K = (C * P * C.transpose() + R).ldlt().solve(C * P).transpose();
+  EXPECT_LT((K - kf.gain()).cwiseAbs().maxCoeff(), 1e-5 * K.cwiseAbs().maxCoeff());
   // The filter is stable: the spectral radius of (I - K C) A is < 1.
-  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(kf.na(), kf.na());
+  const Eigen::MatrixXd I = Eigen::MatrixXd::Identity(na, na);
   const Eigen::MatrixXd F = (I - kf.gain() * C) * A;
   EXPECT_LT(F.eigenvalues().cwiseAbs().maxCoeff(), 1.0);
 }

@@ -245,12 +245,22 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
     s.u_max = {5.0};
   }
   if (v.integ == CostIntegration::kLiteral) s.lambda = 200.0;  // keep the weights non-degenerate
+  // A constant window, and one that moves inside the horizon: span 3's set-point steps from 20 N
+  // to 28 N at the fourth point while the unwind speed ramps (each point its own equilibrium).
+  for (const bool moving : {false, true}) {
   MppiController fast(pc.model, pc.dt, s, pc.cost(v.l1));
   MppiReferenceController oracle(pc.model, pc.dt, s, pc.cost(v.l1));
-  const auto refs = constant_reference(pc.ref, s.horizon);
+  std::vector<ReferencePoint> refs = constant_reference(pc.ref, s.horizon);
+  if (moving)
+    for (int i = 0; i < s.horizon; ++i) {
+      Eigen::VectorXd t = test::paper_tensions();
+      if (i >= 3) t[2] = 28.0;
+      refs[static_cast<std::size_t>(i)] = eq_point(pc.model, t, 0.01 + 0.002 * i, 0.01 * i);
+    }
   ControlInput in;
   in.x = &pc.x;
   in.reference = refs;
+  SCOPED_TRACE(moving ? "moving reference" : "constant reference");
   for (int step = 0; step < 3; ++step) {
     // Both start each step from the oracle's nominal, so every step compares the same problem
     // (otherwise the float error of one update, ~1e-4 N m, feeds the next step's costs).
@@ -273,6 +283,7 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
       EXPECT_LE(uf.cwiseAbs().maxCoeff(), 5.0 + 1e-12);
     }
     EXPECT_LT((fast.nominal() - oracle.nominal()).cwiseAbs().maxCoeff(), 5e-3);
+  }
   }
 }
 
@@ -391,14 +402,31 @@ TEST(Mppi, ShortReferenceIsPaddedWithItsLastPoint) {
   MppiSettings s;
   s.samples = 300;
   s.horizon = 5;
-  MppiController a(pc.model, pc.dt, s, pc.cost()), b(pc.model, pc.dt, s, pc.cost());
-  const auto one = constant_reference(pc.ref, 1), full = constant_reference(pc.ref, 5);
+  // Two distinct points (span 3 steps by 6 N, v0 rises) given; the full window repeats the last.
+  Eigen::VectorXd t2 = test::paper_tensions();
+  t2[2] += 6.0;
+  const ReferencePoint second = eq_point(pc.model, t2, 0.012, 0.01);
+  const std::vector<ReferencePoint> two = {pc.ref, second};
+  std::vector<ReferencePoint> full(5, second), first_padded(5, pc.ref);
+  full[0] = pc.ref;
+  first_padded[1] = second;  // padded with the first point instead
   ControlInput in;
   in.x = &pc.x;
-  in.reference = one;
-  const Eigen::VectorXd ua = a.step(in).u;
-  in.reference = full;
-  EXPECT_EQ(b.step(in).u, ua);
+  auto fast_u = [&](const std::vector<ReferencePoint>& r) {
+    MppiController c(pc.model, pc.dt, s, pc.cost());
+    in.reference = r;
+    return Eigen::VectorXd(c.step(in).u);
+  };
+  auto oracle_u = [&](const std::vector<ReferencePoint>& r) {
+    MppiReferenceController c(pc.model, pc.dt, s, pc.cost());
+    in.reference = r;
+    return Eigen::VectorXd(c.step(in).u);
+  };
+  EXPECT_EQ(fast_u(two), fast_u(full));
+  EXPECT_EQ(oracle_u(two), oracle_u(full));
+  // The padding rule matters here: repeating the first point (or stopping) changes the control.
+  EXPECT_GT((fast_u(two) - fast_u(first_padded)).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_GT((oracle_u(two) - oracle_u(first_padded)).cwiseAbs().maxCoeff(), 1e-9);
 }
 
 TEST(Mppi, DiagnosticsAreConsistent) {
