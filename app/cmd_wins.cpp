@@ -93,11 +93,8 @@ void register_wins(CLI::App& app) {
         }
     ExperimentOptions eo;
     eo.workers = o->workers;
-    // Ipopt's linear solver (MUMPS) is not thread-safe: two NMPC jobs at once crash. One at a time.
-    if (std::find(kinds.begin(), kinds.end(), "nmpc") != kinds.end() && eo.workers > 1) {
-      std::cerr << "note: --workers 1 (nmpc: Ipopt's MUMPS is not thread-safe)\n";
-      eo.workers = 1;
-    }
+    // Controllers that are not thread-safe (nmpc, nmpc+kf: Ipopt's MUMPS) are serialised by the
+    // runner (Controller::thread_safe()), whatever their kind's spelling.
     eo.progress = [](const ExperimentProgress& p) {
       std::cerr << "\r" << p.done << "/" << p.total << " jobs, " << std::fixed << std::setprecision(0) << p.elapsed_s
                 << " s" << std::flush;

@@ -48,6 +48,15 @@ class Controller {
   virtual void reset() = 0;
   /// Computes the control. Never throws, never returns a non-finite torque.
   virtual const ControlOutput& step(const ControlInput& in) = 0;
+  /// False when instances share process-wide state that is not thread-safe (NMPC: Ipopt's MUMPS),
+  /// so that two of them must not run at the same time. The experiment runner runs the closed loops
+  /// of such controllers one at a time, process-wide (docs/study.md "Thread safety, kinds and
+  /// duplicates"). A wrapper reports its inner controller's.
+  virtual bool thread_safe() const { return true; }
+  /// The object whose state step() changes: this one, or for a wrapper, what its inner controller
+  /// reports. The experiment runner refuses a job whose controller has the same instance as one
+  /// that another job is still running (a factory that hands out one shared instance).
+  virtual const Controller* instance() const { return this; }
 };
 
 /// True when every entry is finite and tensions/speeds lie within generous physical bounds

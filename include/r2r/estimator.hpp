@@ -90,6 +90,8 @@ class EstimatingController final : public Controller {
   int horizon() const override { return inner_->horizon(); }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
+  bool thread_safe() const override { return inner_->thread_safe(); }
+  const Controller* instance() const override { return inner_->instance(); }
   const SteadyStateKalman* filter() const { return kf_.get(); }
   const Controller& inner() const { return *inner_; }
 

@@ -47,6 +47,10 @@ class NmpcController final : public Controller {
   int horizon() const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
+  /// False: Ipopt's linear solver (MUMPS) is not thread-safe. Every use of Ipopt here (construction,
+  /// each solve, destruction) holds one process-wide mutex, so instances may live on any threads;
+  /// the experiment runner also runs NMPC jobs one at a time.
+  bool thread_safe() const override { return false; }
   /// Ipopt's return status of the last step (Ipopt::ApplicationReturnStatus as int).
   int last_ipopt_status() const;
   /// H x N planned torques of the last step [N m].

@@ -63,6 +63,7 @@ from ._r2r import (  # noqa: F401  (re-exported API)
     aggregate,
     bryson_q,
     controller_kinds,
+    parse_controller_kind,
     percentile,
     reduction_pct,
     simulate_open_loop,

@@ -25,9 +25,11 @@ class ControllerSpec:
             raise TypeError("ControllerSpec(%r): overrides apply to kind= only" % (label,))
         if factory is not None and not callable(factory):
             raise TypeError("ControllerSpec(%r): factory must be callable (seed -> r2r.Controller)" % (label,))
-        if kind is not None and kind not in _r2r.controller_kinds():
-            raise _r2r.ConfigError("ControllerSpec(%r): kind = %s: unknown controller (one of %s)"
-                                   % (label, kind, ", ".join(_r2r.controller_kinds())))
+        if kind is not None:
+            if not isinstance(kind, str):
+                raise TypeError("ControllerSpec(%r): kind must be a str, got %r" % (label, type(kind).__name__))
+            # The C++ grammar (base kind, +kf, +drive each at most once): ConfigError naming the rule.
+            _r2r.parse_controller_kind(kind, "ControllerSpec(%r): kind" % (label,))
         self.label = str(label)
         self.kind = kind
         self.factory = factory
@@ -63,6 +65,12 @@ def _seeds(seeds):
     out = [int(s) for s in seeds]
     if not out or any(s < 0 for s in out):
         raise _r2r.ConfigError("seeds: must be a non-empty list of non-negative integers")
+    seen = set()
+    for s in out:
+        if s in seen:
+            # Results are grouped by (scenario, controller, seed): a repeated seed would be merged.
+            raise _r2r.ConfigError("seeds: seed %d appears more than once; each seed at most once" % s)
+        seen.add(s)
     return out
 
 
@@ -78,6 +86,18 @@ def make_jobs(scenarios, controllers, seeds):
             raise TypeError("scenarios: each must be an r2r.Scenario, got %r" % type(s).__name__)
     if not scenarios or not specs:
         raise _r2r.ConfigError("run_experiment: needs at least one scenario and one controller")
+    # Results are grouped by scenario name and controller label: repeated ones would be merged.
+    labels, names = set(), set()
+    for c in specs:
+        if c.label in labels:
+            raise _r2r.ConfigError("controllers: label %r appears more than once; each label at most once "
+                                   "(give the configurations different labels)" % (c.label,))
+        labels.add(c.label)
+    for s in scenarios:
+        if s.name in names:
+            raise _r2r.ConfigError("scenarios: name %r appears more than once; each scenario name at most once"
+                                   % (s.name,))
+        names.add(s.name)
     return [(s, c.label, c.spec(), seed) for s in scenarios for c in specs for seed in seeds]
 
 
@@ -90,6 +110,9 @@ def run_experiment(scenarios, controllers, seeds, *, workers=0, keep_trajectorie
     not depend on it. keep_trajectories: keep each run's Trajectory. stop_on_error: raise the first
     failure (in job order) instead of recording it in JobResult.error. progress: callable
     (done, total, elapsed_s, failed). metric_options: MetricOptions (band=, event_time=, ...).
+    Refused (ConfigError, a ValueError): a repeated controller label, scenario name or seed, and a
+    factory that returns the same controller object for two jobs (each job needs its own). Kinds that
+    are not thread-safe (nmpc) run one at a time whatever workers is.
     The summary of the result: r2r.summary(result).
     """
     jobs = make_jobs(scenarios, controllers, seeds)

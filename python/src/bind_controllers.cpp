@@ -422,7 +422,22 @@ void bind_controllers(py::module_& m) {
            py::arg("model"), py::arg("dt"), py::arg("settings") = NmpcSettings{});
 #endif
 
-  m.def("controller_kinds", &kinds, "Names make_controller accepts (as `r2r run -c`).");
+  m.def("controller_kinds", &kinds, "Base names make_controller accepts (as `r2r run -c`), without +kf / +drive.");
+  m.def(
+      "parse_controller_kind",
+      [](const std::string& kind, const std::string& what) {
+        const io::ControllerKind k = io::parse_controller_kind(kind, what);
+        py::dict d;
+        d["base"] = k.base;
+        d["drive"] = k.drive;
+        d["kf"] = k.kf;
+        d["canonical"] = k.canonical();
+        return d;
+      },
+      py::arg("kind"), py::arg("what") = "kind",
+      "parse_controller_kind(kind) -> {'base', 'drive', 'kf', 'canonical'}: the kind grammar of make_controller\n"
+      "(base kind, suffixes +kf and +drive each at most once, in any order, at most 64 characters);\n"
+      "ConfigError naming the kind and the rule it breaks.");
   m.def(
       "_make_controller",
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {

@@ -3,6 +3,7 @@
 // callable, results, groups and their aggregates (the same code as the C++ runner's summary).
 #include "controllers.hpp"
 #include "metrics_fields.hpp"
+#include "r2r/error.hpp"
 #include "r2r/experiment.hpp"
 
 namespace r2r::python {
@@ -17,7 +18,43 @@ std::shared_ptr<py::object> share(py::object o) {
   });
 }
 
-ControllerFactory factory_of(const PyScenario& s, const py::handle& spec) {
+/// The controllers that the Python factories of one _run_experiment call returned (weak references,
+/// used under the GIL): the same object returned twice, i.e. one instance shared by two jobs, is
+/// refused whatever the worker count (a shared instance gives wrong trajectories in parallel).
+struct ReturnedControllers {
+  struct Entry {
+    py::object ref;  ///< weakref.ref to the controller
+    std::string who;
+  };
+  std::vector<Entry> entries;
+  void check_and_add(const py::object& c, const std::string& label, std::uint64_t seed) {
+    const py::module_ weakref = py::module_::import("weakref");
+    std::vector<Entry> live;
+    live.reserve(entries.size() + 1);
+    for (Entry& e : entries) {
+      const py::object target = e.ref();
+      if (target.is_none()) continue;  // freed: its id may be reused, it is not the same object
+      if (target.is(c))
+        throw ConfigError("controller '" + label + "' (seed " + std::to_string(seed) +
+                          "): the factory returned the same controller object as for " + e.who +
+                          "; each job needs its own controller (one instance shared by jobs gives wrong "
+                          "trajectories): create a new one in every call of the factory");
+      live.push_back(std::move(e));
+    }
+    live.push_back(Entry{weakref.attr("ref")(c), "controller '" + label + "', seed " + std::to_string(seed)});
+    entries = std::move(live);
+  }
+};
+
+std::shared_ptr<ReturnedControllers> returned_registry() {
+  return std::shared_ptr<ReturnedControllers>(new ReturnedControllers, [](ReturnedControllers* p) {
+    py::gil_scoped_acquire gil;
+    delete p;
+  });
+}
+
+ControllerFactory factory_of(const PyScenario& s, const py::handle& spec, const std::string& label,
+                             const std::shared_ptr<ReturnedControllers>& returned) {
   if (py::isinstance<py::tuple>(spec) && py::len(spec) == 2 && py::isinstance<py::str>(spec[py::int_(0)])) {
     const auto kind = spec[py::int_(0)].cast<std::string>();
     const io::ControllerOverrides ov = overrides_from(spec[py::int_(1)].cast<py::dict>());
@@ -33,12 +70,13 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec) {
   if (!PyCallable_Check(spec.ptr()))
     throw py::type_error("controller spec: must be (kind, overrides) or a callable seed -> r2r.Controller");
   auto fn = share(py::reinterpret_borrow<py::object>(spec));
-  return ControllerFactory([fn](std::uint64_t seed) -> std::unique_ptr<Controller> {
+  return ControllerFactory([fn, label, returned](std::uint64_t seed) -> std::unique_ptr<Controller> {
     py::gil_scoped_acquire gil;
     py::object c = (*fn)(seed);
     if (!py::isinstance<Controller>(c))
       throw py::type_error("controller factory: returned " + py::repr(c).cast<std::string>() +
                            ", must return an r2r.Controller");
+    returned->check_and_add(c, label, seed);
     return std::make_unique<HeldController>(std::move(c));
   });
 }
@@ -142,10 +180,12 @@ void bind_experiment(py::module_& m) {
       [](const py::list& jobs_py, int workers, const MetricOptions& metrics, bool keep, bool stop_on_error,
          const py::object& progress) {
         std::vector<ExperimentJob> jobs;
+        const auto returned = returned_registry();
         for (auto j : jobs_py) {
           const auto t = j.cast<py::tuple>();
           const auto& s = t[0].cast<const PyScenario&>();
-          jobs.push_back(ExperimentJob{s.file.scenario, t[1].cast<std::string>(), factory_of(s, t[2]),
+          const auto label = t[1].cast<std::string>();
+          jobs.push_back(ExperimentJob{s.file.scenario, label, factory_of(s, t[2], label, returned),
                                        t[3].cast<std::uint64_t>()});
         }
         ExperimentOptions o;

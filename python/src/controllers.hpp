@@ -34,6 +34,8 @@ class HeldController final : public Controller {
   int horizon() const override { return c_->horizon(); }
   void reset() override { c_->reset(); }
   const ControlOutput& step(const ControlInput& in) override { return c_->step(in); }
+  bool thread_safe() const override { return c_->thread_safe(); }
+  const Controller* instance() const override { return c_->instance(); }
 
  private:
   py::object obj_;

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <condition_variable>
 #include <exception>
+#include <map>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -93,6 +94,69 @@ std::string job_label(const ExperimentJob& job, std::size_t index) {
          std::to_string(job.seed) + ")";
 }
 
+// Held around the whole closed loop (and the destruction) of every job whose controller is not
+// thread-safe (Controller::thread_safe()), in every run_experiment of the process.
+std::mutex& serial_mutex() {
+  static std::mutex mu;
+  return mu;
+}
+
+/// The controllers that jobs are running now, process-wide: their objects and their instances
+/// (Controller::instance()). A job whose factory returns one of them is refused.
+class LiveControllers {
+ public:
+  static LiveControllers& get() {
+    static LiveControllers l;
+    return l;
+  }
+  /// A job's registration, removed when it goes out of scope.
+  class Ticket {
+   public:
+    Ticket() = default;
+    Ticket(const Ticket&) = delete;
+    Ticket& operator=(const Ticket&) = delete;
+    ~Ticket() {
+      if (object_) get().leave(object_, instance_);
+    }
+    /// Registers the job's controller, or throws ConfigError when it (or its instance) is live in
+    /// another job. A pointer that another job owns is released here, never deleted twice.
+    void enter(std::unique_ptr<Controller>& c, const std::string& label, std::uint64_t seed) {
+      LiveControllers& l = get();
+      const Controller* object = c.get();
+      const Controller* instance = c->instance();
+      std::lock_guard<std::mutex> lk(l.mu_);
+      const auto by_object = l.objects_.find(object);
+      const auto by_instance = l.instances_.find(instance);
+      if (by_object != l.objects_.end() || by_instance != l.instances_.end()) {
+        const std::string other = by_object != l.objects_.end() ? by_object->second : by_instance->second;
+        if (by_object != l.objects_.end()) (void)c.release();  // owned by the other job
+        throw ConfigError("controller '" + label + "' (seed " + std::to_string(seed) +
+                          "): the factory returned the same controller instance as " + other +
+                          ", which is still running; each job needs its own controller (a shared instance "
+                          "gives wrong trajectories): make a new one in every call of the factory");
+      }
+      const std::string who = "the job of controller '" + label + "', seed " + std::to_string(seed);
+      l.objects_.emplace(object, who);
+      l.instances_.emplace(instance, who);
+      object_ = object;
+      instance_ = instance;
+    }
+
+   private:
+    const Controller* object_ = nullptr;
+    const Controller* instance_ = nullptr;
+  };
+
+ private:
+  void leave(const Controller* object, const Controller* instance) {
+    std::lock_guard<std::mutex> lk(mu_);
+    objects_.erase(object);
+    instances_.erase(instance);
+  }
+  std::mutex mu_;
+  std::map<const Controller*, std::string> objects_, instances_;
+};
+
 void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& r, std::exception_ptr& error) {
   const auto t0 = Clock::now();
   r.scenario = job.scenario.name;
@@ -102,8 +166,14 @@ void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& 
   try {
     Scenario sc = job.scenario;
     sc.plant.seed = r.plant_seed;
+    // Declared in this order so that the controller is destroyed first, then its registration
+    // removed, then the serialisation lock released.
+    std::unique_lock<std::mutex> serial(serial_mutex(), std::defer_lock);
+    LiveControllers::Ticket ticket;
     std::unique_ptr<Controller> controller = job.make_controller(job.seed);
     if (!controller) throw ConfigError("controller '" + job.controller + "': the factory returned no controller");
+    if (!controller->thread_safe()) serial.lock();
+    ticket.enter(controller, job.controller, job.seed);
     Trajectory tr = run_closed_loop(sc, *controller);
     r.metrics = compute_metrics(tr, sc, opt.metrics);
     r.diverged = r.metrics.diverged;

@@ -119,7 +119,8 @@ void validate_sections(const ScenarioFile& file) {
 }
 }  // namespace
 
-void check_controller_memory(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o) {
+void check_controller_memory(const std::string& full_kind, const ScenarioFile& file, const ControllerOverrides& o) {
+  const std::string kind = parse_controller_kind(full_kind).base;  // the suffixes add no workspace to speak of
   const int n = file.scenario.line.n();
   if (kind == "mppi") {
     MppiSettings ms;
@@ -156,6 +157,52 @@ std::vector<std::string> controller_kinds() {
 #endif
 }
 
+std::string ControllerKind::canonical() const { return base + (drive ? "+drive" : "") + (kf ? "+kf" : ""); }
+
+std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
+  if (kind.size() > ControllerKind::kMaxLength)
+    return "is " + std::to_string(kind.size()) + " characters long, must be at most " +
+           std::to_string(ControllerKind::kMaxLength) + " (a base kind and each suffix at most once)";
+  ControllerKind k;
+  const std::size_t plus = kind.find('+');
+  k.base = kind.substr(0, plus);
+  const std::vector<std::string> kinds = controller_kinds();
+  if (std::find(kinds.begin(), kinds.end(), k.base) == kinds.end()) {
+    std::string list;
+    for (const auto& b : kinds) list += (list.empty() ? "" : ", ") + b;
+    // The kind is spelt with '-', its section and result label with '_' ([lmpc_l1], "lmpc_l1").
+    std::string hint;
+    if (k.base == "lmpc_l1") hint = "; the controller is lmpc-l1, its section [lmpc_l1]";
+    if (k.base == "nmpc") hint = "; nmpc is not built (Ipopt was not found at configure time)";
+    if (k.base == "lmpc_same_q") hint = "; the paper tables' lmpc_same_q row is -c lmpc (r_scale = 1)";
+    const std::string what =
+        plus == std::string::npos ? "unknown controller" : "unknown controller '" + check::printable(k.base, 20) + "'";
+    return what + " (one of " + list + ", optionally with +kf and +drive)" + hint;
+  }
+  // The suffixes, left to right (no recursion: the length is bounded above anyway).
+  for (std::size_t p = plus; p != std::string::npos;) {
+    const std::size_t next = kind.find('+', p + 1);
+    const std::string suffix = kind.substr(p, next == std::string::npos ? std::string::npos : next - p);
+    bool* flag = suffix == "+kf" ? &k.kf : suffix == "+drive" ? &k.drive : nullptr;
+    if (suffix == "+") return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive)";
+    if (!flag) return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive)";
+    if (*flag) return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, in any order)";
+    *flag = true;
+    p = next;
+  }
+  if (k.drive && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
+    return "'+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
+  if (out) *out = std::move(k);
+  return "";
+}
+
+ControllerKind parse_controller_kind(const std::string& kind, const std::string& what) {
+  ControllerKind k;
+  const std::string rule = controller_kind_rule(kind, &k);
+  if (!rule.empty()) throw ConfigError(what + " = " + check::quote(kind, 40) + ": " + rule);
+  return k;
+}
+
 namespace {
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
                                   bool knows_drive = false);
@@ -165,28 +212,12 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
                                             const ControllerOverrides& o) {
-  // "<kind>+kf": the controller acting on a Kalman estimate (estimator_config.hpp).
-  if (kind.size() > 3 && kind.ends_with("+kf"))
-    return with_estimator(make_controller(kind.substr(0, kind.size() - 3), file, o), file);
-  // "<kind>+drive": lmpc, lmpc-l1 or mppi planning with the scenario's [effects.drive] rate limits
-  // and delay (drive_limits.hpp, docs/where-mppi-wins.md).
-  const bool knows_drive = kind.size() > 6 && kind.ends_with("+drive");
-  const std::string base = knows_drive ? kind.substr(0, kind.size() - 6) : kind;
-  if (knows_drive && base != "lmpc" && base != "lmpc-l1" && base != "mppi")
-    throw ConfigError("--controller = " + check::quote(kind, 40) + ": '+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)");
-  if (knows_drive) return build_located(base, file, o, true);
-  const std::vector<std::string> kinds = controller_kinds();
-  if (std::find(kinds.begin(), kinds.end(), kind) == kinds.end()) {
-    std::string list;
-    for (const auto& k : kinds) list += (list.empty() ? "" : ", ") + k;
-    // The kind is spelt with '-', its section and result label with '_' ([lmpc_l1], "lmpc_l1").
-    std::string hint;
-    if (kind == "lmpc_l1") hint = "; the controller is lmpc-l1, its section [lmpc_l1]";
-    if (kind == "nmpc") hint = "; nmpc is not built (Ipopt was not found at configure time)";
-    if (kind == "lmpc_same_q") hint = "; the paper tables' lmpc_same_q row is -c lmpc (r_scale = 1)";
-    throw ConfigError("--controller = " + check::quote(kind, 40) + ": unknown controller (one of " + list + ")" + hint);
-  }
-  return build_located(kind, file, o, false);
+  // Parsed once (controller_kind_rule): "+drive": lmpc, lmpc-l1 or mppi planning with the
+  // scenario's [effects.drive] rate limits and delay (drive_limits.hpp, docs/where-mppi-wins.md);
+  // "+kf": that controller acting on a Kalman estimate (estimator_config.hpp).
+  const ControllerKind k = parse_controller_kind(kind);
+  std::unique_ptr<Controller> c = build_located(k.base, file, o, k.drive);
+  return k.kf ? with_estimator(std::move(c), file) : std::move(c);
 }
 
 namespace {

@@ -97,8 +97,18 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   row.label = r.string("label", "", {});
   if (!r.has("label")) r.fail("label", "is required");
   if (const std::string rule = file_component_rule(row.label); !rule.empty()) r.fail("label", rule);
-  row.kind = r.string("kind", "", controller_kinds());
+  row.kind = r.string("kind", "", {});
   if (!r.has("kind")) r.fail("kind", "is required");
+  // The make_controller grammar (base kind, +kf, +drive), parsed once here.
+  const std::vector<std::string> bases = controller_kinds();
+  if (std::find(bases.begin(), bases.end(), row.kind.substr(0, row.kind.find('+'))) == bases.end()) {
+    std::string list;
+    for (const auto& b : bases) list += (list.empty() ? "\"" : ", \"") + b + "\"";
+    r.fail("kind", "must be one of " + list + ", optionally with +kf and +drive (got " + check::quote(row.kind, 40) + ")");
+  }
+  ControllerKind parsed;
+  if (const std::string rule = controller_kind_rule(row.kind, &parsed); !rule.empty())
+    r.fail("kind", check::quote(row.kind, 40) + ": " + rule);
   row.description = r.string("description", "", {});
   // The controller overrides: the settings schema's (the `r2r run` flags, io::run_flags), same rules.
   for (const RunFlag& f : run_flags()) {
@@ -120,7 +130,7 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   row.match_amplitude = r.string("match_amplitude", "", {});
   row.calibration_seeds = static_cast<int>(bounded(r, "calibration_seeds", 3, 1, kMaxSeeds));
   row.paper_row = r.string("paper_row", "", {"lmpc", "mppi", "mppi_l1"});
-  if (!row.match_amplitude.empty() && row.kind != "lmpc" && row.kind != "lmpc-l1")
+  if (!row.match_amplitude.empty() && parsed.base != "lmpc" && parsed.base != "lmpc-l1")
     r.fail("match_amplitude", "calibrates the LMPC's r_scale: needs kind = \"lmpc\" or \"lmpc-l1\" (got \"" +
                                   row.kind + "\")");
   if (!row.match_amplitude.empty() && row.ov.r_scale) r.fail("r_scale", "cannot be combined with match_amplitude");

@@ -17,15 +17,16 @@ std::vector<std::string> reference_torque_warnings(const std::string& kind, cons
   const Scenario& sc = file.scenario;
   const int n = sc.line.n();
   std::vector<double> lo, hi;
-  if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
-    const LmpcSettings s = read_lmpc_settings(file, kind == "lmpc-l1" ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
+  const std::string base = parse_controller_kind(kind).base;  // "lmpc+kf": the LMPC's limits
+  if (base == "lmpc" || base == "lmpc-l1" || base == "nmpc") {
+    const LmpcSettings s = read_lmpc_settings(file, base == "lmpc-l1" ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
     lo = s.u_min;
     hi = s.u_max;
-  } else if (kind == "pi") {
+  } else if (base == "pi") {
     const PiSettings s = read_pi_settings(file);
     lo = s.u_min;
     hi = s.u_max;
-  } else if (kind == "mppi") {
+  } else if (base == "mppi") {
     // The limits come from [mppi] only (the flags do not set them).
     (void)o;
     const MppiSettings s = make_mppi_settings(file);

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <mutex>
 
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
@@ -231,11 +232,22 @@ struct NmpcController::Impl {
   Impl(const LineModel& m, double dt_, NmpcSettings st) : model(m), dt(dt_), s(std::move(st)), n(m.n()), H(s.horizon) {}
 };
 
+namespace {
+// Ipopt's linear solver MUMPS keeps process-wide state and is not thread-safe (two solves at once
+// crash). Every use of Ipopt in this file (construction, each solve, destruction) holds this mutex.
+std::mutex& ipopt_mutex() {
+  static std::mutex mu;
+  return mu;
+}
+}  // namespace
+
 NmpcController::NmpcController(const LineModel& model, double dt, NmpcSettings settings) {
   check::positive("nmpc.dt", dt);
   settings.validate(model.n());
-  impl_ = std::make_unique<Impl>(model, dt, std::move(settings));
-  Impl& m = *impl_;
+  const std::lock_guard<std::mutex> lock(ipopt_mutex());
+  // Built in a local so that, if a step below throws, Ipopt is destroyed while the lock is held.
+  auto impl = std::make_unique<Impl>(model, dt, std::move(settings));
+  Impl& m = *impl;
   const int n = m.n;
   const auto qv = m.s.q.empty() ? LmpcSettings::default_q(n) : m.s.q;
   Eigen::VectorXd q = Eigen::Map<const Eigen::VectorXd>(qv.data(), 2 * n), r(n);
@@ -256,9 +268,13 @@ NmpcController::NmpcController(const LineModel& model, double dt, NmpcSettings s
   if (m.app->Initialize() != Ipopt::Solve_Succeeded) throw ConfigError("nmpc: Ipopt failed to initialise");
   m.plan.setZero(m.H, n);
   m.out.u.setZero(n);
+  impl_ = std::move(impl);
 }
 
-NmpcController::~NmpcController() = default;
+NmpcController::~NmpcController() {
+  const std::lock_guard<std::mutex> lock(ipopt_mutex());
+  impl_.reset();
+}
 int NmpcController::horizon() const { return impl_->H + 1; }
 int NmpcController::last_ipopt_status() const { return impl_->status; }
 const Eigen::MatrixXd& NmpcController::plan() const { return impl_->plan; }
@@ -272,6 +288,8 @@ void NmpcController::reset() {
 
 const ControlOutput& NmpcController::step(const ControlInput& in) {
   Impl& m = *impl_;
+  // Waiting for the lock is not compute time: the clock starts once it is held.
+  const std::lock_guard<std::mutex> lock(ipopt_mutex());
   const auto t0 = std::chrono::steady_clock::now();
   const int n = m.n, H = m.H, nx = 2 * n, nu = n * H;
   NmpcTnlp& p = *m.nlp;

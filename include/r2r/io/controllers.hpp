@@ -25,8 +25,25 @@ struct ControllerOverrides {
   std::optional<std::string> normals;         ///< MPPI: "box_muller" | "icdf16"
 };
 
-/// Names accepted by make_controller.
+/// Base names accepted by make_controller (without suffixes).
 std::vector<std::string> controller_kinds();
+
+/// A controller kind, parsed: "<base>[+suffix]...", base one of controller_kinds(), suffixes
+/// "+kf" (on a Kalman estimate) and "+drive" (plans with [effects.drive]; lmpc, lmpc-l1, mppi
+/// only), each at most once, in any order; at most kMaxLength characters.
+struct ControllerKind {
+  static constexpr std::size_t kMaxLength = 64;
+  std::string base;    ///< "mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"
+  bool drive = false;  ///< "+drive"
+  bool kf = false;     ///< "+kf"
+  /// base, then "+drive", then "+kf" (the order make_controller builds them in).
+  std::string canonical() const;
+};
+/// The rule `kind` breaks ("" when valid); fills *out (when given) with the parsed kind. Iterative:
+/// linear in the length, whatever the input.
+std::string controller_kind_rule(const std::string& kind, ControllerKind* out = nullptr);
+/// Parses a kind; throws ConfigError "<what> = 'kind': rule" (the kind quoted, cut to 40 characters).
+ControllerKind parse_controller_kind(const std::string& kind, const std::string& what = "--controller");
 
 /// Reads and validates every controller section of the file ([mppi], [cost], [lmpc], [lmpc_l1],
 /// [pi]) with the rules make_controller applies, including the memory each controller's settings
