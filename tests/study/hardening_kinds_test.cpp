@@ -5,7 +5,10 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <thread>
+#include <unistd.h>
 #include <algorithm>
 #include <memory>
 #include <string>
@@ -15,6 +18,7 @@
 #include "r2r/experiment.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/suite.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/pi.hpp"
 
@@ -101,7 +105,6 @@ TEST(HardeningKinds, RefusalsNameTheKindAndTheRule) {
   EXPECT_NE(error_of("foo+kf").find("\"foo+kf\""), std::string::npos) << error_of("foo+kf");
 }
 
-#ifndef HARDENING_OLD
 TEST(HardeningKinds, ParsedKindValue) {
   const io::ControllerKind k = io::parse_controller_kind("lmpc-l1+kf+drive");
   EXPECT_EQ(k.base, "lmpc-l1");
@@ -113,10 +116,39 @@ TEST(HardeningKinds, ParsedKindValue) {
   EXPECT_EQ(io::controller_kind_rule("pi+kf"), "");
 }
 
-#endif
+// Suite rows take the same grammar (and the same refusals), with the row's file:line.
+TEST(HardeningKinds, SuiteRowKindsUseTheGrammar) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("r2r-hardening-kinds-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "short.toml") << kShort;
+  auto load = [&](const std::string& kind, const std::string& extra = "") -> std::string {
+    std::ofstream(dir / "s.toml") << "[suite]\nname = \"t\"\nseeds = 2\n\n[[scenario]]\nfile = \"short.toml\"\n\n"
+                                     "[[controller]]\nlabel = \"pi\"\nkind = \"pi\"\n\n"
+                                     "[[controller]]\nlabel = \"x\"\nkind = \"" + kind + "\"\n" + extra;
+    try {
+      (void)io::load_suite((dir / "s.toml").string());
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(load("pi+kf"), "");
+  EXPECT_EQ(load("lmpc+kf+drive"), "");
+  EXPECT_EQ(load("lmpc+kf", "match_amplitude = \"pi\"\n"), "");
+  const std::string twice = load("mppi+kf+kf");
+  EXPECT_NE(twice.find("controller[2].kind"), std::string::npos) << twice;
+  EXPECT_NE(twice.find("at most once"), std::string::npos) << twice;
+  EXPECT_NE(load("nmpc9").find("controller[2].kind: must be one of"), std::string::npos) << load("nmpc9");
+  EXPECT_NE(load("pi+drive").find("'+drive' needs lmpc"), std::string::npos) << load("pi+drive");
+  std::string lng = "pi";
+  for (int i = 0; i < 40000; ++i) lng += "+kf";
+  EXPECT_NE(load(lng).find("at most 64"), std::string::npos);
+  fs::remove_all(dir);
+}
+
 // ---- item 1: thread safety is a property of the controller -------------------------------------
 
-#ifndef HARDENING_OLD
 TEST(HardeningKinds, ThreadSafetyFollowsTheControllerNotItsSpelling) {
   const io::ScenarioFile f = short_file();
   for (const char* k : {"pi", "lmpc", "lmpc+kf", "mppi+drive+kf", "ff"}) {
@@ -130,7 +162,6 @@ TEST(HardeningKinds, ThreadSafetyFollowsTheControllerNotItsSpelling) {
   EXPECT_FALSE(io::make_controller("nmpc+kf", f)->thread_safe());
 }
 
-#endif
 // nmpc (Ipopt + MUMPS, not thread-safe) with two workers: completes, and equals one worker.
 TEST(HardeningKinds, NmpcWithTwoWorkersEqualsOneWorker) {
   const auto kinds = io::controller_kinds();
@@ -148,7 +179,6 @@ TEST(HardeningKinds, NmpcWithTwoWorkersEqualsOneWorker) {
   }
 }
 
-#ifndef HARDENING_OLD
 // ---- item 3: one controller instance handed to parallel jobs ------------------------------------
 
 // A controller that steps another one it does not own (a factory sharing one instance). Its
@@ -226,6 +256,5 @@ TEST(HardeningKinds, SamePointerReturnedTwiceIsRefused) {
   EXPECT_NE(bad.error.find("same controller instance"), std::string::npos) << bad.error;
 }
 
-#endif
 }  // namespace
 }  // namespace r2r
