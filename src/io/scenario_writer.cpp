@@ -75,6 +75,36 @@ void line_table(std::ostringstream& os, const LineParams& p) {
      << "b = " << array(p.b) << "\n";
 }
 
+/// The plant's [effects.*] sections (docs/scenarios.md, "Line effects"); nothing when all are off.
+void effects_tables(std::ostringstream& os, const LineEffects& fx) {
+  if (fx.slack.enabled) os << "\n[effects.slack]\nenabled = true\n";
+  const DriveSettings& d = fx.drive;
+  if (!d.rate_limit.empty() || !d.lag.empty() || d.delay) {
+    os << "\n[effects.drive]\n";
+    if (!d.rate_limit.empty()) os << "rate_limit = " << array(d.rate_limit) << "\n";
+    if (!d.lag.empty()) os << "lag = " << array(d.lag) << "\n";
+    os << "delay = " << (d.delay ? "true" : "false") << "\n";
+  }
+  const MeasurementSettings& m = fx.measurement;
+  if (!m.tension_sigma.empty() || !m.encoder_counts.empty()) {
+    os << "\n[effects.measurement]\n";
+    if (!m.tension_sigma.empty()) os << "tension_sigma = " << array(m.tension_sigma) << "\n";
+    if (!m.encoder_counts.empty()) os << "encoder_counts = " << array(m.encoder_counts) << "\n";
+  }
+  const RewindSettings& w = fx.rewind;
+  if (w.enabled)
+    os << "\n[effects.rewind]\nthickness = " << num(w.thickness) << "\ndensity = " << num(w.density)
+       << "\nwidth = " << num(w.width) << "\ncore_radius = " << num(w.core_radius)
+       << "\ncore_inertia = " << num(w.core_inertia) << "\nradius = " << num(w.radius) << "\n";
+  const BacklashSettings& b = fx.backlash;
+  if (b.enabled()) {
+    os << "\n[effects.backlash]\nrollers = [";
+    for (std::size_t i = 0; i < b.rollers.size(); ++i) os << (i ? ", " : "") << b.rollers[i];
+    os << "]\ngap = " << num(b.gap) << "\nstiffness = " << num(b.stiffness) << "\ndamping = " << num(b.damping)
+       << "\nmotor_fraction = " << num(b.motor_fraction) << "\n";
+  }
+}
+
 bool same_line(const LineParams& a, const LineParams& b) {
   return a.E == b.E && a.A == b.A && a.L == b.L && a.R == b.R && a.J == b.J && a.f == b.f && a.b == b.b;
 }
@@ -105,6 +135,7 @@ std::string scenario_to_toml(const Scenario& sc, const std::string& description,
     os << "\n[plant.line]\n";
     line_table(os, *sc.plant.params);
   }
+  effects_tables(os, sc.plant.effects);
   os << "\n[reference]\nv0 = " << schedule(sc.v0) << "\n";
   bool same = true;
   for (const auto& s : sc.tension)
@@ -155,6 +186,9 @@ u_max = 50.0
 std::string generated_scenario_toml(const LineGeneratorSettings& s, double duration) {
   Scenario sc = generate_line(s);
   sc.duration = duration;
+  // A run that ends before the event (t = 0.5 s) measures from t = 0: the metrics window must hold
+  // a sample (Scenario::validate, simulation.event_time).
+  if (sc.event_time > (sc.steps() - 1) * sc.dt) sc.event_time = 0.0;
   const std::string desc = "Generated: " + std::to_string(s.spans) + "-span heterogeneous line, " +
                            to_string(s.event) + " at t = 0.5 s, seed " + std::to_string(s.seed) + " (r2r scenario)";
   return scenario_to_toml(sc, desc, kGeneratedControllerSections);

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
 #include <vector>
 
 #include "baselines/lmpc_oracle.hpp"
@@ -302,6 +303,47 @@ TEST(LimitsBothSides, LmpcTensionLimitsCutBothExcursions) {
   ASSERT_GT(below0, 0.5);
   EXPECT_LT(above1, 0.9 * above0) << "the upper limit did not act";
   EXPECT_LT(below1, 0.9 * below0) << "the lower limit did not act";
+}
+
+}  // namespace
+
+namespace {
+
+// The torque emitted by MPPI lies exactly within an active limit: the plan is stored as
+// clamp(u) - u_eq, and u_eq + (clamp(u) - u_eq) once rounded an ulp past the limit (found by the
+// RapidCheck property PropertyControllers.*; 22 of these 200 limits did). Fast and oracle.
+TEST(LimitsBothSides, MppiTorqueExactlyWithinAnActiveLimit) {
+  const LineModel model(LineParams::paper(1));
+  const r2r::ReferencePoint p = [&] {
+    const auto e = model.equilibrium(Eigen::VectorXd::Constant(1, 30.0), 0.01);
+    r2r::ReferencePoint rp;
+    rp.v0 = 0.01;
+    rp.T = e.T;
+    rp.v = e.v;
+    rp.u_eq = e.u;
+    return rp;
+  }();
+  const std::vector<r2r::ReferencePoint> window(4, p);
+  Eigen::VectorXd x = p.x();
+  const r2r::CostSpec cost = r2r::CostSpec::quadratic(r2r::bryson_q(1, 30.0, 3e5, 0.01, 1.0));
+  int active = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double hi = -4.0 + k * 1e-3 + 5.24e-6;
+    r2r::MppiSettings s;
+    s.samples = 64;
+    s.horizon = 4;
+    s.u_min = {hi - 1.0};
+    s.u_max = {hi};
+    r2r::MppiController fast(model, 0.01, s, cost);
+    r2r::MppiReferenceController oracle(model, 0.01, s, cost);
+    const double uf = fast.step({0.0, &x, window}).u[0], uo = oracle.step({0.0, &x, window}).u[0];
+    EXPECT_LE(uf, hi) << std::setprecision(17) << "limit " << hi;
+    EXPECT_LE(uo, hi) << std::setprecision(17) << "limit " << hi;
+    EXPECT_GE(uf, hi - 1.0);
+    EXPECT_GE(uo, hi - 1.0);
+    active += uf > hi - 1e-9;
+  }
+  EXPECT_GT(active, 50) << "the upper limit must be active for many of the limits";
 }
 
 }  // namespace

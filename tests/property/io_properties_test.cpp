@@ -185,7 +185,7 @@ R2R_PROPERTY(PropertyIo, ScenarioTomlRoundTrips, 200, ()) {
       std::fill(v->begin(), v->end(), v->front());
   sc.dt = log_uniform(1e-4, 0.1);
   sc.duration = sc.dt * uniform(1.0, 500.0);
-  sc.event_time = uniform(0.0, sc.duration);
+  sc.event_time = uniform(0.0, (sc.steps() - 1) * sc.dt);  // the metrics window holds a sample (Scenario::validate)
   sc.plant.seed = static_cast<std::uint64_t>(r2r::prop::draw<std::int64_t>(0, INT64_MAX));
   sc.preview = coin();
   sc.plant.integrator = coin() ? r2r::Integrator::kRk4 : r2r::Integrator::kEuler;

@@ -216,7 +216,7 @@ R2R_PROPERTY(PropertyControllers, TorqueStaysWithinLimitsAndFiniteForAnyMeasured
     tension.push_back(uniform(10.0, 50.0));
   }
   const std::string toml = "name = \"p\"\n[line]\nn = " + std::to_string(n) +
-                           "\n[simulation]\ndt = 0.01\nduration = 0.1\n[reference]\nv0 = 0.01\ntension = " + list(tension) +
+                           "\n[simulation]\ndt = 0.01\nduration = 0.1\nevent_time = 0.0\n[reference]\nv0 = 0.01\ntension = " + list(tension) +
                            "\n[controller]\nu_min = " + list(lo) + "\nu_max = " + list(hi) +
                            "\n[mppi]\nsamples = 64\nhorizon = 3\n[lmpc]\nhorizon = 3\n[lmpc_l1]\nhorizon = 3\n[pi]\n";
   const r2r::io::ScenarioFile file = r2r::io::parse_scenario(toml, "property.toml");
@@ -250,12 +250,9 @@ R2R_PROPERTY(PropertyControllers, TorqueStaysWithinLimitsAndFiniteForAnyMeasured
         RC_LOG() << std::setprecision(17) << kind << " step " << step << " status " << r2r::to_string(out.status)
                  << " u" << i + 1 << " = " << out.u[i] << " limits [" << lo[ui] << ", " << hi[ui] << "]\n";
         RC_ASSERT(std::isfinite(out.u[i]));
-        // Round-off slack: the fast MPPI stores its clamped plan as a deviation from u_eq and emits
-        // u_eq + (clamp(u) - u_eq), which can lie one ulp outside an active limit (reported; the
-        // property still catches any clamp that is missing or on the wrong side).
-        const double slack = 4 * r2r::prop::kEps * (std::abs(lo[ui]) + std::abs(hi[ui]) + std::abs(window[0].u_eq[i]));
-        RC_ASSERT(out.u[i] >= lo[ui] - slack);
-        RC_ASSERT(out.u[i] <= hi[ui] + slack);
+        // Exactly within: no round-off slack (u_eq + (clamp(u) - u_eq) once landed an ulp outside).
+        RC_ASSERT(out.u[i] >= lo[ui]);
+        RC_ASSERT(out.u[i] <= hi[ui]);
       }
       if (!r2r::state_is_valid(r2r::LineModel(file.scenario.line), x))
         RC_ASSERT(out.status == r2r::ControlStatus::kInvalidState);
@@ -298,9 +295,8 @@ R2R_PROPERTY(PropertyControllers, ReferenceMppiTorqueStaysWithinLimits, 60, ()) 
       RC_LOG() << std::setprecision(17) << "step " << step << " u" << i + 1 << " = " << out.u[i] << " limits [" << lo
                << ", " << hi << "]\n";
       RC_ASSERT(std::isfinite(out.u[i]));
-      const double slack = 4 * r2r::prop::kEps * (std::abs(lo) + std::abs(hi) + std::abs(p.u_eq[i]));  // as above
-      RC_ASSERT(out.u[i] >= lo - slack);
-      RC_ASSERT(out.u[i] <= hi + slack);
+      RC_ASSERT(out.u[i] >= lo);  // exactly, as above
+      RC_ASSERT(out.u[i] <= hi);
     }
     const Eigen::MatrixXd& controls = c.last_diagnostics().controls;
     RC_ASSERT(controls.allFinite());

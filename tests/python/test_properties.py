@@ -114,7 +114,7 @@ def limited_scenario(draw):
     lo = [draw(st.floats(-20.0, 5.0)) for _ in range(n)]
     hi = [a + draw(st.floats(0.05, 40.0)) for a in lo]
     tension = [draw(st.floats(10.0, 50.0)) for _ in range(n)]
-    text = ("name = 'p'\n[line]\nn = %d\n[simulation]\ndt = 0.01\nduration = 0.1\n[reference]\nv0 = 0.01\n"
+    text = ("name = 'p'\n[line]\nn = %d\n[simulation]\ndt = 0.01\nduration = 0.1\nevent_time = 0.0\n[reference]\nv0 = 0.01\n"
             "tension = %s\n[controller]\nu_min = %s\nu_max = %s\n" % (n, _toml_list(tension), _toml_list(lo), _toml_list(hi)))
     return r2r.Scenario.from_toml(text, "property.toml"), np.array(lo), np.array(hi)
 
@@ -147,10 +147,7 @@ def test_controllers_never_emit_a_non_finite_or_out_of_limit_torque(case, data):
             x = data.draw(measured_state(x_eq))
             r = c.step(0.0, x, window, allow_invalid=True)
             assert np.isfinite(r.u).all()
-            # One-ulp slack: the fast MPPI's emitted torque can sit an ulp outside an active limit
-            # (see tests/property/mppi_properties_test.cpp).
-            slack = 4 * np.finfo(float).eps * (np.abs(lo) + np.abs(hi) + np.abs(window[0].u_eq))
-            assert (r.u >= lo - slack).all() and (r.u <= hi + slack).all(), (kind, r.u, lo, hi)
+            assert (r.u >= lo).all() and (r.u <= hi).all(), (kind, r.u, lo, hi)  # exactly within
             if not np.isfinite(x).all() or (np.abs(x) >= 1e300).any():  # outside |T| < EA, |v| < 1e3
                 assert r.status == "invalid_state"
 
@@ -232,7 +229,7 @@ def scenario_text(draw):
     ea = min(e * a for e, a in zip(p.E, p.A))
     dt = draw(st.floats(1e-3, 0.05))
     duration = dt * draw(st.integers(1, 40))
-    event = draw(st.floats(0.0, duration))
+    event = draw(st.floats(0.0, (round(duration / dt) - 1) * dt))  # the metrics window holds a sample
     seed = draw(st.integers(0, 2 ** 63 - 1))
     noise, preview = draw(st.booleans()), draw(st.booleans())
     v0_text, v0_at = _schedule(draw, 0.0, 2.0, duration)

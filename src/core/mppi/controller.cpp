@@ -232,10 +232,13 @@ struct MppiController::Impl {
 
   // ---- send u_1, record the plan; shift and fill (Algorithm 1) ----
   void send_first_control(const ControlInput& in, ControlStatus status) {
+    // The nominal is stored as clamp(u) - u_eq: adding u_eq back can land an ulp outside an
+    // active limit, so the plan is clamped again (a no-op except for that round-off).
+    const mppi_detail::MppiConstants& k = ws.constants;
     for (int i = 0; i < ws.h - 1; ++i)
       for (int r = 0; r < ws.n; ++r) {
-        const std::size_t j = static_cast<std::size_t>(i * ws.n + r);
-        diag.controls(i, r) = (ws.deviation() ? ws.u_eq_d[j] : 0.0) + ws.nominal[j];
+        const std::size_t j = static_cast<std::size_t>(i * ws.n + r), ur = static_cast<std::size_t>(r);
+        diag.controls(i, r) = std::clamp((ws.deviation() ? ws.u_eq_d[j] : 0.0) + ws.nominal[j], k.lo[ur], k.hi[ur]);
       }
     // Under the delay the first control is the one acting now (the last command): send the second.
     const int first = ws.settings.input_delay ? 1 : 0;

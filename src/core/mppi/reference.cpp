@@ -212,8 +212,9 @@ struct MppiReferenceController::Impl {
       out.iterations = it + 1;
     }
     for (int i = 0; i < h - 1; ++i)
-      for (int r = 0; r < n; ++r)
-        diag.controls(i, r) = (dev ? ref(i).u_eq[r] : 0.0) + nom[static_cast<std::size_t>(i * n + r)];
+      for (int r = 0; r < n; ++r)  // clamped again: u_eq + (clamp(u) - u_eq) can round past a limit
+        diag.controls(i, r) = std::clamp((dev ? ref(i).u_eq[r] : 0.0) + nom[static_cast<std::size_t>(i * n + r)],
+                                         c.lo[static_cast<std::size_t>(r)], c.hi[static_cast<std::size_t>(r)]);
     for (int r = 0; r < n; ++r) out.u[r] = diag.controls(0, r);
     have_good = true;
     out.status = status;
