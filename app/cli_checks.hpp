@@ -6,9 +6,14 @@
 #include <charconv>
 #include <cmath>
 #include <cstdint>
+#include <filesystem>
 #include <string>
+#include <string_view>
+#include <system_error>
+#include <vector>
 
 #include "r2r/error.hpp"
+#include "r2r/io/output_file.hpp"
 
 namespace r2r::app::cli {
 
@@ -40,6 +45,48 @@ inline CLI::Validator seed_value() {
         return "";
       },
       "UINT64");
+}
+
+/// A seed: a decimal integer in [0, max], read as a signed 64-bit number so that a negative value is
+/// refused as negative ("-1" is not wrapped to 2^64 - 1) and a larger one is not clamped.
+inline CLI::Validator seed_at_most(std::int64_t max, std::string_view why) {
+  return CLI::Validator(
+      [max, why = std::string(why)](std::string& s) -> std::string {
+        std::int64_t v = 0;
+        const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+        const bool whole = r.ptr == s.data() + s.size();
+        if ((r.ec == std::errc() && whole && v < 0) || (r.ec == std::errc::result_out_of_range && !s.empty() && s[0] == '-'))
+          return "must not be negative (got " + check::quote(s, 40) + ")";
+        if (r.ec == std::errc::result_out_of_range || (r.ec == std::errc() && whole && v > max))
+          return "must be <= " + std::to_string(max) + why + " (got " + check::quote(s, 40) + ")";
+        if (r.ec != std::errc() || !whole) return "must be a non-negative integer (got " + check::quote(s, 40) + ")";
+        return "";
+      },
+      "SEED");
+}
+
+/// The output directory of a command that writes fixed file names into it (`r2r wins`): missing
+/// (created, with its parents) or an existing directory, also through a symbolic link; anything
+/// else (a regular file, a FIFO, a dangling link) is refused with ConfigError (exit 2) naming
+/// `what`. Then every `files` entry inside it is checked by io::check_output_path against `inputs`
+/// (an output that is an input, a directory, a socket...: refused before any work).
+inline void check_output_directory(const std::string& dir, const std::vector<std::string>& files,
+                                   const std::vector<std::string>& inputs, std::string_view what) {
+  namespace fs = std::filesystem;
+  const std::string name = std::string(what) + " " + check::quote(dir);
+  if (dir.empty()) throw ConfigError(std::string(what) + ": the path is empty; give a directory");
+  std::error_code ec;
+  const fs::file_status st = fs::status(dir, ec);
+  if (fs::exists(st)) {
+    if (!fs::is_directory(st)) throw ConfigError(name + ": exists and is not a directory; give a directory");
+  } else if (fs::is_symlink(fs::symlink_status(dir, ec))) {
+    throw ConfigError(name + ": is a symbolic link to a missing directory");
+  } else {
+    fs::create_directories(dir, ec);
+    if (ec || !fs::is_directory(dir, ec))
+      throw ConfigError(name + ": cannot create the directory: " + (ec ? ec.message() : std::string("not a directory")));
+  }
+  for (const std::string& f : files) io::check_output_path((fs::path(dir) / f).string(), inputs, what);
 }
 
 /// A finite number; > 0 when positive, else >= 0.

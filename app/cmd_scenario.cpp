@@ -3,6 +3,7 @@
 #include <memory>
 #include <string>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
@@ -30,14 +31,14 @@ void register_scenario(CLI::App& app) {
   sub->add_option("--event", o->event, "tension-step | speed-ramp")
       ->check(CLI::IsMember({"tension-step", "speed-ramp"}))
       ->capture_default_str();
-  sub->add_option("--seed", o->seed, "Seed of the parameter draws and of the plant noise")->capture_default_str();
+  sub->add_option("--seed", o->seed, "Seed of the parameter draws and of the plant noise")
+      ->check(cli::seed_at_most(INT64_MAX, " (2^63 - 1: TOML integers are signed)"))
+      ->capture_default_str();
   sub->add_option("--duration", o->duration, "Run length [s] (the event stays at 0.5 s)")
       ->check(CLI::Range(0.01, 1e5))
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output TOML path")->required();
   sub->callback([o] {
-    if (o->seed > static_cast<std::uint64_t>(INT64_MAX))
-      throw ConfigError("--seed = " + std::to_string(o->seed) + ": must be <= 2^63-1 (TOML integers are signed)");
     LineGeneratorSettings s;
     s.spans = o->spans;
     s.event = o->event == "tension-step" ? LineEvent::tension_step : LineEvent::speed_ramp;

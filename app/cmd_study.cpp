@@ -1,6 +1,7 @@
 // r2r study SUITE.toml --out DIR: runs a suite of scenarios x controller rows x seeds (docs/study.md).
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "commands.hpp"
 #include "study.hpp"
@@ -30,6 +31,9 @@ void register_study(CLI::App& app) {
     StudyOptions so;
     so.shard = io::parse_shard(o->shard);
     io::Suite suite = io::load_suite(o->suite);
+    std::vector<std::string> inputs = {o->suite};
+    for (const auto& sc : suite.scenarios) inputs.push_back(sc.path);
+    check_study_inputs(o->out, inputs);  // an input inside --out with a name the study owns
     so.overrides_note = adjust_rows(suite, {});
     so.out = o->out;
     so.workers = o->workers;

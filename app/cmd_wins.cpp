@@ -4,18 +4,20 @@
 // DIR/summary.csv (one row per scenario x controller) and DIR/tables.md (one table per scenario).
 #include <algorithm>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "r2r/error.hpp"
 #include "r2r/experiment.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/output_file.hpp"
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/quality.hpp"
@@ -26,7 +28,8 @@ namespace {
 
 struct Row {
   std::string scenario, controller, criterion;
-  int runs = 0;
+  int runs = 0;      ///< every seed's run
+  int diverged = 0;  ///< runs whose states became non-finite, or that failed: not in the statistics
   Stat l1, band, limits, maxdev, offset, conv, cmed, cp99, rt;
   int misses = 0;
 };
@@ -39,7 +42,9 @@ std::vector<std::string> split(const std::string& s) {
   return out;
 }
 
+/// "mean ± std" over the runs that did not diverge; "diverged" when none is left.
 std::string pm(const Stat& s, int prec) {
+  if (s.n == 0) return "diverged";
   std::ostringstream os;
   os << std::fixed << std::setprecision(prec) << s.mean << " ± " << s.std;
   return os.str();
@@ -70,10 +75,23 @@ void register_wins(CLI::App& app) {
   sub->callback([o] {
     const std::vector<std::string> kinds = split(o->controllers);
     if (kinds.empty()) throw ConfigError("--controllers: must name at least one controller");
+    // Results are grouped by scenario name and controller kind: each must be given once.
+    for (std::size_t a = 0; a < kinds.size(); ++a)
+      for (std::size_t b = 0; b < a; ++b)
+        if (kinds[a] == kinds[b])
+          throw ConfigError("--controllers: " + check::quote(kinds[a], 60) + " is given twice; name each controller once");
+    // The outputs: a directory (made if missing) whose summary.csv and tables.md are no input, no
+    // FIFO without a reader etc. (io::write_output_file's rules), checked before any run.
+    cli::check_output_directory(o->out, {"summary.csv", "tables.md"}, o->scenarios, "--out");
     std::vector<io::ScenarioFile> files;
     std::vector<QualitySettings> quality;
     for (const auto& path : o->scenarios) {
       files.push_back(io::load_scenario(path));
+      for (std::size_t b = 0; b + 1 < files.size(); ++b)
+        if (files[b].scenario.name == files.back().scenario.name)
+          throw ConfigError("-s " + check::quote(path, 80) + ": scenario name " + check::quote(files.back().scenario.name, 60) +
+                            " is given twice (also " + check::quote(o->scenarios[b], 80) +
+                            "); results are grouped by name: give each scenario once, with a unique name");
       quality.push_back(io::read_quality_settings(files.back()));
       // Fail early on a kind the factory does not know (or bad controller sections).
       for (const auto& k : kinds) (void)io::make_controller(k, files.back(), {});
@@ -112,7 +130,13 @@ void register_wins(CLI::App& app) {
         r.controller = k;
         r.criterion = to_string(quality[si].criterion);
         for (const JobResult& j : res.runs) {
-          if (j.scenario != sc.name || j.controller != k || !j.ok) continue;
+          if (j.scenario != sc.name || j.controller != k) continue;
+          ++r.runs;
+          if (!j.ok || j.diverged) {  // NaN metrics: counted, kept out of the statistics
+            ++r.diverged;
+            if (!j.ok) std::cerr << "r2r: warning: " << sc.name << " x " << k << " seed " << j.seed << " failed: " << j.error << "\n";
+            continue;
+          }
           const QualityMetrics q = quality_metrics(j.trajectory, sc.event_time, sc.dt, quality[si]);
           l1.push_back(q.l1);
           band.push_back(static_cast<double>(q.band_steps));
@@ -125,7 +149,6 @@ void register_wins(CLI::App& app) {
           rt.push_back(sc.duration / j.wall_time_s);
           r.misses += j.metrics.compute.deadline_misses;
         }
-        r.runs = static_cast<int>(l1.size());
         r.l1 = summarize(l1);
         r.band = summarize(band);
         r.limits = summarize(lim);
@@ -138,39 +161,44 @@ void register_wins(CLI::App& app) {
         rows.push_back(r);
       }
     }
-    std::filesystem::create_directories(o->out);
-    const std::string csv = o->out + "/summary.csv", md = o->out + "/tables.md";
-    {
-      std::ofstream c(csv);
-      c << std::setprecision(10);
-      c << "scenario,controller,criterion,runs,l1_mean,l1_std,band_steps_mean,band_steps_std,limit_violations_mean,"
-           "limit_violations_std,max_dev_mean,max_dev_std,offset_mean,offset_std,conv_mean,conv_std,"
-           "compute_median_ms,compute_p99_ms,deadline_misses,realtime_factor\n";
-      for (const Row& r : rows)
-        c << r.scenario << "," << r.controller << "," << r.criterion << "," << r.runs << "," << r.l1.mean << ","
-          << r.l1.std << "," << r.band.mean << "," << r.band.std << "," << r.limits.mean << "," << r.limits.std << ","
-          << r.maxdev.mean << "," << r.maxdev.std << "," << r.offset.mean << "," << r.offset.std << "," << r.conv.mean
-          << "," << r.conv.std << "," << r.cmed.mean << "," << r.cp99.mean << "," << r.misses << "," << r.rt.mean
-          << "\n";
-      if (!c) throw std::runtime_error(csv + ": write failed");
-    }
-    {
-      std::ofstream m(md);
-      std::string cur;
-      for (const Row& r : rows) {
-        if (r.scenario != cur) {
-          cur = r.scenario;
-          m << "\n### " << cur << " (criterion: " << r.criterion << ", " << r.runs << " seeds)\n\n"
-            << "| controller | L1 [N s] | band steps | limit violations | max dev [N] | offset [N] | conv. [s] | "
-               "compute median / p99 [ms] | x real time |\n|---|---|---|---|---|---|---|---|---|\n";
-        }
-        m << "| " << r.controller << " | " << pm(r.l1, 2) << " | " << pm(r.band, 0) << " | " << pm(r.limits, 1)
-          << " | " << pm(r.maxdev, 2) << " | " << pm(r.offset, 3) << " | " << pm(r.conv, 2) << " | " << std::fixed
-          << std::setprecision(3) << r.cmed.mean << " / " << r.cp99.mean << " | " << std::setprecision(0)
-          << r.rt.mean << " |\n";
+    const std::string csv = (std::filesystem::path(o->out) / "summary.csv").string(),
+                      md = (std::filesystem::path(o->out) / "tables.md").string();
+    std::ostringstream c;
+    c << std::setprecision(10);
+    c << "scenario,controller,criterion,runs,diverged_runs,l1_mean,l1_std,band_steps_mean,band_steps_std,"
+         "limit_violations_mean,limit_violations_std,max_dev_mean,max_dev_std,offset_mean,offset_std,conv_mean,conv_std,"
+         "compute_median_ms,compute_p99_ms,deadline_misses,realtime_factor\n";
+    // Every metric is over the runs that did not diverge (nan when none is left).
+    const auto v = [](double x, const Stat& s) { return s.n == 0 ? std::numeric_limits<double>::quiet_NaN() : x; };
+    for (const Row& r : rows)
+      c << r.scenario << "," << r.controller << "," << r.criterion << "," << r.runs << "," << r.diverged << ","
+        << v(r.l1.mean, r.l1) << "," << v(r.l1.std, r.l1) << "," << v(r.band.mean, r.band) << "," << v(r.band.std, r.band)
+        << "," << v(r.limits.mean, r.limits) << "," << v(r.limits.std, r.limits) << "," << v(r.maxdev.mean, r.maxdev)
+        << "," << v(r.maxdev.std, r.maxdev) << "," << v(r.offset.mean, r.offset) << "," << v(r.offset.std, r.offset)
+        << "," << v(r.conv.mean, r.conv) << "," << v(r.conv.std, r.conv) << "," << v(r.cmed.mean, r.cmed) << ","
+        << v(r.cp99.mean, r.cp99) << "," << r.misses << "," << v(r.rt.mean, r.rt) << "\n";
+    std::ostringstream m;
+    std::string cur;
+    for (const Row& r : rows) {
+      if (r.scenario != cur) {
+        cur = r.scenario;
+        m << "\n### " << cur << " (criterion: " << r.criterion << ", " << r.runs
+          << " seeds; mean ± std over the runs that did not diverge)\n\n"
+          << "| controller | diverged | L1 [N s] | band steps | limit violations | max dev [N] | offset [N] | conv. [s] | "
+             "compute median / p99 [ms] | x real time |\n|---|---|---|---|---|---|---|---|---|---|\n";
       }
-      if (!m) throw std::runtime_error(md + ": write failed");
+      m << "| " << r.controller << " | " << r.diverged << " | " << pm(r.l1, 2) << " | " << pm(r.band, 0) << " | "
+        << pm(r.limits, 1) << " | " << pm(r.maxdev, 2) << " | " << pm(r.offset, 3) << " | " << pm(r.conv, 2) << " | ";
+      if (r.cmed.n == 0)
+        m << "diverged | diverged |\n";
+      else
+        m << std::fixed << std::setprecision(3) << r.cmed.mean << " / " << r.cp99.mean << " | " << std::setprecision(0)
+          << r.rt.mean << " |\n";
     }
+    // The safe writer: temporary file + rename, inputs never overwritten, special files written
+    // through, a failed write (disk full) an error.
+    io::write_output_file(csv, c.str(), o->scenarios, "--out");
+    io::write_output_file(md, m.str(), o->scenarios, "--out");
     std::cout << "wrote " << csv << " and " << md << " (" << res.runs.size() << " runs, " << std::fixed
               << std::setprecision(1) << res.wall_time_s << " s)\n";
   });

@@ -94,15 +94,21 @@ class StagingDir {
   StagingDir(const StagingDir&) = delete;
   StagingDir& operator=(const StagingDir&) = delete;
   const std::string& path() const { return tmp_; }
-  /// Moves every file into out, replacing and removing what a study owns there (stale run CSVs
-  /// and outputs); summary.csv and tables.md last, after the old ones were removed first.
+  /// Moves the new output into place: out holds the whole old output or the whole new one at every
+  /// instant (docs/study.md, "Output directories"); files a study does not own are kept.
   void commit();
 
  private:
   std::string out_, tmp_;
+  std::string out_dir_;  ///< out, absolute, a symbolic link resolved
+  int lock_fd_ = -1;     ///< flock of ".<name>.lock" beside out: one writer at a time
   bool committed_ = false;
   std::unique_ptr<io::RemovedOnSignal> on_signal_;  ///< SIGINT/SIGTERM/SIGHUP remove tmp_
 };
+
+/// Refuses (ConfigError) an input file that is one a study in `out` would replace or remove (an
+/// owned name in out or out/runs, compared by device and inode).
+void check_study_inputs(const std::string& out, const std::vector<std::string>& inputs);
 
 /// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.
 bool run_plot_script(const std::string& script, const std::string& dir);

@@ -10,6 +10,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
+#include "r2r/io/input_file.hpp"
 #include "study.hpp"
 
 namespace r2r::app {
@@ -18,13 +19,39 @@ namespace fs = std::filesystem;
 
 namespace {
 
-StudyManifest read_manifest(const std::string& dir) {
+/// Largest manifest read [bytes]: 1 GiB (a run line is ~0.5 KiB + ~0.3 KiB per span).
+constexpr std::size_t kMaxManifestBytes = std::size_t{1} << 30;
+
+struct Part {
+  StudyManifest m;
+  std::string file;  ///< DIR/manifest.txt, printable
+  std::vector<std::pair<int, std::string>> header;  ///< (line number, text) of the study's header lines
+};
+
+/// The header lines every shard of one study has byte for byte (all but magic, shard, calibrations, runs).
+std::vector<std::pair<int, std::string>> header_lines(const std::string& text) {
+  std::vector<std::pair<int, std::string>> h;
+  std::istringstream in(text);
+  int n = 0;
+  for (std::string l; std::getline(in, l);) {
+    ++n;
+    const std::string key = l.substr(0, l.find('\t'));
+    if (n == 1 || key == "shard" || key == "calibration" || key == "run" || key == "end") continue;
+    h.emplace_back(n, l);
+  }
+  return h;
+}
+
+Part read_manifest(const std::string& dir) {
   const fs::path p = fs::path(dir) / kManifestName;
-  std::ifstream in(p, std::ios::binary);
-  if (!in) throw ConfigError(dir + ": no " + std::string(kManifestName) + " (not the output of r2r study/paper)");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return parse_manifest(ss.str(), p.string());
+  std::error_code ec;
+  if (!fs::exists(fs::symlink_status(p, ec)))
+    throw ConfigError(check::printable(dir) + ": no " + std::string(kManifestName) + " (not the output of r2r study/paper)");
+  // The scenario reader's rules: a regular file (a device or FIFO is refused, never read or waited
+  // on), at most kMaxManifestBytes.
+  const std::string text = io::read_input_file(p.string(), kMaxManifestBytes, "study manifest", -1, true);
+  Part part{parse_manifest(text, p.string()), check::printable(p.string()), header_lines(text)};
+  return part;
 }
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
@@ -33,27 +60,44 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 
 void merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots) {
   if (dirs.empty()) throw ConfigError("merge: needs at least one shard directory");
-  std::vector<StudyManifest> parts;
+  std::vector<Part> read;
   std::error_code ec;
   for (const auto& d : dirs) {
     if (fs::exists(out, ec) && fs::equivalent(d, out, ec))
-      throw ConfigError("--out = " + out + ": is one of the shard directories; merge into a new directory");
-    parts.push_back(read_manifest(d));
+      throw ConfigError("--out " + check::quote(out) + ": is one of the shard directories; merge into a new directory");
+    read.push_back(read_manifest(d));
   }
+  // Every shard against the first: the same header line for line (suite, title, layout, plots,
+  // baseline, fingerprint, seeds, jobs, scenarios, rows), the same split.
+  const Part& head = read.front();
+  for (std::size_t k = 1; k < read.size(); ++k) {
+    const Part& q = read[k];
+    const std::size_t n = std::max(q.header.size(), head.header.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i < q.header.size() && i < head.header.size() && q.header[i].second == head.header[i].second) continue;
+      if (i >= q.header.size())
+        throw ConfigError(q.file + ": lacks the header line " + head.file + ":" + std::to_string(head.header[i].first) +
+                          " (" + check::quote(head.header[i].second, 60) + "); shards of one study have the same header");
+      const std::string key = q.header[i].second.substr(0, q.header[i].second.find('\t'));
+      throw ConfigError(q.file + ":" + std::to_string(q.header[i].first) + ": " + key + ": differs from " +
+                        (i < head.header.size() ? head.file + ":" + std::to_string(head.header[i].first)
+                                                : head.file + " (which has no such line)") +
+                        "; shards of one study have the same header");
+    }
+  }
+  std::vector<StudyManifest> parts;
+  for (auto& q : read) parts.push_back(std::move(q.m));
   const StudyManifest& first = parts.front();
   std::vector<int> seen(static_cast<std::size_t>(first.shard.count), -1);
   for (std::size_t k = 0; k < parts.size(); ++k) {
     const StudyManifest& p = parts[k];
-    if (p.fingerprint != first.fingerprint || p.suite != first.suite || p.total_jobs != first.total_jobs)
-      throw ConfigError(dirs[k] + ": is from a different study than " + dirs[0] + " (suite \"" + p.suite +
-                        "\", fingerprint " + p.fingerprint + " vs \"" + first.suite + "\", " + first.fingerprint + ")");
     if (p.shard.count != first.shard.count)
-      throw ConfigError(dirs[k] + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
-                        " does not match " + dirs[0] + "'s split into " + std::to_string(first.shard.count));
+      throw ConfigError(check::printable(dirs[k]) + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
+                        " does not match " + check::printable(dirs[0]) + "'s split into " + std::to_string(first.shard.count));
     int& s = seen[static_cast<std::size_t>(p.shard.index - 1)];
     if (s >= 0)
-      throw ConfigError(dirs[k] + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
-                        " is given twice (also " + dirs[static_cast<std::size_t>(s)] + ")");
+      throw ConfigError(check::printable(dirs[k]) + ": shard " + std::to_string(p.shard.index) + "/" + std::to_string(p.shard.count) +
+                        " is given twice (also " + check::printable(dirs[static_cast<std::size_t>(s)]) + ")");
     s = static_cast<int>(k);
   }
   for (std::size_t i = 0; i < seen.size(); ++i)
@@ -75,14 +119,14 @@ void merge_studies(const std::vector<std::string>& dirs, const std::string& out,
     for (auto& r : parts[k].runs) {
       const auto key = std::make_tuple(index_of(m.scenarios, r.scenario), index_of(labels, r.row), r.seed);
       if (!runs.emplace(key, std::make_pair(r, k)).second)
-        throw ConfigError(dirs[k] + ": run " + run_file_name(r.scenario, r.row, r.seed) + " is in two shards");
+        throw ConfigError(check::printable(dirs[k]) + ": run " + run_file_name(r.scenario, r.row, r.seed) + " is in two shards");
     }
     for (const auto& c : parts[k].calibrations) {
       const auto key = std::make_pair(index_of(m.scenarios, c.scenario), index_of(labels, c.row));
       const auto [it, fresh] = cals.emplace(key, c);
       if (!fresh && !(same_bits(it->second.r_scale, c.r_scale) && same_bits(it->second.target_amplitude, c.target_amplitude) &&
                       same_bits(it->second.matched_amplitude, c.matched_amplitude)))
-        throw ConfigError(dirs[k] + ": calibration of " + c.row + " on " + c.scenario +
+        throw ConfigError(check::printable(dirs[k]) + ": calibration of " + c.row + " on " + c.scenario +
                           " differs from another shard's (the shards did not run the same build or inputs)");
     }
   }

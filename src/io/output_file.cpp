@@ -245,9 +245,17 @@ Target resolve(const std::string& path, const std::vector<std::string>& inputs, 
   struct stat lst {};
   if (::lstat(path.c_str(), &lst) == 0 && S_ISLNK(lst.st_mode)) {
     char* real = ::realpath(path.c_str(), nullptr);
-    if (!real) throw ConfigError(name + ": is a symbolic link to a missing or unreachable file; refusing to follow it");
-    t.path = real;
-    std::free(real);
+    if (real) {
+      t.path = real;
+      std::free(real);
+    } else {
+      // A /proc "magic" link (/dev/stdout -> /proc/self/fd/1 -> "pipe:[...]" or "socket:[...]") has no
+      // path to resolve, but stat() through it reaches the open file: a pipe or a character device is
+      // written through it in place (below); anything else stays refused.
+      struct stat through {};
+      if (::stat(path.c_str(), &through) != 0 || !(S_ISFIFO(through.st_mode) || S_ISCHR(through.st_mode)))
+        throw ConfigError(name + ": is a symbolic link to a missing or unreachable file; refusing to follow it");
+    }
   }
   if (::stat(t.path.c_str(), &t.st) == 0) {
     const mode_t m = t.st.st_mode;

@@ -12,6 +12,7 @@
 #include <variant>
 
 #include "r2r/error.hpp"
+#include "r2r/io/input_file.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "toml_reader.hpp"
 
@@ -31,16 +32,8 @@ std::string at_line(const std::string& file, const toml::node* n) {
 }
 
 std::string read_text(const std::string& path) {
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw ConfigError(path + ": is a directory, not a suite file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw ConfigError(path + ": cannot open suite file (missing or unreadable)");
-  std::string text(kMaxSuiteBytes + 1, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(text.size()));
-  text.resize(static_cast<std::size_t>(in.gcount()));
-  if (text.size() > kMaxSuiteBytes)
-    throw ConfigError(path + ": suite file larger than " + std::to_string(kMaxSuiteBytes) + " bytes");
-  return text;
+  // The scenario reader's rules (io::read_input_file): size cap, no blocking on a FIFO without a writer.
+  return read_input_file(path, kMaxSuiteBytes, "suite file");
 }
 
 std::int64_t bounded(TableReader& r, std::string_view key, std::int64_t def, std::int64_t lo, std::int64_t hi) {
@@ -210,7 +203,7 @@ ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row) {
 
 Shard parse_shard(const std::string& text) {
   const auto fail = [&](const std::string& rule) -> Shard {
-    throw ConfigError("--shard = \"" + text.substr(0, 40) + "\": " + rule);
+    throw ConfigError("--shard = " + check::quote(text, 40) + ": " + rule);  // one line, whatever the text
   };
   const auto slash = text.find('/');
   if (slash == std::string::npos || slash == 0 || slash + 1 == text.size()) return fail("must be I/N, e.g. 1/4");

@@ -7,6 +7,8 @@
 //  - An empty path, a directory, a path under a regular file, a socket or a block device is
 //    refused: ConfigError naming the path and the rule.
 //  - A symlink is written through: its final target is replaced, the link itself stays.
+//    A /proc link without a path (/dev/stdout -> /proc/self/fd/1 -> "pipe:[...]") that reaches a
+//    pipe or a character device is written through in place like a FIFO.
 //  - A character device (/dev/null, /dev/stdout) or a FIFO is written through in place (opened
 //    for writing, never created, renamed over or truncated by rename); a FIFO without a reader
 //    is refused rather than waited on.
