@@ -9,7 +9,14 @@
 // Controllers see the measurement; metrics and Trajectory::x hold the true (physical) state.
 #include <vector>
 
+#include "r2r/line.hpp"
+
 namespace r2r {
+
+/// Largest accepted effects.measurement.encoder_counts (a 32-bit count per revolution). With it the
+/// counts are held as exact integers in doubles (|count| < 2^53) for any angle below 2^21 * 2 pi rad,
+/// and their difference never overflows (docs/scenarios.md, "Line effects").
+inline constexpr double kMaxEncoderCounts = 4294967296.0;
 
 /// Slack web: span i carries a virtual tension T_i^v = E_i A_i xi_i (xi: the strain of the
 /// unstretched web length in the span). The physical tension is T_i = max(0, T_i^v); while
@@ -71,7 +78,16 @@ struct LineEffects {
   /// True if any effect changes the plant's dynamics or measurement.
   bool any() const;
   /// Throws ConfigError naming the field ("effects.drive.lag[2]", ...) and rule. n = rollers.
+  /// Includes the derived quantities that need no line: the rewind inertia J(R) and its rate over
+  /// R in [core_radius, 10 m] at the state's speed bound, the core's R/J and R^2/J.
   void validate(int n) const;
+  /// validate(n) plus what the effects derive with the plant's line (and, for dt > 0, the control
+  /// period), with the rules of a state (state_is_valid): finite, |T| < E*A, |v| < kMaxSpeed.
+  ///   measurement: tension_sigma[i] < E_i A_i; one encoder count per period, 2 pi R_i / (counts dt),
+  ///                finite and < kMaxSpeed
+  ///   backlash:    J_m = motor_fraction J_i and J_l = J_i - J_m > 0; k/J_m, k/J_l, c/J_m, c/J_l,
+  ///                R_i/J_l, R_i^2/J_l finite
+  void validate(const LineParams& plant_line, double dt = 0.0) const;
 };
 
 /// The per-roller value of a 1-or-N setting (0 when empty).

@@ -18,7 +18,7 @@ double sign(double x) { return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0); }
 EffectsPlant::EffectsPlant(const LineModel& model, const LineEffects& fx, bool rk4, int substeps, bool noise,
                            std::uint64_t seed)
     : model_(model), fx_(fx), rk4_(rk4), m_(substeps), n_(model.n()), noise_(noise), seed_(seed) {
-  fx_.validate(n_);
+  fx_.validate(model.params());
   int nz = 2 * n_;
   if (fx_.rewind.enabled) ir_ = nz++;
   encoders_ = false;
@@ -43,7 +43,7 @@ EffectsPlant::EffectsPlant(const LineModel& model, const LineEffects& fx, bool r
   ucmd_prev_.setZero(n_);
   urate_.setZero(n_);
   target_.setZero(n_);
-  counts_.assign(static_cast<std::size_t>(n_), 0);
+  counts_.assign(static_cast<std::size_t>(n_), 0.0);
 }
 
 double EffectsPlant::radius(const Eigen::VectorXd& z, int i) const {
@@ -123,7 +123,7 @@ void EffectsPlant::reset(const Eigen::VectorXd& x0) {
     // Steady twist: the shaft transmits the holding torque, k dz(d) = u.
     z_[ibl_ + 2 * static_cast<int>(j) + 1] = ua_[i] / fx_.backlash.stiffness + fx_.backlash.gap * sign(ua_[i]);
   }
-  std::fill(counts_.begin(), counts_.end(), 0L);
+  std::fill(counts_.begin(), counts_.end(), 0.0);
   update_outputs(0, 0.0);
 }
 
@@ -141,9 +141,13 @@ void EffectsPlant::update_outputs(long k, double dt) {
     const double cpr = per_roller_value(ms.encoder_counts, i);
     if (cpr > 0.0) {
       const double dth = kTwoPi / cpr;
-      const long c = static_cast<long>(std::floor(z_[ith_ + i] / dth));
+      // The count as a whole number held in a double: exact below 2^53 (with counts <= 2^32 per
+      // revolution, any angle below 2^21 revolutions), never an out-of-range conversion or an
+      // overflowing difference; a non-finite angle (diverged plant) gives a non-finite speed.
+      // Below 2^53 the difference equals the integer one bit for bit.
+      const double c = std::floor(z_[ith_ + i] / dth);
       // Speed from the count difference over the period (the first sample, without history, is exact).
-      if (dt > 0.0) y_[n_ + i] = static_cast<double>(c - counts_[static_cast<std::size_t>(i)]) * dth * radius(z_, i) / dt;
+      if (dt > 0.0) y_[n_ + i] = (c - counts_[static_cast<std::size_t>(i)]) * dth * radius(z_, i) / dt;
       counts_[static_cast<std::size_t>(i)] = c;
     }
   }

@@ -44,7 +44,7 @@ class EffectsPlant {
   int ir_ = -1, ith_ = -1, ibl_ = -1;     // offsets in z (-1: absent)
   std::vector<int> bl_slot_;              // per roller: backlash slot or -1
   Eigen::VectorXd z_, k1_, k2_, k3_, k4_, tmp_, x_, y_, ua_, ucmd_prev_, urate_, target_;
-  std::vector<long> counts_;              // encoder counts at the last sample
+  std::vector<double> counts_;            // encoder counts at the last sample (whole numbers)
   bool encoders_ = false;
 };
 

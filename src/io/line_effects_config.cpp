@@ -25,6 +25,9 @@ void read_line_effects(TableReader& e, int n, LineEffects& fx) {
     for (double v : fx.measurement.encoder_counts)
       if (v > 0.0 && v < 16.0)
         m->fail("encoder_counts", "must be 0 (exact speed) or >= 16 counts per revolution (got " + check::fmt(v) + ")");
+      else if (v > kMaxEncoderCounts)
+        m->fail("encoder_counts", "must be <= " + check::fmt(kMaxEncoderCounts) + " counts per revolution (2^32; got " +
+                                      check::fmt(v) + ")");
     m->finish();
   }
   if (auto w = e.table("rewind")) {
@@ -53,7 +56,8 @@ void read_line_effects(TableReader& e, int n, LineEffects& fx) {
     if (!(bl.motor_fraction < 1.0)) b->fail("motor_fraction", "must be in (0, 1)");
     b->finish();
   }
-  fx.validate(n);  // the same rules again, as the core states them (cannot fail after the above)
+  fx.validate(n);  // the same rules again, as the core states them, and the derived ones needing no line;
+                   // those with the line and dt: Scenario::validate
 }
 
 }  // namespace r2r::io
