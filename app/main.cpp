@@ -3,9 +3,21 @@
 #include <exception>
 #include <iostream>
 #include <new>
+#include <string>
 
 #include "commands.hpp"
 #include "r2r/error.hpp"
+
+namespace {
+// The limits (docs/scenarios.md) refuse configurations that need more than 4 GiB up front (a study:
+// its estimate, R2R_STUDY_MAX_MEMORY_MB); this is a machine with less free memory than that.
+// `where` names the job, if any ("job 3 (scenario / row / seed 1): ").
+void out_of_memory(const std::string& where) {
+  std::cerr << "r2r: error: " << r2r::check::printable(where, 200)
+            << "out of memory: the configuration needs more memory than this machine has free "
+               "(reduce N, the horizon, the samples, the duration or the study's --workers)\n";
+}
+}  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{
@@ -37,13 +49,20 @@ int main(int argc, char** argv) {
     std::cerr << "r2r: error: " << e.what() << "\n";
     return r2r::app::kExitBadInput;
   } catch (const std::bad_alloc&) {
-    // The limits (docs/scenarios.md) refuse configurations that need more than 4 GiB up front;
-    // this is a machine with less free memory than that.
-    std::cerr << "r2r: error: out of memory: the configuration needs more memory than this machine has free "
-                 "(reduce N, the horizon, the samples or the duration)\n";
+    out_of_memory("");
     return r2r::app::kExitBadInput;
   } catch (const std::exception& e) {
-    std::cerr << "r2r: error: " << e.what() << "\n";
+    // The experiment runner rethrows a job's failure as std::runtime_error("job N (...): " + what()),
+    // so an allocation failure inside a run arrives here with std::bad_alloc's what() at the end.
+    const std::string what = e.what();
+    for (const char* tail : {"std::bad_alloc", "std::bad_array_new_length"}) {
+      const std::string t = tail;
+      if (what.size() >= t.size() && what.compare(what.size() - t.size(), t.size(), t) == 0) {
+        out_of_memory(what.substr(0, what.size() - t.size()));
+        return r2r::app::kExitBadInput;
+      }
+    }
+    std::cerr << "r2r: error: " << what << "\n";
     return 1;
   }
   return 0;

@@ -4,17 +4,21 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <map>
 #include <memory>
 #include <sstream>
+#include <thread>
 
 #include "paper_values.hpp"
 #include "r2r/error.hpp"
 #include "r2r/experiment.hpp"
 #include "r2r/io/csv.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/memory_estimate.hpp"
 #include "study.hpp"
 
 namespace r2r::app {
@@ -84,18 +88,22 @@ struct Job {
 struct Plan {
   const io::Suite* suite = nullptr;
   std::vector<std::uint64_t> seeds;
-  std::vector<std::vector<io::ScenarioFile>> files;  ///< [scenario][row]: the scenario as the row sees it
+  /// One scenario per scenario, shared by every row and job (the suite's own copy, not owned). A
+  /// row with `sections` sees it through io::scenario_for_row, made when its controller is made
+  /// (a transient copy per controller, never one per row x scenario kept for the whole study).
+  std::vector<std::shared_ptr<const io::ScenarioFile>> files;
   std::vector<Job> jobs;
 
   ControllerFactory factory(std::size_t sc, std::size_t row, std::optional<double> r_scale) const {
-    const io::ScenarioFile& f = files[sc][row];
-    io::ControllerOverrides ov = suite->rows[row].ov;
+    std::shared_ptr<const io::ScenarioFile> f = files[sc];
+    const io::SuiteRow* r = &suite->rows[row];
+    io::ControllerOverrides ov = r->ov;
     if (r_scale) ov.r_scale = *r_scale;
-    const std::string kind = suite->rows[row].kind;
-    return [f, ov, kind](std::uint64_t seed) {
+    return [f, r, ov](std::uint64_t seed) {
       io::ControllerOverrides o = ov;
       o.seed = seed;
-      return io::make_controller(kind, f, o);
+      if (r->sections) return io::make_controller(r->kind, io::scenario_for_row(*f, *r), o);
+      return io::make_controller(r->kind, *f, o);
     };
   }
 };
@@ -116,12 +124,18 @@ Plan make_plan(const io::Suite& suite, const StudyOptions& opt) {
         throw ConfigError(sc.where + ": scenario: layout = \"paper\" compares with the paper's tables, which cover only " +
                           names + " (got \"" + sc.file.scenario.name + "\"); use layout = \"plain\"");
     }
-  // Every row on every scenario is built once up front: a bad setting fails before any output.
+  // Every scenario is validated and every row on every scenario is built once up front (a dry
+  // run of its controller): a bad scenario or setting fails with its file:line before any job.
   for (std::size_t s = 0; s < suite.scenarios.size(); ++s) {
-    p.files.emplace_back();
+    const io::SuiteScenario& ss = suite.scenarios[s];
+    try {
+      ss.file.scenario.validate();
+    } catch (const ConfigError& e) {
+      throw ConfigError(ss.where + ": scenario \"" + ss.file.scenario.name + "\": " + e.what());
+    }
+    p.files.emplace_back(std::shared_ptr<const io::ScenarioFile>(), &ss.file);  // aliasing: not owned
     for (std::size_t r = 0; r < suite.rows.size(); ++r) {
       const io::SuiteRow& row = suite.rows[r];
-      p.files.back().push_back(io::scenario_for_row(suite.scenarios[s].file, row));
       try {
         (void)p.factory(s, r, std::nullopt)(p.seeds.front());
       } catch (const ConfigError& e) {
@@ -136,12 +150,63 @@ Plan make_plan(const io::Suite& suite, const StudyOptions& opt) {
   return p;
 }
 
-/// Runs jobs in chunks (bounded memory); owned runs are written to runs_dir and recorded.
+/// The worker count run_experiment uses for `workers` (0: the hardware's).
+int effective_workers(int workers) {
+  if (workers > 0) return workers;
+  return std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+}
+
+/// A study's memory limit [bytes]: io::limits::kMaxMemoryBytes (4 GiB), or R2R_STUDY_MAX_MEMORY_MB.
+double study_memory_limit() {
+  const char* env = std::getenv("R2R_STUDY_MAX_MEMORY_MB");
+  if (env == nullptr || *env == '\0') return io::limits::kMaxMemoryBytes;
+  char* end = nullptr;
+  const double mb = std::strtod(env, &end);
+  if (end == env || *end != '\0' || !std::isfinite(mb) || !(mb > 0.0))
+    throw ConfigError("R2R_STUDY_MAX_MEMORY_MB = " + check::quote(env, 40) + ": must be a number of MB > 0");
+  return mb * 1e6;
+}
+
+std::string megabytes(double bytes) { return fmt("%.0f", std::ceil(bytes / 1e6)) + " MB"; }
+
+/// The estimate of docs/scenarios.md ("Limits"): the largest run (r2r::run_memory_bytes: steps x
+/// ((5N + 4) x 33 + 24 N + 100) bytes) x the runs alive at once (the effective workers, at most the
+/// jobs) + the plan (one scenario per scenario, a scenario copy per running job, the kept metrics of
+/// every job). Refuses (ConfigError, exit 2) a study over the limit before any output.
+void check_study_memory(const Plan& p, int workers) {
+  StudyMemoryInput in;
+  in.workers = effective_workers(workers);
+  in.jobs = p.jobs.size();
+  double largest_scenario = 0.0;
+  int largest_n = 0;
+  for (const auto& f : p.files) {
+    const Scenario& sc = f->scenario;
+    in.runs.push_back({sc.line.n(), static_cast<double>(sc.steps())});
+    const double b = scenario_memory_bytes(sc);
+    in.plan_bytes += b;
+    largest_scenario = std::max(largest_scenario, b);
+    largest_n = std::max(largest_n, sc.line.n());
+  }
+  in.plan_bytes += largest_scenario * std::min<double>(in.workers, static_cast<double>(in.jobs));
+  in.plan_bytes += static_cast<double>(p.jobs.size()) *
+                   (sizeof(Job) + sizeof(RunRecord) + 64.0 + static_cast<double>(largest_n) * sizeof(SpanMetrics));
+  const StudyMemoryEstimate e = estimate_study_memory(in);
+  const double limit = study_memory_limit();
+  if (e.total_bytes > limit)
+    throw ConfigError("study: needs about " + megabytes(e.total_bytes) + " (the largest run " + megabytes(e.per_run_bytes) +
+                      " x " + std::to_string(e.concurrent_runs) + " runs at once + the plan " + megabytes(in.plan_bytes) +
+                      " for " + std::to_string(p.jobs.size()) + " jobs), must be <= " + megabytes(limit) +
+                      "; use fewer --workers, shorter or smaller scenarios, or raise the limit with R2R_STUDY_MAX_MEMORY_MB");
+}
+
+/// Runs jobs in batches of one job per worker, so that at most `workers` trajectories are alive at
+/// once: each owned run is written to runs_dir when its batch ends and then dropped; only its
+/// metrics (RunRecord) are kept.
 void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::size_t, double>& r_scale_of_scenario,
               const io::Shard& shard, const std::string& runs_dir, const std::string& phase, int workers,
               std::map<std::size_t, RunRecord>& records) {
   if (jobs.empty()) return;
-  constexpr std::size_t kChunk = 256;
+  const std::size_t kChunk = static_cast<std::size_t>(effective_workers(workers));
   auto prog = std::make_shared<Progress>(phase);
   const auto t0 = std::chrono::steady_clock::now();
   io::CsvOptions copt;
@@ -202,6 +267,7 @@ std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
 void run_study(const io::Suite& suite, const StudyOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   const Plan p = make_plan(suite, opt);
+  check_study_memory(p, opt.workers);
   const io::Shard shard = opt.shard;
 
   StudyManifest m;

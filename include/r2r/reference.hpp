@@ -46,6 +46,9 @@ class Reference {
   Reference(LineModel model, std::vector<Schedule> tension, Schedule v0);
   ReferencePoint at(double t) const;  // throws ConfigError if the set-point is not physical
   /// Checks every breakpoint up to t_end is physical (names "reference.tension[i]" / "reference.v0").
+  /// O(N) when the schedules' extremes bound every set-point; otherwise O((N + B) log N) for B
+  /// breakpoints on step schedules (plus, per time, the schedules then on a ramp), with the same
+  /// outcome and message as checking at(t) at every breakpoint time in order.
   void validate(double t_end) const;
   int n() const { return model_.n(); }
   const std::vector<Schedule>& tension() const { return tension_; }
@@ -53,6 +56,7 @@ class Reference {
   const LineModel& model() const { return model_; }
 
  private:
+  void check_breakpoints(double t_end) const;
   LineModel model_;
   std::vector<Schedule> tension_;
   Schedule v0_;

@@ -15,11 +15,24 @@ void Scenario::validate() const {
   if (duration / dt > 1e7)
     check::fail("simulation.duration", duration, "must be at most 1e7 control periods (dt = " + check::fmt(dt) + ")");
   check::finite("simulation.event_time", event_time);
+  // The metrics window starts at the first sample t_k = k dt >= event_time (docs/metrics.md, with
+  // the same 1e-6 dt tolerance): it must hold at least one sample, so event_time must lie in
+  // [0, t_last], t_last = (steps - 1) dt < duration.
+  {
+    const double t_last = (steps() - 1) * dt;
+    if (!(event_time >= 0.0) || event_time > t_last + 1e-6 * dt)
+      check::fail("simulation.event_time", event_time,
+                  "must be >= 0 and <= the last sample time (steps - 1) * dt = " + check::fmt(t_last) +
+                      " s (before duration = " + check::fmt(duration) +
+                      " s), so the metrics window after the event holds at least one sample");
+  }
   plant.validate();
   plant.effects.validate(line.n());
   if (plant.params && plant.params->n() != line.n())
     throw ConfigError("plant.line: has N = " + std::to_string(plant.params->n()) +
                       " spans, must match line (N = " + std::to_string(line.n()) + ")");
+  // What the effects derive with the plant's line and the control period (the state's rules).
+  plant.effects.validate(plant.params ? *plant.params : line, dt);  // params validated by plant.validate()
   const Reference ref = reference();  // checks the schedule count
   ref.validate(duration);
   if (x0) {

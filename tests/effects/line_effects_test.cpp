@@ -180,6 +180,7 @@ TEST(LineEffects, SlackIsTakenUpBeforeTensionBuilds) {
   sc.v0 = r2r::Schedule(0.01);
   sc.dt = 0.001;
   sc.duration = 0.5;
+  sc.event_time = 0.0;  // the metrics window must hold a sample (Scenario::validate)
   sc.plant.noise = false;
   sc.plant.effects.slack.enabled = true;
   Eigen::VectorXd x0(2);
