@@ -249,7 +249,8 @@ void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::s
 std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
   std::string note;
   for (auto& row : suite.rows) {
-    if (adj.samples && row.kind == "mppi") row.ov.samples = adj.samples;
+    // Every MPPI row, with or without suffixes (mppi+kf, mppi+drive): by the parsed base kind.
+    if (adj.samples && io::parse_controller_kind(row.kind).base == "mppi") row.ov.samples = adj.samples;
     if (row.ov.target_ess) {
       if (adj.ess_iterations) row.ov.iterations = adj.ess_iterations;
       if (adj.target_ess) row.ov.target_ess = adj.target_ess;

@@ -295,7 +295,7 @@ const std::vector<Key<MeasurementSettings>>& measurement_keys() {
        .doc = "load-cell noise sigma per span, 0 = exact", .default_text = "0"},
       {.key = "encoder_counts", .field = R2R_FIELD(S, encoder_counts), .rule = Rule::kNonNegative,
        .doc = "encoder counts per revolution per roller, 0 = exact speed", .default_text = "0",
-       .rule_text = "number or N numbers, 0 or >= 16"},
+       .rule_text = "number or N numbers, 0 or 16 .. 4294967296 (2^32)"},
   };
   return k;
 }

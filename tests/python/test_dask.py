@@ -14,6 +14,15 @@ def make_py_ff(seed):
     return PyFeedForward()
 
 
+class Boom(r2r.Controller):
+    def step(self, t, x, reference):
+        raise RuntimeError("boom at %g s" % t)
+
+
+def make_boom(seed):
+    return Boom()
+
+
 @pytest.fixture(scope="module")
 def client():
     cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
@@ -45,10 +54,10 @@ def test_dask_summary_equals_single_process(client):
 
 def test_dask_failures_are_raised(client):
     a = r2r.paper_tension_step()
-    a.duration = 0.3  # ends before the event at 0.5 s: the metrics window is empty, the job fails
-    specs = [r2r.ControllerSpec("pi", kind="pi")]
+    a.duration = 0.6
+    specs = [r2r.ControllerSpec("boom", factory=make_boom)]  # every job raises inside its closed loop
     r = r2r.dask.run_experiment(client, [a], specs, 2, stop_on_error=False, timeout=60)
-    assert r.failed() == 2 and "event" in r.runs[0].error
+    assert r.failed() == 2 and "boom" in r.runs[0].error
     with pytest.raises(RuntimeError, match="job 0"):
         r2r.dask.run_experiment(client, [a], specs, 1, timeout=60)
     with pytest.raises(r2r.ConfigError, match="samples"):

@@ -86,6 +86,7 @@ def test_bad_setters(scenario_file):
 
 def test_open_loop_torque_forms():
     sc = r2r.paper_tension_step()
+    sc.event_time = 0.0  # the metrics window must hold a sample of the shorter run
     sc.duration = 0.2
     sc.noise = False
     eq = sc.reference_at(0.0).u_eq
@@ -102,6 +103,7 @@ def test_open_loop_torque_forms():
 
 def test_trajectory_views_and_pickle():
     sc = r2r.paper_tension_step()
+    sc.event_time = 0.0
     sc.duration = 0.3
     tr = r2r.run(sc, "pi")
     assert tr.T.shape == (30, 6) and tr.x.shape == (30, 12) and tr.u.shape == (30, 6)

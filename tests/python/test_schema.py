@@ -39,7 +39,7 @@ def test_normals_keyword_picks_the_stream(sc):
 
 def test_one_horizon_and_one_torque_limit_for_every_controller(tmp_path):
     path = tmp_path / "bare.toml"
-    path.write_text("[simulation]\nduration = 0.2\n[reference]\nv0 = 0.01\ntension = 30\n", encoding="utf-8")
+    path.write_text("[simulation]\nduration = 0.2\nevent_time = 0.0\n[reference]\nv0 = 0.01\ntension = 30\n", encoding="utf-8")
     sc = r2r.Scenario.load(str(path))
     mppi = r2r.make_controller(sc, "mppi", samples=64, horizon=6)
     lmpc = r2r.make_controller(sc, "lmpc", horizon=6)
