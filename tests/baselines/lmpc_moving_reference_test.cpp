@@ -61,77 +61,76 @@ Eigen::VectorXd perturbed(const ReferencePoint& p) {
   return x;
 }
 
-// Quadratic LMPC without torque limits: the plan is the unconstrained minimiser, which the
-// oracle computes in closed form. A one-step shift of the reference anywhere in the horizon
-// (input point, tracked point or bounds) moves the plan by N m here.
-TEST(LmpcMovingReference, DenseAndSparsePlansEqualTheIndependentPrediction) {
+// Steps a fresh controller with settings s once on every window, on both QP paths, and hands
+// check(controller, output, oracle prediction, window points, dense?) the result.
+template <class Check>
+void on_every_window(LmpcSettings s, Check&& check) {
   for (const auto solver : {r2r::LmpcSolver::kDense, r2r::LmpcSolver::kSparse}) {
-    LmpcSettings s;
-    s.horizon = 6;
-    s.terminal_weight = 2.0;
-    s.u_min.clear();
-    s.u_max.clear();
     s.solver = solver;
+    const bool dense = solver == r2r::LmpcSolver::kDense;
     for (const Window& w : windows(s.horizon)) {
-      SCOPED_TRACE(std::string(w.name) + (solver == r2r::LmpcSolver::kDense ? " dense" : " sparse"));
+      SCOPED_TRACE(std::string(w.name) + (dense ? " dense" : " sparse"));
       const r2r::LineModel model(w.sc.line);
       LmpcController c(model, w.sc.dt, s);
       const auto pts = window(w.sc, w.t0, w.points);
       const Eigen::VectorXd x = perturbed(pts[0]);
-      const auto& out = c.step({w.t0, &x, pts});
+      const r2r::ControlOutput& out = c.step({w.t0, &x, pts});
       ASSERT_EQ(out.status, r2r::ControlStatus::kOk);
       const auto pred = r2r::test::lmpc_prediction(model, w.sc.dt, x, pts, s.horizon, c.q_diag(), c.r_diag(), s.terminal_weight);
-      const Eigen::VectorXd z = pred.unconstrained();
-      const double tol = solver == r2r::LmpcSolver::kDense ? 1e-7 : 1e-3;
-      double moved = 0.0;  // how far the reference moves inside the window
-      for (const auto& p : pts) moved = std::max({moved, (p.T - pts[0].T).cwiseAbs().maxCoeff(), 100.0 * std::abs(p.v0 - pts[0].v0)});
-      for (int k = 0; k < s.horizon; ++k) {
-        for (int i = 0; i < 6; ++i)
-          EXPECT_NEAR(c.diagnostics().plan(k, i), pred.u_eq(k * 6 + i) + z(k * 6 + i), tol * (1 + std::abs(z(k * 6 + i))))
-              << "k " << k << " i " << i;
-      }
-      EXPECT_GT(moved, 0.1) << "the window must move";
-      const double J = pred.quadratic_cost(z);
-      EXPECT_NEAR(out.cost, J, (solver == r2r::LmpcSolver::kDense ? 1e-8 : 1e-5) * J);
+      check(c, out, pred, pts, dense);
     }
   }
+}
+
+// Quadratic LMPC without torque limits: the plan is the unconstrained minimiser, which the
+// oracle computes in closed form. A one-step shift of the reference anywhere in the horizon
+// (input point, tracked point or bounds) moves the plan by N m here.
+TEST(LmpcMovingReference, DenseAndSparsePlansEqualTheIndependentPrediction) {
+  LmpcSettings s;
+  s.horizon = 6;
+  s.terminal_weight = 2.0;
+  s.u_min.clear();
+  s.u_max.clear();
+  on_every_window(s, [&](const LmpcController& c, const r2r::ControlOutput& out, const r2r::test::LmpcPrediction& pred,
+                         const std::vector<ReferencePoint>& pts, bool dense) {
+    const Eigen::VectorXd z = pred.unconstrained();
+    const double tol = dense ? 1e-7 : 1e-3;
+    double moved = 0.0;  // how far the reference moves inside the window
+    for (const auto& p : pts) moved = std::max({moved, (p.T - pts[0].T).cwiseAbs().maxCoeff(), 100.0 * std::abs(p.v0 - pts[0].v0)});
+    EXPECT_GT(moved, 0.1) << "the window must move";
+    for (int k = 0; k < s.horizon; ++k)
+      for (int i = 0; i < 6; ++i)
+        EXPECT_NEAR(c.diagnostics().plan(k, i), pred.u_eq(k * 6 + i) + z(k * 6 + i), tol * (1 + std::abs(z(k * 6 + i))))
+            << "k " << k << " i " << i;
+    const double J = pred.quadratic_cost(z);
+    EXPECT_NEAR(out.cost, J, (dense ? 1e-8 : 1e-5) * J);
+  });
 }
 
 // lmpc-l1 with the torque limits: both paths against Ipopt on the L1 QP the oracle builds (its
 // own Gamma, free response, slack rows and bounds), and the slacks against |e| of the sent plan.
 TEST(LmpcMovingReference, L1PlansEqualIpoptOnATestBuiltQp) {
 #ifdef R2R_HAVE_IPOPT
-  for (const auto solver : {r2r::LmpcSolver::kDense, r2r::LmpcSolver::kSparse}) {
-    LmpcSettings s;
-    s.variant = r2r::LmpcVariant::kL1;
-    s.horizon = 5;
-    s.terminal_weight = 1.5;
-    s.l1_regularization = 1e-3;  // strictly convex enough for three solvers to agree closely
-    s.u_min = {-8.0};
-    s.u_max = {30.0};
-    s.solver = solver;
-    for (const Window& w : windows(s.horizon)) {
-      SCOPED_TRACE(std::string(w.name) + (solver == r2r::LmpcSolver::kDense ? " dense" : " sparse"));
-      const r2r::LineModel model(w.sc.line);
-      LmpcController c(model, w.sc.dt, s);
-      const auto pts = window(w.sc, w.t0, w.points);
-      const Eigen::VectorXd x = perturbed(pts[0]);
-      const auto& out = c.step({w.t0, &x, pts});
-      ASSERT_EQ(out.status, r2r::ControlStatus::kOk);
-      const auto pred = r2r::test::lmpc_prediction(model, w.sc.dt, x, pts, s.horizon, c.q_diag(), c.r_diag(), s.terminal_weight);
-      const double q_l1 = 100.0 * c.q_diag()(0), eps = s.l1_regularization * c.q_diag().head(6).minCoeff();
-      const auto ip = r2r::test::solve_with_ipopt(pred.l1_qp(q_l1, eps, -8.0, 30.0));
-      ASSERT_TRUE(ip.solved);
-      const Eigen::VectorXd du = pred.du_of(c.diagnostics().plan);
-      const int nu = 6 * s.horizon;
-      EXPECT_LT((du - ip.x.head(nu)).cwiseAbs().maxCoeff(), 5e-3);
-      // The plan's cost, computed here from its own errors, is Ipopt's optimum (to its tolerance).
-      EXPECT_LE(pred.l1_cost(du, q_l1, eps), pred.l1_cost(ip.x.head(nu), q_l1, eps) + 1e-6 * std::abs(ip.objective) + 1e-6);
-      EXPECT_LE(c.diagnostics().plan.maxCoeff(), 30.0);
-      EXPECT_GE(c.diagnostics().plan.minCoeff(), -8.0);
-      (void)out;
-    }
-  }
+  LmpcSettings s;
+  s.variant = r2r::LmpcVariant::kL1;
+  s.horizon = 5;
+  s.terminal_weight = 1.5;
+  s.l1_regularization = 1e-3;  // strictly convex enough for three solvers to agree closely
+  s.u_min = {-8.0};
+  s.u_max = {30.0};
+  on_every_window(s, [&](const LmpcController& c, const r2r::ControlOutput&, const r2r::test::LmpcPrediction& pred,
+                         const std::vector<ReferencePoint>&, bool) {
+    const double q_l1 = 100.0 * c.q_diag()(0), eps = s.l1_regularization * c.q_diag().head(6).minCoeff();
+    const auto ip = r2r::test::solve_with_ipopt(pred.l1_qp(q_l1, eps, -8.0, 30.0));
+    ASSERT_TRUE(ip.solved);
+    const Eigen::VectorXd du = pred.du_of(c.diagnostics().plan);
+    const int nu = 6 * s.horizon;
+    EXPECT_LT((du - ip.x.head(nu)).cwiseAbs().maxCoeff(), 5e-3);
+    // The plan's cost, computed here from its own errors, is Ipopt's optimum (to its tolerance).
+    EXPECT_LE(pred.l1_cost(du, q_l1, eps), pred.l1_cost(ip.x.head(nu), q_l1, eps) + 1e-6 * std::abs(ip.objective) + 1e-6);
+    EXPECT_LE(c.diagnostics().plan.maxCoeff(), 30.0);
+    EXPECT_GE(c.diagnostics().plan.minCoeff(), -8.0);
+  });
 #else
   GTEST_SKIP() << "Ipopt was not found at configure time (scripts/install-deps.sh installs it)";
 #endif
