@@ -83,7 +83,9 @@ TEST_F(HardeningWins, DivergedRunsAreCountedAndNotShownAsZeros) {
       EXPECT_NE(l.find(",2,2,"), std::string::npos) << "runs 2, diverged 2: " << l;
       EXPECT_EQ(l.find(",0,0,0,0,"), std::string::npos) << "zeros for a diverged row: " << l;
     }
-    if (l.rfind("tiny-step,", 0) == 0) EXPECT_NE(l.find(",2,0,"), std::string::npos) << l;
+    if (l.rfind("tiny-step,", 0) == 0) {
+      EXPECT_NE(l.find(",2,0,"), std::string::npos) << l;
+    }
   }
   EXPECT_EQ(blowup, 2);
   const std::string md = slurp(dir_ / "w" / "tables.md");
