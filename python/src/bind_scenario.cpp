@@ -1,11 +1,14 @@
 // Bindings of scenarios (files, text, the paper's), references, trajectories (numpy views, the CLI's
 // CSV) and the open-loop simulation.
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include "common.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/memory_estimate.hpp"
 
 namespace r2r::python {
 
@@ -200,6 +203,17 @@ void bind_trajectory(py::module_& m) {
 
 }  // namespace
 
+/// A setter's change, validated as a whole scenario (the file reader's rules, including the memory
+/// a run of it needs, include/r2r/memory_estimate.hpp), before it is applied.
+void validate_edit(const Scenario& sc) {
+  sc.validate();
+  const double bytes = run_memory_bytes(sc.line.n(), static_cast<double>(sc.steps()));
+  if (bytes > io::limits::kMaxMemoryBytes)
+    raise(config_error, "simulation.duration = " + check::fmt(sc.duration) + ": the run needs about " +
+                            check::fmt(std::ceil(bytes / 1e6)) + " MB for its trajectory and CSV, must be <= " +
+                            check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
+}
+
 void bind_scenario(py::module_& m) {
   bind_reference_point(m);
   bind_trajectory(m);
@@ -226,17 +240,19 @@ void bind_scenario(py::module_& m) {
           [](PyScenario& s, double v) {
             Scenario sc = s.file.scenario;
             sc.duration = v;
-            sc.validate();
+            validate_edit(sc);
             s.file.scenario.duration = v;
           },
-          "[s] run length (settable; validated)")
+          "[s] run length (settable; validated, with the memory the run needs)")
       .def_property(
           "event_time", [](const PyScenario& s) { return s.file.scenario.event_time; },
           [](PyScenario& s, double v) {
-            check::finite("simulation.event_time", v);
+            Scenario sc = s.file.scenario;
+            sc.event_time = v;
+            validate_edit(sc);  // finite, and inside the run: the metrics window must hold a sample
             s.file.scenario.event_time = v;
           },
-          "[s] start of the metrics window")
+          "[s] start of the metrics window (settable; validated: 0 <= event_time <= (steps - 1) dt)")
       .def_property(
           "seed", [](const PyScenario& s) { return s.file.scenario.plant.seed; },
           [](PyScenario& s, std::uint64_t v) { s.file.scenario.plant.seed = v; }, "plant noise seed")

@@ -118,3 +118,16 @@ def test_trajectory_views_and_pickle():
     tr = r2r.run(sc, "pi")
     back = pickle.loads(pickle.dumps(tr))
     assert back.to_csv() == tr.to_csv()
+
+
+def test_setters_refuse_a_run_too_large_and_an_event_outside_it():
+    sc = r2r.paper_tension_step()
+    with pytest.raises(r2r.ConfigError, match=r"simulation.duration.*MB"):
+        sc.duration = 5.0e4  # 5e6 periods of 6 spans: about 6.8 GB, above the 4 GiB cap, refused up front
+    assert sc.duration == 3.0  # unchanged
+    with pytest.raises(r2r.ConfigError, match="event_time"):
+        sc.event_time = 3.5  # after the last sample of a 3 s run
+    assert sc.event_time == 0.5
+    sc.event_time = 2.99  # the last sample time (steps - 1) dt
+    with pytest.raises(r2r.ConfigError, match="event_time"):
+        sc.duration = 1.0  # would leave the event outside the run
