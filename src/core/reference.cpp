@@ -178,14 +178,14 @@ void Reference::check_breakpoints(double t_end) const {
     best[x] = std::max(best[2 * x], sum[2 * x] + best[2 * x + 1]);
   };
   auto set_leaf = [&](int j) {
-    ++detail::reference_check_work;
+    ++detail::reference_check_work();
     std::size_t x = size + static_cast<std::size_t>(j);
     sum[x] = best[x] = w_of(j);
     for (x /= 2; x >= 1; x /= 2) pull(x);
   };
   for (std::size_t j = 0; j < nz; ++j) T[j] = tension_[j].at(0.0);
   for (int j = 0; j < n; ++j) {
-    ++detail::reference_check_work;
+    ++detail::reference_check_work();
     sum[size + static_cast<std::size_t>(j)] = best[size + static_cast<std::size_t>(j)] = w_of(j);
   }
   for (std::size_t x = size - 1; x >= 1; --x) pull(x);
@@ -249,7 +249,10 @@ void Reference::check_breakpoints(double t_end) const {
 }
 
 namespace detail {
-thread_local std::uint64_t reference_check_work = 0;
+std::uint64_t& reference_check_work() {
+  thread_local std::uint64_t work = 0;
+  return work;
+}
 }  // namespace detail
 
 }  // namespace r2r

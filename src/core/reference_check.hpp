@@ -5,5 +5,6 @@
 namespace r2r::detail {
 /// Span evaluations (segment-tree leaf updates) of the breakpoint scans on this thread; tests reset
 /// it and assert it grows linearly with N + breakpoints, not with N x breakpoints.
-extern thread_local std::uint64_t reference_check_work;
+std::uint64_t& reference_check_work();  // this thread's counter (a function: an extern thread_local
+                                         // read across translation units tripped UBSan here)
 }  // namespace r2r::detail

@@ -62,9 +62,9 @@ TEST(HardeningReference, LargeScheduleIsCheckedInLinearWork) {
     breakpoints += 2;
   }
   const Reference ref(LineModel(alternating(n)), tension, Schedule(0.05));
-  detail::reference_check_work = 0;
+  detail::reference_check_work() = 0;
   EXPECT_EQ(validated(ref, 3.0), "");
-  const auto work = detail::reference_check_work;
+  const auto work = detail::reference_check_work();
   EXPECT_GT(work, 0u) << "the fast bound must fail here (the slow path is what is tested)";
   // N leaves once, then each changed schedule updates two leaves: linear in N + breakpoints (the
   // old scan evaluated N spans at each of the 8000 times: 8e7).
@@ -74,7 +74,7 @@ TEST(HardeningReference, LargeScheduleIsCheckedInLinearWork) {
   std::vector<Schedule> bad = tension;
   bad[5] = Schedule({0.0, 2.5}, {30.0, 1199.99});  // span 6 (E*A = 1200 N): v > 1e3 m/s at t = 2.5
   const Reference bref(LineModel(alternating(n)), bad, Schedule(0.05));
-  detail::reference_check_work = 0;
+  detail::reference_check_work() = 0;
   std::string expected;
   try {
     (void)bref.at(2.5);
@@ -84,7 +84,7 @@ TEST(HardeningReference, LargeScheduleIsCheckedInLinearWork) {
   ASSERT_FALSE(expected.empty());
   EXPECT_EQ(validated(bref, 3.0), expected);
   // The ramp of span 6 is re-evaluated at every time it spans (two leaves each), nothing else.
-  EXPECT_LE(detail::reference_check_work, 3u * (static_cast<std::uint64_t>(n) + 3 * breakpoints));
+  EXPECT_LE(detail::reference_check_work(), 3u * (static_cast<std::uint64_t>(n) + 3 * breakpoints));
 }
 
 // Random small lines near the speed bound, with steps, ramps and v0 schedules: the same outcome and
@@ -123,9 +123,9 @@ TEST(HardeningReference, SameOutcomeAndMessageAsCheckingEveryBreakpoint) {
     Schedule v0 = u01(g) < 0.5 ? Schedule(v0_top * u01(g)) : Schedule::ramp(0.3, 0.9, 0.01, v0_top * 3.0 * u01(g));
     const Reference ref(LineModel(p), tension, v0);
     const double t_end = 0.5 + 1.5 * u01(g);
-    detail::reference_check_work = 0;
+    detail::reference_check_work() = 0;
     const std::string got = validated(ref, t_end);
-    if (detail::reference_check_work > 0) ++slow;
+    if (detail::reference_check_work() > 0) ++slow;
     EXPECT_EQ(got, oracle(ref, t_end));
     if (!got.empty()) ++failed;
   }

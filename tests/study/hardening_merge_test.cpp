@@ -23,6 +23,18 @@ using r2r_test::text_lines;
 
 const std::string kTiny = std::string(R2R_SOURCE_DIR) + "/tests/study/data/tiny.toml";
 
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+constexpr bool kUnderSanitizer = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+constexpr bool kUnderSanitizer = true;
+#else
+constexpr bool kUnderSanitizer = false;
+#endif
+#else
+constexpr bool kUnderSanitizer = false;
+#endif
+
 class HardeningMerge : public r2r_test::TempDirTest {
  protected:
   HardeningMerge() : TempDirTest("hard-merge") {}
@@ -60,9 +72,11 @@ class HardeningMerge : public r2r_test::TempDirTest {
     ASSERT_TRUE(done) << key;
     std::ofstream(p, std::ios::binary) << out;
   }
-  // merge s1 s2 under a 4 GiB address-space limit (today's unbounded reads fail fast, not the machine).
+  // merge s1 s2 under a 4 GiB address-space limit (today's unbounded reads fail fast, not the
+  // machine). A sanitizer reserves terabytes of shadow memory at start-up, so there the limit is
+  // left out: the 60 s kill still bounds an unbounded read, and the refusals are checked the same.
   r2r_test::CliResult merge() const {
-    return run_r2r("merge s1 s2 --out m --no-plots", dir_, 60, "ulimit -v 4194304;");
+    return run_r2r("merge s1 s2 --out m --no-plots", dir_, 60, kUnderSanitizer ? "" : "ulimit -v 4194304;");
   }
   void expect_refused(const r2r_test::CliResult& r, const std::string& where, const std::string& rule) const {
     EXPECT_EQ(r.status, 2) << r.err;
