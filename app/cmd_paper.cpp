@@ -68,11 +68,7 @@ void register_paper(CLI::App& app) {
         sc.path = (fs::path(o->scenario_dir) / fs::path(sc.path).filename()).string();
         sc.file = io::load_scenario(sc.path);
       }
-    {
-      std::vector<std::string> inputs = {suite_path};
-      for (const auto& sc : suite.scenarios) inputs.push_back(sc.path);
-      check_study_inputs(o->out, inputs);  // an input inside --out with a name the study owns
-    }
+    check_study_inputs(o->out, suite);  // an input inside --out with a name the study owns
     so.overrides_note = adjust_rows(suite, o->adj);
     so.out = o->out;
     so.workers = o->workers;

@@ -1,7 +1,6 @@
 // r2r study SUITE.toml --out DIR: runs a suite of scenarios x controller rows x seeds (docs/study.md).
 #include <memory>
 #include <string>
-#include <vector>
 
 #include "commands.hpp"
 #include "study.hpp"
@@ -31,9 +30,7 @@ void register_study(CLI::App& app) {
     StudyOptions so;
     so.shard = io::parse_shard(o->shard);
     io::Suite suite = io::load_suite(o->suite);
-    std::vector<std::string> inputs = {o->suite};
-    for (const auto& sc : suite.scenarios) inputs.push_back(sc.path);
-    check_study_inputs(o->out, inputs);  // an input inside --out with a name the study owns
+    check_study_inputs(o->out, suite);  // an input inside --out with a name the study owns
     so.overrides_note = adjust_rows(suite, {});
     so.out = o->out;
     so.workers = o->workers;

@@ -52,15 +52,17 @@ int main(int argc, char** argv) {
     out_of_memory("");
     return r2r::app::kExitBadInput;
   } catch (const std::exception& e) {
-    // The experiment runner rethrows a job's failure as std::runtime_error("job N (...): " + what()),
-    // so an allocation failure inside a run arrives here with std::bad_alloc's what() at the end.
+    // The experiment runner rethrows a job's failure as std::runtime_error("job N (...): " + what())
+    // with the original nested in it: an allocation failure inside a run is that bad_alloc.
     const std::string what = e.what();
-    for (const char* tail : {"std::bad_alloc", "std::bad_array_new_length"}) {
-      const std::string t = tail;
-      if (what.size() >= t.size() && what.compare(what.size() - t.size(), t.size(), t) == 0) {
-        out_of_memory(what.substr(0, what.size() - t.size()));
-        return r2r::app::kExitBadInput;
-      }
+    try {
+      std::rethrow_if_nested(e);
+    } catch (const std::bad_alloc& inner) {
+      const std::string tail = inner.what();
+      const bool ends = what.size() >= tail.size() && what.compare(what.size() - tail.size(), tail.size(), tail) == 0;
+      out_of_memory(ends ? what.substr(0, what.size() - tail.size()) : "");
+      return r2r::app::kExitBadInput;
+    } catch (...) {
     }
     std::cerr << "r2r: error: " << what << "\n";
     return 1;

@@ -106,9 +106,10 @@ class StagingDir {
   std::unique_ptr<io::RemovedOnSignal> on_signal_;  ///< SIGINT/SIGTERM/SIGHUP remove tmp_
 };
 
-/// Refuses (ConfigError) an input file that is one a study in `out` would replace or remove (an
-/// owned name in out or out/runs, compared by device and inode).
-void check_study_inputs(const std::string& out, const std::vector<std::string>& inputs);
+/// Refuses (ConfigError) an input file of the suite (the suite file, its scenario files) that is
+/// one a study in `out` would replace or remove (an owned name in out or out/runs, compared by
+/// device and inode).
+void check_study_inputs(const std::string& out, const io::Suite& suite);
 
 /// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.
 bool run_plot_script(const std::string& script, const std::string& dir);

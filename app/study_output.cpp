@@ -284,7 +284,9 @@ void StagingDir::commit() {
   fs::remove_all(tmp, ec);
 }
 
-void check_study_inputs(const std::string& out, const std::vector<std::string>& inputs) {
+void check_study_inputs(const std::string& out, const io::Suite& suite) {
+  std::vector<std::string> inputs = {suite.path};
+  for (const auto& sc : suite.scenarios) inputs.push_back(sc.path);
   std::error_code ec;
   const fs::path o(out);
   if (!fs::is_directory(o, ec)) return;

@@ -197,7 +197,8 @@ void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& 
   } catch (const ConfigError& ce) {
     throw ConfigError(label + ": " + ce.what());
   } catch (const std::exception& ex) {
-    throw std::runtime_error(label + ": " + ex.what());
+    // The original stays reachable (std::rethrow_if_nested), e.g. a std::bad_alloc for the CLI.
+    std::throw_with_nested(std::runtime_error(label + ": " + ex.what()));
   } catch (...) {
     throw std::runtime_error(label + ": unknown exception");
   }
