@@ -12,6 +12,7 @@
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/memory_estimate.hpp"
 #include "toml_reader.hpp"
 
 namespace r2r::io {
@@ -181,10 +182,9 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   }
   top.finish();
 
-  // Memory the run implies per row: the trajectory (5N + 4 doubles), its CSV text (~25 bytes a
-  // cell) and the reference points (3N doubles and their headers).
+  // Memory the run implies (r2r::run_memory_bytes: the trajectory, its CSV text, the reference points).
   const double rows = std::round(sc.duration / sc.dt);
-  const double run_bytes = rows * ((5.0 * n + 4.0) * 33.0 + 24.0 * n + 100.0);
+  const double run_bytes = run_memory_bytes(n, rows);
   if (run_bytes > limits::kMaxMemoryBytes)
     throw ConfigError(file + source_line(doc, "simulation.duration") + ": simulation.duration: the run needs about " +
                       check::fmt(std::ceil(run_bytes / 1e6)) + " MB for its trajectory and CSV (" +
