@@ -61,14 +61,25 @@ std::string repr(const PyScenario& s) {
   return r + ")";
 }
 
+py::object line_state(const LineParams& p) { return py::make_tuple(p.E, p.A, p.L, p.R, p.J, p.f, p.b); }
+LineParams line_from_state(const py::handle& h) {
+  const auto t = h.cast<py::tuple>();
+  if (t.size() != 7) throw py::value_error("Scenario: bad pickle state (line)");
+  LineParams p;
+  std::vector<double>* f[] = {&p.E, &p.A, &p.L, &p.R, &p.J, &p.f, &p.b};
+  for (std::size_t i = 0; i < 7; ++i) *f[i] = t[i].cast<std::vector<double>>();
+  return p;
+}
+
 py::tuple getstate(const PyScenario& s) {
   const Scenario& sc = s.file.scenario;
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
-                        sc.plant.noise, sc.preview);
+                        sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
+                        sc.plant.params ? line_state(*sc.plant.params) : py::none());
 }
 
 PyScenario setstate(const py::tuple& t) {
-  if (t.size() != 9) throw py::value_error("Scenario: bad pickle state");
+  if (t.size() != 13) throw py::value_error("Scenario: bad pickle state");
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
   Scenario& sc = s.file.scenario;
@@ -78,6 +89,12 @@ PyScenario setstate(const py::tuple& t) {
   sc.plant.seed = t[6].cast<std::uint64_t>();
   sc.plant.noise = t[7].cast<bool>();
   sc.preview = t[8].cast<bool>();
+  // Edits made through sc.line / sc.plant (issue 17) travel with the pickle (Dask workers).
+  sc.line = line_from_state(t[9]);
+  sc.plant.integrator = t[10].cast<Integrator>();
+  sc.plant.substeps = t[11].cast<int>();
+  if (t[12].is_none()) sc.plant.params.reset();
+  else sc.plant.params = line_from_state(t[12]);
   return s;
 }
 
@@ -214,9 +231,107 @@ void validate_edit(const Scenario& sc) {
                             check::fmt(std::ceil(io::limits::kMaxMemoryBytes / 1e6)) + " MB");
 }
 
+namespace {
+
+// ---- sc.line / sc.plant: views that write through (issue 17) ------------------------------------
+// `sc.line.J = [0.2] * 3` used to edit a copy and do nothing. The views hold the scenario (kept
+// alive by pybind) and validate every assignment as a whole scenario before it takes effect, like
+// the duration setter; the arrays they return are read-only copies, so an element assignment
+// (`sc.line.J[0] = 0.2`) raises instead of silently editing a copy.
+struct LineView {
+  PyScenario* s;
+  bool plant;  ///< the plant's own parameters ([plant.line]) instead of the controllers' [line]
+  const LineParams& get() const { return plant ? *s->file.scenario.plant.params : s->file.scenario.line; }
+};
+struct PlantView {
+  PyScenario* s;
+};
+
+py::array_t<double> read_only(const std::vector<double>& v) {
+  py::array_t<double> a(static_cast<py::ssize_t>(v.size()), v.data());
+  a.attr("setflags")(py::arg("write") = false);
+  return a;
+}
+
+/// Applies `edit` to a copy of the scenario, validates the copy (raising ConfigError naming the
+/// field and rule), and only then stores it: an assignment takes effect or raises.
+template <class Edit>
+void edit_scenario(PyScenario& s, Edit&& edit) {
+  Scenario sc = s.file.scenario;
+  edit(sc);
+  validate_edit(sc);
+  s.file.scenario = std::move(sc);
+}
+
+void bind_views(py::module_& m) {
+  using Field = std::vector<double> LineParams::*;
+  const std::pair<const char*, Field> fields[] = {{"E", &LineParams::E}, {"A", &LineParams::A}, {"L", &LineParams::L},
+                                                  {"R", &LineParams::R}, {"J", &LineParams::J}, {"f", &LineParams::f},
+                                                  {"b", &LineParams::b}};
+  py::class_<LineView> lv(m, "ScenarioLine",
+                          "A scenario's line parameters (sc.line, sc.plant.params): assignments write through to the\n"
+                          "scenario and are validated as a whole scenario (ConfigError naming the field); arrays are\n"
+                          "read-only copies. copy() gives a detached LineParams.");
+  for (const auto& [name, field] : fields) {
+    const Field f = field;
+    lv.def_property(
+        name, [f](const LineView& v) { return read_only(v.get().*f); },
+        [f](LineView& v, const std::vector<double>& x) {
+          edit_scenario(*v.s, [&](Scenario& sc) { (v.plant ? *sc.plant.params : sc.line).*f = x; });
+        },
+        (std::string("per-span/roller values (settable: replaces the whole array, validated)")).c_str());
+  }
+  lv.def_property_readonly("n", [](const LineView& v) { return v.get().n(); }, "number of spans / rollers N")
+      .def("copy", [](const LineView& v) { return v.get(); }, "copy() -> LineParams (detached)")
+      .def("validate", [](const LineView& v) { v.get().validate(); })
+      .def("__repr__", [](const LineView& v) {
+        return std::string(v.plant ? "sc.plant.params: " : "sc.line: ") +
+               py::repr(py::cast(v.get())).cast<std::string>();
+      });
+  // Everything that takes a LineParams takes a view too (LineModel(sc.line), Plant(sc.line, ...)).
+  auto lp = py::reinterpret_borrow<py::class_<LineParams>>(m.attr("LineParams"));
+  lp.def(py::init([](const LineView& v) { return v.get(); }), py::arg("view"), "LineParams(sc.line): a copy");
+  py::implicitly_convertible<LineView, LineParams>();
+
+  py::class_<PlantView>(m, "ScenarioPlant",
+                        "A scenario's plant options (sc.plant): assignments write through and are validated as a\n"
+                        "whole scenario; params is a ScenarioLine view, or None when the plant uses [line].")
+      .def_property(
+          "integrator", [](const PlantView& v) { return v.s->file.scenario.plant.integrator; },
+          [](PlantView& v, Integrator i) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.integrator = i; }); })
+      .def_property(
+          "substeps", [](const PlantView& v) { return v.s->file.scenario.plant.substeps; },
+          [](PlantView& v, int k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.substeps = k; }); },
+          "sub-steps per control period (>= 1)")
+      .def_property(
+          "noise", [](const PlantView& v) { return v.s->file.scenario.plant.noise; },
+          [](PlantView& v, bool b) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.noise = b; }); })
+      .def_property(
+          "seed", [](const PlantView& v) { return v.s->file.scenario.plant.seed; },
+          [](PlantView& v, std::uint64_t k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.seed = k; }); })
+      .def_property(
+          "params",
+          [](py::object self) -> py::object {
+            const PlantView& v = self.cast<const PlantView&>();
+            if (!v.s->file.scenario.plant.params) return py::none();
+            return py::cast(LineView{v.s, true}, py::return_value_policy::move, self);
+          },
+          [](PlantView& v, std::optional<LineParams> p) {
+            edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.params = std::move(p); });
+          },
+          "the plant's own parameters ([plant.line]) or None (the plant uses [line]); settable")
+      .def("copy", [](const PlantView& v) { return v.s->file.scenario.plant; }, "copy() -> PlantOptions (detached)")
+      .def("__repr__", [](const PlantView& v) {
+        return "sc.plant: " + py::repr(py::cast(v.s->file.scenario.plant)).cast<std::string>();
+      });
+}
+
+}  // namespace
+
 void bind_scenario(py::module_& m) {
   bind_reference_point(m);
   bind_trajectory(m);
+  bind_views(m);
 
   py::class_<PyScenario>(m, "Scenario",
                          "A scenario: the line, set-point schedules, plant options, and the controller sections "
@@ -263,8 +378,15 @@ void bind_scenario(py::module_& m) {
           "preview", [](const PyScenario& s) { return s.file.scenario.preview; },
           [](PyScenario& s, bool v) { s.file.scenario.preview = v; }, "controllers see future set-points")
       .def_property_readonly("steps", [](const PyScenario& s) { return s.file.scenario.steps(); }, "control periods")
-      .def_property_readonly("line", [](const PyScenario& s) { return s.file.scenario.line; }, "LineParams (copy)")
-      .def_property_readonly("plant", [](const PyScenario& s) { return s.file.scenario.plant; }, "PlantOptions (copy)")
+      .def_property(
+          "line", [](PyScenario& s) { return LineView{&s, false}; },
+          [](PyScenario& s, const LineParams& p) { edit_scenario(s, [&](Scenario& sc) { sc.line = p; }); },
+          py::keep_alive<0, 1>(),
+          "the controllers' line ([line]): a ScenarioLine view; sc.line.J = [...] and sc.line = LineParams(...) "
+          "take effect (validated) or raise")
+      .def_property_readonly(
+          "plant", [](PyScenario& s) { return PlantView{&s}; }, py::keep_alive<0, 1>(),
+          "the plant's options: a ScenarioPlant view (settable fields, validated)")
       .def("model", [](const PyScenario& s) { return LineModel(s.file.scenario.line); }, "model() -> LineModel of the line")
       .def("initial_state", [](const PyScenario& s) { return to_array(s.file.scenario.initial_state()); },
            "initial_state() -> x0 (2N,): [initial] or the equilibrium at t = 0")

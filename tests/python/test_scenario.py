@@ -131,3 +131,52 @@ def test_setters_refuse_a_run_too_large_and_an_event_outside_it():
     sc.event_time = 2.99  # the last sample time (steps - 1) dt
     with pytest.raises(r2r.ConfigError, match="event_time"):
         sc.duration = 1.0  # would leave the event outside the run
+
+
+def _states(tr):
+    """The trajectory without its compute times: state and torque rows."""
+    return np.hstack([tr.x, tr.u])
+
+
+def test_line_and_plant_assignments_take_effect_or_raise():
+    # Issue 17: sc.line.J = [...] used to edit a copy and change nothing.
+    sc = r2r.paper_tension_step()
+    n = sc.line.n
+    base = _states(r2r.run(sc, "pi"))
+    sc.line.J = [0.2] * n
+    assert list(sc.line.J) == [0.2] * n
+    assert list(r2r.LineModel(sc.line).params.J) == [0.2] * n  # a view converts to LineParams
+    edited = _states(r2r.run(sc, "pi"))
+    assert not np.array_equal(edited, base)  # the run uses the edited inertia
+    # a bad value raises, naming the field, and leaves the scenario as it was
+    with pytest.raises(r2r.ConfigError, match=r"line.J\[2\] = -1"):  # 1-based, as in the files
+        sc.line.J = [0.2, -1.0] + [0.2] * (n - 2)
+    assert list(sc.line.J) == [0.2] * n
+    with pytest.raises(r2r.ConfigError):
+        sc.line.J = [0.2] * (n - 1)  # wrong size for the scenario
+    # element assignment cannot silently edit a copy: the arrays are read-only
+    with pytest.raises(ValueError):
+        sc.line.J[0] = 0.5
+    # the whole line, and a detached copy
+    p = sc.line.copy()
+    p.J = [0.95] * n
+    assert list(sc.line.J) == [0.2] * n  # copy() is detached
+    sc.line = p
+    assert np.array_equal(_states(r2r.run(sc, "pi")), base)
+    # plant options write through and are validated
+    sc.plant.noise = False
+    assert sc.plant.noise is False and sc.noise is False
+    with pytest.raises(r2r.ConfigError, match="substeps"):
+        sc.plant.substeps = 0
+    assert sc.plant.substeps >= 1
+    assert sc.plant.params is None
+
+
+def test_edits_travel_with_the_pickle():
+    sc = r2r.paper_tension_step()
+    n = sc.line.n
+    sc.line.J = [0.3] * n
+    sc.plant.substeps = 4
+    back = pickle.loads(pickle.dumps(sc))
+    assert list(back.line.J) == [0.3] * n and back.plant.substeps == 4
+    assert np.array_equal(_states(r2r.run(back, "pi")), _states(r2r.run(sc, "pi")))
