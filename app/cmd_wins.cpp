@@ -30,7 +30,11 @@ struct Row {
   std::string scenario, controller, criterion;
   int runs = 0;      ///< every seed's run
   int diverged = 0;  ///< runs whose states became non-finite, or that failed: not in the statistics
-  Stat l1, band, limits, maxdev, offset, conv, cmed, cp99, rt;
+  // Names and meanings as in docs/metrics.md ("One name, one meaning"): iae = IAE per span (mean over
+  // the spans), max_abs_dev = max |T - T_ref| over rows and spans [N], torque_tv = total variation per
+  // roller (mean over rollers), du_max = largest change within one period, torque_limit_steps =
+  // roller-steps at the controller's torque limits, effort_max = max |u - u_eq| over rollers.
+  Stat iae, band, limits, maxdev, offset, conv, cmed, cp99, rt, effort_max, torque_tv, du_max, at_limit;
   int misses = 0;
 };
 
@@ -124,7 +128,7 @@ void register_wins(CLI::App& app) {
     for (std::size_t si = 0; si < files.size(); ++si) {
       const Scenario& sc = files[si].scenario;
       for (const auto& k : kinds) {
-        std::vector<double> l1, band, lim, mx, off, conv, cmed, cp99, rt;
+        std::vector<double> iae, band, lim, mx, off, conv, cmed, cp99, rt, emax, tv, dmax, atl;
         Row r;
         r.scenario = sc.name;
         r.controller = k;
@@ -138,18 +142,26 @@ void register_wins(CLI::App& app) {
             continue;
           }
           const QualityMetrics q = quality_metrics(j.trajectory, sc.event_time, sc.dt, quality[si]);
-          l1.push_back(q.l1);
+          iae.push_back(j.metrics.mean_iae);
           band.push_back(static_cast<double>(q.band_steps));
           lim.push_back(static_cast<double>(q.limit_violations));
-          mx.push_back(q.max_deviation);
+          mx.push_back(j.metrics.max_abs_deviation);  // = q.max_deviation (the max criterion)
           off.push_back(q.final_offset);
           conv.push_back(j.metrics.mean_convergence_time);
           cmed.push_back(1e3 * j.metrics.compute.median);
           cp99.push_back(1e3 * j.metrics.compute.p99);
           rt.push_back(sc.duration / j.wall_time_s);
+          emax.push_back(j.metrics.effort_max);
+          tv.push_back(j.metrics.mean_torque_tv);
+          dmax.push_back(j.metrics.du_max);
+          atl.push_back(static_cast<double>(j.metrics.torque_limit_steps));
           r.misses += j.metrics.compute.deadline_misses;
         }
-        r.l1 = summarize(l1);
+        r.iae = summarize(iae);
+        r.effort_max = summarize(emax);
+        r.torque_tv = summarize(tv);
+        r.du_max = summarize(dmax);
+        r.at_limit = summarize(atl);
         r.band = summarize(band);
         r.limits = summarize(lim);
         r.maxdev = summarize(mx);
@@ -165,18 +177,22 @@ void register_wins(CLI::App& app) {
                       md = (std::filesystem::path(o->out) / "tables.md").string();
     std::ostringstream c;
     c << std::setprecision(10);
-    c << "scenario,controller,criterion,runs,diverged_runs,l1_mean,l1_std,band_steps_mean,band_steps_std,"
+    c << "scenario,controller,criterion,runs,diverged_runs,iae_mean,iae_std,band_steps_mean,band_steps_std,"
          "limit_violations_mean,limit_violations_std,max_abs_dev_mean,max_abs_dev_std,offset_mean,offset_std,conv_mean,conv_std,"
-         "compute_median_ms,compute_p99_ms,deadline_misses,realtime_factor\n";
+         "compute_median_ms,compute_p99_ms,deadline_misses,realtime_factor,effort_max_mean,effort_max_std,torque_tv_mean,"
+         "torque_tv_std,du_max_mean,du_max_std,torque_limit_steps_mean,torque_limit_steps_std\n";
     // Every metric is over the runs that did not diverge (nan when none is left).
     const auto v = [](double x, const Stat& s) { return s.n == 0 ? std::numeric_limits<double>::quiet_NaN() : x; };
     for (const Row& r : rows)
       c << r.scenario << "," << r.controller << "," << r.criterion << "," << r.runs << "," << r.diverged << ","
-        << v(r.l1.mean, r.l1) << "," << v(r.l1.std, r.l1) << "," << v(r.band.mean, r.band) << "," << v(r.band.std, r.band)
+        << v(r.iae.mean, r.iae) << "," << v(r.iae.std, r.iae) << "," << v(r.band.mean, r.band) << "," << v(r.band.std, r.band)
         << "," << v(r.limits.mean, r.limits) << "," << v(r.limits.std, r.limits) << "," << v(r.maxdev.mean, r.maxdev)
         << "," << v(r.maxdev.std, r.maxdev) << "," << v(r.offset.mean, r.offset) << "," << v(r.offset.std, r.offset)
         << "," << v(r.conv.mean, r.conv) << "," << v(r.conv.std, r.conv) << "," << v(r.cmed.mean, r.cmed) << ","
-        << v(r.cp99.mean, r.cp99) << "," << r.misses << "," << v(r.rt.mean, r.rt) << "\n";
+        << v(r.cp99.mean, r.cp99) << "," << r.misses << "," << v(r.rt.mean, r.rt) << "," << v(r.effort_max.mean, r.effort_max)
+        << "," << v(r.effort_max.std, r.effort_max) << "," << v(r.torque_tv.mean, r.torque_tv) << ","
+        << v(r.torque_tv.std, r.torque_tv) << "," << v(r.du_max.mean, r.du_max) << "," << v(r.du_max.std, r.du_max) << ","
+        << v(r.at_limit.mean, r.at_limit) << "," << v(r.at_limit.std, r.at_limit) << "\n";
     std::ostringstream m;
     std::string cur;
     for (const Row& r : rows) {
@@ -184,16 +200,19 @@ void register_wins(CLI::App& app) {
         cur = r.scenario;
         m << "\n### " << cur << " (criterion: " << r.criterion << ", " << r.runs
           << " seeds; mean ± std over the runs that did not diverge)\n\n"
-          << "| controller | diverged | L1 [N s] | band steps | limit violations | max abs dev [N] | offset [N] | conv. [s] | "
-             "compute median / p99 [ms] | x real time |\n|---|---|---|---|---|---|---|---|---|---|\n";
+          << "| controller | diverged | IAE [N s] | band steps | limit violations | max abs dev [N] | offset [N] | conv. [s] | "
+             "compute median / p99 [ms] | x real time | max\\|u-u_eq\\| [N m] | torque TV [N m] | du max [N m] | at limit [steps] |\n"
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
       }
-      m << "| " << r.controller << " | " << r.diverged << " | " << pm(r.l1, 2) << " | " << pm(r.band, 0) << " | "
+      m << "| " << r.controller << " | " << r.diverged << " | " << pm(r.iae, 3) << " | " << pm(r.band, 0) << " | "
         << pm(r.limits, 1) << " | " << pm(r.maxdev, 2) << " | " << pm(r.offset, 3) << " | " << pm(r.conv, 2) << " | ";
       if (r.cmed.n == 0)
-        m << "diverged | diverged |\n";
+        m << "diverged | diverged |";
       else
         m << std::fixed << std::setprecision(3) << r.cmed.mean << " / " << r.cp99.mean << " | " << std::setprecision(0)
-          << r.rt.mean << " |\n";
+          << r.rt.mean << " |";
+      m << " " << pm(r.effort_max, 2) << " | " << pm(r.torque_tv, 1) << " | " << pm(r.du_max, 2) << " | " << pm(r.at_limit, 1)
+        << " |\n";
     }
     // The safe writer: temporary file + rename, inputs never overwritten, special files written
     // through, a failed write (disk full) an error.

@@ -19,7 +19,7 @@ namespace r2r::app {
 namespace {
 
 constexpr const char* kMagic = "r2r-study-manifest";
-constexpr int kVersion = 1;
+constexpr int kVersion = 2;  ///< 2: torque activity and the line's max |e| (docs/metrics.md)
 constexpr std::int64_t kMaxSeeds = 100000;    ///< as in suite files
 constexpr std::int64_t kMaxShards = 100000;   ///< as --shard
 constexpr std::int64_t kMaxSpans = 100000;
@@ -29,7 +29,7 @@ template <class F>
 void span_fields(SpanMetrics& s, F&& f) {
   f(s.span); f(s.convergence_time); f(s.settled); f(s.max_deviation_pct); f(s.stepped); f(s.step);
   f(s.max_abs_deviation); f(s.iae); f(s.rms_deviation); f(s.time_outside_band); f(s.band_exits);
-  f(s.effort_rms); f(s.effort_max); f(s.du_rms);
+  f(s.effort_rms); f(s.effort_max); f(s.du_rms); f(s.torque_tv); f(s.du_max); f(s.torque_limit_steps);
 }
 template <class F>
 void run_fields(RunMetrics& m, F&& f) {
@@ -39,6 +39,8 @@ void run_fields(RunMetrics& m, F&& f) {
   ComputeTimeStats& c = m.compute;
   f(c.steps); f(c.mean); f(c.median); f(c.p99); f(c.max); f(c.deadline); f(c.deadline_misses); f(c.miss_fraction);
   f(c.non_ok_status);
+  // Version 2 (appended, so that readers of the first fields, e.g. scripts/plot_scaling.py, keep them):
+  f(m.max_abs_deviation); f(m.mean_torque_tv); f(m.du_max); f(m.torque_limit_steps);
 }
 
 std::string escape(const std::string& s) {

@@ -71,7 +71,8 @@ std::string summary_csv(const StudyManifest& m) {
   std::ostringstream csv;
   csv << "scenario,controller,span,convergence_time_s,max_deviation_pct,convergence_time_std,max_deviation_std,"
          "convergence_time_min,convergence_time_max,max_deviation_min,max_deviation_max,unsettled_runs,"
-         "iae_mean,rms_deviation_mean,time_outside_band_mean,effort_max_mean,seeds,diverged_runs\n";
+         "iae_mean,rms_deviation_mean,time_outside_band_mean,effort_max_mean,seeds,diverged_runs,"
+         "max_abs_dev_mean,torque_tv_mean,du_max_mean,torque_limit_steps_mean\n";
   for (const auto& sc : m.scenarios)
     for (const auto& row : m.rows) {
       const Group& grp = g.at({sc, row.label});
@@ -82,7 +83,8 @@ std::string summary_csv(const StudyManifest& m) {
             << sp.convergence_time.min << ',' << sp.convergence_time.max << ',' << sp.max_deviation_pct.min << ','
             << sp.max_deviation_pct.max << ',' << sp.unsettled_runs << ',' << sp.iae.mean << ','
             << sp.rms_deviation.mean << ',' << sp.time_outside_band.mean << ',' << sp.effort_max.mean << ','
-            << st.runs << ',' << grp.diverged << '\n';
+            << st.runs << ',' << grp.diverged << ',' << sp.max_abs_deviation.mean << ',' << sp.torque_tv.mean << ','
+            << sp.du_max.mean << ',' << sp.torque_limit_steps.mean << '\n';
     }
   return csv.str();
 }
@@ -157,6 +159,15 @@ std::string tables_md(const StudyManifest& m) {
          << " | " << pm(st.mean_time_outside_band) << " | " << pm(st.effort_max) << " | "
          << fmt("%.3f", 1e3 * st.compute_median.mean) << " | " << fmt("%.3f", 1e3 * st.compute_p99.mean) << " | "
          << fmt("%.1f", st.deadline_misses.mean) << " |\n";
+    }
+    md << "\n";
+    // Torque activity (docs/metrics.md): a table of its own, so the one above keeps its columns.
+    md << "| controller | torque TV per roller (N m) | largest change per period (N m) | roller-steps at the torque limit | max abs dev (N) |\n"
+          "|---|---|---|---|---|\n";
+    for (const auto& row : m.rows) {
+      const auto& st = g.at({sc, row.label}).stats;
+      md << "| " << row.label << " | " << pm(st.mean_torque_tv, "%.1f") << " | " << pm(st.du_max) << " | "
+         << pm(st.torque_limit_steps, "%.1f") << " | " << pm(st.max_abs_deviation, "%.3f") << " |\n";
     }
     md << "\n";
   }

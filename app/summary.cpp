@@ -12,17 +12,25 @@ void print_summary(std::ostream& os, const Scenario& sc, const Trajectory& tr, c
   char buf[256];
   os << sc.name << " (" << label << "), " << tr.steps() << " steps of " << sc.dt << " s\n";
   if (sc.event_time >= tr.t.back()) return;
-  const RunMetrics m = compute_metrics(tr, sc);
-  os << "span  convergence[s]  max_dev[%]  IAE[N s]  max|u-u_eq|[N m]   (after the event at t = " << m.event_time
-     << " s, band +/-" << m.band << " N)\n";
+  MetricOptions mo;
+  mo.torque_limits = limits;
+  const RunMetrics m = compute_metrics(tr, sc, mo);
+  // Column names as in docs/metrics.md ("One name, one meaning"); the avg row holds the mean over
+  // the spans of the averaged metrics and the max (or sum) over them of the others.
+  os << "span  convergence[s]  max_dev[%]  IAE[N s]  max|u-u_eq|[N m]  max_abs_dev[N]  torque_tv[N m]  du_max[N m]"
+        "  at_limit[steps]   (after the event at t = " << m.event_time << " s, band +/-" << m.band << " N)\n";
   for (const auto& s : m.spans) {
-    std::snprintf(buf, sizeof buf, "%4d  %14.2f%s %10.2f  %8.3f  %16.2f\n", s.span, s.convergence_time,
-                  s.settled ? " " : "*", s.max_deviation_pct, s.iae, s.effort_max);
+    std::snprintf(buf, sizeof buf, "%4d  %14.2f%s %10.2f  %8.3f  %16.2f  %14.3f  %14.2f  %11.2f  %15d\n", s.span,
+                  s.convergence_time, s.settled ? " " : "*", s.max_deviation_pct, s.iae, s.effort_max,
+                  s.max_abs_deviation, s.torque_tv, s.du_max, s.torque_limit_steps);
     os << buf;
   }
-  std::snprintf(buf, sizeof buf, " avg  %14.2f  %10.2f  %8.3f  %16.2f\n", m.mean_convergence_time, m.mean_max_deviation_pct,
-                m.mean_iae, m.effort_max);
+  std::snprintf(buf, sizeof buf, " avg  %14.2f  %10.2f  %8.3f  %16.2f  %14.3f  %14.2f  %11.2f  %15d\n",
+                m.mean_convergence_time, m.mean_max_deviation_pct, m.mean_iae, m.effort_max, m.max_abs_deviation,
+                m.mean_torque_tv, m.du_max, m.torque_limit_steps);
   os << buf;
+  os << "(avg: mean over spans of convergence, max_dev, IAE and torque_tv; max over spans of max|u-u_eq|,\n"
+        " max_abs_dev and du_max; at_limit: roller-steps at the controller's torque limits, summed)\n";
   if (m.unsettled_spans > 0) os << "(* never settled within the run)\n";
   std::snprintf(buf, sizeof buf, "step time: median %.3f ms, p99 %.3f ms, %d deadline misses, %d non-ok steps\n",
                 1e3 * m.compute.median, 1e3 * m.compute.p99, m.compute.deadline_misses, m.compute.non_ok_status);

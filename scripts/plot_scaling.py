@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 EVENTS = ("tension-step", "speed-ramp")
 FIELDS = ["controller", "n", "event", "line_seed", "seed", "diverged", "conv_s", "maxdev_pct", "iae", "rms",
           "outside_s", "effort_max", "unsettled", "steps", "step_mean_ms", "step_median_ms", "step_p99_ms",
-          "step_max_ms", "misses", "non_ok"]
+          "step_max_ms", "misses", "non_ok", "max_abs_dev", "torque_tv", "du_max", "torque_limit_steps"]
 
 
 def read_manifest(path):
@@ -37,11 +37,13 @@ def read_manifest(path):
             continue
         v = [float(x) for x in t[3:26]]
         seed, div, _et, _band, _dt, _win, conv, dev, iae, rms, out, _erms, emax, uns, steps, mean, med, p99, mx, _dl, miss, _mf, nonok = v
+        # manifest version 2: the torque activity (docs/metrics.md), after the compute-time fields
+        mad, tv, dmax, lim = [float(x) for x in t[26:30]]
         rows.append(dict(controller=t[2], n=int(m.group(1)), event=m.group(2), line_seed=int(m.group(3)), seed=int(seed),
                          diverged=int(div), conv_s=conv, maxdev_pct=dev, iae=iae, rms=rms, outside_s=out,
                          effort_max=emax, unsettled=int(uns), steps=int(steps), step_mean_ms=1e3 * mean,
                          step_median_ms=1e3 * med, step_p99_ms=1e3 * p99, step_max_ms=1e3 * mx, misses=int(miss),
-                         non_ok=int(nonok)))
+                         non_ok=int(nonok), max_abs_dev=mad, torque_tv=tv, du_max=dmax, torque_limit_steps=lim))
     return rows
 
 
@@ -80,7 +82,8 @@ def main(src, outdir):
              "average time outside the band; step times are wall clock on the 2-core machine of the run.", ""]
     for ev in EVENTS:
         lines += [f"### {ev}", "", "| controller | N | runs | conv. [s] | max dev. [%] | IAE [N s] | outside [s] | diverged | "
-                  "step median [ms] | step p99 [ms] | misses/run |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "step median [ms] | step p99 [ms] | misses/run | torque TV [N m] | du max [N m] | at limit [steps] |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for c in ctrls:
             for n in ns:
                 rs = agg.get((c, n, ev))
@@ -88,7 +91,8 @@ def main(src, outdir):
                     continue
                 lines.append(f"| {c} | {n} | {len(rs)} | {mean(rs, 'conv_s'):.2f} | {mean(rs, 'maxdev_pct'):.2f} | "
                              f"{mean(rs, 'iae'):.2f} | {mean(rs, 'outside_s'):.2f} | {sum(r['diverged'] for r in rs)} | "
-                             f"{mean(rs, 'step_median_ms'):.3g} | {mean(rs, 'step_p99_ms'):.3g} | {mean(rs, 'misses'):.1f} |")
+                             f"{mean(rs, 'step_median_ms'):.3g} | {mean(rs, 'step_p99_ms'):.3g} | {mean(rs, 'misses'):.1f} | "
+                             f"{mean(rs, 'torque_tv'):.1f} | {mean(rs, 'du_max'):.2f} | {mean(rs, 'torque_limit_steps'):.1f} |")
         lines.append("")
     lines += ["Fitted growth exponent of the median step time, t ~ N^p (least squares on log-log, both events):", "",
               "| controller | p | N range | median at smallest N [ms] | median at largest N [ms] |", "|---|---|---|---|---|"]

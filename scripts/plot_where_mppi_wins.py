@@ -15,10 +15,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 METRIC = {  # criterion -> (column, axis label)
-    "l1": ("l1", "L1 [N s]"),
+    "l1": ("iae", "IAE per span [N s]"),
     "band": ("band_steps", "span-steps outside +-0.5 N"),
     "limits": ("limit_violations", "limit violations [span-steps]"),
-    "max": ("max_dev", "max deviation [N]"),
+    "max": ("max_abs_dev", "max abs dev [N]"),
 }
 
 

@@ -9,6 +9,7 @@
 #include <span>
 #include <vector>
 
+#include "r2r/controller.hpp"
 #include "r2r/line.hpp"
 #include "r2r/simulation.hpp"
 
@@ -27,6 +28,10 @@ struct MetricOptions {
   /// [N] a span whose tension reference at the end of the run differs from the one just before the
   /// event by more than this is "stepped": its maximum deviation is the overshoot rule.
   double step_tolerance = 1e-6;
+  /// [N m] the torque limits the time at the limit is counted against (1 entry or N per side;
+  /// both empty: none, the count is 0). The experiment runner and `r2r run` fill it from the
+  /// controller's Controller::torque_limits() when it is left empty.
+  TorqueBounds torque_limits;
   /// Throws ConfigError naming the field ("metrics.band", ...) and rule.
   void validate() const;
 };
@@ -47,6 +52,11 @@ struct SpanMetrics {
   double effort_rms = 0.0;          ///< [N m] RMS of u - u_eq(ref)
   double effort_max = 0.0;          ///< [N m] max |u - u_eq(ref)| (torque amplitude)
   double du_rms = 0.0;              ///< [N m] RMS of u(k) - u(k-1) (chatter)
+  // Torque activity (docs/metrics.md "Torque activity"): the changes u(k) - u(k-1) applied at the
+  // window's rows k >= k_e (k >= 1), the first one included (the reaction to the event).
+  double torque_tv = 0.0;           ///< [N m] total variation: sum of |u(k) - u(k-1)|
+  double du_max = 0.0;              ///< [N m] largest |u(k) - u(k-1)| (change within one period)
+  int torque_limit_steps = 0;       ///< window rows with u at one of MetricOptions::torque_limits
 };
 
 /// Controller step() wall time over all rows of a run.
@@ -76,6 +86,10 @@ struct RunMetrics {
   double mean_time_outside_band = 0.0;  ///< [s]
   double mean_effort_rms = 0.0;         ///< [N m]
   double effort_max = 0.0;  ///< [N m] max over rollers of |u - u_eq| (LMPC R calibration amplitude)
+  double max_abs_deviation = 0.0;  ///< [N] max over spans of SpanMetrics::max_abs_deviation
+  double mean_torque_tv = 0.0;     ///< [N m] mean over rollers of SpanMetrics::torque_tv
+  double du_max = 0.0;             ///< [N m] max over rollers of SpanMetrics::du_max
+  int torque_limit_steps = 0;      ///< roller-steps at a torque limit (sum over rollers)
   int unsettled_spans = 0;
   ComputeTimeStats compute;
   /// The run diverged: some row has a non-finite state or torque. Then every deviation, effort and
@@ -111,7 +125,7 @@ Stat summarize(std::span<const double> values);
 struct SpanMetricsStats {
   int span = 0;
   Stat convergence_time, max_deviation_pct, max_abs_deviation, iae, rms_deviation, time_outside_band,
-      effort_rms, effort_max, du_rms;
+      effort_rms, effort_max, du_rms, torque_tv, du_max, torque_limit_steps;
   int unsettled_runs = 0;  ///< runs in which this span never settled
   bool stepped = false;    ///< stepped in any run
 };
@@ -120,7 +134,8 @@ struct RunMetricsStats {
   int runs = 0;
   std::vector<SpanMetricsStats> spans;
   Stat mean_convergence_time, mean_max_deviation_pct, mean_iae, mean_rms_deviation,
-      mean_time_outside_band, mean_effort_rms, effort_max;
+      mean_time_outside_band, mean_effort_rms, effort_max, max_abs_deviation, mean_torque_tv, du_max,
+      torque_limit_steps;
   Stat compute_median, compute_p99, compute_max, deadline_misses;
   int unsettled_spans = 0;  ///< sum over runs
   int diverged_runs = 0;    ///< runs with RunMetrics::diverged (their NaN figures make the Stats NaN)

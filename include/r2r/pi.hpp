@@ -23,6 +23,7 @@
 
 #include "r2r/controller.hpp"
 #include "r2r/line.hpp"
+#include "r2r/line_effects.hpp"
 
 namespace r2r {
 
@@ -60,6 +61,18 @@ class PiController final : public Controller {
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   const PiSettings& settings() const { return settings_; }
+  /// Diameter-adapted gains of the rewind (the winder's last roller N; docs/baselines.md "PI on the
+  /// rewind"): from then on, at a step whose ControlInput::rewind_radius r is > 0, roller N uses
+  ///   kp_N s, ki_N s, kv_N s with s = (J(r) / J_N) (R_N / r)   (roller N's plant gain r / J(r),
+  ///                                     scheduled so the loops keep the bandwidths tuned at R_N, J_N),
+  ///   feed-forward u_eq,N + (r - R_N) T_ref,N + f v_ref,N (1/r - 1/R_N)   (holding torque at r),
+  /// with J(r) = J_core + 1/2 pi rho w (r^4 - R_core^4) from the rewind's settings. R_N, J_N: the
+  /// controller's line. A step with rewind_radius = 0 uses the fixed gains. Throws ConfigError
+  /// (pi.rewind.*) on settings that fail RewindSettings' rules.
+  void adapt_to_rewind(const RewindSettings& rewind);
+  bool rewind_adapted() const { return rewind_.enabled; }
+  /// The gains (kp, ki, kv) roller N would use at rewind radius r [m] (the fixed ones when not adapted).
+  Eigen::Vector3d rewind_gains(double r) const;
   /// Integrator states I_i [N m].
   const Eigen::VectorXd& integrators() const { return integ_; }
 
@@ -70,6 +83,7 @@ class PiController final : public Controller {
   int n_;
   Eigen::VectorXd kp_, ki_, kv_, u_min_, u_max_, tt_, integ_, u_last_;
   bool have_last_ = false;
+  RewindSettings rewind_;  ///< enabled: the diameter-adapted gains of roller N
   ControlOutput out_;
 };
 

@@ -152,6 +152,7 @@ def metrics(trajectory, scenario, **options):
     """metrics(trajectory, scenario, **options) -> RunMetrics: the paper's metrics (docs/metrics.md).
 
     options (MetricOptions): band [N] (0.5), event_time [s] (the scenario's), dt [s], deadline [s],
-    step_tolerance [N].
+    step_tolerance [N], u_min / u_max [N m] (torque limits for torque_limit_steps; default none).
+    Torque activity: torque_tv, du_max, torque_limit_steps (docs/metrics.md "Torque activity").
     """
     return _r2r._metrics(trajectory, scenario, MetricOptions(**options))

@@ -42,32 +42,41 @@ void bind_metrics(py::module_& m) {
   bind_struct<SpanMetricsStats>(m, "SpanMetricsStats", "Per-span metrics aggregated over runs.");
   bind_struct<RunMetricsStats>(m, "RunMetricsStats", "A run's metrics aggregated over seeds (r2r::aggregate).");
 
-  py::class_<MetricOptions>(m, "MetricOptions", "band [N], event_time [s], dt [s], deadline [s], step_tolerance [N].")
+  py::class_<MetricOptions>(m, "MetricOptions", "band [N], event_time [s], dt [s], deadline [s], step_tolerance [N], u_min / u_max [N m] (the torque "
+                                   "limits torque_limit_steps counts against: 1 entry or N each; empty: none).")
       .def(py::init([](double band, std::optional<double> event_time, std::optional<double> dt,
-                       std::optional<double> deadline, double step_tolerance) {
+                       std::optional<double> deadline, double step_tolerance, std::vector<double> u_min,
+                       std::vector<double> u_max) {
              MetricOptions o;
              o.band = band;
              o.event_time = event_time;
              o.dt = dt;
              o.deadline = deadline;
              o.step_tolerance = step_tolerance;
+             o.torque_limits = {std::move(u_min), std::move(u_max)};
              o.validate();
              return o;
            }),
            py::arg("band") = 0.5, py::arg("event_time") = py::none(), py::arg("dt") = py::none(),
-           py::arg("deadline") = py::none(), py::arg("step_tolerance") = 1e-6)
+           py::arg("deadline") = py::none(), py::arg("step_tolerance") = 1e-6,
+           py::arg("u_min") = std::vector<double>{}, py::arg("u_max") = std::vector<double>{})
       .def_readonly("band", &MetricOptions::band)
       .def_readonly("event_time", &MetricOptions::event_time)
       .def_readonly("dt", &MetricOptions::dt)
       .def_readonly("deadline", &MetricOptions::deadline)
       .def_readonly("step_tolerance", &MetricOptions::step_tolerance)
+      .def_property_readonly("u_min", [](const MetricOptions& o) { return o.torque_limits.lo; })
+      .def_property_readonly("u_max", [](const MetricOptions& o) { return o.torque_limits.hi; })
       .def("__repr__", [](const MetricOptions& o) {
         auto opt = [](const std::optional<double>& v) { return v ? check_fmt(*v) : std::string("None"); };
         return "MetricOptions(band=" + check_fmt(o.band) + ", event_time=" + opt(o.event_time) + ", dt=" + opt(o.dt) +
                ", deadline=" + opt(o.deadline) + ", step_tolerance=" + check_fmt(o.step_tolerance) + ")";
       })
       .def(py::pickle(
-          [](const MetricOptions& o) { return py::make_tuple(o.band, o.event_time, o.dt, o.deadline, o.step_tolerance); },
+          [](const MetricOptions& o) {
+            return py::make_tuple(o.band, o.event_time, o.dt, o.deadline, o.step_tolerance, o.torque_limits.lo,
+                                  o.torque_limits.hi);
+          },
           [](const py::tuple& t) {
             MetricOptions o;
             o.band = t[0].cast<double>();
@@ -75,6 +84,7 @@ void bind_metrics(py::module_& m) {
             o.dt = t[2].cast<std::optional<double>>();
             o.deadline = t[3].cast<std::optional<double>>();
             o.step_tolerance = t[4].cast<double>();
+            if (t.size() >= 7) o.torque_limits = {t[5].cast<std::vector<double>>(), t[6].cast<std::vector<double>>()};
             return o;
           }));
 

@@ -23,7 +23,7 @@ struct Fields<SpanMetrics> {
   template <class F> static void visit(F&& f) {
     R2R_F(span); R2R_F(convergence_time); R2R_F(settled); R2R_F(max_deviation_pct); R2R_F(stepped); R2R_F(step);
     R2R_F(max_abs_deviation); R2R_F(iae); R2R_F(rms_deviation); R2R_F(time_outside_band); R2R_F(band_exits);
-    R2R_F(effort_rms); R2R_F(effort_max); R2R_F(du_rms);
+    R2R_F(effort_rms); R2R_F(effort_max); R2R_F(du_rms); R2R_F(torque_tv); R2R_F(du_max); R2R_F(torque_limit_steps);
   }
 };
 template <>
@@ -40,7 +40,8 @@ struct Fields<RunMetrics> {
   template <class F> static void visit(F&& f) {
     R2R_F(event_time); R2R_F(band); R2R_F(dt); R2R_F(window_steps); R2R_F(spans); R2R_F(mean_convergence_time);
     R2R_F(mean_max_deviation_pct); R2R_F(mean_iae); R2R_F(mean_rms_deviation); R2R_F(mean_time_outside_band);
-    R2R_F(mean_effort_rms); R2R_F(effort_max); R2R_F(unsettled_spans); R2R_F(compute);
+    R2R_F(mean_effort_rms); R2R_F(effort_max); R2R_F(max_abs_deviation); R2R_F(mean_torque_tv); R2R_F(du_max);
+    R2R_F(torque_limit_steps); R2R_F(unsettled_spans); R2R_F(compute);
   }
 };
 template <>
@@ -54,7 +55,7 @@ struct Fields<SpanMetricsStats> {
   template <class F> static void visit(F&& f) {
     R2R_F(span); R2R_F(convergence_time); R2R_F(max_deviation_pct); R2R_F(max_abs_deviation); R2R_F(iae);
     R2R_F(rms_deviation); R2R_F(time_outside_band); R2R_F(effort_rms); R2R_F(effort_max); R2R_F(du_rms);
-    R2R_F(unsettled_runs); R2R_F(stepped);
+    R2R_F(torque_tv); R2R_F(du_max); R2R_F(torque_limit_steps); R2R_F(unsettled_runs); R2R_F(stepped);
   }
 };
 template <>
@@ -63,6 +64,7 @@ struct Fields<RunMetricsStats> {
   template <class F> static void visit(F&& f) {
     R2R_F(runs); R2R_F(spans); R2R_F(mean_convergence_time); R2R_F(mean_max_deviation_pct); R2R_F(mean_iae);
     R2R_F(mean_rms_deviation); R2R_F(mean_time_outside_band); R2R_F(mean_effort_rms); R2R_F(effort_max);
+    R2R_F(max_abs_deviation); R2R_F(mean_torque_tv); R2R_F(du_max); R2R_F(torque_limit_steps);
     R2R_F(compute_median); R2R_F(compute_p99); R2R_F(compute_max); R2R_F(deadline_misses); R2R_F(unsettled_spans);
   }
 };

@@ -175,7 +175,9 @@ void run_job(const ExperimentJob& job, const ExperimentOptions& opt, JobResult& 
     if (!controller->thread_safe()) serial.lock();
     ticket.enter(controller, job.controller, job.seed);
     Trajectory tr = run_closed_loop(sc, *controller);
-    r.metrics = compute_metrics(tr, sc, opt.metrics);
+    MetricOptions mo = opt.metrics;  // the time at the torque limit counts against the controller's own
+    if (mo.torque_limits.lo.empty() && mo.torque_limits.hi.empty()) mo.torque_limits = controller->torque_limits();
+    r.metrics = compute_metrics(tr, sc, mo);
     r.diverged = r.metrics.diverged;
     if (opt.keep_trajectories) r.trajectory = std::move(tr);
     r.ok = true;

@@ -50,6 +50,28 @@ void validate_trajectory(const Trajectory& tr, const LineModel& model) {
                   "must be > t[" + std::to_string(k - 1) + "] (increasing)");
 }
 
+// Limit entry of roller i (1 entry: every roller); NaN when the side has none.
+double limit_of(const std::vector<double>& v, int i) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)];
+}
+// At or beyond a limit, with the relative tolerance of run_findings' saturation count (1e-9).
+bool at_or_below(double u, double lo) { return std::isfinite(lo) && u <= lo + 1e-9 * std::max(1.0, std::abs(lo)); }
+bool at_or_above(double u, double hi) { return std::isfinite(hi) && u >= hi - 1e-9 * std::max(1.0, std::abs(hi)); }
+
+void check_limits(const TorqueBounds& b, int n) {
+  const auto one = [n](const char* field, const std::vector<double>& v) {
+    if (!v.empty() && v.size() != 1 && static_cast<int>(v.size()) != n)
+      throw ConfigError(std::string("metrics.torque_limits.") + field + ": has " + std::to_string(v.size()) +
+                        " entries, must have 0, 1 or N = " + std::to_string(n));
+    for (std::size_t i = 0; i < v.size(); ++i)
+      if (std::isnan(v[i]))
+        check::fail(std::string("metrics.torque_limits.") + field + "[" + std::to_string(i) + "]", v[i], "must not be NaN");
+  };
+  one("lo", b.lo);
+  one("hi", b.hi);
+}
+
 // |x| as the denominator of a percentage; rows with a zero reference have no percentage.
 bool has_pct(double ref) { return std::abs(ref) > 0.0; }
 
@@ -128,6 +150,18 @@ SpanMetrics span_metrics(const Trajectory& tr, const Eigen::MatrixXd& u_eq, int 
   m.effort_rms = std::sqrt(sum_eff_sq / w);
   m.effort_max = max_eff;
   m.du_rms = w > 1 ? std::sqrt(sum_du_sq / (w - 1)) : 0.0;
+
+  // Torque activity: the change applied at every window row (the first one included, from the row
+  // before the event), and the rows at or beyond a torque limit.
+  const double lo = limit_of(opt.torque_limits.lo, i), hi = limit_of(opt.torque_limits.hi, i);
+  for (int k = k_e; k < steps; ++k) {
+    if (k >= 1) {
+      const double du = std::abs(tr.u(k, i) - tr.u(k - 1, i));
+      m.torque_tv += du;
+      m.du_max = std::max(m.du_max, du);
+    }
+    if (at_or_below(tr.u(k, i), lo) || at_or_above(tr.u(k, i), hi)) ++m.torque_limit_steps;
+  }
   return m;
 }
 
@@ -167,9 +201,12 @@ void mark_diverged(RunMetrics& r) {
     s.effort_rms = nan;
     s.effort_max = nan;
     s.du_rms = nan;
+    s.torque_tv = nan;
+    s.du_max = nan;
   }
   r.mean_convergence_time = r.mean_max_deviation_pct = r.mean_iae = r.mean_rms_deviation = nan;
   r.mean_time_outside_band = r.mean_effort_rms = r.effort_max = nan;
+  r.max_abs_deviation = r.mean_torque_tv = r.du_max = nan;
   r.unsettled_spans = static_cast<int>(r.spans.size());
 }
 
@@ -178,6 +215,7 @@ void mark_diverged(RunMetrics& r) {
 RunMetrics compute_metrics(const Trajectory& tr, const LineModel& model, const MetricOptions& opt) {
   opt.validate();
   validate_trajectory(tr, model);
+  check_limits(opt.torque_limits, tr.n);
   const int steps = tr.steps();
   const int n = tr.n;
 
@@ -221,6 +259,10 @@ RunMetrics compute_metrics(const Trajectory& tr, const LineModel& model, const M
     r.mean_time_outside_band += s.time_outside_band / n;
     r.mean_effort_rms += s.effort_rms / n;
     r.effort_max = std::max(r.effort_max, s.effort_max);
+    r.max_abs_deviation = std::max(r.max_abs_deviation, s.max_abs_deviation);
+    r.mean_torque_tv += s.torque_tv / n;
+    r.du_max = std::max(r.du_max, s.du_max);
+    r.torque_limit_steps += s.torque_limit_steps;
     if (!s.settled) ++r.unsettled_spans;
   }
   r.compute = compute_stats(tr, opt.deadline.value_or(dt));
@@ -307,6 +349,9 @@ RunMetricsStats aggregate(std::span<const RunMetrics* const> runs) {
     s.effort_rms = field(&SpanMetrics::effort_rms);
     s.effort_max = field(&SpanMetrics::effort_max);
     s.du_rms = field(&SpanMetrics::du_rms);
+    s.torque_tv = field(&SpanMetrics::torque_tv);
+    s.du_max = field(&SpanMetrics::du_max);
+    s.torque_limit_steps = over_runs([&](const RunMetrics& r) { return static_cast<double>(r.spans[i].torque_limit_steps); });
     for (const RunMetrics* r : runs) {
       if (!r->spans[i].settled) ++s.unsettled_runs;
       if (r->spans[i].stepped) s.stepped = true;
@@ -322,6 +367,10 @@ RunMetricsStats aggregate(std::span<const RunMetrics* const> runs) {
   a.mean_time_outside_band = run_field(&RunMetrics::mean_time_outside_band);
   a.mean_effort_rms = run_field(&RunMetrics::mean_effort_rms);
   a.effort_max = run_field(&RunMetrics::effort_max);
+  a.max_abs_deviation = run_field(&RunMetrics::max_abs_deviation);
+  a.mean_torque_tv = run_field(&RunMetrics::mean_torque_tv);
+  a.du_max = run_field(&RunMetrics::du_max);
+  a.torque_limit_steps = over_runs([](const RunMetrics& r) { return static_cast<double>(r.torque_limit_steps); });
   a.compute_median = over_runs([](const RunMetrics& r) { return r.compute.median; });
   a.compute_p99 = over_runs([](const RunMetrics& r) { return r.compute.p99; });
   a.compute_max = over_runs([](const RunMetrics& r) { return r.compute.max; });

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
@@ -59,6 +60,30 @@ PiController::PiController(const LineModel& model, double dt, PiSettings setting
   out_.u.setZero(n);
 }
 
+void PiController::adapt_to_rewind(const RewindSettings& rewind) {
+  check::positive("pi.rewind.core_radius", rewind.core_radius);
+  check::positive("pi.rewind.core_inertia", rewind.core_inertia);
+  check::positive("pi.rewind.density", rewind.density);
+  check::positive("pi.rewind.width", rewind.width);
+  rewind_ = rewind;
+  rewind_.enabled = true;
+}
+
+Eigen::Vector3d PiController::rewind_gains(double r) const {
+  const int N = n_ - 1;
+  if (!rewind_.enabled || !(r > 0.0) || !std::isfinite(r)) return {kp_(N), ki_(N), kv_(N)};
+  const double R0 = model_.params().R[static_cast<std::size_t>(N)];
+  const double J0 = model_.params().J[static_cast<std::size_t>(N)];
+  const double rc = rewind_.core_radius;
+  const double J = rewind_.core_inertia + 0.5 * std::numbers::pi * rewind_.density * rewind_.width *
+                                              (r * r * r * r - rc * rc * rc * rc);
+  // Roller N's torque reaches its speed through R/J (dv_N/dt = R u_N / J + ...): every loop gain of
+  // the fixed PI (tension and speed) grows with r / J(r); scheduling on it keeps the bandwidths tuned
+  // at the controller's line.
+  const double s = (J / J0) * (R0 / r);
+  return {kp_(N) * s, ki_(N) * s, kv_(N) * s};
+}
+
 void PiController::reset() {
   integ_.setZero();
   have_last_ = false;
@@ -84,17 +109,27 @@ const ControlOutput& PiController::step(const ControlInput& in) {
     const ReferencePoint& r = in.reference[0];
     const Eigen::VectorXd& x = *in.x;
     double cost = 0.0;
+    // The rewind roll (roller N) at its measured radius, when adapted (adapt_to_rewind).
+    const bool adapt = rewind_.enabled && in.rewind_radius > 0.0 && std::isfinite(in.rewind_radius);
+    const Eigen::Vector3d gN = adapt ? rewind_gains(in.rewind_radius) : Eigen::Vector3d(kp_(n - 1), ki_(n - 1), kv_(n - 1));
     for (int i = 0; i < n; ++i) {
+      const bool wound = adapt && i == n - 1;
+      const double kp = wound ? gN(0) : kp_(i), ki = wound ? gN(1) : ki_(i), kv = wound ? gN(2) : kv_(i);
       const double e = r.T(i) - x(i);  // [N]
-      const double ff = settings_.feed_forward ? r.u_eq(i) : 0.0;
+      double ff = settings_.feed_forward ? r.u_eq(i) : 0.0;
+      if (wound && settings_.feed_forward) {  // u_eq = f v / R + R T_N at the measured radius
+        const auto k = static_cast<std::size_t>(i);
+        const double R0 = model_.params().R[k], rr = in.rewind_radius;
+        ff += (rr - R0) * r.T(i) + model_.params().f[k] * r.v(i) * (1.0 / rr - 1.0 / R0);
+      }
       const double ev = r.v(i) - x(n + i);  // [m/s]
-      const double v = ff + kp_(i) * e + integ_(i) + kv_(i) * ev;  // unsaturated torque [N m]
+      const double v = ff + kp * e + integ_(i) + kv * ev;  // unsaturated torque [N m]
       const double u = std::min(std::max(v, u_min_(i)), u_max_(i));
       if (settings_.anti_windup == AntiWindup::kBackCalculation) {
-        integ_(i) += dt_ * (ki_(i) * e + (u - v) / tt_(i));
+        integ_(i) += dt_ * (ki * e + (u - v) / tt_(i));
       } else {
         const bool pushing = (v > u_max_(i) && e > 0) || (v < u_min_(i) && e < 0);
-        if (!pushing) integ_(i) += dt_ * ki_(i) * e;
+        if (!pushing) integ_(i) += dt_ * ki * e;
       }
       out_.u(i) = u;
       cost += e * e;

@@ -279,7 +279,12 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     return std::make_unique<NmpcController>(model, dt, nmpc_settings_like(lmpc));
 #endif
   }
-  if (kind == "pi") return std::make_unique<PiController>(model, dt, read_pi_settings(file));
+  if (kind == "pi") {
+    auto pi = std::make_unique<PiController>(model, dt, read_pi_settings(file));
+    // On a line with a rewind roll the PI is the winder's: diameter-adapted (docs/baselines.md).
+    if (file.scenario.plant.effects.rewind.enabled) pi->adapt_to_rewind(file.scenario.plant.effects.rewind);
+    return pi;
+  }
   return nullptr;
 }
 }  // namespace

@@ -272,3 +272,21 @@ def test_python_controller_wrapping_a_cpp_one(sc):
     np.testing.assert_array_equal(wide.u, plain.u)  # the window round trip is exact
     tight = r2r.run_closed_loop(sc, Clipped(r2r.make_controller(sc, "lmpc"), 1.0), seed=2)
     assert np.abs(tight.u).max() <= 1.0
+
+
+def test_torque_activity_metrics_match_the_trajectory(sc):
+    """torque_tv, du_max and torque_limit_steps (docs/metrics.md "Torque activity") from the
+    trajectory's own torques, with numpy: the changes at every row from the event row on."""
+    tr = r2r.run_closed_loop(sc, r2r.make_controller(sc, "pi"))
+    k_e = int(np.searchsorted(tr.t, sc.event_time - 1e-9))
+    du = np.abs(np.diff(tr.u, axis=0))[k_e - 1:]  # rows k_e..K-1, each from its predecessor
+    hi = float(np.max(tr.u[k_e:, 0]))  # a limit that roller 1 touches at least once
+    m = r2r.metrics(tr, sc, u_min=[-50.0], u_max=[hi, 50.0, 50.0, 50.0, 50.0, 50.0])
+    np.testing.assert_allclose([s.torque_tv for s in m.spans], du.sum(axis=0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose([s.du_max for s in m.spans], du.max(axis=0), rtol=1e-12, atol=1e-12)
+    assert m.mean_torque_tv == pytest.approx(du.sum(axis=0).mean(), rel=1e-12)
+    assert m.du_max == pytest.approx(du.max(), rel=1e-12)
+    assert m.spans[0].torque_limit_steps == int(np.sum(tr.u[k_e:, 0] >= hi - 1e-9 * max(1.0, abs(hi))))
+    assert m.spans[0].torque_limit_steps >= 1 and m.torque_limit_steps == sum(s.torque_limit_steps for s in m.spans)
+    assert r2r.metrics(tr, sc).torque_limit_steps == 0  # no limits given: none counted
+    assert m.max_abs_deviation == pytest.approx(max(s.max_abs_deviation for s in m.spans))

@@ -96,8 +96,15 @@ TEST_F(SuiteFile, ReadsTheTinySuite) {
 TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
   const auto s = r2r::io::load_suite(std::string(R2R_SOURCE_DIR) + "/suites/paper.toml");
   EXPECT_EQ(s.layout, "paper");
-  EXPECT_EQ(s.rows.size(), 9u);
+  EXPECT_EQ(s.rows.size(), 11u);
   EXPECT_EQ(s.rows.front().label, "lmpc");
+  // Issue 19 item 5: the tuned-λ MPPI-L1 (eq. 8 kept) and the LMPC-L1 matched to its amplitude, last.
+  ASSERT_GE(s.rows.size(), 11u);
+  EXPECT_EQ(s.rows[9].label, "mppi_l1_lambda10");
+  EXPECT_DOUBLE_EQ(s.rows[9].ov.lambda.value_or(0.0), 10.0);
+  EXPECT_EQ(s.rows[9].ov.iterations.value_or(0), 3);
+  EXPECT_EQ(s.rows[10].label, "lmpc_l1_matched");
+  EXPECT_EQ(s.rows[10].match_amplitude, "mppi_l1_lambda10");
   // The eq.-8-consistent row (R follows the ESS temperature) sits beside the weights-only one.
   const auto eq8 = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi_l1_ess_eq8"; });
   ASSERT_NE(eq8, s.rows.end());
