@@ -409,13 +409,24 @@ TEST_F(Study, DivergedRunsAreCountedPerRow) {
   const Result r = r2r("study div.toml --out o --workers 2");
   ASSERT_EQ(r.status, 0) << r.err;
   const std::string summary = slurp(dir_ / "o" / "summary.csv");
-  EXPECT_NE(summary.find(",seeds,diverged_runs\n"), std::string::npos);
-  for (const auto& l : lines(summary)) {
+  EXPECT_NE(summary.find(",seeds,diverged_runs,"), std::string::npos);
+  const auto all = lines(summary);
+  ASSERT_FALSE(all.empty());
+  const auto head = r2r::test::split_csv_line(all[0]);
+  const auto col = [&](const std::string& name) {
+    return static_cast<std::size_t>(std::find(head.begin(), head.end(), name) - head.begin());
+  };
+  const std::size_t seeds = col("seeds"), diverged = col("diverged_runs");
+  ASSERT_LT(diverged, head.size());
+  for (const auto& l : all) {
+    const auto c = r2r::test::split_csv_line(l);
+    ASSERT_EQ(c.size(), head.size()) << l;
     if (l.rfind("blowup,", 0) == 0) {
-      EXPECT_TRUE(l.ends_with(",2,2")) << l;
+      EXPECT_EQ(c[seeds] + "," + c[diverged], "2,2") << l;
+      EXPECT_EQ(c[col("torque_tv_mean")], "nan") << "a diverged run has no torque activity: " << l;
     }
     if (l.rfind("tiny-step,", 0) == 0) {
-      EXPECT_TRUE(l.ends_with(",2,0")) << l;
+      EXPECT_EQ(c[seeds] + "," + c[diverged], "2,0") << l;
     }
   }
   const std::string md = slurp(dir_ / "o" / "tables.md");
