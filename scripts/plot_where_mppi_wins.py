@@ -60,10 +60,21 @@ def main(argv):
             scenarios.append(r["scenario"])
     cols = 3
     nrow = math.ceil(len(scenarios) / cols)
-    fig, axes = plt.subplots(nrow, cols, figsize=(5.2 * cols, 3.4 * nrow), squeeze=False)
-    for ax, sc in zip(axes.flat, scenarios):
+    # Under each criterion panel, the torque activity (total variation per roller, docs/metrics.md)
+    # when the summary has it (r2r wins since issue 19).
+    tv = all("torque_tv_mean" in r for r in rows)
+    per = 2 if tv else 1
+    fig, grid = plt.subplots(per * nrow, cols, figsize=(5.2 * cols, 3.4 * per * nrow), squeeze=False)
+    axes = grid[0::per].reshape(-1)
+    tv_axes = grid[1::per].reshape(-1) if tv else [None] * len(axes)
+    panels = []
+    for j, sc in enumerate(scenarios):
+        panels.append((axes[j], sc, None))
+        if tv:
+            panels.append((tv_axes[j], sc, ("torque_tv", "torque TV per roller [N m]")))
+    for ax, sc, metric in panels:
         rs = sorted((r for r in rows if r["scenario"] == sc), key=lambda r: rank(r["controller"]))
-        col, label = METRIC[rs[0]["criterion"]]
+        col, label = metric or METRIC[rs[0]["criterion"]]
         names = [r["controller"] for r in rs]
         mean = [float(r[col + "_mean"]) for r in rs]
         std = [float(r[col + "_std"]) for r in rs]
@@ -76,11 +87,11 @@ def main(argv):
             ax.set_yscale("log")  # a diverging controller would flatten the others
         ax.set_xticks(range(len(rs)))
         ax.set_xticklabels(names, rotation=60, ha="right", fontsize=7)
-        ax.set_title(f"{sc} ({rs[0]['criterion']}, {rs[0]['runs']} seeds)", fontsize=9)
+        ax.set_title(f"{sc} ({'torque activity' if metric else rs[0]['criterion']}, {rs[0]['runs']} seeds)", fontsize=9)
         ax.set_ylabel(label, fontsize=8)
         ax.tick_params(axis="y", labelsize=7)
         ax.grid(axis="y", alpha=0.3)
-    for ax in list(axes.flat)[len(scenarios):]:
+    for ax in list(axes)[len(scenarios):] + (list(tv_axes)[len(scenarios):] if tv else []):
         ax.axis("off")
     fig.suptitle("Criterion metric by controller (lower is better; mean ± std; hatched: knows the drive)", fontsize=10)
     fig.tight_layout()
