@@ -26,4 +26,5 @@
 #include "r2r/reference.hpp"
 #include "r2r/simulation.hpp"
 #include "r2r/sparse_qp.hpp"
+#include "r2r/startup.hpp"
 #include "r2r/supervisor.hpp"

@@ -1,6 +1,7 @@
 #include "r2r/io/controllers.hpp"
 
 #include "drive_limits.hpp"
+#include "r2r/startup.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -159,7 +160,9 @@ std::vector<std::string> controller_kinds() {
 #endif
 }
 
-std::string ControllerKind::canonical() const { return base + (drive ? "+drive" : "") + (kf ? "+kf" : ""); }
+std::string ControllerKind::canonical() const {
+  return base + (drive ? "+drive" : "") + (kf ? "+kf" : "") + (startup ? "+startup" : "");
+}
 
 std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
   if (kind.size() > ControllerKind::kMaxLength)
@@ -180,18 +183,22 @@ std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
     const std::string what =
         plus == std::string::npos ? "unknown controller" : "unknown controller '" + check::printable(k.base, 20) + "'";
     if (hint.empty()) hint = did_you_mean(k.base, kinds);
-    return what + " (one of " + list + ", optionally with +kf and +drive)" + hint;
+    return what + " (one of " + list + ", optionally with +kf, +drive and +startup)" + hint;
   }
   // The suffixes, left to right (no recursion: the length is bounded above anyway).
   for (std::size_t p = plus; p != std::string::npos;) {
     const std::size_t next = kind.find('+', p + 1);
     const std::string suffix = kind.substr(p, next == std::string::npos ? std::string::npos : next - p);
-    bool* flag = suffix == "+kf" ? &k.kf : suffix == "+drive" ? &k.drive : nullptr;
-    if (suffix == "+") return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive)";
+    bool* flag = suffix == "+kf"        ? &k.kf
+                 : suffix == "+drive"   ? &k.drive
+                 : suffix == "+startup" ? &k.startup
+                                        : nullptr;
+    if (suffix == "+")
+      return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive, +startup)";
     if (!flag)
-      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive)" +
-             did_you_mean(suffix, {"+kf", "+drive"});
-    if (*flag) return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, in any order)";
+      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive, +startup)" +
+             did_you_mean(suffix, {"+kf", "+drive", "+startup"});
+    if (*flag) return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, +startup, in any order)";
     *flag = true;
     p = next;
   }
@@ -225,7 +232,10 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   const bool model_based = k.kf || k.base == "mppi" || k.base == "lmpc" || k.base == "lmpc-l1" || k.base == "nmpc";
   const int substeps = model_based ? prediction_model(file, o).substeps : 1;
   std::unique_ptr<Controller> c = build_located(k.base, file, o, k.drive, substeps);
-  return k.kf ? with_estimator(std::move(c), file, substeps) : std::move(c);
+  if (k.kf) c = with_estimator(std::move(c), file, substeps);
+  // "+startup": the start-up-from-slack sequence around it (startup.hpp, docs/baselines.md).
+  if (k.startup) c = std::make_unique<StartupSequence>(std::move(c), LineModel(file.scenario.line));
+  return c;
 }
 
 namespace {

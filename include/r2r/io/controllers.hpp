@@ -38,7 +38,8 @@ struct ControllerKind {
   std::string base;    ///< "mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"
   bool drive = false;  ///< "+drive"
   bool kf = false;     ///< "+kf"
-  /// base, then "+drive", then "+kf" (the order make_controller builds them in).
+  bool startup = false;  ///< "+startup": the start-up-from-slack sequence around the controller
+  /// base, then "+drive", then "+kf", then "+startup" (the order make_controller builds them in).
   std::string canonical() const;
 };
 /// The rule `kind` breaks ("" when valid); fills *out (when given) with the parsed kind. Iterative:

@@ -1,0 +1,83 @@
+// Start-up from slack: take-up in speed control at a crawl, then tension control
+// (include/r2r/startup.hpp, docs/baselines.md).
+#include "r2r/startup.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "r2r/error.hpp"
+
+namespace r2r {
+
+void StartupSettings::validate() const {
+  check::positive("startup.crawl_speed", crawl_speed);
+  check::in_range("startup.take_up_fraction", take_up_fraction, 1e-9, 1.0);
+  check::positive("startup.kv", kv);
+  if (hold_steps < 1) check::fail("startup.hold_steps", hold_steps, "must be >= 1");
+}
+
+StartupSequence::StartupSequence(std::unique_ptr<Controller> inner, const LineModel& model, StartupSettings settings)
+    : inner_(std::move(inner)), model_(model), s_(settings), switch_time_(std::numeric_limits<double>::quiet_NaN()) {
+  if (!inner_) throw ConfigError("startup: no inner controller");
+  s_.validate();
+  out_.u = Eigen::VectorXd::Zero(model_.n());
+}
+
+void StartupSequence::reset() {
+  inner_->reset();
+  switched_ = false;
+  taut_steps_ = 0;
+  switch_time_ = std::numeric_limits<double>::quiet_NaN();
+  out_ = ControlOutput{};
+  out_.u = Eigen::VectorXd::Zero(model_.n());
+}
+
+namespace {
+double limit_of(const std::vector<double>& v, int i, double none) {
+  if (v.empty()) return none;
+  return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)];
+}
+}  // namespace
+
+const ControlOutput& StartupSequence::step(const ControlInput& in) {
+  if (switched_) return inner_->step(in);
+  const auto t0 = std::chrono::steady_clock::now();
+  const int n = model_.n();
+  const bool ok = in.x != nullptr && !in.reference.empty() && in.reference[0].T.size() == n &&
+                  in.reference[0].v.size() == n && in.reference[0].T.allFinite() && in.reference[0].v.allFinite() &&
+                  state_is_valid(model_, *in.x);
+  if (!ok) {  // no take-up on a bad measurement: hold the last torque (zero before the first)
+    out_.status = ControlStatus::kInvalidState;
+    out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return out_;
+  }
+  const ReferencePoint& r = in.reference[0];
+  const Eigen::VectorXd& x = *in.x;
+  bool all_taut = true;
+  for (int i = 0; i < n; ++i) all_taut = all_taut && x(i) >= s_.take_up_fraction * r.T(i);
+  taut_steps_ = all_taut ? taut_steps_ + 1 : 0;
+  if (taut_steps_ >= s_.hold_steps) {
+    switched_ = true;
+    switch_time_ = in.t;
+    return inner_->step(in);
+  }
+  const Eigen::VectorXd T = x.head(n);
+  const Eigen::VectorXd hold = model_.equilibrium_torque(T, r.v);
+  const TorqueBounds lim = inner_->torque_limits();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < n; ++i) {
+    const double crawl = x(i) < s_.take_up_fraction * r.T(i) ? s_.crawl_speed : 0.0;
+    const double u = hold(i) + s_.kv * (r.v(i) + crawl - x(n + i));
+    out_.u(i) = std::clamp(u, limit_of(lim.lo, i, -kInf), limit_of(lim.hi, i, kInf));
+  }
+  if (!out_.u.allFinite()) out_.u.setZero();
+  out_.status = ControlStatus::kOk;
+  out_.iterations = 0;
+  out_.cost = 0.0;
+  out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out_;
+}
+
+}  // namespace r2r
