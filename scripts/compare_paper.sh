@@ -66,6 +66,8 @@ def tables(path, keep_headers=None):
                 block.append(lines[i]); i += 1
             header = block[0]
             if keep_headers is not None and header not in keep_headers:
+                if i < len(lines) and lines[i] == "":
+                    i += 1  # and the blank line after it
                 continue
             metric_table = header.startswith("| metric |")
             kept = block[:2]
@@ -76,9 +78,13 @@ def tables(path, keep_headers=None):
                 kept.append(row)
             res += kept
             continue
-        m = re.match(r"^- `([^`]*)`", ln) or re.match(r"^`([^`]*)`: R scaled", ln)
+        m = re.match(r"^- `([^`]*)`", ln)
+        c = re.match(r"^`([^`]*)`: R scaled", ln)
         if keep_headers is not None and m and m.group(1) not in labels:
             i += 1; continue
+        if keep_headers is not None and c and c.group(1) not in labels:
+            i += 2 if i + 1 < len(lines) and lines[i + 1] == "" else 1  # the sentence and its blank line
+            continue
         res.append(ln); i += 1
     return res
 
