@@ -11,9 +11,10 @@ endif()
 
 option(R2R_BUILD_TESTS "Build the unit tests" ON)
 option(R2R_BUILD_BENCH "Build the benchmarks" ON)
+option(R2R_BUILD_EXAMPLES "Build the C++ examples (examples/*.cpp)" ON)
 option(R2R_NATIVE "Compile the project's own targets for the host CPU (-march=native)" ON)
 set(R2R_SANITIZE "" CACHE STRING "Sanitizers for the project's targets, e.g. address,undefined")
-set(R2R_MPPI_BACKEND "auto" CACHE STRING "ISA path of the fast MPPI: avx512, portable or auto (avx512 when the compiler flags enable AVX-512F/DQ)")
+set(R2R_MPPI_BACKEND "auto" CACHE STRING "CPU ISA paths of the fast MPPI built: auto (portable, plus avx512 when the compiler flags enable AVX-512F/DQ), avx512 (both; an error without AVX-512) or portable (only)")
 set_property(CACHE R2R_MPPI_BACKEND PROPERTY STRINGS auto avx512 portable)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -40,9 +41,17 @@ endif()
 if(R2R_NATIVE)
   target_compile_options(r2r_flags INTERFACE -march=native)
 endif()
+# The libraries are position-independent so that the Python module links them (python/). GCC:
+# without semantic interposition -fPIC inlines and optimises as -fPIE (Debian's default), so the
+# CLI's code and results are those of a non-PIC build.
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  target_compile_options(r2r_flags INTERFACE -fno-semantic-interposition)
+endif()
 
-# The fast MPPI's ISA path (src/core/mppi/kernels.hpp). "auto" picks avx512 when the project's
-# compiler flags (R2R_NATIVE on this CPU) enable AVX-512F and AVX-512DQ, else portable.
+# The fast MPPI's CPU ISA paths (src/core/mppi/backend.hpp, isa.hpp): the portable path always;
+# the AVX-512 path too when the project's compiler flags (R2R_NATIVE on this CPU) enable AVX-512F
+# and AVX-512DQ ("auto") or by request ("avx512"). MppiSettings::isa picks one at run time.
 if(R2R_MPPI_BACKEND STREQUAL "auto")
   include(CheckCXXSourceCompiles)
   if(R2R_NATIVE)
@@ -66,7 +75,12 @@ elseif(R2R_MPPI_BACKEND STREQUAL "avx512" OR R2R_MPPI_BACKEND STREQUAL "portable
 else()
   message(FATAL_ERROR "R2R_MPPI_BACKEND must be auto, avx512 or portable (got '${R2R_MPPI_BACKEND}')")
 endif()
-message(STATUS "r2r: MPPI backend ${R2R_MPPI_BACKEND_RESOLVED}")
+if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
+  set(R2R_MPPI_ISAS avx512 portable)
+else()
+  set(R2R_MPPI_ISAS portable)
+endif()
+message(STATUS "r2r: MPPI CPU paths ${R2R_MPPI_ISAS} (isa = auto: ${R2R_MPPI_BACKEND_RESOLVED} on a CPU with AVX-512F/DQ)")
 if(R2R_SANITIZE)
   target_compile_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE})
@@ -108,7 +122,33 @@ endif()
 # Core: model, controllers, simulation, metrics. No file I/O, no CLI.
 file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp ${PROJECT_SOURCE_DIR}/src/core/mppi/*.cpp
      ${PROJECT_SOURCE_DIR}/src/core/mppi/cuda/*.cpp)
+# The MPPI phase files, compiled once per CPU ISA path into their own namespace: every
+# src/core/mppi/*.cpp that opens `namespace r2r::mppi_detail::inline R2R_MPPI_ISA` (isa.hpp).
+# (A file that starts or stops doing so needs a re-configure: cmake --preset release.)
+set(R2R_MPPI_ISA_SOURCES)
+foreach(f ${R2R_CORE_SOURCES})
+  if(f MATCHES "/src/core/mppi/[^/]+\\.cpp$")
+    file(STRINGS ${f} r2r_isa_marker REGEX "^namespace r2r::mppi_detail::inline R2R_MPPI_ISA" LIMIT_COUNT 1)
+    if(r2r_isa_marker)
+      list(APPEND R2R_MPPI_ISA_SOURCES ${f})
+    endif()
+  endif()
+endforeach()
+list(REMOVE_ITEM R2R_CORE_SOURCES ${R2R_MPPI_ISA_SOURCES})
 add_library(r2r_core ${R2R_CORE_SOURCES})
+foreach(isa ${R2R_MPPI_ISAS})
+  add_library(r2r_mppi_${isa} OBJECT ${R2R_MPPI_ISA_SOURCES})
+  target_include_directories(r2r_mppi_${isa} PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_BINARY_DIR}/include
+                             ${RANDOM123_INCLUDE_DIR})
+  target_link_libraries(r2r_mppi_${isa} PRIVATE Eigen3::Eigen r2r_flags)
+  target_compile_definitions(r2r_mppi_${isa} PRIVATE R2R_MPPI_ISA=isa_${isa} EIGEN_MAX_ALIGN_BYTES=64
+                             EIGEN_MAX_STATIC_ALIGN_BYTES=64)
+  target_sources(r2r_core PRIVATE $<TARGET_OBJECTS:r2r_mppi_${isa}>)
+endforeach()
+if(TARGET r2r_mppi_avx512)
+  target_compile_definitions(r2r_mppi_avx512 PRIVATE R2R_MPPI_BACKEND_AVX512=1)
+  target_compile_definitions(r2r_core PRIVATE R2R_MPPI_HAVE_AVX512_PATH=1)
+endif()
 if(R2R_CUDA)
   target_sources(r2r_core PRIVATE $<TARGET_OBJECTS:r2r_cuda_objs>)
   target_compile_definitions(r2r_core PRIVATE R2R_HAVE_CUDA=1)
@@ -119,9 +159,6 @@ target_include_directories(r2r_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
 target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR})
 target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:r2r_flags>)
-if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
-  target_compile_definitions(r2r_core PRIVATE R2R_MPPI_BACKEND_AVX512=1)
-endif()
 # No CPU flag is forced on consumers: the ISA flags stay private (r2r_flags). What must agree across
 # the library boundary is Eigen's alignment (it sets the layout of fixed-size members and how Eigen
 # frees what it allocated), so it is fixed to 64 bytes -- the value -march=native gives on an
@@ -228,6 +265,9 @@ elseif(R2R_BUILD_PYTHON)
 endif()
 
 file(GLOB R2R_EXAMPLES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.cpp)
+if(NOT R2R_BUILD_EXAMPLES)
+  set(R2R_EXAMPLES)
+endif()
 foreach(src ${R2R_EXAMPLES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(example_${name} ${src})

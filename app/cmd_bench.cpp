@@ -84,7 +84,8 @@ void print(const BenchResult& r, const MppiSettings& s, int n) {
                 mppi_cuda_device_name().c_str(), std::getenv("R2R_CUDA_GRAPH") ? std::getenv("R2R_CUDA_GRAPH") : "1",
                 to_string(s.normals));
   else
-    std::printf("  MPPI backend %s (configure option R2R_MPPI_BACKEND), normals %s\n", mppi_backend(), to_string(s.normals));
+    std::printf("  MPPI backend cpu, ISA path %s (isa = %s; built: %s), normals %s\n", mppi_resolve_isa(s.isa),
+                to_string(s.isa), mppi_isas_built().c_str(), to_string(s.normals));
   std::printf("  per step (CPU, all workers): sampling %.3f ms  rollouts %.3f ms  update %.3f ms;  mean ESS %.0f\n",
               1e3 * r.sampling_s, 1e3 * r.rollout_s, 1e3 * r.update_s, r.ess);
 }
@@ -98,6 +99,7 @@ void register_bench(CLI::App& app) {
     std::string budget_on = "median";
     std::string normals = "box_muller";
     std::string backend = "cpu";
+    std::string isa = "auto";
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -131,6 +133,9 @@ void register_bench(CLI::App& app) {
   sub->add_option("--backend", o->backend, "Where the step runs, as [mppi] backend: cpu or cuda (a CUDA build with a GPU)")
       ->check(CLI::IsMember({"cpu", "cuda"}))
       ->capture_default_str();
+  sub->add_option("--isa", o->isa, "CPU ISA path, as [mppi] isa: auto, avx512 or portable (r2r --version lists those built)")
+      ->check(CLI::IsMember({"auto", "avx512", "portable"}))
+      ->capture_default_str();
   sub->callback([o] {
     const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
@@ -140,6 +145,7 @@ void register_bench(CLI::App& app) {
     ms.model_substeps = o->model_substeps;
     ms.normals = o->normals == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
     ms.backend = o->backend == "cuda" ? MppiBackend::kCuda : MppiBackend::kCpu;
+    ms.isa = o->isa == "avx512" ? MppiIsa::kAvx512 : o->isa == "portable" ? MppiIsa::kPortable : MppiIsa::kAuto;
     const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
     if (bytes > io::limits::kMaxMemoryBytes)
       throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +

@@ -26,34 +26,16 @@ message(STATUS "r2r Python package: ${Python_EXECUTABLE} (${Python_VERSION}), py
 
 set(R2R_PY_DIR ${PROJECT_BINARY_DIR}/python/r2r)
 file(GLOB R2R_PY_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-# The core and I/O sources are compiled into the module (position-independent, the same flags as
-# r2r_core/r2r_io), so the CLI's static libraries keep their own code generation. NO_EXTRAS: no LTO,
-# so the module's floating-point code is the same as the CLI's (tests/python checks bit identity).
-set(R2R_PY_SOURCES ${R2R_PY_BINDINGS} ${R2R_CORE_SOURCES} ${R2R_IO_SOURCES})
+# The module links the project's libraries (position-independent static libraries, the same objects
+# as the r2r tool's, so Python runs are bit-identical to the CLI's: tests/python) and binds only
+# their public headers (include/r2r). NO_EXTRAS: no LTO. --exclude-libs: the libraries' symbols
+# stay inside the module.
+pybind11_add_module(_r2r MODULE NO_EXTRAS ${R2R_PY_BINDINGS})
+target_link_libraries(_r2r PRIVATE r2r_io r2r_ident r2r_flags)
 if(TARGET r2r_nmpc)
-  list(APPEND R2R_PY_SOURCES ${R2R_NMPC_SOURCES})
+  target_link_libraries(_r2r PRIVATE r2r_nmpc)
 endif()
-list(APPEND R2R_PY_SOURCES ${R2R_IDENT_SOURCES})  # identification (issue 21); its Ceres solve is r2r_ident_solver
-pybind11_add_module(_r2r MODULE NO_EXTRAS ${R2R_PY_SOURCES})
-target_include_directories(_r2r PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src/io
-                           ${PROJECT_SOURCE_DIR}/src/core
-                           ${RANDOM123_INCLUDE_DIR})
-target_link_libraries(_r2r PRIVATE Eigen3::Eigen Threads::Threads tomlplusplus::tomlplusplus r2r_flags)
-target_link_libraries(_r2r PRIVATE r2r_ident_solver)  # identification (issue 21)
-# The same Eigen alignment and generated build header as r2r_core (CMakeLists.txt).
-target_compile_definitions(_r2r PRIVATE ${R2R_EIGEN_DEFINITIONS})
-target_include_directories(_r2r PRIVATE ${PROJECT_BINARY_DIR}/include)
-if(R2R_NATIVE)
-  target_compile_options(_r2r PRIVATE -march=native)
-endif()
-if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
-  # The same MPPI backend as r2r_core, so Python runs are bit-identical to the CLI's.
-  target_compile_definitions(_r2r PRIVATE R2R_MPPI_BACKEND_AVX512=1)
-endif()
-if(TARGET r2r_nmpc)
-  target_link_libraries(_r2r PRIVATE PkgConfig::IPOPT)
-  target_compile_definitions(_r2r PRIVATE R2R_HAVE_NMPC=1)
-endif()
+target_link_options(_r2r PRIVATE -Wl,--exclude-libs,ALL)
 target_compile_definitions(_r2r PRIVATE R2R_VERSION="${PROJECT_VERSION}")
 set_target_properties(_r2r PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${R2R_PY_DIR} CXX_VISIBILITY_PRESET hidden
                       VISIBILITY_INLINES_HIDDEN ON)

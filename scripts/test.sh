@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
-# Installs what is missing, builds, and runs the whole test suite three times: an optimised build,
-# an ASan/UBSan build (memory errors and undefined behaviour fail the run) and the portable MPPI
-# backend (R2R_MPPI_BACKEND=portable: no intrinsics; checked against the same oracle tests).
+# Installs what is missing, builds, and runs the whole test suite in two builds: an optimised one
+# (whose ctest runs the MPPI tests on both CPU ISA paths, avx512 and portable, built into the same
+# library: the "portable:" entries, label mppi_portable) and an ASan/UBSan one that builds only what
+# its tests run (memory errors and undefined behaviour fail the run). docs/testing.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ./scripts/install-deps.sh
 jobs=$(nproc)
-for preset in release asan portable; do
+for preset in release asan; do
   echo "== $preset: configure + build"
   cmake --preset "$preset" >/dev/null
   cmake --build --preset "$preset" -j "$jobs"

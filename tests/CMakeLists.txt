@@ -6,9 +6,6 @@ list(FILTER R2R_TEST_SOURCES EXCLUDE REGEX "/tests/gpu/")  # the gpu-labelled ex
 add_executable(r2r_tests ${R2R_TEST_SOURCES})
 target_include_directories(r2r_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${RANDOM123_INCLUDE_DIR}
                            ${PROJECT_SOURCE_DIR}/src/core)  # private headers (test hooks of r2r_core)
-if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
-  target_compile_definitions(r2r_tests PRIVATE R2R_MPPI_BACKEND_AVX512=1)
-endif()
 target_link_libraries(r2r_tests PRIVATE r2r_io GTest::gtest GTest::gtest_main $<BUILD_INTERFACE:r2r_flags>)
 target_link_libraries(r2r_tests PRIVATE rapidcheck)
 target_link_libraries(r2r_tests PRIVATE r2r_ident)  # identification (issue 21)
@@ -24,6 +21,15 @@ target_compile_definitions(r2r_tests PRIVATE
   R2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}" R2R_CLI_PATH="$<TARGET_FILE:r2r>")
 add_dependencies(r2r_tests r2r)
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The MPPI tests once more on the portable CPU path where the AVX-512 path is built (the default
+# runs above are auto's path): ctest names "portable:<test>", label mppi_portable. isa = auto
+# resolves to R2R_TEST_MPPI_ISA in the test binary (tests/mppi/isa_environment.cpp); the tests that
+# pin the avx512 golden values skip there.
+if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
+  set(R2R_MPPI_TEST_FILTER "*Mppi*:DriveAware.*:LimitsBothSides.*:CostTerms.*:ThreadPool.*:EffectsConfig.*")
+  gtest_discover_tests(r2r_tests TEST_PREFIX "portable:" TEST_FILTER "${R2R_MPPI_TEST_FILTER}" DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 600 LABELS mppi_portable ENVIRONMENT R2R_TEST_MPPI_ISA=portable)
+endif()
 # The umbrella headers list every public header (tests/umbrella_headers.sh).
 add_test(NAME UmbrellaHeaders.ListEveryPublicHeader COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/umbrella_headers.sh)
 # issue 22 (fieldbus): the soak run (minutes) under its own label, excluded by the test presets.

@@ -11,13 +11,15 @@ struct BuildInfo {
   std::string compiler;      ///< e.g. "GNU 12.2.0"
   std::string isa_flags;     ///< the CPU flags of the library's own code, e.g. "-march=native"
   std::string vector_isa;    ///< what those flags enabled: "avx512", "avx2", "sse2", ...
-  std::string mppi_backend;  ///< "avx512" | "portable" (configure option R2R_MPPI_BACKEND)
+  std::string mppi_backend;  ///< the CPU ISA path isa = auto runs: "avx512" | "portable"
+  std::string mppi_isas;     ///< the CPU ISA paths built: "avx512 portable" | "portable" (R2R_MPPI_BACKEND)
   int eigen_max_align_bytes = 0;  ///< EIGEN_MAX_ALIGN_BYTES the library was compiled with
 };
 
 /// The build of the linked library (computed inside the library, not from the caller's flags).
 BuildInfo build_info();
-/// One line: "r2r 0.1.0 (GNU 12.2.0, -march=native: avx512, MPPI backend avx512, Eigen align 64)".
+/// One line: "r2r 0.1.0 (GNU 12.2.0, -march=native: avx512, MPPI backend avx512 of avx512 portable,
+/// Eigen align 64)": the path isa = auto uses, of those built.
 std::string build_info_line();
 
 }  // namespace r2r

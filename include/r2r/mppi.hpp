@@ -4,7 +4,8 @@
 // Two implementations of the same algorithm on the same noise:
 //  * MppiController: the fast one (float32 struct-of-arrays rollouts, SIMD over samples, persistent
 //    thread pool, counter-based noise; bitwise identical results for any thread count). Its
-//    phases live in src/core/mppi/; the ISA path is chosen at configure time (mppi_backend()).
+//    phases live in src/core/mppi/; the CPU ISA path (avx512 or portable, both built where the
+//    compiler flags allow AVX-512) is chosen at run time by MppiSettings::isa (mppi_backend()).
 //  * MppiReferenceController: plain scalar double precision, the oracle for tests.
 // The settings, indexing and options are documented in docs/mppi.md.
 //
@@ -55,7 +56,17 @@ enum class MppiBackend {
   kCuda,  ///< every phase on a CUDA device (builds with R2R_CUDA; built-in cost terms only)
 };
 
+/// Which CPU ISA path MppiController's phases run on (backend = cpu; src/core/mppi/backend.hpp).
+/// Both are built into the same library where the compiler flags enable AVX-512F/DQ; the portable
+/// path always is. The two give results within float rounding of each other, not bit for bit.
+enum class MppiIsa {
+  kAuto,      ///< avx512 when built and the CPU supports AVX-512F/DQ at run time, else portable (default)
+  kAvx512,    ///< intrinsics and the fused rollout (refused where not built or not supported by the CPU)
+  kPortable,  ///< plain loops (vectorised by the compiler) and the generic rollout
+};
+
 const char* to_string(MppiBackend v);
+const char* to_string(MppiIsa v);
 const char* to_string(NormalTransform v);
 const char* to_string(CostIntegration v);
 const char* to_string(ControlCostReference v);
@@ -115,6 +126,8 @@ struct MppiSettings {
   /// CUDA build refuses it at construction when no device is usable, for custom cost terms,
   /// r_follows_temperature or N > 256.
   MppiBackend backend = MppiBackend::kCpu;
+  /// The CPU ISA path (backend = cpu): auto (default), avx512 or portable. See MppiIsa.
+  MppiIsa isa = MppiIsa::kAuto;
 
   /// Throws ConfigError naming field (mppi.<name>), value and rule. n = rollers.
   void validate(int n) const;
@@ -210,9 +223,19 @@ double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iterati
 /// Returns the effective sample size (sum w)^2 / sum w^2.
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights);
 
-/// The ISA path the fast controller was built with (configure option R2R_MPPI_BACKEND):
-/// "avx512" (intrinsics, fused rollout) or "portable" (plain loops, generic rollout).
+/// The CPU ISA path that isa = auto runs on in this process: "avx512" (intrinsics, fused rollout)
+/// or "portable" (plain loops, generic rollout). See mppi_isas_built().
 const char* mppi_backend();
+/// The CPU ISA paths built into this library, e.g. "avx512 portable" (configure option
+/// R2R_MPPI_BACKEND: auto builds avx512 where the compiler flags enable AVX-512F/DQ).
+std::string mppi_isas_built();
+/// Whether isa can run here: built into the library and (avx512) supported by this CPU. kAuto: true.
+bool mppi_isa_available(MppiIsa isa);
+/// The ISA path `isa` resolves to ("avx512" | "portable"); throws ConfigError where unavailable.
+const char* mppi_resolve_isa(MppiIsa isa);
+/// Samples per block of the fast controller for N rollers, H = horizon + 1 points and K samples
+/// (docs/mppi.md; the work decomposition that makes results independent of the thread count).
+int mppi_block_size(int n, int horizon_points, int samples);
 
 /// Whether this build has the CUDA backend (configure option R2R_CUDA).
 bool mppi_cuda_compiled();

@@ -1,6 +1,5 @@
 // Bindings of the controllers: the r2r.Controller base (C++ controllers and Python subclasses), MPPI,
 // LMPC, PI, NMPC, make_controller (the CLI's factory) and the closed loop.
-#include "mppi/workspace.hpp"  // choose_block_size (src/core, private)
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -369,7 +368,7 @@ void bind_controllers(py::module_& m) {
       .def_property_readonly("r_diag", [](const MppiController& c) { return to_array(c.r_diag()); }, "R of eq. (8)")
       .def_property_readonly("block_size",
                              [](const MppiController& c) {
-                               return mppi_detail::choose_block_size(static_cast<int>(c.r_diag().size()), c.settings().horizon,
+                               return mppi_block_size(static_cast<int>(c.r_diag().size()), c.settings().horizon,
                                                         c.settings().samples);
                              },
                              "samples per block (one cost-term call covers one block at one time index)")

@@ -71,6 +71,13 @@ void bind_settings(py::module_& m) {
   py::enum_<NormalTransform> nt(m, "NormalTransform", "How MPPI turns Philox words into normals (docs/mppi.md, Noise).");
   nt.value("box_muller", NormalTransform::kBoxMuller).value("icdf16", NormalTransform::kIcdf16);
   enum_by_name(nt, {{"box_muller", NormalTransform::kBoxMuller}, {"icdf16", NormalTransform::kIcdf16}});
+  py::enum_<MppiIsa> mi(m, "MppiIsa", "CPU ISA path of the fast MPPI (docs/mppi.md, Backend).");
+  mi.value("auto", MppiIsa::kAuto).value("avx512", MppiIsa::kAvx512).value("portable", MppiIsa::kPortable);
+  enum_by_name(mi, {{"auto", MppiIsa::kAuto}, {"avx512", MppiIsa::kAvx512}, {"portable", MppiIsa::kPortable}});
+  m.def("mppi_isas_built", &mppi_isas_built, "the CPU ISA paths built into the library, e.g. 'avx512 portable'");
+  m.def("mppi_backend", &mppi_backend, "the CPU ISA path MppiSettings.isa = auto runs here");
+  m.def("mppi_cuda_compiled", &mppi_cuda_compiled, "whether the library has the CUDA backend (R2R_CUDA)");
+  m.def("mppi_cuda_devices", [] { return mppi_cuda_devices(); }, "CUDA devices the CUDA backend can use");
   py::enum_<LmpcVariant> lv(m, "LmpcVariant", "lmpc (14.A) or lmpc-l1 (14.B, exact L1 via slacks).");
   lv.value("quadratic", LmpcVariant::kQuadratic).value("l1", LmpcVariant::kL1);
   enum_by_name(lv, {{"quadratic", LmpcVariant::kQuadratic}, {"l1", LmpcVariant::kL1}});
@@ -97,10 +104,11 @@ void bind_settings(py::module_& m) {
       .def_readwrite("target_ess", &MppiSettings::target_ess, "effective sample size target (0 = off)")
       .def_readwrite("exploration_std", &MppiSettings::exploration_std, "[N m] per-step perturbation std")
       .def_readwrite("normals", &MppiSettings::normals, "box_muller (default) or icdf16 (cheaper; another stream)")
+      .def_readwrite("isa", &MppiSettings::isa, "CPU ISA path: auto (default), avx512 or portable")
       .def("validate", &MppiSettings::validate, py::arg("n"));
   settings_class(ms, "MppiSettings",
                  {"samples", "horizon", "lambda_", "nu", "iterations", "seed", "threads", "cost_integration",
-                  "control_cost", "fill", "u_min", "u_max", "target_ess", "exploration_std", "normals"});
+                  "control_cost", "fill", "u_min", "u_max", "target_ess", "exploration_std", "normals", "isa"});
 
   py::class_<qp::QpSettings> qs(m, "QpSettings", "Dense QP solver settings (docs/baselines.md).");
   qs.def_readwrite("max_iter", &qp::QpSettings::max_iter)

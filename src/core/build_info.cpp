@@ -34,6 +34,7 @@ BuildInfo build_info() {
   b.isa_flags = R2R_BUILD_ISA_FLAGS;
   b.vector_isa = vector_isa();
   b.mppi_backend = mppi_backend();
+  b.mppi_isas = mppi_isas_built();
   b.eigen_max_align_bytes = EIGEN_MAX_ALIGN_BYTES;
   return b;
 }
@@ -41,7 +42,7 @@ BuildInfo build_info() {
 std::string build_info_line() {
   const BuildInfo b = build_info();
   return "r2r " + b.version + " (" + b.compiler + ", " + b.isa_flags + ": " + b.vector_isa + ", MPPI backend " +
-         b.mppi_backend + ", Eigen align " + std::to_string(b.eigen_max_align_bytes) + ")";
+         b.mppi_backend + " of " + b.mppi_isas + ", Eigen align " + std::to_string(b.eigen_max_align_bytes) + ")";
 }
 
 }  // namespace r2r

@@ -104,6 +104,14 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
                           "cpu|cuda"),
        .doc = "where the step runs: the CPU, or a CUDA device (builds with R2R_CUDA; built-in cost terms; docs/mppi.md, CUDA backend)",
        .flag = &O::backend},
+      {.key = "isa",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.isa); },
+                          [](S& s, const std::string& v) {
+                            s.isa = v == "avx512" ? MppiIsa::kAvx512 : v == "portable" ? MppiIsa::kPortable : MppiIsa::kAuto;
+                          },
+                          "auto|avx512|portable"),
+       .doc = "CPU ISA path of backend = cpu: auto (avx512 where built and the CPU has AVX-512F/DQ, else portable), "
+              "avx512 or portable (the same algorithm and noise; results agree to float rounding; docs/mppi.md, Backend)"},
       {.key = "cost_integration",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.cost_integration); },
                           [](S& s, const std::string& v) { s.cost_integration = v == "dt" ? CostIntegration::kDt : CostIntegration::kLiteral; },

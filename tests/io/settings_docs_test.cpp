@@ -434,6 +434,8 @@ std::map<std::string, KeyCase> key_cases() {
   // The CUDA backend: read where built (compile only without a GPU), refused clearly where not.
   t["mppi.backend"] = {"\"cuda\"", m([](const MppiSettings& s) { return enum_value(s.backend); }), enum_value(MppiBackend::kCuda)};
   if (!mppi_cuda_compiled()) t["mppi.backend"].refused = "this build has no CUDA backend";
+  // The CPU ISA path: "portable" is built everywhere (auto/avx512 depend on the build and the CPU).
+  t["mppi.isa"] = {"\"portable\"", m([](const MppiSettings& s) { return enum_value(s.isa); }), enum_value(MppiIsa::kPortable)};
   t["mppi.cost_integration"] = {"\"literal\"", m([](const MppiSettings& s) { return enum_value(s.cost_integration); }),
                                 enum_value(CostIntegration::kLiteral)};
   t["mppi.control_cost"] = {"\"absolute\"", m([](const MppiSettings& s) { return enum_value(s.control_cost); }),

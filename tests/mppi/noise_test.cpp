@@ -9,6 +9,7 @@
 #include <numbers>
 #include <vector>
 
+#include "mppi/backend.hpp"
 #include "mppi/common.hpp"
 #include "mppi/kernels.hpp"
 #include "mppi/sampling.hpp"
@@ -207,8 +208,9 @@ TEST(MppiNoise, PhiloxVectorLanesMatchRandom123BitForBit) {
   const int count = 37;
   std::vector<std::uint32_t> c0(count), o0(count), o1(count), o2(count), o3(count);
   for (int s = 0; s < count; ++s) c0[static_cast<std::size_t>(s)] = 0xfffffff0u + static_cast<std::uint32_t>(s) * 977u;
-  mppi_detail::philox_lanes(c0.data(), count, 11u, 3u, 0x80000001u, 0xdeadbeefu, 0x01234567u, o0.data(), o1.data(),
-                            o2.data(), o3.data());
+  // The ISA path's own kernel (isa = auto's path: avx512, or portable in the portable ctest runs).
+  mppi_detail::default_cpu_backend().philox_lanes(c0.data(), count, 11u, 3u, 0x80000001u, 0xdeadbeefu, 0x01234567u,
+                                                  o0.data(), o1.data(), o2.data(), o3.data());
   for (int s = 0; s < count; ++s) {
     const auto u = static_cast<std::size_t>(s);
     const auto ref = rng({{c0[u], 11u, 3u, 0x80000001u}}, {{0xdeadbeefu, 0x01234567u}});

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "backend.hpp"
 #include "common.hpp"
 #include "kernels.hpp"
 #include "cuda/engine.hpp"
@@ -85,6 +86,7 @@ void MppiSettings::validate(int n) const {
   // sums, is about K H N / 32 bytes of device memory.
   if (backend == MppiBackend::kCuda && static_cast<long long>(samples) * horizon * n > 100'000'000'000LL)
     check::fail("mppi.samples", samples, "samples * horizon * N must be <= 1e11 with backend = \"cuda\"");
+  if (backend == MppiBackend::kCpu) (void)mppi_detail::cpu_backend(isa);  // throws where isa cannot run here
   if (backend == MppiBackend::kCuda) {
     if (!mppi_cuda_compiled())
       throw ConfigError("mppi.backend = \"cuda\": this build has no CUDA backend (configure with -DR2R_CUDA=ON where "
@@ -188,14 +190,6 @@ double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iterati
   const double rad = std::sqrt(-2.0 * std::log(mppi_detail::uniform_open0_d(a)));
   const double th = 2.0 * std::numbers::pi * mppi_detail::uniform_open1_d(b);
   return (j % 2u == 0) ? rad * std::cos(th) : rad * std::sin(th);
-}
-
-const char* mppi_backend() {
-#if defined(R2R_MPPI_AVX512)
-  return "avx512";
-#else
-  return "portable";
-#endif
 }
 
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights) {

@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "icdf16_table.hpp"
+#include "isa.hpp"
 // The ISA path is chosen at configure time (R2R_MPPI_BACKEND, see CMakeLists.txt):
 // R2R_MPPI_BACKEND_AVX512 selects the AVX-512 intrinsics below; otherwise every kernel is the
 // portable loop (which the compiler may still vectorise for the target).
@@ -19,6 +20,7 @@
 #endif
 
 namespace r2r::mppi_detail {
+R2R_MPPI_ISA_BEGIN  // (isa.hpp) each ISA path its own copy of the inline kernels
 
 inline constexpr std::uint32_t kPhiloxM0 = 0xD2511F53u;
 inline constexpr std::uint32_t kPhiloxM1 = 0xCD9E8D57u;
@@ -445,4 +447,5 @@ inline void philox_scalar(const std::uint32_t ctr[4], std::uint32_t k0, std::uin
   philox_lanes(&ctr[0], 1, ctr[1], ctr[2], ctr[3], k0, k1, &out[0], &out[1], &out[2], &out[3]);
 }
 
+R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

@@ -5,7 +5,7 @@
 #include "lanes.hpp"
 
 #if defined(R2R_MPPI_AVX512)
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 namespace {
 

@@ -7,11 +7,14 @@
 // perturbation buffer is written. The portable backend re-samples the needed 16-lane groups.
 #include <cstdint>
 
+#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
+R2R_MPPI_ISA_BEGIN
 
 void regenerate_weighted_sums(Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration, double ref_min,
                               BlockRecord& rec);
 
+R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

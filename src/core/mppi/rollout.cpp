@@ -5,7 +5,7 @@
 
 #include "kernels.hpp"
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
 #if defined(R2R_MPPI_AVX512)

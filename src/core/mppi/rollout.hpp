@@ -7,9 +7,11 @@
 //    custom terms through the batched CostTerm interface;
 //  * generic (portable backend): one loop per term and per equation, every term through the
 //    batched interface.
+#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
+R2R_MPPI_ISA_BEGIN
 
 /// Rolls out block blk (perturbations in w.perturbation) into ws.costs; adds the block's
 /// per-part cost sums (lanes < valid) into part_sums.
@@ -34,4 +36,5 @@ void set_stage(const Workspace& ws, CostBatch& batch, int i, const float* x, con
 /// The terminal-cost view at x_H (reference[H-1]).
 void set_terminal(const Workspace& ws, CostBatch& batch, const float* x);
 
+R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

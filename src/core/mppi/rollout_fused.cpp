@@ -8,7 +8,7 @@
 #if defined(R2R_MPPI_AVX512)
 #include <utility>
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 namespace {
 
@@ -233,7 +233,7 @@ void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* 
 
 #else  // portable backend: no fused rollout
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
   rollout_block_generic(ws, w, blk, part_sums);
 }

@@ -5,7 +5,7 @@
 #include "lanes.hpp"
 #include "rollout.hpp"
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 namespace {
 

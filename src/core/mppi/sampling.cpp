@@ -6,7 +6,7 @@
 
 #include "kernels.hpp"
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 namespace {
 

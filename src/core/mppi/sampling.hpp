@@ -4,9 +4,11 @@
 // du = clamp(u_nom + sigma eps) - u_nom, per flat row (i-1)N + r and lane.
 #include <cstdint>
 
+#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
+R2R_MPPI_ISA_BEGIN
 
 /// The block's clamped perturbations into w.perturbation (with ws.drive_clamp also clamped along
 /// each sequence to the rate limit from ws.u_start, the first control pinned under the delay). need (nullable): per 16-lane group,
@@ -28,4 +30,5 @@ void icdf16_words16(const std::uint32_t* w, bool high, float* z);
 /// as box_muller_lanes (for edge-case tests).
 void box_muller_words16(const std::uint32_t* a, const std::uint32_t* b, float* zc, float* zs);
 
+R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

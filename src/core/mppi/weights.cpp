@@ -11,7 +11,7 @@
 #include "regenerate.hpp"
 #include "sampling.hpp"
 
-namespace r2r::mppi_detail {
+namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 #if defined(R2R_MPPI_AVX512)
 namespace {

@@ -5,9 +5,11 @@
 #include <cstdint>
 #include <span>
 
+#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
+R2R_MPPI_ISA_BEGIN
 
 /// swe[j] = sum over lanes l in order, in double, of the float lane partials
 /// sum_s w[s + l] x_j[s + l] (s in steps of 16), x_j = rows + j stride, j < nrows; stride a
@@ -21,12 +23,7 @@ void weighted_row_sums_reference(const float* wt, const float* rows, std::size_t
 /// while the block's perturbations are still in cache.
 void accumulate_block(Workspace& ws, BlockScratch& w, int blk, double temperature);
 
-/// Plain statistics of all costs (ESS path): per block its finite count and sum into the records.
-struct CostSummary {
-  double min = 0.0;     ///< global minimum of the finite costs (+inf when none)
-  double mean = 0.0;    ///< their mean
-  long finite = 0;      ///< how many are finite
-};
+/// Plain statistics of all costs (ESS path; CostSummary, workspace.hpp).
 CostSummary summarize_costs(Workspace& ws);
 
 /// ESS (sum w)^2 / sum w^2 of all costs at temperature t, w = exp(-(S - m) / t) (one pass;
@@ -47,13 +44,8 @@ double temperature_with_following_r(Workspace& ws, CostSummary& summary, double 
 void reweight_block(Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration, const CostSummary& summary,
                     double temperature);
 
-/// The records combined in block order (eq. 11): ws.update = sum w du, term_share = the raw
-/// part sums (not normalised).
-struct Combined {
-  double min = 0.0, sum_w = 0.0, sum_w2 = 0.0, mean = 0.0;
-  bool ok = false;  ///< finite minimum, sum w > 0 and a finite update
-  double ess() const { return ok ? sum_w * sum_w / sum_w2 : 0.0; }
-};
+/// The records combined in block order (eq. 11; Combined, workspace.hpp).
 Combined combine_blocks(Workspace& ws, double temperature, std::span<double> part_sums);
 
+R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

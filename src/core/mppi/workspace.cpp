@@ -1,6 +1,8 @@
 // The fast MPPI's workspace: geometry, constants and every buffer, allocated once.
 #include "workspace.hpp"
 
+#include "backend.hpp"
+
 #include <cstring>
 #include <new>
 
@@ -48,7 +50,8 @@ void fill(std::vector<T>& v, int count, T value = T{}) {
 }  // namespace
 
 Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec cs)
-    : model(m), dt(dt_), settings(std::move(st)), cost(std::move(cs)), constants(make_constants(model, dt, settings)) {
+    : model(m), dt(dt_), settings(std::move(st)), cost(std::move(cs)), constants(make_constants(model, dt, settings)),
+      backend(&cpu_backend(settings.isa)) {
   cost.validate(model.n());
   substeps = settings.model_substeps;
   h_sub = dt / substeps;

@@ -59,6 +59,23 @@ struct alignas(64) BlockScratch {
   double t_sampling = 0.0, t_rollout = 0.0, t_update = 0.0;
 };
 
+/// Plain statistics of all costs (ESS path): per block its finite count and sum into the records.
+struct CostSummary {
+  double min = 0.0;     ///< global minimum of the finite costs (+inf when none)
+  double mean = 0.0;    ///< their mean
+  long finite = 0;      ///< how many are finite
+};
+
+/// The records combined in block order (eq. 11): ws.update = sum w du, term_share = the raw
+/// part sums (not normalised).
+struct Combined {
+  double min = 0.0, sum_w = 0.0, sum_w2 = 0.0, mean = 0.0;
+  bool ok = false;  ///< finite minimum, sum w > 0 and a finite update
+  double ess() const { return ok ? sum_w * sum_w / sum_w2 : 0.0; }
+};
+
+struct CpuBackend;  // backend.hpp: one ISA path's phases
+
 /// Per-block results, combined in block order.
 struct BlockRecord {
   double reference_min = std::numeric_limits<double>::infinity();  ///< the weights' reference minimum
@@ -103,6 +120,7 @@ struct Workspace {
   MppiSettings settings;
   CostSpec cost;
   MppiConstants constants;
+  const CpuBackend* backend;  ///< the ISA path of settings.isa (backend.hpp)
   int n, h, k;       ///< rollers, horizon, samples
   int block;         ///< B, samples per block
   int nblocks;       ///< ceil(K / B)
