@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "mppi/backend.hpp"
 #include "mppi/workspace.hpp"
@@ -35,8 +36,9 @@ TEST(MppiIsa, PortableIsAlwaysBuiltAndAutoResolvesToABuiltPath) {
   EXPECT_NE(mppi_isas_built().find(mppi_backend()), std::string::npos);
   // Unforced (no R2R_TEST_MPPI_ISA), auto is avx512 exactly where it can run.
   const char* forced = std::getenv("R2R_TEST_MPPI_ISA");
-  if (forced == nullptr || *forced == '\0')
+  if (forced == nullptr || *forced == '\0') {
     EXPECT_STREQ(mppi_backend(), mppi_detail::avx512_built() && mppi_detail::avx512_supported_by_cpu() ? "avx512" : "portable");
+  }
   EXPECT_EQ(build_info().mppi_isas, mppi_isas_built());
   EXPECT_NE(build_info_line().find(std::string("MPPI backend ") + mppi_backend() + " of " + mppi_isas_built()),
             std::string::npos)
@@ -79,9 +81,10 @@ TEST(MppiIsa, BothPathsAgreeToFloatRounding) {
   const CostSpec cost = CostSpec::quadratic(bryson_q(6, 30.0, 3e5, 0.01, 1.0));
   MppiController avx(model, 0.01, small_settings(MppiIsa::kAvx512), cost);
   MppiController portable(model, 0.01, small_settings(MppiIsa::kPortable), cost);
+  const std::vector<ReferencePoint> refs = test::constant_reference(ref, 6);  // in.reference views it
   ControlInput in;
   in.x = &x;
-  in.reference = test::constant_reference(ref, 6);
+  in.reference = refs;
   const Eigen::VectorXd ua = avx.step(in).u;
   const Eigen::VectorXd up = portable.step(in).u;
   ASSERT_EQ(avx.last_diagnostics().status, ControlStatus::kOk);

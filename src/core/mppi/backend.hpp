@@ -33,13 +33,8 @@ struct CpuBackend {
                        std::uint32_t* o3);
 };
 
-/// Each ISA path's table (backend_table.cpp, compiled per ISA path); isa_avx512 only where built.
-namespace isa_avx512 {
-const CpuBackend& backend_table();
-}
-namespace isa_portable {
-const CpuBackend& backend_table();
-}
+// Each ISA path's table is mppi_detail::isa_<path>::backend_table() (backend_table.cpp, compiled
+// per ISA path; declared where used, in backend.cpp: its namespace is inline in the phase files).
 
 /// The table of isa (kAuto: see MppiIsa); throws ConfigError naming mppi.isa where unavailable.
 const CpuBackend& cpu_backend(MppiIsa isa);
