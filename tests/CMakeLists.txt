@@ -20,6 +20,19 @@ endif()
 target_compile_definitions(r2r_tests PRIVATE
   R2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}" R2R_CLI_PATH="$<TARGET_FILE:r2r>")
 add_dependencies(r2r_tests r2r)
+# A precompiled header of what every test includes (GoogleTest, Eigen): each test TU skips parsing
+# them (the cold build of scripts/test.sh). Off by default under a compiler launcher: ccache does not
+# cache compilations that use a PCH unless its sloppiness settings allow it, and cached objects are
+# faster than a PCH.
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  set(R2R_TEST_PCH_DEFAULT OFF)
+else()
+  set(R2R_TEST_PCH_DEFAULT ON)
+endif()
+option(R2R_TEST_PCH "Precompiled header (gtest, Eigen) for r2r_tests" ${R2R_TEST_PCH_DEFAULT})
+if(R2R_TEST_PCH)
+  target_precompile_headers(r2r_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
+endif()
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # The MPPI tests once more on the portable CPU path where the AVX-512 path is built (the default
 # runs above are auto's path): ctest names "portable:<test>", label mppi_portable. isa = auto
