@@ -32,6 +32,11 @@ endif()
 option(R2R_TEST_PCH "Precompiled header (gtest, Eigen) for r2r_tests" ${R2R_TEST_PCH_DEFAULT})
 if(R2R_TEST_PCH)
   target_precompile_headers(r2r_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    # With the standard headers from a PCH, GCC 12 reports its -Wstringop-overflow false positive
+    # inside std::string's operator+ (char_traits::copy; the -Wrestrict one of r2r_flags' note).
+    target_compile_options(r2r_tests PRIVATE -Wno-stringop-overflow)
+  endif()
 endif()
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # The MPPI tests once more on the portable CPU path where the AVX-512 path is built (the default
