@@ -33,9 +33,9 @@ option(R2R_TEST_PCH "Precompiled header (gtest, Eigen) for r2r_tests" ${R2R_TEST
 if(R2R_TEST_PCH)
   target_precompile_headers(r2r_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
   if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    # With the standard headers from a PCH, GCC 12 reports its -Wstringop-overflow false positive
-    # inside std::string's operator+ (char_traits::copy; the -Wrestrict one of r2r_flags' note).
-    target_compile_options(r2r_tests PRIVATE -Wno-stringop-overflow)
+    # With the standard headers from a PCH, GCC 12 reports its -Wstringop-overflow and -Warray-bounds
+    # false positives inside std::string (char_traits::copy, like the -Wrestrict one of r2r_flags).
+    target_compile_options(r2r_tests PRIVATE -Wno-stringop-overflow -Wno-array-bounds)
   endif()
 endif()
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
