@@ -6,9 +6,6 @@ list(FILTER R2R_TEST_SOURCES EXCLUDE REGEX "/tests/gpu/")  # the gpu-labelled ex
 add_executable(r2r_tests ${R2R_TEST_SOURCES})
 target_include_directories(r2r_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${RANDOM123_INCLUDE_DIR}
                            ${PROJECT_SOURCE_DIR}/src/core)  # private headers (test hooks of r2r_core)
-if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
-  target_compile_definitions(r2r_tests PRIVATE R2R_MPPI_BACKEND_AVX512=1)
-endif()
 target_link_libraries(r2r_tests PRIVATE r2r_io GTest::gtest GTest::gtest_main $<BUILD_INTERFACE:r2r_flags>)
 target_link_libraries(r2r_tests PRIVATE rapidcheck)
 target_link_libraries(r2r_tests PRIVATE r2r_ident)  # identification (issue 21)
@@ -23,7 +20,34 @@ endif()
 target_compile_definitions(r2r_tests PRIVATE
   R2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}" R2R_CLI_PATH="$<TARGET_FILE:r2r>")
 add_dependencies(r2r_tests r2r)
+# A precompiled header of what every test includes (GoogleTest, Eigen): each test TU skips parsing
+# them (the cold build of scripts/test.sh). Off by default under a compiler launcher: ccache does not
+# cache compilations that use a PCH unless its sloppiness settings allow it, and cached objects are
+# faster than a PCH.
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  set(R2R_TEST_PCH_DEFAULT OFF)
+else()
+  set(R2R_TEST_PCH_DEFAULT ON)
+endif()
+option(R2R_TEST_PCH "Precompiled header (gtest, Eigen) for r2r_tests" ${R2R_TEST_PCH_DEFAULT})
+if(R2R_TEST_PCH)
+  target_precompile_headers(r2r_tests PRIVATE <gtest/gtest.h> <Eigen/Dense> <string> <vector>)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    # With the standard headers from a PCH, GCC 12 reports its -Wstringop-overflow and -Warray-bounds
+    # false positives inside std::string (char_traits::copy, like the -Wrestrict one of r2r_flags).
+    target_compile_options(r2r_tests PRIVATE -Wno-stringop-overflow -Wno-array-bounds)
+  endif()
+endif()
 gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+# The MPPI tests once more on the portable CPU path where the AVX-512 path is built (the default
+# runs above are auto's path): ctest names "portable:<test>", label mppi_portable. isa = auto
+# resolves to R2R_TEST_MPPI_ISA in the test binary (tests/mppi/isa_environment.cpp); the tests that
+# pin the avx512 golden values skip there.
+if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
+  set(R2R_MPPI_TEST_FILTER "*Mppi*:DriveAware.*:LimitsBothSides.*:CostTerms.*:ThreadPool.*:EffectsConfig.*")
+  gtest_discover_tests(r2r_tests TEST_PREFIX "portable:" TEST_FILTER "${R2R_MPPI_TEST_FILTER}" DISCOVERY_TIMEOUT 60
+                       PROPERTIES TIMEOUT 600 LABELS mppi_portable ENVIRONMENT R2R_TEST_MPPI_ISA=portable)
+endif()
 # The umbrella headers list every public header (tests/umbrella_headers.sh).
 add_test(NAME UmbrellaHeaders.ListEveryPublicHeader COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/umbrella_headers.sh)
 # issue 22 (fieldbus): the soak run (minutes) under its own label, excluded by the test presets.
