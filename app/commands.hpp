@@ -26,4 +26,5 @@ void register_identify(CLI::App& app);  // cmd_identify.cpp (issue 21)
 // issue 22 (fieldbus): cmd_line_server.cpp, cmd_control.cpp
 void register_line_server(CLI::App& app);
 void register_control(CLI::App& app);
+void register_tune(CLI::App& app);  // cmd_tune.cpp (issue 20 item 2)
 }  // namespace r2r::app

@@ -66,6 +66,7 @@ int main(int argc, char** argv) {
   r2r::app::register_identify(app);  // issue 21
   r2r::app::register_line_server(app);  // issue 22 (fieldbus)
   r2r::app::register_control(app);      // issue 22 (fieldbus)
+  r2r::app::register_tune(app);         // issue 20 item 2
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -17,3 +17,4 @@
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/io/suggest.hpp"
 #include "r2r/io/suite.hpp"
+#include "r2r/io/tuning.hpp"

@@ -27,3 +27,4 @@
 #include "r2r/simulation.hpp"
 #include "r2r/sparse_qp.hpp"
 #include "r2r/supervisor.hpp"
+#include "r2r/tuning.hpp"
