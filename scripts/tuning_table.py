@@ -1,0 +1,115 @@
+#!/usr/bin/env python3
+"""The results table of docs/tuning.md: every controller family with the settings `r2r tune`
+derives, on the paper line, the stiff PET line of issue 20 and generated lines (r2r scenario) of
+3-24 spans with E A scaled to 10 kN .. 1 MN.
+
+    scripts/tuning_table.py [--spans 3,6,12,24] [--ea 1e4,1e5,1e6] [--seed 1] [--duration 2]
+                            [--samples 30000] [--families pi,lmpc,lmpc-l1,mppi]
+
+Uses build/release/r2r (or $R2R_BIN). For a generated line the script replaces the generator's
+E, A by E A = ea x (E_i A_i / mean E A) (the generator's +-20 % spread kept) and removes its
+controller sections (the paper's [cost] and [mppi] with lambda = 1), so that `r2r tune` derives
+every setting, as for a new line. Prints one Markdown row per line and family: mean convergence
+time over the spans [s] (the band +-0.5 N of docs/metrics.md; * = some span never settled), the
+spans' mean IAE [N s], the largest max |T - T_ref| after the event over the spans [N] and the
+summary's non-ok steps. Everything is determined by the files and the seed.
+"""
+import argparse
+import csv
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import tomllib
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+R2R = os.environ.get("R2R_BIN", os.path.join(ROOT, "build/release/r2r"))
+
+
+def sh(*args):
+    r = subprocess.run([R2R, *args], capture_output=True, text=True)
+    if r.returncode != 0:
+        sys.exit(f"r2r {' '.join(args)}: exit {r.returncode}\n{r.stderr}")
+    return r.stdout
+
+
+def generated(tmp, spans, ea, seed, duration):
+    path = os.path.join(tmp, f"gen-{spans}-{ea:g}.toml")
+    sh("scenario", "-n", str(spans), "--seed", str(seed), "--duration", str(duration), "-o", path)
+    text = open(path).read()
+    doc = tomllib.loads(text)
+    line = doc["line"]
+    n = line["n"]
+    e = line["E"] if isinstance(line["E"], list) else [line["E"]] * n
+    a = line["A"] if isinstance(line["A"], list) else [line["A"]] * n
+    prod = [x * y for x, y in zip(e, a)]
+    mean = sum(prod) / n
+    scaled = ", ".join(repr(p * ea / mean) for p in prod)
+    text = re.sub(r"^E = .*\n", f"EA = [{scaled}]\n", text, count=1, flags=re.M)
+    text = re.sub(r"^A = .*\n", "", text, count=1, flags=re.M)
+    text = text.split("# ---- Controllers")[0]
+    text = re.sub(r'^name = ".*"', f'name = "generated-n{spans}-ea{ea:g}"', text, count=1, flags=re.M)
+    open(path, "w").write(text)
+    return path
+
+
+def evaluate(tuned, family, samples, tmp):
+    out = os.path.join(tmp, "run.csv")
+    args = ["run", "-s", tuned, "-c", family, "-o", out]
+    if family == "mppi":
+        args += ["--samples", str(samples), "--threads", "2"]
+    text = sh(*args)
+    if "DIVERGED" in text:
+        return None
+    avg = next(l for l in text.splitlines() if l.strip().startswith("avg")).split()
+    conv, iae = float(avg[1]), float(avg[3])
+    unsettled = "never settled" in text
+    nonok = int(re.search(r"(\d+) non-ok steps", text).group(1))
+    sc = tomllib.load(open(tuned, "rb"))
+    event = sc.get("simulation", {}).get("event_time", 0.5)
+    dev = 0.0
+    with open(out) as f:
+        rows = csv.DictReader(f)
+        n = sum(1 for k in rows.fieldnames if re.fullmatch(r"T\d+", k))
+        for r in rows:
+            if float(r["t"]) + 1e-9 < event:
+                continue
+            for i in range(1, n + 1):
+                dev = max(dev, abs(float(r[f"T{i}"]) - float(r[f"Tref{i}"])))
+    return conv, unsettled, iae, dev, nonok
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--spans", default="3,6,12,24")
+    ap.add_argument("--ea", default="1e4,1e5,1e6")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=2.0)
+    ap.add_argument("--samples", type=int, default=30000)
+    ap.add_argument("--families", default="pi,lmpc,lmpc-l1,mppi")
+    o = ap.parse_args()
+    families = o.families.split(",")
+    with tempfile.TemporaryDirectory() as tmp:
+        lines = [("paper line (tension step)", os.path.join(ROOT, "scenarios/paper-tension-step.toml")),
+                 ("PET line (issue 20)", os.path.join(ROOT, "examples/tuning/pet-line.toml"))]
+        for n in map(int, o.spans.split(",")):
+            for ea in map(float, o.ea.split(",")):
+                lines.append((f"generated N = {n}, E A = {ea:g} N", generated(tmp, n, ea, o.seed, o.duration)))
+        print("| line | family | convergence [s] | IAE [N s] | max abs(T - T_ref) [N] | non-ok steps |")
+        print("|---|---|---|---|---|---|")
+        for label, path in lines:
+            tuned = os.path.join(tmp, "tuned.toml")
+            sh("tune", "-s", path, "-o", tuned)
+            for fam in families:
+                r = evaluate(tuned, fam, o.samples, tmp)
+                if r is None:
+                    print(f"| {label} | {fam} | DIVERGED | | | |")
+                    continue
+                conv, unsettled, iae, dev, nonok = r
+                print(f"| {label} | {fam} | {conv:.2f}{'*' if unsettled else ''} | {iae:.3f} | {dev:.2f} | {nonok} |")
+                sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
