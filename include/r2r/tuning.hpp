@@ -5,13 +5,15 @@
 //    velocity_max = v0 at t = 0 (the paper scenarios' 30 N and 0.01 m/s come out of this rule);
 //    tension_weight / velocity_weight keep the project's priority (3e5 / 1, FINDINGS.md).
 //  * [lmpc] / [lmpc_l1] R by Bryson's rule with a torque scale of the line, not of the noise:
-//    du_max_i = R_i * tension_max, the torque by which roller i's equilibrium torque moves when
-//    its span's tension moves by the tension scale (u_eq,i = f v / R + R_i (T_i - T_i+1)). It is
-//    written explicitly, so a later change of b no longer retunes the LMPCs.
+//    du_max_i = R_i tension_max / (omega_n,i dt), the torque deviation that, held for one period,
+//    swings span i's tension by tension_max (omega_n,i = sqrt((E_iA_i - T_i) R_i^2 / (L_i J_i)),
+//    the span's own mode), with r_weight = 0.2 tension_weight. It
+//    is written explicitly, so a later change of b no longer retunes the LMPCs.
 //  * [pi] gains by pole placement on each span's second-order model (roller inertia against the
 //    span's stiffness) with the speed loop and the integrator (Astrom & Hagglund 1995, ch. 4),
 //    closed-loop poles (s + alpha w)(s^2 + 2 zeta w s + w^2), w from the control period.
-//  * [mppi] temperature: by target ESS (a fraction of K) unless the file gives lambda.
+//  * [mppi] temperature: by target ESS (a fraction of K) unless the file gives lambda; the
+//    exploration std a fraction of du_max (not eq. 9's b J / R).
 //  * estimate_noise_b: b per roller from a logged run, from the one-period residual of each
 //    roller's speed equation (the noise of eq. 2).
 #include <Eigen/Dense>
@@ -31,7 +33,12 @@ struct TuningOptions {
   double target_ess_fraction = 0.01; ///< target ESS = max(kMinTargetEss, fraction K), <= K
   double tension_weight = 3.0e5;     ///< Bryson priority of tensions (the project's, FINDINGS.md)
   double velocity_weight = 1.0;      ///< Bryson priority of speeds
-  double r_weight = 1.0;             ///< Bryson priority of torque deviations
+  /// Bryson priority of torque deviations, times tension_weight (0.2: the paper line's R of 16.7
+  /// next to the paper's 17.7).
+  double r_weight = 0.2;
+  /// MPPI's exploration std per roller = this x du_max (0.04: 2.4 N m on the paper line, next to
+  /// eq. 9's b J / (R sqrt(dt)) = 2.375 N m).
+  double exploration_fraction = 0.04;
   /// PI: closed-loop pair at w = pi_bandwidth / dt [rad/s], damping zeta, integrator pole alpha w.
   double pi_bandwidth = 0.5;
   double pi_damping = 0.8;
@@ -50,6 +57,7 @@ struct TunedSettings {
   double velocity_weight = 0.0;    ///<       cost.velocity_weight
   std::vector<double> du_max;      ///< [N m] lmpc.du_max (and lmpc_l1), per roller
   double r_weight = 0.0;           ///<       lmpc.r_weight
+  std::vector<double> exploration_std;  ///< [N m] mppi.exploration_std, per roller
   std::optional<double> lambda;    ///<       mppi.lambda (given), else
   double target_ess = 0.0;         ///<       mppi.target_ess (> 0 when lambda is not given)
   std::vector<double> kp, ki, kv;  ///< pi.kp [N m/N], pi.ki [N m/(N s)], pi.kv [N m s/m], per span

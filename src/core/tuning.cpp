@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "r2r/error.hpp"
@@ -11,7 +12,11 @@
 namespace r2r {
 
 namespace {
-std::string g(double v) { return check::fmt(v); }
+std::string g(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", v);
+  return buf;
+}
 }  // namespace
 
 void TuningOptions::validate() const {
@@ -22,6 +27,7 @@ void TuningOptions::validate() const {
   check::positive("tune.tension_weight", tension_weight);
   check::positive("tune.velocity_weight", velocity_weight);
   check::positive("tune.r_weight", r_weight);
+  check::positive("tune.exploration_fraction", exploration_fraction);
   check::positive("tune.pi_bandwidth", pi_bandwidth);
   check::positive("tune.pi_damping", pi_damping);
   check::positive("tune.pi_integral_ratio", pi_integral_ratio);
@@ -69,14 +75,32 @@ TunedSettings tune_line(const Scenario& sc, const TuningOptions& opt) {
                     ": the project's priority (FINDINGS.md), Q_T = " + g(t.tension_weight / (t.tension_max * t.tension_max)) +
                     " N^-2, Q_v = " + g(t.velocity_weight / (t.velocity_max * t.velocity_max)) + " (s/m)^2");
 
-  // ---- LMPC R: Bryson with the torque that moves the equilibrium torque by R_i tension_max.
+  // ---- LMPC R: Bryson with a torque scale of the line's own dynamics (not of b): the torque
+  // deviation that, held for one period, swings span i's tension by tension_max (an impulse on
+  // roller i excites the span's mode sqrt(k_s R^2 / J) with a tension peak omega_n du dt / R_i),
+  // weighted like the tensions (r_weight = tension_weight x the option's r_weight).
+  Eigen::VectorXd T0e(n);
+  for (int i = 0; i < n; ++i) T0e(i) = T0(i);
+  const Equilibrium eq0 = model.equilibrium(T0e, sc.v0.at(0.0));
   t.du_max.resize(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) t.du_max[static_cast<std::size_t>(i)] = p.R[static_cast<std::size_t>(i)] * t.tension_max;
-  t.r_weight = opt.r_weight;
-  t.notes.push_back("lmpc.du_max = R_i tension_max (" + g(*std::min_element(t.du_max.begin(), t.du_max.end())) + " .. " +
-                    g(*std::max_element(t.du_max.begin(), t.du_max.end())) +
-                    " N m): the torque change that holds a tension change of tension_max; R_ii = r_weight / du_max_i^2, "
-                    "independent of b");
+  for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double wn = std::sqrt((model.ea()(i) - eq0.T(i)) / p.L[k] * p.R[k] * p.R[k] / p.J[k]);
+    t.du_max[k] = p.R[k] * t.tension_max / (wn * sc.dt);
+  }
+  t.r_weight = opt.r_weight * opt.tension_weight;
+  t.exploration_std.resize(static_cast<std::size_t>(n));
+  for (int i = 0; i < n; ++i)
+    t.exploration_std[static_cast<std::size_t>(i)] = opt.exploration_fraction * t.du_max[static_cast<std::size_t>(i)];
+  t.notes.push_back("lmpc.du_max = R_i tension_max / (omega_n,i dt) = " + g(*std::min_element(t.du_max.begin(), t.du_max.end())) +
+                    " .. " + g(*std::max_element(t.du_max.begin(), t.du_max.end())) +
+                    " N m (held one period, it swings the span's tension by tension_max), r_weight = " + g(t.r_weight) +
+                    " (" + g(opt.r_weight) + " x the tensions' weight): R_ii = r_weight / du_max_i^2, independent of b");
+  t.notes.push_back("mppi.exploration_std = " + g(opt.exploration_fraction) + " du_max_i = " +
+                    g(*std::min_element(t.exploration_std.begin(), t.exploration_std.end())) + " .. " +
+                    g(*std::max_element(t.exploration_std.begin(), t.exploration_std.end())) +
+                    " N m: held one period, one standard deviation swings the span's tension by " +
+                    g(opt.exploration_fraction) + " tension_max (instead of b J / (R sqrt(dt)), eq. 9)");
 
   // ---- MPPI temperature.
   if (opt.lambda) {

@@ -146,6 +146,7 @@ std::string tuned_scenario_toml(const ScenarioFile& file, const TunedSettings& t
   Keys mppi;
   if (t.lambda) mppi.push_back({"lambda", num(*t.lambda)});
   else mppi.push_back({"target_ess", num(t.target_ess)});
+  if (!t.exploration_std.empty()) mppi.push_back({"exploration_std", numbers(t.exploration_std)});
   section(os, "mppi", doc["mppi"].as_table(), mppi, t.lambda ? std::set<std::string>{} : std::set<std::string>{"on_collapse"});
   section(os, "pi", doc["pi"].as_table(), {{"kp", numbers(t.kp)}, {"ki", numbers(t.ki)}, {"kv", numbers(t.kv)}}, {});
 

@@ -46,6 +46,9 @@ r2r::Scenario generated(int spans, double ea, double duration, std::uint64_t see
     sc.line.A[i] = 1.0;
   }
   sc.duration = duration;
+  // A stiff line needs an accurate plant: RK4 with 10 sub-steps (the PET line's), not one Euler step.
+  sc.plant.integrator = r2r::Integrator::kRk4;
+  sc.plant.substeps = 10;
   sc.validate();
   return sc;
 }
@@ -58,13 +61,12 @@ std::string tuned_text(const std::string& text, const std::string& name, int sam
   return r2r::io::tuned_scenario_toml(f, r2r::tune_line(f.scenario, o));
 }
 
-r2r::RunMetrics run(const std::string& tuned, const std::string& kind, long samples) {
-  const r2r::io::ScenarioFile f = r2r::io::parse_scenario(tuned, "tuned");
+/// A closed loop on the noiseless plant (stability and settling; docs/tuning.md says why).
+r2r::RunMetrics run(const std::string& tuned, const std::string& kind) {
+  r2r::io::ScenarioFile f = r2r::io::parse_scenario(tuned, "tuned");
+  f.scenario.plant.noise = false;
   r2r::io::ControllerOverrides ov;
-  if (kind == "mppi") {
-    ov.samples = samples;
-    ov.threads = 2;
-  }
+  if (kind == "mppi") ov.threads = 2;
   auto c = r2r::io::make_controller(kind, f, ov);
   const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
   return r2r::compute_metrics(tr, f.scenario);
@@ -87,7 +89,13 @@ TEST(Tuning, PaperLineGivesThePaperScales) {
   EXPECT_DOUBLE_EQ(t.tension_max, 30.0);  // mean of 28, 36, 20, 40, 24, 32 at t = 0
   EXPECT_DOUBLE_EQ(t.velocity_max, 0.01);
   ASSERT_EQ(t.du_max.size(), 6u);
-  for (const double d : t.du_max) EXPECT_DOUBLE_EQ(d, 0.04 * 30.0);
+  const double t0[6] = {28, 36, 20, 40, 24, 32};
+  for (int i = 0; i < 6; ++i) {
+    const double wn = std::sqrt((2400.0 - t0[i]) / 1.0 * 0.04 * 0.04 / 0.95);  // the span's own mode
+    EXPECT_NEAR(t.du_max[i], 0.04 * 30.0 / (wn * 0.01), 1e-12 * t.du_max[i]);
+  }
+  EXPECT_DOUBLE_EQ(t.r_weight, 0.2 * 3e5);
+  for (int i = 0; i < 6; ++i) EXPECT_DOUBLE_EQ(t.exploration_std[i], 0.04 * t.du_max[i]);
   EXPECT_DOUBLE_EQ(t.target_ess, 300.0);  // 0.01 x 30000
   r2r::TuningOptions o;
   o.lambda = 2.0;
@@ -106,6 +114,7 @@ TEST(Tuning, RDoesNotFollowTheNoiseCoefficient) {
   sc.line.b = std::vector<double>(6, 0.05);
   const r2r::TunedSettings b = r2r::tune_line(sc);
   EXPECT_EQ(a.du_max, b.du_max);
+  EXPECT_EQ(a.exploration_std, b.exploration_std);
   EXPECT_EQ(a.kp, b.kp);
 }
 
@@ -154,8 +163,8 @@ TEST(Tuning, TunedFileKeepsOtherSectionsAndDropsOverridingKeys) {
                            "\n[mppi]\nsamples = 2000\non_collapse = \"ess_temperature\"\n"
                            "\n[quality]\ncriterion = \"band\"\nband = 1.5\n";
   const std::string out = tuned_text(text, "pet.toml", 2000);
-  EXPECT_NE(out.find("[controller]\nu_min = -40.0\nu_max = 40.0\n"), std::string::npos) << out;
-  EXPECT_NE(out.find("[quality]\ncriterion = \"band\"\nband = 1.5\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("[controller]\nu_max = 40.0\nu_min = -40.0\n"), std::string::npos) << out;
+  EXPECT_NE(out.find("[quality]\nband = 1.5\ncriterion = \"band\"\n"), std::string::npos) << out;
   EXPECT_NE(out.find("q_l1_factor = 50.0"), std::string::npos);
   EXPECT_NE(out.find("horizon = 12"), std::string::npos);
   EXPECT_EQ(out.find("q_tension"), std::string::npos);
@@ -199,32 +208,32 @@ TEST(Tuning, NoiseEstimateRecoversB) {
 
 // ---- every family stable and settled with the derived settings
 
-constexpr long kSamples = 2000;  // MPPI K in these tests (the target ESS follows: 100)
+constexpr int kSamples = 30000;  // MPPI K (the default; the target ESS follows: 300)
 
 class TunedFamily : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(TunedFamily, PetLine) {
   const std::string tuned = tuned_text(source("examples/tuning/pet-line.toml"), "pet-line.toml", kSamples);
-  expect_settled(run(tuned, GetParam(), kSamples), GetParam() + " on the PET line", 1.0, 25.0);
+  expect_settled(run(tuned, GetParam()), GetParam() + " on the PET line", 1.0, 25.0);
 }
 
 TEST_P(TunedFamily, GeneratedSoftAndStiffLines) {
   for (const double ea : {1e4, 1e6}) {
     const r2r::Scenario sc = generated(6, ea, 1.5, 3);
     const std::string tuned = tuned_text(r2r::io::scenario_to_toml(sc), "generated", kSamples);
-    expect_settled(run(tuned, GetParam(), kSamples), GetParam() + " at E A = " + std::to_string(ea), 1.0, 30.0);
+    expect_settled(run(tuned, GetParam()), GetParam() + " at E A = " + std::to_string(ea), 1.0, 30.0);
   }
 }
 
 TEST_P(TunedFamily, PaperLine) {
   std::string text = source("scenarios/paper-tension-step.toml");
   const std::string tuned = tuned_text(text, "paper-tension-step.toml", kSamples);
-  expect_settled(run(tuned, GetParam(), kSamples), GetParam() + " on the paper line", 1.0, 30.0);
+  expect_settled(run(tuned, GetParam()), GetParam() + " on the paper line", 1.0, 30.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(Tuning, TunedFamily, ::testing::Values("pi", "lmpc", "lmpc-l1", "mppi"),
-                         [](const auto& info) {
-                           std::string s = info.param;
+                         [](const auto& param_info) {
+                           std::string s = param_info.param;
                            for (auto& c : s)
                              if (c == '-') c = '_';
                            return s;
