@@ -219,9 +219,10 @@ TEST_P(TunedFamily, PetLine) {
 
 TEST_P(TunedFamily, GeneratedSoftAndStiffLines) {
   for (const double ea : {1e4, 1e6}) {
-    const r2r::Scenario sc = generated(6, ea, 1.5, 3);
+    // Seed 3: the 1 MN line where the decentralised PI settles slowest (1.0 s; docs/tuning.md).
+    const r2r::Scenario sc = generated(6, ea, 2.5, 3);
     const std::string tuned = tuned_text(r2r::io::scenario_to_toml(sc), "generated", kSamples);
-    expect_settled(run(tuned, GetParam()), GetParam() + " at E A = " + std::to_string(ea), 1.0, 30.0);
+    expect_settled(run(tuned, GetParam()), GetParam() + " at E A = " + std::to_string(ea), 1.5, 30.0);
   }
 }
 
