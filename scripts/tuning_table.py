@@ -29,8 +29,15 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 R2R = os.environ.get("R2R_BIN", os.path.join(ROOT, "build/release/r2r"))
 
 
-def sh(*args):
+class RunError(Exception):
+    pass
+
+
+def sh(*args, fail=True):
     r = subprocess.run([R2R, *args], capture_output=True, text=True)
+    if r.returncode != 0 and not fail:
+        err = [l for l in r.stderr.splitlines() if "error" in l]
+        raise RunError(err[-1].replace("r2r: error: ", "") if err else f"exit {r.returncode}")
     if r.returncode != 0:
         sys.exit(f"r2r {' '.join(args)}: exit {r.returncode}\n{r.stderr}")
     return r.stdout
@@ -63,7 +70,7 @@ def evaluate(tuned, family, samples, noise):
     args = ["run", "-s", tuned, "-c", family, "--noise", noise]
     if family == "mppi":
         args += ["--samples", str(samples), "--threads", "2"]
-    text = sh(*args)
+    text = sh(*args, fail=False)
     if "DIVERGED" in text:
         return None
     avg = next(l for l in text.splitlines() if l.strip().startswith("avg")).split()
@@ -101,7 +108,11 @@ def main():
             tuned = os.path.join(tmp, "tuned.toml")
             sh("tune", "-s", path, "-o", tuned)
             for fam in families:
-                r = evaluate(tuned, fam, o.samples, o.noise)
+                try:
+                    r = evaluate(tuned, fam, o.samples, o.noise)
+                except RunError as e:
+                    print(f"| {label} | {fam} | error: {e} | | | |")
+                    continue
                 if r is None:
                     print(f"| {label} | {fam} | DIVERGED | | | |")
                     continue

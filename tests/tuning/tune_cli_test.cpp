@@ -62,15 +62,14 @@ TEST_F(TuneCli, WritesALoadableFileAndRefusesItsInput) {
 TEST_F(TuneCli, EstimatesBFromALoggedRun) {
   std::string text = r2r_test::slurp(kPet);
   text.replace(text.find("b = 1.0e-2"), 10, "b = 2.0e-2");
-  text.replace(text.find("integrator = \"rk4\""), 18, "integrator = \"euler\"");
-  text.replace(text.find("substeps = 10"), 13, "substeps = 1");
   text.replace(text.find("duration = 2.0"), 14, "duration = 10.0");
   std::ofstream(path("pet.toml")) << text;
   std::string out, err;
-  ASSERT_EQ(r2r("simulate -s pet.toml -o log.csv", &out, &err), 0) << err;  // open loop, Euler plant
+  ASSERT_EQ(r2r("simulate -s pet.toml -o log.csv", &out, &err), 0) << err;  // open loop, the RK4 plant (10 sub-steps)
   ASSERT_EQ(r2r("tune -s " + r2r_test::quote(kPet) + " --estimate-b log.csv -o tuned.toml", &out, &err), 0) << err;
   EXPECT_NE(err.find("estimate-b: 999 periods"), std::string::npos) << err;
   const auto f = r2r::io::load_scenario(path("tuned.toml"));
+  // The plant's noise enters per sub-step and is partly damped within the period: about 4 % low.
   for (const double b : f.scenario.line.b) EXPECT_NEAR(b, 0.02, 0.002);
 }
 

@@ -121,7 +121,7 @@ TEST(Tuning, RDoesNotFollowTheNoiseCoefficient) {
 TEST(Tuning, PiGainsPlaceThePolesOfEachSpan) {
   // The closed loop of each span's model (tension, speed, integrator) with the tuned gains has the
   // poles -alpha w and w (-zeta +- i sqrt(1 - zeta^2)), on the paper line and on the PET line.
-  for (const std::string file : {std::string("scenarios/paper-tension-step.toml"), std::string("examples/tuning/pet-line.toml")}) {
+  for (const std::string& file : {std::string("scenarios/paper-tension-step.toml"), std::string("examples/tuning/pet-line.toml")}) {
     const r2r::io::ScenarioFile f = r2r::io::parse_scenario(source(file), file);
     const r2r::Scenario& sc = f.scenario;
     const r2r::TuningOptions o;
