@@ -28,3 +28,4 @@
 #include "r2r/sparse_qp.hpp"
 #include "r2r/startup.hpp"
 #include "r2r/supervisor.hpp"
+#include "r2r/tuning.hpp"
