@@ -114,10 +114,16 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
       nrows_(rows_for(settings, model.n())) {
   const int n = n_, nx = nx_, H = h_;
   // The dead-zone L1, drive limits and exact criterion forms exist on the dense path only, so
-  // auto keeps them there.
+  // auto keeps them there. So does a sub-stepped prediction model: m Euler steps per period couple
+  // spans up to m apart, which the sparse QP's banded layout cannot hold.
+  if (settings_.solver == LmpcSolver::kSparse && settings_.model_substeps > 1)
+    throw ConfigError("lmpc.solver = \"sparse\" needs one prediction step per period, but model_substeps = " +
+                      std::to_string(settings_.model_substeps) +
+                      " (m sub-steps couple spans up to m apart); use solver = \"dense\" or \"auto\", or "
+                      "[controller] model_substeps = 1");
   const bool use_sparse = settings_.solver == LmpcSolver::kSparse ||
                           (settings_.solver == LmpcSolver::kAuto && !settings_.dense_only() &&
-                           auto_uses_sparse(settings_.variant, n));
+                           settings_.model_substeps == 1 && auto_uses_sparse(settings_.variant, n));
   init_layout(dt);
   const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
   q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);

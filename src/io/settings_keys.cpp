@@ -185,7 +185,7 @@ std::vector<Key<LmpcSettings>> lmpc_table(bool l1) {
                             s.solver = v == "dense" ? LmpcSolver::kDense : v == "sparse" ? LmpcSolver::kSparse : LmpcSolver::kAuto;
                           },
                           "auto|dense|sparse"),
-       .doc = "QP path; auto: sparse for lmpc-l1 from N = 12, for lmpc from N = 100"},
+       .doc = "QP path; auto: sparse for lmpc-l1 from N = 12, for lmpc from N = 100, with one prediction step per period"},
       {.key = "sparse_qp_max_iter", .field = R2R_FIELD(S, sparse_qp.max_iter), .min = 1, .max = limits::kMaxQpIterations,
        .doc = "interior-point iteration cap of the sparse path"},
       {.key = "time_limit_s", .field = R2R_FIELD(S, time_limit_s), .rule = Rule::kNonNegative, .unit = "s",

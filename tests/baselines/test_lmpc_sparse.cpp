@@ -4,6 +4,7 @@
 
 #include <vector>
 
+#include "r2r/error.hpp"
 #include "r2r/line_generator.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/simulation.hpp"
@@ -75,6 +76,29 @@ TEST(LmpcSparse, AutoPicksByLineSizeAndPaperLineStaysDense) {
   const LmpcController c(model, 0.01, s);
   EXPECT_TRUE(c.sparse());
   EXPECT_THROW((void)c.solver(), std::logic_error);
+}
+
+// A sub-stepped prediction model couples spans beyond neighbours: auto keeps such a line on the
+// dense path (found by r2r tune on 1 MN lines at 12+ spans, where auto picks 9 sub-steps), and an
+// explicit sparse request is refused with the key and the remedy instead of a logic_error.
+TEST(LmpcSparse, SubsteppedModelStaysDenseOrIsRefused) {
+  const r2r::LineModel model(r2r::LineParams::paper(12));
+  LmpcSettings s;
+  s.variant = r2r::LmpcVariant::kL1;
+  s.model_substeps = 3;
+  const LmpcController c(model, 0.01, s);
+  EXPECT_FALSE(c.sparse());
+  s.model_substeps = 1;
+  EXPECT_TRUE(LmpcController(model, 0.01, s).sparse());
+  s.model_substeps = 3;
+  s.solver = r2r::LmpcSolver::kSparse;
+  try {
+    (void)LmpcController(model, 0.01, s);
+    FAIL() << "sparse with model_substeps = 3 was accepted";
+  } catch (const r2r::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("lmpc.solver"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("model_substeps = 3"), std::string::npos) << e.what();
+  }
 }
 
 // The sparse path's primal-dual warm start (the shifted previous solution) against cold starts in
