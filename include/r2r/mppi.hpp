@@ -19,6 +19,8 @@
 #include <string>
 #include <vector>
 
+#include "r2r/line_effects.hpp"
+
 #include "r2r/controller.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/line.hpp"
@@ -110,6 +112,12 @@ struct MppiSettings {
   /// Explicit-Euler sub-steps of the rollout model per control period (include/r2r/prediction.hpp;
   /// a scenario's [controller] model_substeps, auto by default); 1 = eq. (10) as printed.
   int model_substeps = 1;
+  /// Line effects the rollouts model ("mppi+effects", include/r2r/effects_model.hpp, docs/mppi.md
+  /// "Rollouts with the line effects"): the slack web, the drive's current-loop lag, the rewind
+  /// roll and the backlash shaft, as the plant has them (the measurement is ignored; the drive's
+  /// rate limit and delay are planned with through rate_limit / input_delay above). All off by
+  /// default: the rollouts are then eq. (10) exactly, bit for bit.
+  LineEffects effects;
   /// cpu (default) or cuda: the same algorithm, noise stream and settings on a CUDA device (one
   /// transfer in and one out per step). A build without the CUDA backend refuses "cuda" here; a
   /// CUDA build refuses it at construction when no device is usable, for custom cost terms,

@@ -16,6 +16,7 @@
 #include "r2r/memory_estimate.hpp"
 #include "r2r/diagnostics.hpp"
 #include "r2r/metrics.hpp"
+#include "r2r/effects_model.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/per_roller.hpp"
 #include "r2r/prediction.hpp"

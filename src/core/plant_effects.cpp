@@ -132,6 +132,13 @@ void EffectsPlant::reset(const Eigen::VectorXd& x0) {
   update_outputs(0, 0.0);
 }
 
+void EffectsPlant::set_extended(const Eigen::VectorXd& z, const Eigen::VectorXd& applied) {
+  z_ = z;
+  ua_ = applied;
+  urate_ = applied;
+  ucmd_prev_ = applied;
+}
+
 void EffectsPlant::update_outputs(long k, double dt) {
   for (int i = 0; i < n_; ++i) {
     x_[i] = tension(z_, i);

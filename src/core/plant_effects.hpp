@@ -28,6 +28,9 @@ class EffectsPlant {
   /// One control period with command u_cmd; k = the period index (noise counters).
   void advance(const Eigen::VectorXd& u_cmd, double v0, double dt, long k);
 
+  /// Sets the whole state (the MPPI oracle's rollouts, mppi/reference.cpp): z (extended) and the
+  /// torque acting now (the lag's state; also the rate limiter's and the delay's last values).
+  void set_extended(const Eigen::VectorXd& z, const Eigen::VectorXd& applied);
   const Eigen::VectorXd& state() const { return x_; }       ///< physical [T, v]
   const Eigen::VectorXd& measured() const { return y_; }    ///< what the controllers see
   const Eigen::VectorXd& applied() const { return ua_; }    ///< torque applied over the last period

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "r2r/cost.hpp"
+#include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/baseline_config.hpp"
 #include "r2r/io/estimator_config.hpp"
@@ -159,7 +160,9 @@ std::vector<std::string> controller_kinds() {
 #endif
 }
 
-std::string ControllerKind::canonical() const { return base + (drive ? "+drive" : "") + (kf ? "+kf" : ""); }
+std::string ControllerKind::canonical() const {
+  return base + (drive ? "+drive" : "") + (effects ? "+effects" : "") + (kf ? "+kf" : "");
+}
 
 std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
   if (kind.size() > ControllerKind::kMaxLength)
@@ -180,23 +183,26 @@ std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
     const std::string what =
         plus == std::string::npos ? "unknown controller" : "unknown controller '" + check::printable(k.base, 20) + "'";
     if (hint.empty()) hint = did_you_mean(k.base, kinds);
-    return what + " (one of " + list + ", optionally with +kf and +drive)" + hint;
+    return what + " (one of " + list + ", optionally with +kf, +drive and +effects)" + hint;
   }
   // The suffixes, left to right (no recursion: the length is bounded above anyway).
   for (std::size_t p = plus; p != std::string::npos;) {
     const std::size_t next = kind.find('+', p + 1);
     const std::string suffix = kind.substr(p, next == std::string::npos ? std::string::npos : next - p);
-    bool* flag = suffix == "+kf" ? &k.kf : suffix == "+drive" ? &k.drive : nullptr;
-    if (suffix == "+") return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive)";
+    bool* flag = suffix == "+kf" ? &k.kf : suffix == "+drive" ? &k.drive : suffix == "+effects" ? &k.effects : nullptr;
+    if (suffix == "+")
+      return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive, +effects)";
     if (!flag)
-      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive)" +
-             did_you_mean(suffix, {"+kf", "+drive"});
-    if (*flag) return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, in any order)";
+      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive, +effects)" +
+             did_you_mean(suffix, {"+kf", "+drive", "+effects"});
+    if (*flag) return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, +effects, in any order)";
     *flag = true;
     p = next;
   }
   if (k.drive && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
     return "'+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
+  if (k.effects && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
+    return "'+effects' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
   if (out) *out = std::move(k);
   return "";
 }
@@ -210,9 +216,10 @@ ControllerKind parse_controller_kind(const std::string& kind, const std::string&
 
 namespace {
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps);
+                                  bool knows_drive, int substeps, bool knows_effects = false);
 std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
-                                          const ControllerOverrides& o, bool knows_drive, int substeps);
+                                          const ControllerOverrides& o, bool knows_drive, int substeps,
+                                          bool knows_effects = false);
 }  // namespace
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
@@ -224,15 +231,19 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   // The prediction model of every model-based part (controller, Kalman filter): resolved once.
   const bool model_based = k.kf || k.base == "mppi" || k.base == "lmpc" || k.base == "lmpc-l1" || k.base == "nmpc";
   const int substeps = model_based ? prediction_model(file, o).substeps : 1;
-  std::unique_ptr<Controller> c = build_located(k.base, file, o, k.drive, substeps);
+  // "+effects" implies what "+drive" plans with, where the scenario has a rate limit or delay.
+  const DriveSettings& dr = file.scenario.plant.effects.drive;
+  const bool has_drive = dr.delay || std::any_of(dr.rate_limit.begin(), dr.rate_limit.end(), [](double v) { return v > 0.0; });
+  std::unique_ptr<Controller> c =
+      build_located(k.base, file, o, k.drive || (k.effects && has_drive), substeps, k.effects);
   return k.kf ? with_estimator(std::move(c), file, substeps) : std::move(c);
 }
 
 namespace {
 std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                          bool knows_drive, int substeps) {
+                                          bool knows_drive, int substeps, bool knows_effects) {
   try {
-    return build(kind, file, o, knows_drive, substeps);
+    return build(kind, file, o, knows_drive, substeps, knows_effects);
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
@@ -241,7 +252,7 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
 }
 
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps) {
+                                  bool knows_drive, int substeps, bool knows_effects) {
   check_controller_memory(kind, file, o);
   const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
   const LineModel model(file.scenario.line);
@@ -255,6 +266,12 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     s.model_substeps = substeps;
+    // "+effects": the rollouts model the scenario's [effects.*] (docs/mppi.md "Rollouts with the
+    // line effects"); a backlash shaft needs sub-steps h <= c / (2 k) for explicit Euler.
+    if (knows_effects) {
+      s.effects = file.scenario.plant.effects;
+      s.model_substeps = std::max(s.model_substeps, effects_min_substeps(s.effects, dt));
+    }
     return std::make_unique<MppiController>(model, dt, s, cost);
   }
   if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {

@@ -31,14 +31,17 @@ struct ControllerOverrides {
 std::vector<std::string> controller_kinds();
 
 /// A controller kind, parsed: "<base>[+suffix]...", base one of controller_kinds(), suffixes
-/// "+kf" (on a Kalman estimate) and "+drive" (plans with [effects.drive]; lmpc, lmpc-l1, mppi
-/// only), each at most once, in any order; at most kMaxLength characters.
+/// "+kf" (on a Kalman estimate), "+drive" (plans with [effects.drive]; lmpc, lmpc-l1, mppi
+/// only) and "+effects" (models the scenario's [effects.*]: lmpc, lmpc-l1, mppi; implies what
+/// "+drive" plans with, where the scenario has it), each at most once, in any order; at most
+/// kMaxLength characters.
 struct ControllerKind {
   static constexpr std::size_t kMaxLength = 64;
   std::string base;    ///< "mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"
   bool drive = false;  ///< "+drive"
   bool kf = false;     ///< "+kf"
-  /// base, then "+drive", then "+kf" (the order make_controller builds them in).
+  bool effects = false;  ///< "+effects" (issue 19: the line effects in the controller's model)
+  /// base, then "+drive", "+effects", then "+kf" (the order make_controller builds them in).
   std::string canonical() const;
 };
 /// The rule `kind` breaks ("" when valid); fills *out (when given) with the parsed kind. Iterative:

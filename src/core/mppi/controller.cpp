@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/per_roller.hpp"
@@ -43,10 +44,29 @@ struct MppiController::Impl {
     for (int r = 0; r < ws.n; ++r) ws.rate_step[static_cast<std::size_t>(r)] = static_cast<float>(rate_step[r]);
     ws.u_start.assign(static_cast<std::size_t>(ws.n), 0.0f);
     u_start.setZero(ws.n);
+    // Line effects in the rollouts (settings.effects): their hidden states, reconstructed.
+    if (ws.fx) observer = std::make_unique<EffectsObserver>(ws.model.params(), ws.settings.effects, ws.dt);
     // ---- CUDA backend (settings.backend = cuda): the whole step on the device ----
     if (ws.settings.backend == MppiBackend::kCuda) engine = mppi_cuda::make_cuda_engine(mppi_cuda::make_engine_config(ws));
   }
   std::unique_ptr<mppi_cuda::Engine> engine;  // null on the CPU backend
+  std::unique_ptr<EffectsObserver> observer;  // null without line effects in the rollouts
+
+  /// The rollouts' start with the line effects: virtual tensions, applied torques, radius, shaft.
+  void prepare_effects(const ControlInput& in) {
+    const EffectsState& e = observer->update(*in.x, in.rewind_radius, in.reference[0].v0);
+    const int n = ws.n;
+    for (int r = 0; r < n; ++r) {
+      ws.fx_x0[static_cast<std::size_t>(r)] = static_cast<float>(ws.fx_slack ? e.tension[r] : (*in.x)[r]);
+      ws.fx_x0[static_cast<std::size_t>(n + r)] = static_cast<float>((*in.x)[n + r]);
+      ws.fx_s0[static_cast<std::size_t>(r)] = static_cast<float>(e.applied[r]);
+    }
+    if (ws.fx_ir >= 0) ws.fx_s0[static_cast<std::size_t>(ws.fx_ir)] = static_cast<float>(e.rewind_radius);
+    for (Eigen::Index j = 0; j < e.twist.size(); ++j) {
+      ws.fx_s0[static_cast<std::size_t>(ws.fx_ibl + 2 * j)] = static_cast<float>(e.motor_speed[j]);
+      ws.fx_s0[static_cast<std::size_t>(ws.fx_ibl + 2 * j + 1)] = static_cast<float>(e.twist[j]);
+    }
+  }
 
   /// The step on the CUDA engine: the input checks, reference rows, start torque, diagnostics,
   /// collapse tracking and fault handling are the CPU path's own (below); sampling, rollouts,
@@ -134,6 +154,7 @@ struct MppiController::Impl {
     out.iterations = 0;
     if (!input_valid(in)) return reject(in, ControlStatus::kInvalidState, t0);
     prepare_step(in);
+    if (observer) prepare_effects(in);
     if (engine) return device_step(in, t0);
     if (ws.drive_clamp) {
       start_torque(in);
@@ -344,6 +365,7 @@ struct MppiController::Impl {
   const ControlOutput& reject(const ControlInput& in, ControlStatus st, Clock::time_point t0) {
     safe_output(in, st);
     have_last = true;
+    if (observer) observer->commanded(out.u);
     out.compute_time_s = seconds(t0, Clock::now());
     diag.time_total_s = out.compute_time_s;
     ++ws.step_count;
@@ -352,6 +374,7 @@ struct MppiController::Impl {
 
   const ControlOutput& finish(Clock::time_point t0) {
     ++ws.step_count;
+    if (observer) observer->commanded(out.u);
     have_last = true;
     diag.status = out.status;
     diag.iterations = out.iterations;
@@ -369,6 +392,7 @@ struct MppiController::Impl {
   void reset() {
     std::fill(ws.nominal.begin(), ws.nominal.end(), 0.0);
     if (engine) engine->reset();
+    if (observer) observer->reset();
     ws.step_count = 0;
     have_good = false;
     have_last = false;

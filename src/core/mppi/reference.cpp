@@ -5,7 +5,9 @@
 #include <cmath>
 #include <limits>
 
+#include "../plant_effects.hpp"
 #include "common.hpp"
+#include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 
@@ -26,6 +28,12 @@ struct MppiReferenceController::Impl {
   bool have_good = false;
   ControlOutput out;
   MppiDiagnostics diag;
+  // Line effects (settings.effects): the rollouts are the plant's own equations (EffectsPlant,
+  // explicit Euler with the rollout's sub-steps, no noise), from the reconstructed hidden state.
+  bool fx = false;
+  std::unique_ptr<detail::EffectsPlant> fplant;
+  std::unique_ptr<EffectsObserver> observer;
+  Eigen::VectorXd z0, ua0;  // the rollouts' start (extended state, applied torque)
 
   Impl(const LineModel& m, double dt_, MppiSettings st, CostSpec cs)
       : model(m), dt(dt_), s(std::move(st)), cost(std::move(cs)), c(mppi_detail::make_constants(model, dt, s)) {
@@ -38,6 +46,36 @@ struct MppiReferenceController::Impl {
     control_costs.assign(static_cast<std::size_t>(k), 0.0);
     out.u = Eigen::VectorXd::Zero(n);
     diag.controls = Eigen::MatrixXd::Zero(h - 1, n);
+    fx = rollout_effects_any(s.effects);
+    if (fx) {
+      fplant = std::make_unique<detail::EffectsPlant>(model, rollout_effects(s.effects), false, s.model_substeps, false, 0);
+      observer = std::make_unique<EffectsObserver>(model.params(), s.effects, dt);
+    }
+  }
+
+  /// The rollouts' start with the effects: z = [T^v, v, (R), (w_m, d) per backlash roller].
+  void prepare_effects(const ControlInput& in) {
+    const EffectsState& e = observer->update(*in.x, in.rewind_radius, in.reference[0].v0);
+    z0 = fplant->extended();
+    z0.setZero();
+    for (int r = 0; r < n; ++r) {
+      z0[r] = s.effects.slack.enabled ? e.tension[r] : (*in.x)[r];
+      z0[n + r] = (*in.x)[n + r];
+    }
+    int q = 2 * n;
+    if (s.effects.rewind.enabled) z0[q++] = e.rewind_radius;
+    for (Eigen::Index j = 0; j < e.twist.size(); ++j) {
+      z0[q++] = e.motor_speed[j];
+      z0[q++] = e.twist[j];
+    }
+    ua0 = e.applied;
+  }
+  /// The physical state of z (slack: T = max(0, T^v)).
+  void physical(const Eigen::VectorXd& z, std::vector<double>& x) const {
+    for (int r = 0; r < n; ++r) {
+      x[static_cast<std::size_t>(r)] = s.effects.slack.enabled ? std::max(0.0, z[r]) : z[r];
+      x[static_cast<std::size_t>(n + r)] = z[n + r];
+    }
   }
 
   // Eq. (3)-(4) without the noise term, with control u (the rollout model, eq. 10): the period in
@@ -89,11 +127,13 @@ struct MppiReferenceController::Impl {
       for (int r = 0; r < n; ++r) out.u[r] = std::clamp(out.u[r], c.lo[static_cast<std::size_t>(r)], c.hi[static_cast<std::size_t>(r)]);
       diag.status = out.status;
       ++step_count;
+      if (observer) observer->commanded(out.u);
       return out;
     }
     auto ref = [&](int i) -> const ReferencePoint& {
       return in.reference[std::min<std::size_t>(static_cast<std::size_t>(i), in.reference.size() - 1)];
     };
+    if (fx) prepare_effects(in);
     const bool dev = s.control_cost == ControlCostReference::kDeviation;
     const double scale = s.cost_integration == CostIntegration::kDt ? dt : 1.0;
     ControlStatus status = ControlStatus::kOk;
@@ -123,6 +163,8 @@ struct MppiReferenceController::Impl {
       for (int kk = 0; kk < k; ++kk) {
         perturbation(kk, du);
         std::vector<double> x(in.x->data(), in.x->data() + 2 * n);
+        Eigen::VectorXd z = z0, ua = ua0;
+        if (fx) physical(z, x);
         double S = 0.0, C = 0.0;
         for (int i = 1; i <= h - 1; ++i) {
           const ReferencePoint& rp = ref(i - 1);
@@ -139,7 +181,15 @@ struct MppiReferenceController::Impl {
           C += qc * scale;
           std::vector<double> u(static_cast<std::size_t>(n));
           for (int r = 0; r < n; ++r) u[static_cast<std::size_t>(r)] = un[r] + d[r];
-          model_step(x, u, rp.v0);
+          if (fx) {
+            fplant->set_extended(z, ua);
+            fplant->advance(Eigen::Map<const Eigen::VectorXd>(u.data(), n), rp.v0, dt, 0);
+            z = fplant->extended();
+            ua = fplant->applied();
+            physical(z, x);
+          } else {
+            model_step(x, u, rp.v0);
+          }
         }
         const auto& term = cost.terminal.empty() ? cost.stage : cost.terminal;
         S += state_cost(term, cost.terminal_weight, x, ref(h - 1), nullptr, nullptr, h, true) * scale;
@@ -236,6 +286,7 @@ struct MppiReferenceController::Impl {
     ++step_count;
     diag.status = status;
     diag.iterations = out.iterations;
+    if (observer) observer->commanded(out.u);
     out.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     diag.time_total_s = out.compute_time_s;
     return out;
@@ -258,6 +309,7 @@ void MppiReferenceController::reset() {
   impl_->diag.collapsed = false;
   impl_->diag.collapsed_steps = 0;
   impl_->out.u.setZero();
+  if (impl_->observer) impl_->observer->reset();
 }
 const ControlOutput& MppiReferenceController::step(const ControlInput& in) { return impl_->step(in); }
 const MppiDiagnostics& MppiReferenceController::last_diagnostics() const { return impl_->diag; }

@@ -8,6 +8,10 @@
 namespace r2r::mppi_detail {
 
 void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
+  if (ws.fx) {  // the line effects (off by default)
+    rollout_block_effects(ws, w, blk, part_sums);
+    return;
+  }
 #if defined(R2R_MPPI_AVX512)
   rollout_block_fused(ws, w, blk, part_sums);
 #else

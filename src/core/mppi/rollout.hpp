@@ -22,7 +22,17 @@ void rollout_block_generic(const Workspace& ws, BlockScratch& w, int blk, double
 /// block's states xa into xb (both paths; the fused one after its first sub-step).
 void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri);
 
-// ---- pieces shared by the two ----
+/// The rollout with the line effects (settings.effects; effects_rollout.cpp): replaces both
+/// paths when any effect is on (the fused kernel has no effects: it falls back to this one).
+void rollout_block_effects(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+
+// ---- pieces shared by the paths ----
+/// Adds weight * term over the entries into S and the per-part sums (rollout_generic.cpp).
+void add_terms(const Workspace& ws, BlockScratch& w, const std::vector<RolloutEntry>& entries, CostBatch& batch,
+               int valid, double* part_sums, int part0);
+/// Control part of q~ (eq. 13) at reference index ri (rollout_generic.cpp).
+void add_control_part(const Workspace& ws, BlockScratch& w, std::size_t ri, const float* du, int valid,
+                      double* part_sums);
 /// Every sample of the block starts at the measured state; its cost S (and control part) at 0.
 void begin_block(const Workspace& ws, BlockScratch& w);
 /// Non-finite costs (a diverged rollout) get no weight; padded lanes neither. Stores the

@@ -7,8 +7,6 @@
 
 namespace r2r::mppi_detail {
 
-namespace {
-
 /// Adds weight * term over the entries into S and the per-part sums.
 void add_terms(const Workspace& ws, BlockScratch& w, const std::vector<RolloutEntry>& entries, CostBatch& batch,
                int valid, double* part_sums, int part0) {
@@ -48,8 +46,6 @@ void add_control_part(const Workspace& ws, BlockScratch& w, std::size_t ri, cons
     for (int l = 0; l < b; ++l) w.control_cost.p[l] += o[l];
   part_sums[ws.nparts - 1] += lane_sum(o, valid);
 }
-
-}  // namespace
 
 /// Dynamics, eq. (10), one sub-step: x+ = x + (f(x) + G (u_nom + du)) h_sub, from xa into xb.
 void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri) {

@@ -103,6 +103,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
     row_hi[u] = static_cast<float>(constants.hi[r]);
   }
 
+  setup_effects();
   fill(x_ref, h * 2 * n, 0.f);
   fill(u_eq, h * n, 0.f);
   fill(u_eq_d, h * n, 0.0);
@@ -134,6 +135,11 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
     if (settings.r_follows_temperature) w.control_cost.alloc(ub);
     for (auto* v : {&w.counter, &w.word0, &w.word1, &w.word2, &w.word3}) v->assign(ub, 0u);
     w.group_needed.assign(ub / kLanes, 1u);
+    if (fx) {
+      w.fxa.alloc(static_cast<std::size_t>(nfx) * ub);
+      w.fxb.alloc(static_cast<std::size_t>(nfx) * ub);
+      if (fx_slack) w.x_phys.alloc(2 * static_cast<std::size_t>(n) * ub);
+    }
   }
   records.resize(static_cast<std::size_t>(nblocks));
   fill(block_sums, nblocks * sums_stride, 0.0);

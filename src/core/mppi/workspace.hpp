@@ -56,6 +56,8 @@ struct alignas(64) BlockScratch {
   FloatBuffer control_cost;   ///< B: the control part of S (r_follows_temperature only)
   std::vector<std::uint32_t> counter, word0, word1, word2, word3;  ///< B (portable noise)
   std::vector<std::uint8_t> group_needed;  ///< B/16: 16-lane group has a nonzero weight
+  FloatBuffer fxa, fxb;        ///< nfx x B effect states (line effects only, effects_rollout.cpp)
+  FloatBuffer x_phys;          ///< 2N x B physical state for the costs (slack only: T = max(0, T^v))
   double t_sampling = 0.0, t_rollout = 0.0, t_update = 0.0;
 };
 
@@ -136,6 +138,20 @@ struct Workspace {
   std::vector<float> rate_step;    ///< N: rate_limit dt (+inf where none)
   std::vector<float> u_start;      ///< N: the torque the rollouts start from (last emitted)
 
+  // ---- line effects in the rollouts (settings.effects, effects_rollout.cpp) ----
+  bool fx = false;                ///< any rollout effect: the effects rollout replaces both paths
+  bool fx_slack = false;
+  int nfx = 0;                    ///< effect-state rows: N applied torques, radius (rewind), (w_m, d) per backlash roller
+  int fx_ir = -1, fx_ibl = -1;    ///< rows of the radius and of the first backlash roller (-1: none)
+  std::vector<float> lag_alpha;   ///< N: 1 - exp(-h_sub / tau) per sub-step (0: no lag, the command acts)
+  std::vector<int> bl_slot;       ///< N: backlash slot or -1
+  std::vector<float> bl_jm, bl_jl;  ///< N: motor and roller inertias (backlash rollers)
+  std::vector<float> fx_r, fx_f;    ///< N: R and f of the controller's line
+  float bl_gap = 0, bl_k = 0, bl_c = 0;
+  float rw_th = 0, rw_jc = 0, rw_c4 = 0, rw_rc4 = 0, rw_jd = 0;  ///< h, J_core, 1/2 pi rho w, R_core^4, 2 pi rho w
+  std::vector<float> fx_x0;       ///< 2N: the start state, tensions virtual (slack)
+  std::vector<float> fx_s0;       ///< nfx: the effects' start state
+
   // ---- per iteration: the nominal sequence and its control-cost coefficients ----
   std::vector<double> nominal;       ///< (H-1) x N, stored as deviation or absolute
   std::vector<float> u_nominal;      ///< rows(): absolute nominal torque per flat row
@@ -157,6 +173,7 @@ struct Workspace {
   double* part_sums(int blk) { return sums(blk) + nflat; }
   const float* block_costs(int blk) const { return costs + static_cast<std::size_t>(blk) * static_cast<std::size_t>(block); }
   int valid_lanes(int blk) const { return std::min(block, k - blk * block); }
+  void setup_effects();  ///< the effects' constants (effects_rollout.cpp)
   bool deviation() const { return settings.control_cost == ControlCostReference::kDeviation; }
 };
 
