@@ -1,0 +1,97 @@
+// "+effects" controller kinds (issue 19): the grammar, mppi+effects = mppi bit for bit where no
+// rollout effect is on, the settings it builds, and closed loops on real-* scenarios with finite,
+// in-limit torques.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "r2r/effects_model.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "r2r/mppi.hpp"
+#include "r2r/simulation.hpp"
+
+namespace r2r {
+namespace {
+
+std::string rule(const std::string& k) { return io::controller_kind_rule(k); }
+
+TEST(EffectsKind, Grammar) {
+  io::ControllerKind k;
+  ASSERT_EQ(io::controller_kind_rule("mppi+effects", &k), "");
+  EXPECT_TRUE(k.effects);
+  EXPECT_FALSE(k.kf);
+  EXPECT_FALSE(k.drive);
+  for (const char* s : {"mppi+kf+effects", "mppi+effects+kf", "mppi+effects+drive", "mppi+drive+kf+effects",
+                        "lmpc+effects", "lmpc-l1+effects+kf"}) {
+    io::ControllerKind q;
+    EXPECT_EQ(io::controller_kind_rule(s, &q), "") << s;
+    EXPECT_TRUE(q.effects) << s;
+  }
+  io::ControllerKind q;
+  ASSERT_EQ(io::controller_kind_rule("mppi+kf+effects+drive", &q), "");
+  EXPECT_EQ(q.canonical(), "mppi+drive+effects+kf");
+  EXPECT_NE(rule("mppi+effects+effects").find("repeats '+effects'"), std::string::npos);
+  EXPECT_NE(rule("pi+effects").find("'+effects' needs lmpc, lmpc-l1 or mppi"), std::string::npos);
+  EXPECT_NE(rule("ff+effects").find("'+effects' needs"), std::string::npos);
+  EXPECT_NE(rule("mppi+efects").find("+effects"), std::string::npos);  // the suggestion
+}
+
+io::ScenarioFile short_file(const std::string& name, int steps) {
+  io::ScenarioFile f = io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
+  f.scenario.duration = steps * f.scenario.dt;
+  return f;
+}
+
+// No rollout effect in the scenario (the paper's, and one with only a rate limit and a delay,
+// which +effects plans with as +drive does): the same trajectory bit for bit.
+TEST(EffectsKind, NoEffectIsMppiBitForBit) {
+  io::ControllerOverrides ov;
+  ov.samples = 256;
+  const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
+  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", paper, ov));
+  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects", paper, ov));
+  EXPECT_EQ(a.u, b.u);
+  EXPECT_EQ(a.x, b.x);
+  const io::ScenarioFile drive = short_file("real-drive-rate-delay.toml", 60);
+  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("mppi+drive", drive, ov));
+  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("mppi+effects", drive, ov));
+  EXPECT_EQ(c.u, d.u);
+  EXPECT_EQ(c.x, d.x);
+}
+
+TEST(EffectsKind, SettingsItBuilds) {
+  io::ControllerOverrides ov;
+  ov.samples = 64;
+  const io::ScenarioFile f = short_file("real-backlash.toml", 5);
+  auto c = io::make_controller("mppi+effects", f, ov);
+  const auto* m = dynamic_cast<const MppiController*>(c.get());
+  ASSERT_NE(m, nullptr);
+  EXPECT_EQ(m->settings().effects.backlash.rollers, (std::vector<int>{3, 4}));
+  EXPECT_GE(m->settings().model_substeps, 4);  // h <= c / (2 k) = 2.5 ms
+  auto plain = io::make_controller("mppi", f, ov);
+  EXPECT_FALSE(rollout_effects_any(dynamic_cast<const MppiController*>(plain.get())->settings().effects));
+}
+
+// Closed loops with the effects in the rollouts (few samples, short): finite torques within the
+// [mppi] limits, on two real-* scenarios and with +kf.
+TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
+  io::ControllerOverrides ov;
+  ov.samples = 128;
+  for (const char* name : {"real-backlash.toml", "real-slack-startup.toml", "real-rewind.toml"}) {
+    io::ScenarioFile f = short_file(name, 80);
+    f.scenario.event_time = std::min(f.scenario.event_time, 0.2);
+    for (const char* kind : {"mppi+effects", "mppi+effects+kf"}) {
+      auto c = io::make_controller(kind, f, ov);
+      const Trajectory tr = run_closed_loop(f.scenario, *c);
+      ASSERT_TRUE(tr.u.allFinite()) << name << " " << kind;
+      EXPECT_LE(tr.u.cwiseAbs().maxCoeff(), 50.0) << name << " " << kind;
+      EXPECT_TRUE(tr.x.allFinite()) << name << " " << kind;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace r2r

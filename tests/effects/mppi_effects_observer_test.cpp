@@ -1,0 +1,141 @@
+// The hidden states of the line effects reconstructed from what a line can know (EffectsObserver,
+// include/r2r/effects_model.hpp) against the plant's true extended state (EffectsPlant).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "plant_effects.hpp"
+#include "r2r/effects_model.hpp"
+#include "r2r/line.hpp"
+
+namespace r2r {
+namespace {
+
+struct LineRun {
+  LineModel model{LineParams::paper(6)};
+  double dt = 0.01, v0 = 0.01;
+  LineEffects fx;
+  Eigen::VectorXd x0, u_eq;
+  LineRun() {
+    Eigen::VectorXd t(6);
+    t << 28, 36, 20, 40, 24, 32;
+    const Equilibrium e = model.equilibrium(t, v0);
+    x0.resize(12);
+    x0.head(6) = e.T;
+    x0.tail(6) = e.v;
+    u_eq = e.u;
+  }
+  // Runs `steps` periods with commands u(k, y); calls check(k, plant, observer) at each step.
+  template <class U, class C>
+  void go(int steps, U&& u, C&& check, int substeps = 20) {
+    detail::EffectsPlant plant(model, fx, true, substeps, false, 1);
+    plant.reset(x0);
+    EffectsObserver obs(model.params(), fx, dt);
+    for (int k = 0; k < steps; ++k) {
+      obs.update(plant.measured(), plant.rewind_radius(), v0);
+      check(k, plant, obs.state());
+      const Eigen::VectorXd c = u(k, plant.measured());
+      obs.commanded(c);
+      plant.advance(c, v0, dt, k);
+    }
+  }
+};
+
+/// The equilibrium torque plus a slow wave of amplitude a per roller.
+Eigen::VectorXd holding(const LineRun& r, int k, double a = 0.3) {
+  Eigen::VectorXd u = r.u_eq;
+  for (int i = 0; i < 6; ++i) u[i] += a * std::sin(0.05 * k + i);
+  return u;
+}
+
+// The applied torque through delay, rate limit and lag: the command history gives it exactly.
+TEST(EffectsObserver, LaggedTorqueFromTheCommandHistory) {
+  LineRun r;
+  r.fx.drive.rate_limit = {10.0};
+  r.fx.drive.lag = {0.02, 0.05, 0.0, 0.02, 0.01, 0.03};
+  r.fx.drive.delay = true;
+  double worst = 0.0, moved = 0.0;
+  r.go(
+      200, [&](int k, const Eigen::VectorXd&) { return holding(r, k, 8.0); },
+      [&](int k, const detail::EffectsPlant& p, const EffectsState& s) {
+        if (k == 0) return;
+        worst = std::max(worst, (s.applied - p.applied()).cwiseAbs().maxCoeff());
+        moved = std::max(moved, p.applied().cwiseAbs().maxCoeff());
+      });
+  EXPECT_GT(moved, 5.0);       // the torque did move
+  EXPECT_LT(worst, 1e-9);      // exact but for round-off
+}
+
+// The slack length from the measured speeds while the load cell reads zero: the virtual tension
+// (-slack E A / L) against the plant's, on a start-up from rest with the unwind feeding slack.
+TEST(EffectsObserver, SlackLengthFromMeasuredSpeeds) {
+  LineRun r;
+  r.fx.slack.enabled = true;
+  r.x0.setZero();
+  double worst = 0.0, deepest = 0.0;
+  int slack_samples = 0;
+  r.go(
+      150,
+      [&](int k, const Eigen::VectorXd&) {
+        Eigen::VectorXd u = Eigen::VectorXd::Constant(6, k < 40 ? 0.0 : 0.4);  // rest, then take up
+        return u;
+      },
+      [&](int, const detail::EffectsPlant& p, const EffectsState& s) {
+        for (int i = 0; i < 6; ++i) {
+          const double tv = p.extended()[i];
+          if (tv < 0.0) {
+            ++slack_samples;
+            deepest = std::min(deepest, tv);
+            worst = std::max(worst, std::abs(s.tension[i] - tv));
+          }
+        }
+      },
+      4);
+  ASSERT_GT(slack_samples, 50);
+  EXPECT_LT(deepest, -100.0);  // a real slack: T^v = -100 N is 4 cm of web (E A = 2400 N, L = 1 m)
+  EXPECT_LT(worst, 0.02 * -deepest);
+  RecordProperty("slack_worst_N", std::to_string(worst));
+  RecordProperty("slack_deepest_N", std::to_string(deepest));
+}
+
+TEST(EffectsObserver, RewindRadiusAsMeasured) {
+  LineRun r;
+  r.fx.rewind.enabled = true;
+  r.fx.rewind.thickness = 0.7e-3;
+  r.fx.rewind.width = 0.0171;
+  r.fx.rewind.radius = 0.05;
+  int n = 0;
+  r.go(
+      30, [&](int k, const Eigen::VectorXd&) { return holding(r, k); },
+      [&](int, const detail::EffectsPlant& p, const EffectsState& s) {
+        EXPECT_EQ(s.rewind_radius, p.rewind_radius());
+        ++n;
+      });
+  EXPECT_EQ(n, 30);
+}
+
+// Backlash without a motor encoder: the shaft taken as loaded. Against the plant's true twist and
+// motor speed while the drive holds a slowly varying torque (the contact the assumption needs).
+TEST(EffectsObserver, BacklashTwistTakenAsLoaded) {
+  LineRun r;
+  r.fx.backlash.rollers = {3, 4};
+  r.fx.backlash.gap = 0.005;
+  double worst_d = 0.0, worst_w = 0.0;
+  r.go(
+      300, [&](int k, const Eigen::VectorXd&) { return holding(r, k); },
+      [&](int k, const detail::EffectsPlant& p, const EffectsState& s) {
+        if (k < 50) return;  // the start transient
+        for (int j = 0; j < 2; ++j) {
+          worst_d = std::max(worst_d, std::abs(s.twist[j] - p.extended()[12 + 2 * j + 1]));
+          worst_w = std::max(worst_w, std::abs(s.motor_speed[j] - p.extended()[12 + 2 * j]));
+        }
+      });
+  // The loaded twist is alpha + u / k ~ 5 mm rad + 5 mrad; the estimate is within 10 % of the gap.
+  EXPECT_LT(worst_d, 0.1 * r.fx.backlash.gap);
+  EXPECT_LT(worst_w, 1e-3);
+  RecordProperty("backlash_twist_worst_rad", std::to_string(worst_d));
+}
+
+}  // namespace
+}  // namespace r2r
