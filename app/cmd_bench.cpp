@@ -14,6 +14,8 @@
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/cost.hpp"
+#include "r2r/effects_model.hpp"
+#include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/prediction.hpp"
 
@@ -98,6 +100,7 @@ void register_bench(CLI::App& app) {
     std::string budget_on = "median";
     std::string normals = "box_muller";
     std::string backend = "cpu";
+    std::string scenario;  // --scenario F: its [effects.*] in the rollouts (mppi+effects)
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -131,6 +134,10 @@ void register_bench(CLI::App& app) {
   sub->add_option("--backend", o->backend, "Where the step runs, as [mppi] backend: cpu or cuda (a CUDA build with a GPU)")
       ->check(CLI::IsMember({"cpu", "cuda"}))
       ->capture_default_str();
+  sub->add_option("--scenario", o->scenario,
+                  "Roll out this scenario's line effects ([effects.*], as mppi+effects does) on its N rollers:\n"
+                  "the cost of the effects against the ideal model (issue 19)")
+      ->check(CLI::ExistingFile);
   sub->callback([o] {
     const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
@@ -140,6 +147,17 @@ void register_bench(CLI::App& app) {
     ms.model_substeps = o->model_substeps;
     ms.normals = o->normals == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
     ms.backend = o->backend == "cuda" ? MppiBackend::kCuda : MppiBackend::kCpu;
+    if (!o->scenario.empty()) {
+      const io::ScenarioFile f = io::load_scenario(o->scenario);
+      ms.effects = f.scenario.plant.effects;
+      o->rollers = f.scenario.line.n();
+      ms.model_substeps = std::max(ms.model_substeps, effects_min_substeps(ms.effects, 0.01));
+      const LineEffects& e = ms.effects;
+      std::printf("rollout effects of %s:%s%s%s%s%s (model sub-steps %d)\n", o->scenario.c_str(),
+                  e.slack.enabled ? " slack" : "", rollout_effects(e).drive.lag.empty() ? "" : " lag",
+                  e.rewind.enabled ? " rewind" : "", e.backlash.enabled() ? " backlash" : "",
+                  rollout_effects_any(e) ? "" : " none (the ideal model)", ms.model_substeps);
+    }
     const double bytes = io::mppi_workspace_bytes(ms, o->rollers);
     if (bytes > io::limits::kMaxMemoryBytes)
       throw ConfigError("-k/--horizon/-n/-t: MPPI with K = " + std::to_string(o->samples) + ", H = " +

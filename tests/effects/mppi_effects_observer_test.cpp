@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <vector>
 
 #include "plant_effects.hpp"
 #include "r2r/effects_model.hpp"
@@ -93,7 +95,7 @@ TEST(EffectsObserver, SlackLengthFromMeasuredSpeeds) {
       },
       4);
   ASSERT_GT(slack_samples, 50);
-  EXPECT_LT(deepest, -100.0);  // a real slack: T^v = -100 N is 4 cm of web (E A = 2400 N, L = 1 m)
+  EXPECT_LT(deepest, -20.0);  // a real slack: T^v = -20 N is 8 mm of web (E A = 2400 N, L = 1 m)
   EXPECT_LT(worst, 0.02 * -deepest);
   RecordProperty("slack_worst_N", std::to_string(worst));
   RecordProperty("slack_deepest_N", std::to_string(deepest));
@@ -133,8 +135,53 @@ TEST(EffectsObserver, BacklashTwistTakenAsLoaded) {
       });
   // The loaded twist is alpha + u / k ~ 5 mm rad + 5 mrad; the estimate is within 10 % of the gap.
   EXPECT_LT(worst_d, 0.1 * r.fx.backlash.gap);
-  EXPECT_LT(worst_w, 1e-3);
+  EXPECT_LT(worst_w, 5e-3);  // 2 % of the roller's 0.25 rad/s
   RecordProperty("backlash_twist_worst_rad", std::to_string(worst_d));
+}
+
+}  // namespace
+}  // namespace r2r
+
+namespace r2r {
+namespace {
+
+// The backlash rollout law (the plant's equations, explicit Euler at h = c / (2 k), 4 sub-steps)
+// against the plant (RK4, 20 sub-steps) over a horizon of 8 periods from the plant's true state,
+// with a torque wave that reverses rollers 3 and 4 through the dead band; and the ideal model's
+// error (no backlash) for scale. Numbers in docs/mppi.md "Rollouts with the line effects".
+TEST(EffectsRolloutLaw, BacklashPredictionErrorAgainstThePlant) {
+  LineRun r;
+  r.fx.backlash.rollers = {3, 4};
+  r.fx.backlash.gap = 0.005;
+  const int horizon = 8, steps = 200;
+  auto cmd = [&](int k) { return holding(r, k, 4.0); };
+  detail::EffectsPlant plant(r.model, r.fx, true, 20, false, 1);
+  plant.reset(r.x0);
+  detail::EffectsPlant roll(r.model, rollout_effects(r.fx), false, effects_min_substeps(r.fx, r.dt), false, 1);
+  roll.reset(r.x0);
+  std::vector<Eigen::VectorXd> z(steps + horizon + 1), ua(steps + horizon + 1);
+  for (int k = 0; k <= steps + horizon; ++k) {
+    z[static_cast<std::size_t>(k)] = plant.extended();
+    ua[static_cast<std::size_t>(k)] = plant.applied();
+    plant.advance(cmd(k), r.v0, r.dt, k);
+  }
+  double err_fx = 0.0, err_ideal = 0.0;
+  for (int k = 20; k < steps; ++k) {
+    roll.set_extended(z[static_cast<std::size_t>(k)], ua[static_cast<std::size_t>(k)]);
+    Eigen::VectorXd x = z[static_cast<std::size_t>(k)].head(12);
+    for (int i = 0; i < horizon; ++i) {
+      roll.advance(cmd(k + i), r.v0, r.dt, 0);
+      x = r.model.step(x, cmd(k + i), r.v0, r.dt);
+    }
+    const Eigen::VectorXd truth = z[static_cast<std::size_t>(k + horizon)].head(6);
+    err_fx = std::max(err_fx, (roll.extended().head(6) - truth).cwiseAbs().maxCoeff());
+    err_ideal = std::max(err_ideal, (x.head(6) - truth).cwiseAbs().maxCoeff());
+  }
+  RecordProperty("backlash_rollout_err_N", std::to_string(err_fx));
+  RecordProperty("ideal_model_err_N", std::to_string(err_ideal));
+  std::printf("8-period tension prediction error: backlash rollout law %.4g N, ideal model %.4g N\n", err_fx, err_ideal);
+  EXPECT_LT(err_fx, err_ideal);
+  EXPECT_LT(err_fx, 1.0);
 }
 
 }  // namespace

@@ -163,7 +163,7 @@ struct MppiReferenceController::Impl {
       for (int kk = 0; kk < k; ++kk) {
         perturbation(kk, du);
         std::vector<double> x(in.x->data(), in.x->data() + 2 * n);
-        Eigen::VectorXd z = z0, ua = ua0;
+        Eigen::VectorXd z = z0, u_applied = ua0;  // (ua: the nominal above)
         if (fx) physical(z, x);
         double S = 0.0, C = 0.0;
         for (int i = 1; i <= h - 1; ++i) {
@@ -182,10 +182,10 @@ struct MppiReferenceController::Impl {
           std::vector<double> u(static_cast<std::size_t>(n));
           for (int r = 0; r < n; ++r) u[static_cast<std::size_t>(r)] = un[r] + d[r];
           if (fx) {
-            fplant->set_extended(z, ua);
+            fplant->set_extended(z, u_applied);
             fplant->advance(Eigen::Map<const Eigen::VectorXd>(u.data(), n), rp.v0, dt, 0);
             z = fplant->extended();
-            ua = fplant->applied();
+            u_applied = fplant->applied();
             physical(z, x);
           } else {
             model_step(x, u, rp.v0);
