@@ -2,8 +2,13 @@
 #include "workspace.hpp"
 
 #include "backend.hpp"
+#include "r2r/effects_model.hpp"
+#include "r2r/error.hpp"
+#include "r2r/per_roller.hpp"
 
+#include <cmath>
 #include <cstring>
+#include <numbers>
 #include <new>
 
 namespace r2r::mppi_detail {
@@ -106,6 +111,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
     row_hi[u] = static_cast<float>(constants.hi[r]);
   }
 
+  setup_effects();
   fill(x_ref, h * 2 * n, 0.f);
   fill(u_eq, h * n, 0.f);
   fill(u_eq_d, h * n, 0.0);
@@ -137,10 +143,66 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
     if (settings.r_follows_temperature) w.control_cost.alloc(ub);
     for (auto* v : {&w.counter, &w.word0, &w.word1, &w.word2, &w.word3}) v->assign(ub, 0u);
     w.group_needed.assign(ub / kLanes, 1u);
+    if (fx) {
+      w.fxa.alloc(static_cast<std::size_t>(nfx) * ub);
+      w.fxb.alloc(static_cast<std::size_t>(nfx) * ub);
+      if (fx_slack) w.x_phys.alloc(2 * static_cast<std::size_t>(n) * ub);
+    }
   }
   records.resize(static_cast<std::size_t>(nblocks));
   fill(block_sums, nblocks * sums_stride, 0.0);
   fill(update, nflat, 0.0);
+}
+
+// The line effects of the rollouts (issue 19; the rollout itself is effects_rollout.cpp, compiled per
+// ISA path; this set-up is shared).
+void Workspace::setup_effects() {
+  const LineEffects& e = settings.effects;
+  fx = rollout_effects_any(e);
+  if (!fx) return;
+  e.validate(model.params(), dt);
+  if (settings.backend == MppiBackend::kCuda)
+    throw ConfigError("mppi.backend = \"cuda\": the rollouts with line effects (mppi+effects) run on the CPU only; use backend = \"cpu\"");
+  const LineParams& p = model.params();
+  fx_slack = e.slack.enabled;
+  nfx = n;
+  if (e.rewind.enabled) fx_ir = nfx++;
+  bl_slot.assign(static_cast<std::size_t>(n), -1);
+  bl_jm.assign(static_cast<std::size_t>(n), 0.f);
+  bl_jl.assign(static_cast<std::size_t>(n), 0.f);
+  if (e.backlash.enabled()) {
+    fx_ibl = nfx;
+    for (std::size_t j = 0; j < e.backlash.rollers.size(); ++j) {
+      const auto i = static_cast<std::size_t>(e.backlash.rollers[j] - 1);
+      bl_slot[i] = static_cast<int>(j);
+      bl_jm[i] = static_cast<float>(e.backlash.motor_fraction * p.J[i]);
+      bl_jl[i] = static_cast<float>(p.J[i] - e.backlash.motor_fraction * p.J[i]);
+    }
+    nfx += 2 * static_cast<int>(e.backlash.rollers.size());
+    bl_gap = static_cast<float>(e.backlash.gap);
+    bl_k = static_cast<float>(e.backlash.stiffness);
+    bl_c = static_cast<float>(e.backlash.damping);
+  }
+  lag_alpha.assign(static_cast<std::size_t>(n), 0.f);
+  fx_r.assign(static_cast<std::size_t>(n), 0.f);
+  fx_f.assign(static_cast<std::size_t>(n), 0.f);
+  for (int i = 0; i < n; ++i) {
+    const auto u = static_cast<std::size_t>(i);
+    const double tau = per_roller_value(e.drive.lag, i);
+    if (tau > 0.0) lag_alpha[u] = static_cast<float>(-std::expm1(-h_sub / tau));
+    fx_r[u] = static_cast<float>(p.R[u]);
+    fx_f[u] = static_cast<float>(p.f[u]);
+  }
+  if (e.rewind.enabled) {
+    const RewindSettings& w = e.rewind;
+    rw_th = static_cast<float>(w.thickness);
+    rw_jc = static_cast<float>(w.core_inertia);
+    rw_c4 = static_cast<float>(0.5 * std::numbers::pi * w.density * w.width);
+    rw_rc4 = static_cast<float>(std::pow(w.core_radius, 4));
+    rw_jd = static_cast<float>(2.0 * std::numbers::pi * w.density * w.width);
+  }
+  fx_x0.assign(static_cast<std::size_t>(2 * n), 0.f);
+  fx_s0.assign(static_cast<std::size_t>(nfx), 0.f);
 }
 
 }  // namespace r2r::mppi_detail
