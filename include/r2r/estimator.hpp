@@ -106,6 +106,7 @@ class EstimatingController final : public Controller {
   EstimatorSettings s_;
   std::unique_ptr<SteadyStateKalman> kf_;
   Eigen::VectorXd xh_, u_delayed_;  // u_delayed_: the command acting now (input_delay)
+  Eigen::VectorXd u_lo_, u_hi_;     // the inner controller's torque limits (-inf/+inf: none)
   double v0_prev_ = 0.0;
   bool have_prev_ = false;
   ControlOutput out_;

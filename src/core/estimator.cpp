@@ -2,7 +2,9 @@
 // makes any controller act on its estimate (include/r2r/estimator.hpp, docs/model.md "Estimator").
 #include "r2r/estimator.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "r2r/error.hpp"
@@ -149,6 +151,16 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
   xh_.setZero(model_.nx());
   u_delayed_.setZero(model_.n());
   out_.u.setZero(model_.n());
+  // The offset correction u - d_u must not leave the limits the inner controller holds its plan to
+  // (found on real-slack-startup: mppi+kf emitted 75 N m against +-50).
+  const TorqueBounds lim = inner_->torque_limits();
+  const int n = model_.n();
+  u_lo_.setConstant(n, -std::numeric_limits<double>::infinity());
+  u_hi_.setConstant(n, std::numeric_limits<double>::infinity());
+  for (int i = 0; i < n; ++i) {
+    if (!lim.lo.empty()) u_lo_[i] = lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+    if (!lim.hi.empty()) u_hi_[i] = lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+  }
 }
 
 void EstimatingController::reset() {
@@ -175,8 +187,10 @@ const ControlOutput& EstimatingController::step(const ControlInput& in) {
   out_.cost = o.cost;
   out_.compute_time_s = o.compute_time_s;
   out_.u = o.u - kf_->d_u();
-  for (int i = 0; i < out_.u.size(); ++i)
+  for (int i = 0; i < out_.u.size(); ++i) {
     if (!std::isfinite(out_.u[i])) out_.u[i] = o.u[i];
+    out_.u[i] = std::clamp(out_.u[i], u_lo_[i], u_hi_[i]);
+  }
   if (s_.input_delay) {
     // The command of the previous period acts during this one (the first: the drive's history).
     if (!have_prev_) u_delayed_ = in.reference[0].u_eq;

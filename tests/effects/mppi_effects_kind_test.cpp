@@ -93,5 +93,26 @@ TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
   }
 }
 
+// The Kalman filter's offset correction u - d_u stays inside the inner controller's limits: on the
+// start-up from slack (the whole 5 s run) mppi+kf emitted 75 N m against [mppi] u_max = 50 before
+// EstimatingController clamped it.
+TEST(EffectsKind, KalmanOffsetCorrectionStaysInLimits) {
+  io::ControllerOverrides ov;
+  ov.samples = 128;
+  const io::ScenarioFile f = short_file("real-slack-startup.toml", 500);
+  for (const char* kind : {"mppi+kf", "lmpc+kf", "mppi+effects+kf"}) {
+    auto c = io::make_controller(kind, f, ov);
+    const TorqueBounds lim = c->torque_limits();
+    ASSERT_FALSE(lim.hi.empty()) << kind;
+    const Trajectory tr = run_closed_loop(f.scenario, *c);
+    ASSERT_TRUE(tr.u.allFinite()) << kind;
+    for (Eigen::Index i = 0; i < tr.u.cols(); ++i) {
+      const auto k = static_cast<std::size_t>(lim.hi.size() == 1 ? 0 : i);
+      EXPECT_LE(tr.u.col(i).maxCoeff(), lim.hi[k] + 1e-12) << kind << " roller " << i + 1;
+      EXPECT_GE(tr.u.col(i).minCoeff(), lim.lo[k] - 1e-12) << kind << " roller " << i + 1;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace r2r
