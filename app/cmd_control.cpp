@@ -34,7 +34,7 @@ void register_control(CLI::App& app) {
       "with the register map of docs/fieldbus.md): read -> validate -> update (under a deadline) ->\n"
       "supervise -> write, every period. Writes `r2r run`'s CSV plus fallback and communication columns.");
   sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML): the controller's model and set-points")->required();
-  sub->add_option("-c,--controller", o->controller, "Controller, as `r2r run -c`: mppi, lmpc, lmpc-l1, pi (+kf, +drive)")
+  sub->add_option("-c,--controller", o->controller, "Controller, as `r2r run -c`: mppi, lmpc, lmpc-l1, pi (+kf, +drive, +effects, +startup)")
       ->capture_default_str();
   sub->add_option("--connect", o->connect, "HOST:PORT of the line")->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();

@@ -421,7 +421,7 @@ void bind_controllers(py::module_& m) {
            py::arg("model"), py::arg("dt"), py::arg("settings") = NmpcSettings{});
 #endif
 
-  m.def("controller_kinds", &kinds, "Base names make_controller accepts (as `r2r run -c`), without +kf / +drive.");
+  m.def("controller_kinds", &kinds, "Base names make_controller accepts (as `r2r run -c`), without the suffixes (+kf, +drive, +effects, +startup).");
   m.def(
       "parse_controller_kind",
       [](const std::string& kind, const std::string& what) {
@@ -430,12 +430,15 @@ void bind_controllers(py::module_& m) {
         d["base"] = k.base;
         d["drive"] = k.drive;
         d["kf"] = k.kf;
+        d["effects"] = k.effects;
+        d["startup"] = k.startup;
         d["canonical"] = k.canonical();
         return d;
       },
       py::arg("kind"), py::arg("what") = "kind",
-      "parse_controller_kind(kind) -> {'base', 'drive', 'kf', 'canonical'}: the kind grammar of make_controller\n"
-      "(base kind, suffixes +kf and +drive each at most once, in any order, at most 64 characters);\n"
+      "parse_controller_kind(kind) -> {'base', 'drive', 'kf', 'effects', 'startup', 'canonical'}: the kind grammar\n"
+      "of make_controller (base kind, suffixes +kf, +drive, +effects and +startup each at most once, in any\n"
+      "order, at most 64 characters);\n"
       "ConfigError naming the kind and the rule it breaks.");
   m.def(
       "_make_controller",

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "r2r/error.hpp"
+#include "toml_text.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/line_generator.hpp"
 
@@ -13,31 +14,8 @@ namespace r2r::io {
 
 namespace {
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  std::string s = buf;
-  // TOML needs a '.' or an exponent for a float; integers read back as the same double anyway.
-  return s;
-}
-
-std::string quoted(const std::string& s) {
-  std::string q = "\"";
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      q += '\\';
-      q += c;
-    } else if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      q += buf;
-    } else {
-      q += c;
-    }
-  }
-  return q + "\"";
-}
+std::string num(double v) { return toml_text::number(v); }
+using toml_text::quoted;
 
 /// A per-span array, or one number when all entries are equal.
 std::string array(const std::vector<double>& v) {

@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "r2r/error.hpp"
+#include "toml_text.hpp"
 #include "r2r/io/scenario_writer.hpp"
 
 namespace r2r::io {
@@ -19,31 +20,8 @@ const toml::table& doc_of(const ScenarioFile& f) {
   return *static_cast<const toml::table*>(f.document.get());
 }
 
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  std::string s = buf;
-  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";  // a float stays a float
-  return s;
-}
-
-std::string quoted(const std::string& s) {
-  std::string q = "\"";
-  for (const char c : s) {
-    const auto u = static_cast<unsigned char>(c);
-    if (c == '"' || c == '\\') {
-      q += '\\';
-      q += c;
-    } else if (u < 0x20 || u == 0x7f) {
-      char buf[8];
-      std::snprintf(buf, sizeof buf, "\\u%04x", u);
-      q += buf;
-    } else {
-      q += c;
-    }
-  }
-  return q + "\"";
-}
+std::string num(double v) { return toml_text::number(v, true); }
+using toml_text::quoted;
 
 std::string value(const toml::node& v);
 
