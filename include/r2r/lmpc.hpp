@@ -26,6 +26,7 @@
 
 #include "r2r/controller.hpp"
 #include "r2r/line.hpp"
+#include "r2r/line_effects.hpp"
 #include "r2r/qp.hpp"
 #include "r2r/sparse_qp.hpp"
 #include "r2r/simulation.hpp"
@@ -35,6 +36,7 @@ namespace r2r {
 namespace detail {
 class SparseLmpcQp;
 }
+class EffectsObserver;
 
 /// Which QP path solves the horizon problem (docs/baselines.md): the condensed dense QP
 /// (qp::DenseQpSolver, an active-set method), the sparse line-major QP (qp::SparseQpSolver, an
@@ -107,10 +109,27 @@ struct LmpcSettings {
   /// Explicit-Euler sub-steps of the prediction model per control period, linearised exactly
   /// (include/r2r/prediction.hpp; a scenario's [controller] model_substeps); 1 = eq. (5).
   int model_substeps = 1;
+  /// "+effects" (issue 19 item 3; docs/baselines.md "lmpc+effects"; dense path only): the plant's
+  /// [effects.*] the controller plans with. Two of them change the prediction model:
+  ///   drive.lag tau_i > 0: the applied torque u_a,i as an extra linear state per lagged roller,
+  ///     u_a+ = a u_a + (1 - a) u (a = exp(-dt/tau), exact over the period), and the roller
+  ///     equation driven by the torque the plant applies in the period, w u_a + (1 - w) u
+  ///     (w = mean of exp(-j h/tau) over the m = model_substeps sub-steps, j = 1..m: the plant's
+  ///     order, lag first; m = 1 is the plant's own step exactly); u_a's initial value from
+  ///     EffectsObserver (the command history through the delay, rate limit and lag);
+  ///   rewind.enabled: the last roller's R and J(R) = J_core + pi/2 rho w (R^4 - R_core^4) from the
+  ///     measured radius (ControlInput::rewind_radius) each step, the model re-linearised when it
+  ///     changes, its equilibrium torque f v/R + R T_N and the roll's growth terms in the drift.
+  /// The delay and rate limit are planned with through input_delay / rate_limit (as "+drive"); the
+  /// delay, rate limit and lag here feed the observer only. Slack, backlash and the measurement are
+  /// not modelled (a QP holds neither T = max(0, .) nor a dead band). Nothing enabled = plain LMPC.
+  LineEffects effects;
+  /// True if effects has a lag > 0 or a rewind roll (what changes the LMPC's model).
+  bool effects_model_any() const;
 
   /// Throws ConfigError naming the field (lmpc.<name>), value and rule. n = rollers.
   void validate(int n) const;
-  /// True if an option needs the dense path (l1_band, rate_limit, input_delay, limit/max weights).
+  /// True if an option needs the dense path (l1_band, rate_limit, input_delay, limit/max weights, effects).
   bool dense_only() const;
   /// The rules of the drive-limit and exact-criterion fields (part of validate()).
   void validate_drive_and_exact(int n) const;
@@ -166,6 +185,10 @@ class LmpcController final : public Controller {
   const Eigen::VectorXd& r_diag() const { return r_; }
   /// Q diagonal used.
   const Eigen::VectorXd& q_diag() const { return q_; }
+  /// The prediction model of the last linearisation, in deviation coordinates: A (nx x nx), B
+  /// (nx x N), nx = 2N plus one lag state per lagged roller under LmpcSettings::effects.
+  const Eigen::MatrixXd& prediction_a() const { return a_; }
+  const Eigen::MatrixXd& prediction_b() const { return b_; }
 
  private:
   void linearize(const ReferencePoint& ref0);
@@ -189,6 +212,16 @@ class LmpcController final : public Controller {
   /// Clamps the plan (H x N, absolute) in place to the rate limits from u_prev (no-op when none).
   void rate_clamp_plan(Eigen::MatrixXd& plan) const;
   bool has_extra_rows() const { return rate_rows_ + lim_rows_ + max_rows_ > 0; }
+  // "+effects" (lmpc_effects.cpp).
+  void init_effects();  ///< lagged rollers, their factors, the observer
+  /// Observer update, the rewind model (true if it changed: re-linearise) and the corrected
+  /// reference (ref_fx_); returns the reference the step plans with.
+  std::span<const ReferencePoint> effects_update(const ControlInput& in, bool& model_changed);
+  /// A = [A2 B2 W; 0 a], B = [B2 (1 - W); (1 - a) S] from the 2N model (a2_, b2_), c and e_v0
+  /// padded with zeros (a plain copy without a lag); the rewind roll's drift terms in c.
+  void augment_model(const ReferencePoint& ref0);
+  /// Applied-torque deviations u_a - u_lin of the lagged rollers into x (rows 2N..nx-1).
+  void set_lag_state(Eigen::Ref<Eigen::VectorXd> x) const;
 
   LineModel model_;
   double dt_;
@@ -223,6 +256,15 @@ class LmpcController final : public Controller {
   bool have_prev_ = false;
   Eigen::VectorXd u_last_;   // last emitted torque
   bool have_last_ = false;
+  // "+effects": lagged rollers (0-based), a = exp(-dt/tau), w (see LmpcSettings::effects).
+  std::vector<int> lag_roller_;
+  Eigen::VectorXd lag_a_, lag_w_, lag_u0_;  // lag_u0_: the observer's applied torque (N)
+  std::unique_ptr<EffectsObserver> observer_;
+  LineParams base_line_;   // the line the controller was built with (the core radius)
+  double r_model_ = 0.0;   // rewind radius of model_ (0: the base line)
+  std::vector<ReferencePoint> ref_fx_;  // the reference with the rewind roll's equilibrium torque
+  Eigen::MatrixXd a2_, b2_;             // the 2N model before the augmentation
+  Eigen::VectorXd c2_, e2_, x2_;
   ControlOutput out_;
   LmpcDiagnostics diag_;
 };

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "lmpc_sparse.hpp"
+#include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
 #include "r2r/prediction.hpp"
@@ -96,6 +97,13 @@ int vars_for(const LmpcSettings& s, int n) {
   const int nu = n * s.horizon;
   return (s.variant == LmpcVariant::kL1 ? 2 : 1) * nu + (s.limit_weight > 0.0 ? nu : 0) + (s.max_weight > 0.0 ? 1 : 0);
 }
+// Rows of the "+effects" lag state (one per roller with effects.drive.lag > 0).
+int lag_states(const LmpcSettings& s, int n) {
+  if (!s.effects_model_any()) return 0;
+  int c = 0;
+  for (int i = 0; i < n; ++i) c += per_roller_value(s.effects.drive.lag, i) > 0.0 ? 1 : 0;
+  return c;
+}
 const LmpcSettings& validated(const LmpcSettings& s, int n, double dt) {
   check::positive("lmpc.dt", dt);
   s.validate(n);
@@ -108,7 +116,7 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
       dt_(dt),
       settings_(validated(settings, model.n(), dt)),
       n_(model.n()),
-      nx_(2 * model.n()),
+      nx_(2 * model.n() + lag_states(settings_, model.n())),
       h_(settings.horizon),
       nz_(vars_for(settings, model.n())),
       nrows_(rows_for(settings, model.n())) {
@@ -194,6 +202,7 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   du_shift_.setZero(n * H);
   xsim_.setZero(nx);
   xsim2_.setZero(nx);
+  init_effects();
 }
 
 void LmpcController::reset() {
@@ -202,6 +211,7 @@ void LmpcController::reset() {
   have_last_ = false;
   if (solver_) solver_->reset_warm_start();
   if (sparse_) sparse_->reset();
+  if (observer_) observer_->reset();
   du_prev_.setZero();
   out_ = ControlOutput{};
   out_.u.setZero(n_);
@@ -221,23 +231,30 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
   v_lin_ = ref0.v;
   u_lin_ = ref0.u_eq;
   v0_lin_ = ref0.v0;
-  tmp_nx_.head(n) = ref0.T;
-  tmp_nx_.tail(n) = ref0.v;
+  // The 2N model (a2_, b2_, c2_, e2_), then A, B, c, e_v0 (augment_model: the lag states, or a copy).
+  x2_.resize(2 * n);
+  x2_.head(n) = ref0.T;
+  x2_.tail(n) = ref0.v;
   if (settings_.model_substeps > 1) {
     // The sub-stepped period map, linearised exactly (chain rule along its sub-steps); c = its
     // drift over the period at the linearisation point.
-    predict_period(model_, tmp_nx_, ref0.u_eq, ref0.v0, dt_, settings_.model_substeps, c_, &a_, &b_, &e_v0_);
-    c_ -= tmp_nx_;
+    predict_period(model_, x2_, ref0.u_eq, ref0.v0, dt_, settings_.model_substeps, c2_, &a2_, &b2_, &e2_);
+    c2_ -= x2_;
   } else {
-    model_.jacobians(tmp_nx_, ref0.v0, dt_, a_, b_);
+    model_.jacobians(x2_, ref0.v0, dt_, a2_, b2_);
     // dx+/dv0 from eq. (3) with T_0 = 0: only T_1 depends on v0, dT_1+/dv0 = -E_1 A_1 / L_1 dt.
-    e_v0_.setZero();
-    e_v0_(0) = -model_.ea()(0) / model_.params().L[0] * dt_;
+    e2_.setZero(2 * n);
+    e2_(0) = -model_.ea()(0) / model_.params().L[0] * dt_;
     // c = one-step drift at the linearisation point (zero at an exact equilibrium).
-    model_.drift(tmp_nx_, ref0.u_eq, ref0.v0, c_);
-    c_ *= dt_;
+    model_.drift(x2_, ref0.u_eq, ref0.v0, c2_);
+    c2_ *= dt_;
   }
-  for (int k = 1; k <= H; ++k) qbar_.segment((k - 1) * nx, nx) = (k == H ? settings_.terminal_weight : 1.0) * q_;
+  augment_model(ref0);
+  // Q on the tensions and speeds; the lag states carry no weight.
+  for (int k = 1; k <= H; ++k) {
+    qbar_.segment((k - 1) * nx, 2 * n) = (k == H ? settings_.terminal_weight : 1.0) * q_;
+    qbar_.segment((k - 1) * nx + 2 * n, nx - 2 * n).setZero();
+  }
   if (sparse_) {
     sparse_->linearize(a_, b_);
     have_lin_ = true;
@@ -246,7 +263,6 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
   // P_m = A^m B.
   gamma_.leftCols(n) = b_;
   for (int m = 1; m < H; ++m) gamma_.middleCols(m * n, n).noalias() = a_ * gamma_.middleCols((m - 1) * n, n);
-  for (int k = 1; k <= H; ++k) qbar_.segment((k - 1) * nx, nx) = (k == H ? settings_.terminal_weight : 1.0) * q_;
   // M_j backwards; Y_j = B' M_j.
   m_next_ = qbar_.segment((H - 1) * nx, nx).asDiagonal();  // M_{H-1} = Q_H
   w_.middleCols((H - 1) * nx, nx).noalias() = b_.transpose() * m_next_;
@@ -299,6 +315,7 @@ void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::sp
   // Free response in deviation coordinates: dx_0 = x - x_e, dx_{k+1} = A dx_k + w_k.
   xf_.head(n) = x.head(n) - t_lin_;
   xf_.segment(n, n) = x.tail(n) - v_lin_;
+  if (nx > 2 * n) set_lag_state(xf_.head(nx));
   for (int k = 0; k < H; ++k) {
     const ReferencePoint& rk = ref_at(ref, k);
     du_tmp_ = rk.u_eq - u_lin_;
@@ -313,7 +330,7 @@ void LmpcController::build_gradient_and_bounds(const Eigen::VectorXd& x, std::sp
     const ReferencePoint& rk = ref_at(ref, k);
     auto e = dev_.segment(k * nx, nx);
     e.head(n) = xf_.segment(k * nx, n) - (rk.T - t_lin_);
-    e.tail(n) = xf_.segment(k * nx + n, n) - (rk.v - v_lin_);
+    e.segment(n, n) = xf_.segment(k * nx + n, n) - (rk.v - v_lin_);
     cst += e.cwiseProduct(qbar_.segment((k - 1) * nx, nx)).dot(e);
   }
   plan_const_ = cst;
@@ -382,11 +399,14 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
     out_.status = ControlStatus::kInvalidState;
     diag_.qp_status = qp::QpStatus::kUnsolved;
     safe_control(in.reference);
+    if (observer_) observer_->commanded(out_.u);
     out_.compute_time_s = seconds_since(t0);
     return out_;
   }
-  const ReferencePoint& r0 = in.reference[0];
-  if (!have_lin_ || r0.v0 != v0_lin_ || r0.T != t_lin_) {
+  bool model_changed = false;
+  const std::span<const ReferencePoint> ref = observer_ ? effects_update(in, model_changed) : in.reference;
+  const ReferencePoint& r0 = ref[0];
+  if (!have_lin_ || model_changed || r0.v0 != v0_lin_ || r0.T != t_lin_) {
     const auto tb = Clock::now();
     linearize(r0);
     diag_.relinearized = true;
@@ -395,11 +415,12 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
   diag_.fallback = LmpcFallback::kNone;
   diag_.sparse = sparse_ != nullptr;
   if (sparse_) {
-    step_sparse(*in.x, in.reference);
+    step_sparse(*in.x, ref);
+    if (observer_) observer_->commanded(out_.u);
     out_.compute_time_s = seconds_since(t0);
     return out_;
   }
-  build_gradient_and_bounds(*in.x, in.reference);
+  build_gradient_and_bounds(*in.x, ref);
 
   // Warm start: the previous active set shifted by one step (codes 2*idx + side, see qp.hpp);
   // the constraints of the last step are also kept in place as the guess for the new last step.
@@ -418,28 +439,29 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
   const bool usable = (info.status == qp::QpStatus::kSolved || capped) && solver_->x().allFinite();
   if (!usable) {
     out_.status = ControlStatus::kSolverFailed;
-    safe_control(in.reference);
+    safe_control(ref);
   } else {
     du_cand_ = solver_->x().head(nu);
-    if (capped) apply_fallback(*in.x, du_cand_, in.reference);
+    if (capped) apply_fallback(*in.x, du_cand_, ref);
     for (int k = 0; k < H; ++k) {
-      const ReferencePoint& rk = ref_at(in.reference, k);
+      const ReferencePoint& rk = ref_at(ref, k);
       diag_.plan.row(k) = (rk.u_eq + du_cand_.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
     }
     rate_clamp_plan(diag_.plan);
     out_.u = diag_.plan.row(settings_.input_delay ? 1 : 0).transpose();
     out_.status = capped ? ControlStatus::kMaxIterations : ControlStatus::kOk;
-    out_.cost = capped ? plan_cost(*in.x, du_cand_, in.reference) : info.objective + plan_const_;
+    out_.cost = capped ? plan_cost(*in.x, du_cand_, ref) : info.objective + plan_const_;
     plan_prev_ = diag_.plan;
     have_prev_ = true;
   }
   if (!out_.u.allFinite()) {
     out_.status = ControlStatus::kSolverFailed;
     have_prev_ = false;
-    safe_control(in.reference);
+    safe_control(ref);
   }
   u_last_ = out_.u;
   have_last_ = true;
+  if (observer_) observer_->commanded(out_.u);
   out_.compute_time_s = seconds_since(t0);
   return out_;
 }

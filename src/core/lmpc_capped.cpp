@@ -14,7 +14,8 @@ double LmpcController::plan_cost(const Eigen::VectorXd& x, const Eigen::VectorXd
                                  std::span<const ReferencePoint> ref) {
   const int n = n_, nx = nx_, H = h_;
   xsim_.head(n) = x.head(n) - t_lin_;
-  xsim_.tail(n) = x.tail(n) - v_lin_;
+  xsim_.segment(n, n) = x.tail(n) - v_lin_;
+  if (nx > 2 * n) set_lag_state(xsim_);
   double cost = 0.0, max_dev = 0.0;
   for (int k = 0; k < H; ++k) {
     const ReferencePoint& rk = ref_at(ref, k);

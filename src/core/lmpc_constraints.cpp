@@ -30,10 +30,16 @@ void LmpcSettings::validate_drive_and_exact(int n) const {
     if (limit_weight > 0.0) check::fail("lmpc.limit_weight", limit_weight, "the exact limit penalty is built on the dense path only (solver = \"dense\" or \"auto\")");
     if (max_weight > 0.0) check::fail("lmpc.max_weight", max_weight, "the max-deviation epigraph is built on the dense path only (solver = \"dense\" or \"auto\")");
   }
+  if (effects_model_any()) {
+    effects.validate(n);
+    if (solver == LmpcSolver::kSparse)
+      check::fail("lmpc.effects", 1.0, "the lag states and the rewind model (\"+effects\") are built on the dense path only (solver = \"dense\" or \"auto\")");
+  }
 }
 
 bool LmpcSettings::dense_only() const {
-  return l1_band > 0.0 || !rate_limit.empty() || input_delay || limit_weight > 0.0 || max_weight > 0.0;
+  return l1_band > 0.0 || !rate_limit.empty() || input_delay || limit_weight > 0.0 || max_weight > 0.0 ||
+         effects_model_any();
 }
 
 void LmpcController::init_layout(double dt) {

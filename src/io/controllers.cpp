@@ -260,6 +260,16 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
   }
 }
 
+// "lmpc+effects" / "lmpc-l1+effects" (issue 19 item 3, docs/baselines.md): the LMPC plans with the
+// scenario's lag (extra linear states) and rewind roll (the model from the measured radius); the
+// drive's rate limit and delay come in through the "+drive" limits build() sets. Nothing is set
+// where the scenario has neither, so the controller is lmpc (or lmpc+drive) bit for bit.
+void plan_lmpc_with_effects(const ScenarioFile& file, LmpcSettings& s) {
+  LmpcSettings probe;
+  probe.effects = file.scenario.plant.effects;
+  if (probe.effects_model_any()) s.effects = file.scenario.plant.effects;
+}
+
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
                                   bool knows_drive, int substeps, bool knows_effects) {
   check_controller_memory(kind, file, o);
@@ -294,6 +304,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     s.model_substeps = substeps;
+    if (knows_effects && kind != "nmpc") plan_lmpc_with_effects(file, s);
     // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
     if (qs.lmpc_exact)
       apply_exact_criterion(qs, tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1,
