@@ -187,7 +187,7 @@ void expect_clean(const Trajectory& tr, const Controller& c, const std::string& 
 TEST(LmpcEffects, ClosedLoopsCleanAndLagPaysOnRealDriveLimits) {
   io::ControllerOverrides ov;
   const io::ScenarioFile drive = load("real-drive-limits.toml");
-  io::ScenarioFile rewind = short_file("real-rewind.toml", 2000);
+  const io::ScenarioFile rewind = short_file("real-rewind.toml", 2000);
   for (const char* kind : {"lmpc+effects", "lmpc-l1+effects"})
     for (const io::ScenarioFile* f : {&drive, &rewind}) {
       auto c = io::make_controller(kind, *f, ov);
