@@ -233,6 +233,7 @@ void LmpcController::linearize(const ReferencePoint& ref0) {
   v0_lin_ = ref0.v0;
   // The 2N model (a2_, b2_, c2_, e2_), then A, B, c, e_v0 (augment_model: the lag states, or a copy).
   x2_.resize(2 * n);
+  c2_.resize(2 * n);  // drift() writes through a Ref: sized here
   x2_.head(n) = ref0.T;
   x2_.tail(n) = ref0.v;
   if (settings_.model_substeps > 1) {
