@@ -14,6 +14,9 @@ for sc in real-drive-limits real-rewind real-backlash real-slack-startup; do
   sed "s/^samples = [0-9]*/samples = $K/" "scenarios/$sc.toml" > "$OUT/scenarios/$sc.toml"
   files+=("$OUT/scenarios/$sc.toml")
 done
-"$R2R" wins -s "${files[@]}" -c lmpc,lmpc+drive,lmpc+effects,lmpc-l1+effects,mppi+effects \
-  --seeds "$SEEDS" --workers "${WORKERS:-2}" -o "$OUT/wins"
-echo "tables: $OUT/wins/tables.md"
+# lmpc+drive needs a rate limit or a delay: real-drive-limits only.
+"$R2R" wins -s "${files[0]}" -c lmpc,lmpc+drive,lmpc+effects,lmpc-l1+effects,mppi+effects \
+  --seeds "$SEEDS" --workers "${WORKERS:-2}" -o "$OUT/wins-drive"
+"$R2R" wins -s "${files[@]:1}" -c lmpc,lmpc+effects,lmpc-l1+effects,mppi+effects \
+  --seeds "$SEEDS" --workers "${WORKERS:-2}" -o "$OUT/wins-other"
+echo "tables: $OUT/wins-drive/tables.md $OUT/wins-other/tables.md"

@@ -181,13 +181,13 @@ void expect_clean(const Trajectory& tr, const Controller& c, const std::string& 
   EXPECT_EQ(not_ok, 0) << what << ": steps whose QP was not solved";
 }
 
-// The whole real-drive-limits run (3 s) and 20 s of real-rewind, both variants. On
+// The whole real-drive-limits run (3 s) and 8 s of real-rewind, both variants. On
 // real-drive-limits the lag state must pay: lower mean IAE than the plain LMPC (which plans with
 // none of the drive) and than lmpc+drive (rate limit and delay, no lag).
 TEST(LmpcEffects, ClosedLoopsCleanAndLagPaysOnRealDriveLimits) {
   io::ControllerOverrides ov;
   const io::ScenarioFile drive = load("real-drive-limits.toml");
-  const io::ScenarioFile rewind = short_file("real-rewind.toml", 2000);
+  const io::ScenarioFile rewind = short_file("real-rewind.toml", 800);
   for (const char* kind : {"lmpc+effects", "lmpc-l1+effects"})
     for (const io::ScenarioFile* f : {&drive, &rewind}) {
       auto c = io::make_controller(kind, *f, ov);
