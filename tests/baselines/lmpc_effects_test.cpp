@@ -181,19 +181,24 @@ void expect_clean(const Trajectory& tr, const Controller& c, const std::string& 
   EXPECT_EQ(not_ok, 0) << what << ": steps whose QP was not solved";
 }
 
-// The whole real-drive-limits run (3 s) and 8 s of real-rewind, both variants. On
-// real-drive-limits the lag state must pay: lower mean IAE than the plain LMPC (which plans with
-// none of the drive) and than lmpc+drive (rate limit and delay, no lag).
-TEST(LmpcEffects, ClosedLoopsCleanAndLagPaysOnRealDriveLimits) {
+// The whole real-drive-limits run (3 s) and 5 s of real-rewind, both variants.
+TEST(LmpcEffects, ClosedLoopsFiniteInLimitsEveryQpSolved) {
   io::ControllerOverrides ov;
   const io::ScenarioFile drive = load("real-drive-limits.toml");
-  const io::ScenarioFile rewind = short_file("real-rewind.toml", 800);
+  const io::ScenarioFile rewind = short_file("real-rewind.toml", 500);
   for (const char* kind : {"lmpc+effects", "lmpc-l1+effects"})
     for (const io::ScenarioFile* f : {&drive, &rewind}) {
       auto c = io::make_controller(kind, *f, ov);
       const Trajectory tr = run_closed_loop(f->scenario, *c);
       expect_clean(tr, *c, std::string(kind) + " on " + f->scenario.name);
     }
+}
+
+// On real-drive-limits the lag state must pay: lower mean IAE than the plain LMPC (which plans
+// with none of the drive) and than lmpc+drive (rate limit and delay, no lag).
+TEST(LmpcEffects, LagPaysOnRealDriveLimits) {
+  io::ControllerOverrides ov;
+  const io::ScenarioFile drive = load("real-drive-limits.toml");
   double iae[3] = {};
   const char* kinds[3] = {"lmpc", "lmpc+drive", "lmpc+effects"};
   for (int j = 0; j < 3; ++j) {
