@@ -81,10 +81,16 @@ def test_shared_controller_object_is_refused(short, workers):
     shared = r2r.make_controller(short, "pi")
     spec = r2r.ControllerSpec("shared", factory=lambda seed: shared)
     res = r2r.run_experiment(short, [spec], 4, workers=workers, stop_on_error=False)
-    assert res.runs[0].ok, res.runs[0].error
-    for j in res.runs[1:]:
-        assert not j.ok
-        assert "same controller object" in j.error and "'shared'" in j.error
+    # The first job to call the factory gets the object; which job that is depends on the workers'
+    # timing when there are several (seen failing under load with 4 workers when this asserted
+    # job 0), so: exactly one job runs, every other one is refused with the reason.
+    ok = [j for j in res.runs if j.ok]
+    assert len(ok) == 1, [j.error for j in res.runs]
+    if workers == 1:
+        assert res.runs[0].ok
+    for j in res.runs:
+        if not j.ok:
+            assert "same controller object" in j.error and "'shared'" in j.error
     with pytest.raises(r2r.ConfigError, match="same controller object"):
         r2r.run_experiment(short, [spec], 4, workers=workers)
     # A new controller per call is fine, and equals the runs built by name.
