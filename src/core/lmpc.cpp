@@ -134,7 +134,7 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
                            settings_.model_substeps == 1 && auto_uses_sparse(settings_.variant, n));
   init_layout(dt);
   const auto q = settings_.q.empty() ? LmpcSettings::default_q(n) : settings_.q;
-  q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), nx);
+  q_ = Eigen::Map<const Eigen::VectorXd>(q.data(), 2 * n);  // the line states only: the lag states have no weight
   // Bryson's rule: R_ii = r_scale * r_weight / du_max_i^2, du_max default D_ii = b_i J_i / R_i.
   r_.resize(n);
   for (int i = 0; i < n; ++i) {
