@@ -17,15 +17,7 @@ namespace {
 std::string num(double v) { return toml_text::number(v); }
 using toml_text::quoted;
 
-/// A per-span array, or one number when all entries are equal.
-std::string array(const std::vector<double>& v) {
-  bool same = true;
-  for (const double x : v) same = same && x == v.front();
-  if (same && !v.empty()) return num(v.front());
-  std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
-  return s + "]";
-}
+std::string array(const std::vector<double>& v) { return toml_text::per_span(v); }
 
 std::string schedule(const Schedule& s) {
   const auto& t = s.times();

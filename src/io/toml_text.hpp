@@ -3,6 +3,7 @@
 // `r2r tune`'s writer (both emit TOML by hand so that comments and key order are theirs).
 #include <cstdio>
 #include <string>
+#include <vector>
 
 namespace r2r::io::toml_text {
 
@@ -15,6 +16,16 @@ inline std::string number(double v, bool keep_float = false) {
   std::string s = buf;
   if (keep_float && s.find_first_of(".eEn") == std::string::npos) s += ".0";
   return s;
+}
+
+/// A per-span array, or one number when all entries are equal.
+inline std::string per_span(const std::vector<double>& v, bool keep_float = false) {
+  bool same = true;
+  for (const double x : v) same = same && x == v.front();
+  if (same && !v.empty()) return number(v.front(), keep_float);
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + number(v[i], keep_float);
+  return s + "]";
 }
 
 /// A TOML basic string: quotes and backslashes escaped, control characters as \uXXXX.

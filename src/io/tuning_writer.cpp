@@ -49,14 +49,7 @@ std::string value(const toml::node& v) {
   throw ConfigError("tune: a value of this type (date or time) cannot be carried over");
 }
 
-std::string numbers(const std::vector<double>& v) {
-  bool same = true;
-  for (const double x : v) same = same && x == v.front();
-  if (same && !v.empty()) return num(v.front());
-  std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) s += (i ? ", " : "") + num(v[i]);
-  return s + "]";
-}
+std::string numbers(const std::vector<double>& v) { return toml_text::per_span(v, true); }
 
 /// Sections the scenario writer writes from the Scenario itself.
 const std::set<std::string> kScenarioSections = {"name", "description", "line", "simulation", "plant",
