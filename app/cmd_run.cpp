@@ -60,6 +60,7 @@ void register_run(CLI::App& app) {
     std::optional<std::uint64_t> seed;
     std::string noise = "on";
     io::ControllerOverrides ov;
+    std::string band;           // --band: replaces the scenario's [quality] band
     bool supervise = false;     // issue 22: the safety supervisor after the controller
     double deadline_budget = 0.0;
     SupervisorFlags sup;
@@ -76,6 +77,7 @@ void register_run(CLI::App& app) {
   sub->add_option("-o,--out", o->out, "Output CSV path (without it the run prints its summary only)");
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
       ->check(cli::seed_value());
+  sub->add_option("--band", o->band, kBandFlagHelp);
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
   add_settings_flags(sub, o->ov);
   // --- issue 22 (fieldbus): the safety supervisor (docs/fieldbus.md, "Safety supervisor") ---
@@ -92,6 +94,7 @@ void register_run(CLI::App& app) {
   sub->callback([o] {
     if (!o->out.empty()) io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
+    if (!o->band.empty()) set_band(f, o->band);
     if (o->seed) {
       f.scenario.plant.seed = *o->seed;
       o->ov.seed = *o->seed;

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli_checks.hpp"
+#include "summary.hpp"
 #include "commands.hpp"
 #include "r2r/error.hpp"
 #include "r2r/experiment.hpp"
@@ -63,6 +64,7 @@ void register_wins(CLI::App& app) {
     std::string out;
     int seeds = 10;
     int workers = 2;
+    std::string band;  // --band: replaces each scenario's [quality] band
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -76,6 +78,7 @@ void register_wins(CLI::App& app) {
   sub->add_option("--seeds", o->seeds, "Seeds 1..n")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output directory")->required();
+  sub->add_option("--band", o->band, kBandFlagHelp);
   sub->callback([o] {
     const std::vector<std::string> kinds = split(o->controllers);
     if (kinds.empty()) throw ConfigError("--controllers: must name at least one controller");
@@ -96,7 +99,9 @@ void register_wins(CLI::App& app) {
           throw ConfigError("-s " + check::quote(path, 80) + ": scenario name " + check::quote(files.back().scenario.name, 60) +
                             " is given twice (also " + check::quote(o->scenarios[b], 80) +
                             "); results are grouped by name: give each scenario once, with a unique name");
+      if (!o->band.empty()) set_band(files.back(), o->band);
       quality.push_back(io::read_quality_settings(files.back()));
+      quality.back().band = files.back().scenario.band;
       // Fail early on a kind the factory does not know (or bad controller sections).
       for (const auto& k : kinds) (void)io::make_controller(k, files.back(), {});
     }

@@ -1,11 +1,18 @@
 #include "summary.hpp"
 
 #include <cstdio>
+#include <utility>
 
 #include "r2r/diagnostics.hpp"
 #include "r2r/metrics.hpp"
 
 namespace r2r::app {
+
+void set_band(io::ScenarioFile& f, const std::string& text) {
+  ToleranceBand b = parse_band(text, "--band");
+  b.validate("--band", f.scenario.line.n());
+  f.scenario.band = std::move(b);
+}
 
 void print_summary(std::ostream& os, const Scenario& sc, const Trajectory& tr, const std::string& label,
                    const TorqueBounds& limits) {
@@ -18,7 +25,7 @@ void print_summary(std::ostream& os, const Scenario& sc, const Trajectory& tr, c
   // Column names as in docs/metrics.md ("One name, one meaning"); the avg row holds the mean over
   // the spans of the averaged metrics and the max (or sum) over them of the others.
   os << "span  convergence[s]  max_dev[%]  IAE[N s]  max|u-u_eq|[N m]  max_abs_dev[N]  torque_tv[N m]  du_max[N m]"
-        "  at_limit[steps]   (after the event at t = " << m.event_time << " s, band +/-" << m.band << " N)\n";
+        "  at_limit[steps]   (after the event at t = " << m.event_time << " s, band " << m.band_text << ")\n";
   for (const auto& s : m.spans) {
     std::snprintf(buf, sizeof buf, "%4d  %14.2f%s %10.2f  %8.3f  %16.2f  %14.3f  %14.2f  %11.2f  %15d\n", s.span,
                   s.convergence_time, s.settled ? " " : "*", s.max_deviation_pct, s.iae, s.effort_max,

@@ -11,6 +11,8 @@
 #include <string>
 #include <vector>
 
+#include "r2r/band.hpp"
+
 namespace r2r {
 
 /// One block of rollout states at one time step, handed to CostTerm::evaluate.
@@ -116,20 +118,22 @@ class L1Tension final : public CostTerm {
                             const double*, int, bool, double) const override;
 };
 
-/// Tolerance band: sum_i max(0, |T_i - T_ref_i| - band) [N] (zero inside +/- band), or, with
-/// count = true, the number of spans outside the band.
+/// Tolerance band: sum_i max(0, |T_i - T_ref_i| - w_i) [N] (zero inside +/- w_i), or, with
+/// count = true, the number of spans outside the band; w_i the band's half-width of span i
+/// (include/r2r/band.hpp: one width, one per span, or a % of the set-point).
 class TensionBand final : public CostTerm {
  public:
   explicit TensionBand(double band, bool count = false);  // band [N] >= 0
+  explicit TensionBand(ToleranceBand band, bool count = false);  // validated (1 or any number of entries)
   std::string name() const override { return count_ ? "band_count" : "band"; }
-  double band() const { return band_; }
+  const ToleranceBand& band() const { return band_; }
   bool counts() const { return count_; }
   void evaluate(const CostBatch& b, float* out) const override;
   double evaluate_reference(int n, const double* x, const double* x_ref, const double*, const double*,
                             const double*, int, bool, double) const override;
 
  private:
-  double band_;
+  ToleranceBand band_;
   bool count_;
 };
 

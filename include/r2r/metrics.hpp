@@ -9,6 +9,7 @@
 #include <span>
 #include <vector>
 
+#include "r2r/band.hpp"
 #include "r2r/controller.hpp"
 #include "r2r/line.hpp"
 #include "r2r/simulation.hpp"
@@ -16,7 +17,9 @@
 namespace r2r {
 
 struct MetricOptions {
-  double band = 0.5;                 ///< [N] half-width of the convergence band around T_ref
+  /// The convergence band around T_ref (include/r2r/band.hpp); default: the scenario's band
+  /// ([quality] band, band_unit), else +/-0.5 N (the paper's).
+  std::optional<ToleranceBand> band;
   /// [s] start of the evaluation window ("after the event"); default: the scenario's event_time
   /// (0 when computed without a scenario).
   std::optional<double> event_time;
@@ -74,7 +77,8 @@ struct ComputeTimeStats {
 
 struct RunMetrics {
   double event_time = 0.0;   ///< [s] window start actually used
-  double band = 0.0;         ///< [N]
+  double band = 0.0;         ///< [N] the band's half-width when it is one width in N, else NaN (band_text)
+  std::string band_text;     ///< the band in words ("+/-0.5 N", "+/-2 % of T_ref")
   double dt = 0.0;           ///< [s]
   int window_steps = 0;      ///< rows in the evaluation window
   std::vector<SpanMetrics> spans;

@@ -15,6 +15,7 @@
 #include <string>
 #include <vector>
 
+#include "r2r/band.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/simulation.hpp"
 
@@ -25,7 +26,7 @@ const char* to_string(Criterion c);
 
 struct QualitySettings {
   Criterion criterion = Criterion::kL1;  ///< the criterion a scenario names (for tables)
-  double band = 0.5;                     ///< [N] half-width of the tolerance band (>= 0)
+  ToleranceBand band;                    ///< the tolerance band (band, band_unit; include/r2r/band.hpp)
   double t_min = 0.0;                    ///< [N] wrinkle/slack threshold
   double t_max = 1e300;                  ///< [N] tear threshold (> t_min)
   int p = 8;                             ///< exponent of the max surrogate (2..32)
@@ -69,7 +70,7 @@ struct QualityMetrics {
   int rows = 0;
 };
 /// The per-state definitions (shared by the metric and the tests of the cost terms).
-int band_count(int n, const double* T, const double* T_ref, double band);
+int band_count(int n, const double* T, const double* T_ref, const ToleranceBand& band);
 int limit_count(int n, const double* T, double t_min, double t_max);
 /// Throws ConfigError for a malformed trajectory or an empty window.
 QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double dt, const QualitySettings& q,

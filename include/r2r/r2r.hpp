@@ -23,6 +23,7 @@
 #include "r2r/pi.hpp"
 #include "r2r/plant.hpp"
 #include "r2r/qp.hpp"
+#include "r2r/band.hpp"
 #include "r2r/quality.hpp"
 #include "r2r/reference.hpp"
 #include "r2r/simulation.hpp"

@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "r2r/band.hpp"
 #include "r2r/controller.hpp"
 #include "r2r/line.hpp"
 #include "r2r/plant.hpp"
@@ -24,6 +25,9 @@ struct Scenario {
   std::optional<Eigen::VectorXd> x0;        ///< initial state; default: equilibrium at t = 0
   PlantOptions plant;
   bool preview = false;  ///< controllers see future set-points (true) or hold the current (false)
+  /// The tolerance band the run is judged by ([quality] band and band_unit; `--band`): the
+  /// metrics' convergence band and the band criterion (include/r2r/band.hpp).
+  ToleranceBand band;
   /// Throws ConfigError naming the field and rule.
   void validate() const;
   int steps() const;  ///< number of control periods, round(duration / dt)

@@ -42,13 +42,20 @@ void bind_metrics(py::module_& m) {
   bind_struct<SpanMetricsStats>(m, "SpanMetricsStats", "Per-span metrics aggregated over runs.");
   bind_struct<RunMetricsStats>(m, "RunMetricsStats", "A run's metrics aggregated over seeds (r2r::aggregate).");
 
-  py::class_<MetricOptions>(m, "MetricOptions", "band [N], event_time [s], dt [s], deadline [s], step_tolerance [N], u_min / u_max [N m] (the torque "
+  py::class_<MetricOptions>(m, "MetricOptions", "band: None (the scenario's [quality] band, else 0.5 N), a half-width [N], "
+                                   "or one per span; band_percent: the widths in % of each set-point; event_time [s], dt [s], deadline [s], step_tolerance [N], u_min / u_max [N m] (the torque "
                                    "limits torque_limit_steps counts against: 1 entry or N each; empty: none).")
-      .def(py::init([](double band, std::optional<double> event_time, std::optional<double> dt,
+      .def(py::init([](const py::object& band, bool band_percent, std::optional<double> event_time, std::optional<double> dt,
                        std::optional<double> deadline, double step_tolerance, std::vector<double> u_min,
                        std::vector<double> u_max) {
              MetricOptions o;
-             o.band = band;
+             if (!band.is_none()) {
+               std::vector<double> w;
+               if (py::isinstance<py::float_>(band) || py::isinstance<py::int_>(band)) w = {band.cast<double>()};
+               else w = band.cast<std::vector<double>>();
+               o.band = ToleranceBand{std::move(w), band_percent};
+             }
+             else if (band_percent) throw ConfigError("metrics.band_percent: needs a band (the widths in %)");
              o.event_time = event_time;
              o.dt = dt;
              o.deadline = deadline;
@@ -57,10 +64,11 @@ void bind_metrics(py::module_& m) {
              o.validate();
              return o;
            }),
-           py::arg("band") = 0.5, py::arg("event_time") = py::none(), py::arg("dt") = py::none(),
+           py::arg("band") = py::none(), py::arg("band_percent") = false, py::arg("event_time") = py::none(), py::arg("dt") = py::none(),
            py::arg("deadline") = py::none(), py::arg("step_tolerance") = 1e-6,
            py::arg("u_min") = std::vector<double>{}, py::arg("u_max") = std::vector<double>{})
-      .def_readonly("band", &MetricOptions::band)
+      .def_property_readonly("band", [](const MetricOptions& o) { return o.band ? std::optional<std::vector<double>>(o.band->width) : std::nullopt; })
+      .def_property_readonly("band_percent", [](const MetricOptions& o) { return o.band && o.band->percent; })
       .def_readonly("event_time", &MetricOptions::event_time)
       .def_readonly("dt", &MetricOptions::dt)
       .def_readonly("deadline", &MetricOptions::deadline)
@@ -69,17 +77,17 @@ void bind_metrics(py::module_& m) {
       .def_property_readonly("u_max", [](const MetricOptions& o) { return o.torque_limits.hi; })
       .def("__repr__", [](const MetricOptions& o) {
         auto opt = [](const std::optional<double>& v) { return v ? check_fmt(*v) : std::string("None"); };
-        return "MetricOptions(band=" + check_fmt(o.band) + ", event_time=" + opt(o.event_time) + ", dt=" + opt(o.dt) +
+        return "MetricOptions(band=" + (o.band ? o.band->text() : std::string("None")) + ", event_time=" + opt(o.event_time) + ", dt=" + opt(o.dt) +
                ", deadline=" + opt(o.deadline) + ", step_tolerance=" + check_fmt(o.step_tolerance) + ")";
       })
       .def(py::pickle(
           [](const MetricOptions& o) {
-            return py::make_tuple(o.band, o.event_time, o.dt, o.deadline, o.step_tolerance, o.torque_limits.lo,
-                                  o.torque_limits.hi);
+            return py::make_tuple(o.band ? py::cast(o.band->width) : py::none(), o.event_time, o.dt, o.deadline, o.step_tolerance, o.torque_limits.lo,
+                                  o.torque_limits.hi, o.band && o.band->percent);
           },
           [](const py::tuple& t) {
             MetricOptions o;
-            o.band = t[0].cast<double>();
+            if (!t[0].is_none()) o.band = ToleranceBand{t[0].cast<std::vector<double>>(), t.size() >= 8 && t[7].cast<bool>()};
             o.event_time = t[1].cast<std::optional<double>>();
             o.dt = t[2].cast<std::optional<double>>();
             o.deadline = t[3].cast<std::optional<double>>();

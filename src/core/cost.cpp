@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "r2r/error.hpp"
@@ -136,17 +137,24 @@ double L1Tension::evaluate_reference(int n, const double* x, const double* x_ref
 }
 
 // ---- tolerance band ----
-TensionBand::TensionBand(double band, bool count) : band_(band), count_(count) {
+TensionBand::TensionBand(double band, bool count) : band_{{band}, false}, count_(count) {
   check::non_negative("cost.band", band);
 }
 
+TensionBand::TensionBand(ToleranceBand band, bool count) : band_(std::move(band)), count_(count) {
+  band_.validate("cost.band", 0);
+}
+
 void TensionBand::evaluate(const CostBatch& b, float* out) const {
+  if (band_.width.size() != 1 && static_cast<int>(band_.width.size()) != b.n)
+    throw ConfigError("cost.band: has " + std::to_string(band_.width.size()) + " entries, must have 1 or N = " +
+                      std::to_string(b.n));
   const int count = b.count;
   float* __restrict o = out;
-  const float band = static_cast<float>(band_);
   for (int s = 0; s < count; ++s) o[s] = 0.f;
   for (int i = 0; i < b.n; ++i) {
     const float tr = b.x_ref[i];
+    const float band = static_cast<float>(band_.half_width(i, static_cast<double>(tr)));
     const float* __restrict t = b.T(i);
     if (count_) {
       for (int s = 0; s < count; ++s) o[s] += std::fabs(t[s] - tr) > band ? 1.f : 0.f;
@@ -164,7 +172,8 @@ double TensionBand::evaluate_reference(int n, const double* x, const double* x_r
   double acc = 0.0;
   for (int i = 0; i < n; ++i) {
     const double e = std::fabs(x[i] - x_ref[i]);
-    acc += count_ ? (e > band_ ? 1.0 : 0.0) : std::max(0.0, e - band_);
+    const double w = band_.half_width(i, x_ref[i]);
+    acc += count_ ? (e > w ? 1.0 : 0.0) : std::max(0.0, e - w);
   }
   return acc;
 }

@@ -12,7 +12,7 @@
 namespace r2r {
 
 void MetricOptions::validate() const {
-  check::positive("metrics.band", band);
+  if (band) band->validate("metrics.band", 0);
   if (event_time) check::finite("metrics.event_time", *event_time);
   if (dt) check::positive("metrics.dt", *dt);
   if (deadline) check::positive("metrics.deadline", *deadline);
@@ -82,7 +82,8 @@ SpanMetrics span_metrics(const Trajectory& tr, const Eigen::MatrixXd& u_eq, int 
   m.span = i + 1;
   auto err = [&](int k) { return tr.x(k, i) - tr.x_ref(k, i); };  // [N] T_i - T_ref_i
   auto ref = [&](int k) { return tr.x_ref(k, i); };               // [N]
-  auto outside = [&](int k) { return std::abs(err(k)) > opt.band; };
+  const ToleranceBand& band = *opt.band;  // set by compute_metrics
+  auto outside = [&](int k) { return band.outside(i, err(k), ref(k)); };
 
   // Convergence time: from t_e until the first sample after the last one outside the band.
   int last_out = -1;
@@ -244,13 +245,17 @@ RunMetrics compute_metrics(const Trajectory& tr, const LineModel& model, const M
     u_eq.row(k) = model.equilibrium_torque(T, v).transpose();
   }
 
+  MetricOptions o = opt;
+  if (!o.band) o.band = ToleranceBand{};
+  o.band->validate("metrics.band", n);
   RunMetrics r;
   r.event_time = t_e;
-  r.band = opt.band;
+  r.band = o.band->uniform_newtons() ? o.band->width[0] : std::numeric_limits<double>::quiet_NaN();
+  r.band_text = o.band->text();
   r.dt = dt;
   r.window_steps = steps - k_e;
   r.spans.reserve(static_cast<std::size_t>(n));
-  for (int i = 0; i < n; ++i) r.spans.push_back(span_metrics(tr, u_eq, i, k_e, t_e, dt, opt));
+  for (int i = 0; i < n; ++i) r.spans.push_back(span_metrics(tr, u_eq, i, k_e, t_e, dt, o));
   for (const SpanMetrics& s : r.spans) {
     r.mean_convergence_time += s.convergence_time / n;
     r.mean_max_deviation_pct += s.max_deviation_pct / n;
@@ -280,6 +285,7 @@ RunMetrics compute_metrics(const Trajectory& tr, const Scenario& sc, const Metri
   MetricOptions o = opt;
   if (!o.event_time) o.event_time = sc.event_time;
   if (!o.dt) o.dt = sc.dt;
+  if (!o.band) o.band = sc.band;
   const LineModel model(sc.line);
   return compute_metrics(tr, model, o);
 }

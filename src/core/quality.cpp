@@ -20,7 +20,7 @@ const char* to_string(Criterion c) {
 }
 
 void QualitySettings::validate() const {
-  check::non_negative("quality.band", band);
+  band.validate("quality.band", 0);
   check::finite("quality.t_min", t_min);
   if (std::isnan(t_max)) check::fail("quality.t_max", t_max, "must be a number");
   if (!(t_min < t_max)) check::fail("quality.t_max", t_max, "must be > quality.t_min = " + check::fmt(t_min));
@@ -90,10 +90,10 @@ std::shared_ptr<const CostTerm> criterion_cost_term(const QualitySettings& q) {
   return nullptr;
 }
 
-int band_count(int n, const double* T, const double* T_ref, double band) {
+int band_count(int n, const double* T, const double* T_ref, const ToleranceBand& band) {
   int c = 0;
   for (int i = 0; i < n; ++i)
-    if (std::abs(T[i] - T_ref[i]) > band) ++c;
+    if (band.outside(i, T[i] - T_ref[i], T_ref[i])) ++c;
   return c;
 }
 
@@ -109,6 +109,7 @@ QualityMetrics quality_metrics(const Trajectory& tr, double event_time, double d
   q.validate();
   check::positive("quality dt", dt);
   const int n = tr.n;
+  q.band.validate("quality.band", n);
   if (n < 1 || tr.x.cols() != 2 * n || tr.x_ref.cols() != 2 * n || tr.x.rows() != tr.steps() ||
       tr.x_ref.rows() != tr.steps())
     throw ConfigError("quality metrics: malformed trajectory (sizes)");

@@ -9,6 +9,7 @@ namespace r2r {
 
 void Scenario::validate() const {
   line.validate();
+  band.validate("quality.band", line.n());
   check::positive("simulation.dt", dt);
   check::positive("simulation.duration", duration);
   if (duration < dt) check::fail("simulation.duration", duration, "must be >= dt = " + check::fmt(dt));

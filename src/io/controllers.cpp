@@ -300,7 +300,13 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     apply_overrides(lmpc_keys(), o, s);
     const QualitySettings qs = read_quality_settings(file);
     // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
-    if (l1 && qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) s.l1_band = qs.band;
+    if (l1 && qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) {
+      const ToleranceBand& band = file.scenario.band;  // [quality] band, or --band
+      if (!band.uniform_newtons())
+        throw ConfigError(file.path + ": quality.lmpc_dead_zone: needs one band width in N for every span (the dead-zone "
+                          "L1 has one width; got " + band.text() + ")");
+      s.l1_band = band.width[0];
+    }
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     s.model_substeps = substeps;

@@ -10,6 +10,7 @@
 #include "r2r/error.hpp"
 #include "line_effects_config.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/quality_config.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/memory_estimate.hpp"
@@ -226,6 +227,7 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
   f.scenario = read_document(doc, name);
   f.document = std::make_shared<const toml::table>(std::move(doc));
   validate_controller_sections(f);
+  f.scenario.band = read_quality_settings(f).band;  // the band the run is judged by (band.hpp)
   return f;
 }
 

@@ -341,7 +341,7 @@ TEST(BaselineConfig, ShippedScenariosReadWithDefaults) {
     const r2r::QualitySettings qs = r2r::io::read_quality_settings(f);
     EXPECT_EQ(r2r::to_string(qs.criterion), o.value({"quality"}, "criterion"));
     for (const char* key : {"band", "t_min", "scale", "weight"}) {
-      const double got = std::string(key) == "band" ? qs.band : std::string(key) == "t_min" ? qs.t_min
+      const double got = std::string(key) == "band" ? qs.band.width[0] : std::string(key) == "t_min" ? qs.t_min
                          : std::string(key) == "scale" ? qs.scale : qs.weight;
       EXPECT_EQ(num(got), o.value({"quality"}, key)) << key;
     }

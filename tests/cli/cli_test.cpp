@@ -660,3 +660,27 @@ TEST_F(Cli, SummaryNamesSaturationAndWeightCollapse) {
   EXPECT_NE(r.out.find("note: weight collapse on "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("--target-ess"), std::string::npos) << r.out;
 }
+
+// ------------------------------------------------------------------------------- --band
+
+TEST_F(Cli, BandFlagReplacesTheScenariosBandInTheSummary) {
+  Result r = r2r("run -c pi -s " + quote(kTensionStep) + " --noise off");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("band +/-0.5 N"), std::string::npos) << r.out;
+  r = r2r("run -c pi -s " + quote(kTensionStep) + " --noise off --band 2%");
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_NE(r.out.find("band +/-2 % of T_ref"), std::string::npos) << r.out;
+  // A wide band settles sooner than the paper's: the convergence column of the avg row is smaller.
+  auto avg_convergence = [](const std::string& out) {
+    const std::size_t at = out.find("\n avg ");
+    return at == std::string::npos ? -1.0 : std::strtod(out.c_str() + at + 6, nullptr);
+  };
+  const double paper = avg_convergence(r2r("run -c pi -s " + quote(kTensionStep) + " --noise off").out);
+  const double wide = avg_convergence(r2r("run -c pi -s " + quote(kTensionStep) + " --noise off --band 5").out);
+  EXPECT_GT(paper, 0.0);
+  EXPECT_LT(wide, paper);
+  const std::string out = path("out.csv");
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band 1,2 -o " + quote(out), out, {"--band", "1 or N = 6"});
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band abc -o " + quote(out), out, {"--band"});
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band 200% -o " + quote(out), out, {"--band", "<= 100"});
+}

@@ -32,7 +32,7 @@ struct Batch {
 TEST(Quality, CostTermsAndPerStateDefinitionsAgree) {
   Batch bt({30.2f, 31.0f, 20.0f}, {40.0f, 39.0f, 70.0f});
   r2r::QualitySettings q;
-  q.band = 0.5;
+  q.band = r2r::ToleranceBand{{0.5}, false};
   q.t_min = 25.0;
   q.t_max = 60.0;
   float out[3];
@@ -49,7 +49,7 @@ TEST(Quality, CostTermsAndPerStateDefinitionsAgree) {
   for (int s = 0; s < 3; ++s) {
     const double T[2] = {bt.x[static_cast<std::size_t>(s)], bt.x[static_cast<std::size_t>(16 + s)]};
     const double R[2] = {30.0, 40.0};
-    const int bc = r2r::band_count(2, T, R, 0.5);
+    const int bc = r2r::band_count(2, T, R, r2r::ToleranceBand{{0.5}, false});
     const int lc = r2r::limit_count(2, T, 25.0, 60.0);
     EXPECT_EQ(bc, s == 0 ? 0 : 2);
     EXPECT_EQ(lc, s == 2 ? 2 : 0);
@@ -107,7 +107,7 @@ TEST(Quality, MetricsOfAHandTrajectory) {
   EXPECT_NEAR(m.l1, (0.2 + 1.0 + 1.0 + 0.0 + 0.0 + 22.0) * 0.1, 1e-12);
   EXPECT_NEAR(m.final_offset, 11.0, 1e-12);  // last 0.2 s: span 2 mean (0 + 22) / 2
   EXPECT_THROW(r2r::quality_metrics(tr, 5.0, 0.1, q), r2r::ConfigError);
-  q.band = -1.0;
+  q.band = r2r::ToleranceBand{{-1.0}, false};
   EXPECT_THROW(r2r::quality_metrics(tr, 0.0, 0.1, q), r2r::ConfigError);
 }
 

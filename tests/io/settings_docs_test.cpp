@@ -472,7 +472,8 @@ std::map<std::string, KeyCase> key_cases() {
   // [quality].
   auto q = [](auto get) { return [get](const ScenarioFile& f) { return get(read_quality_settings(f)); }; };
   t["quality.criterion"] = {"\"band\"", q([](const QualitySettings& s) { return enum_value(s.criterion); }), enum_value(Criterion::kBand)};
-  t["quality.band"] = {"0.7", q([](const QualitySettings& s) { return Values{s.band}; }), {0.7}};
+  t["quality.band"] = {"[0.7, 0.8, 0.9]", q([](const QualitySettings& s) { return s.band.width; }), {0.7, 0.8, 0.9}};
+  t["quality.band_unit"] = {"\"%\"", q([](const QualitySettings& s) { return flag(s.band.percent); }), {1}};
   t["quality.t_min"] = {"5", q([](const QualitySettings& s) { return Values{s.t_min}; }), {5}};
   t["quality.t_max"] = {"60", q([](const QualitySettings& s) { return Values{s.t_max}; }), {60}};
   t["quality.p"] = {"4", q([](const QualitySettings& s) { return Values{double(s.p)}; }), {4}};

@@ -257,7 +257,7 @@ TEST(Metrics, RejectsMalformedInput) {
   late.event_time = 5.0;  // after the last row
   EXPECT_THROW(compute_metrics(tr, model2(), late), ConfigError);
   MetricOptions bad_band = opts();
-  bad_band.band = 0.0;
+  bad_band.band = ToleranceBand{{-0.5}, false};
   EXPECT_THROW(compute_metrics(tr, model2(), bad_band), ConfigError);
   Trajectory bad_u = tr;
   bad_u.u.resize(kSteps, 3);

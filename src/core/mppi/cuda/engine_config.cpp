@@ -29,8 +29,11 @@ Term device_term(const mppi_detail::RolloutEntry& e, int n, std::vector<float>& 
   } else if (d.kind == CostTermKind::kL1Tension) {
     t.kind = kTermL1;
   } else if (const auto* band = dynamic_cast<const TensionBand*>(term)) {
+    if (!band->band().uniform_newtons())
+      throw ConfigError("mppi.backend: \"cuda\" evaluates a band of one width in N; " + where + " band is " +
+                        band->band().text() + " (use backend = \"cpu\")");
     t.kind = band->counts() ? kTermBandCount : kTermBand;
-    t.a = static_cast<float>(band->band());
+    t.a = static_cast<float>(band->band().width[0]);
   } else if (const auto* lim = dynamic_cast<const TensionLimits*>(term)) {
     t.kind = kTermLimits;
     t.a = static_cast<float>(lim->t_min());
