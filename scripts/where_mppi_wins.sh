@@ -1,15 +1,27 @@
 #!/usr/bin/env bash
-# The "where does MPPI win" suite of docs/where-mppi-wins.md: every line-effect and criterion
-# scenario x {PI, LMPC, LMPC-L1, MPPI} with and without the Kalman estimator, 10 seeds (common random
-# numbers), two jobs at a time; the 4-minute winding scenario with 3 seeds; the controllers that
-# know the drive ('+drive') on the two drive scenarios; the LMPCs' exact criterion forms
-# ([quality] lmpc_exact); the NMPC offline bound on two scenarios (3 seeds, only if built with
-# Ipopt); the figure. Takes ~25 minutes on 2 cores. Usage: scripts/where_mppi_wins.sh [OUT_DIR] [SEEDS]
+# The tables and figures of docs/where-mppi-wins.md.
+#
+# 1. The fair rerun (issue 19): suites/where-mppi-wins-fair.toml (six real-line scenarios x eight
+#    rows x 10 seeds) and suites/where-mppi-wins-rewind.toml (the winding roll, 3 seeds), through
+#    `r2r study`; the figure docs/figures/where-mppi-wins-fair.png. About 20 minutes on 2 cores.
+# 2. With FIRST=1 also the first comparison (issue 10: every line-effect and criterion scenario x
+#    {PI, LMPC, LMPC-L1, MPPI} with and without the Kalman estimator at the paper's settings, the
+#    '+drive' rows, the exact criterion forms, the NMPC bound, the first figure): ~25 more minutes.
+#
+# Usage: scripts/where_mppi_wins.sh [OUT_DIR] [SEEDS]     (SEEDS replaces the fair suite's 10)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-build/where-mppi-wins}
 SEEDS=${2:-10}
 R2R=${R2R:-build/release/r2r}
+mkdir -p "$OUT"
+"$R2R" study suites/where-mppi-wins-fair.toml --seeds "$SEEDS" --workers 2 -o "$OUT/fair"
+"$R2R" study suites/where-mppi-wins-rewind.toml --workers 2 -o "$OUT/fair-rewind"
+/usr/bin/python3 scripts/plot_where_mppi_wins_fair.py "$OUT/where-mppi-wins-fair.png" \
+  "$OUT/fair/summary.csv" "$OUT/fair-rewind/summary.csv"
+cat "$OUT/fair/tables.md" "$OUT/fair-rewind/tables.md"
+[ "${FIRST:-0}" = 1 ] || exit 0
+
 CTRL=pi,lmpc,lmpc+kf,lmpc-l1,lmpc-l1+kf,mppi,mppi+kf
 "$R2R" wins --seeds "$SEEDS" --workers 2 -c "$CTRL" -o "$OUT/effects" \
   -s scenarios/real-slack-startup.toml scenarios/real-drive-limits.toml scenarios/real-measurement.toml \

@@ -14,6 +14,7 @@
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/scenario_writer.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/io/suggest.hpp"
 #include "r2r/io/suite.hpp"

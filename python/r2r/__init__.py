@@ -115,12 +115,17 @@ def make_controller(scenario, name, **overrides):
     """make_controller(scenario, name, **overrides) -> Controller.
 
     Builds exactly what `r2r run -s FILE -c name` builds from the scenario's sections ([mppi],
-    [cost], [lmpc], [lmpc_l1], [pi]) with the C++ factory. name: one of controller_kinds()
-    ("mppi", "lmpc", "lmpc-l1", "pi", "ff", and "nmpc" when built with Ipopt). overrides: the CLI's
-    flags (the settings schema's overrides, `r2r run --help`), with their rules: samples, horizon
-    (control moves, for every controller), threads, iterations, lambda (or lambda_), nu,
-    target_ess, r_follows_temperature, on_collapse, r_scale, cost ("quadratic" | "quadratic+l1"),
-    seed (the controller part of `--seed`). Unknown names or broken rules raise ConfigError.
+    [cost], [lmpc], [lmpc_l1], [pi], [controller], [quality], [estimator]) with the C++ factory.
+    name: one of controller_kinds() ("mppi", "lmpc", "lmpc-l1", "pi", "ff", and "nmpc" when built
+    with Ipopt), with the suffixes of parse_controller_kind. overrides:
+      * the CLI's flags (`r2r run --help`), with their rules: samples, horizon (control moves, for
+        every controller), threads, iterations, lambda (or lambda_), nu, target_ess,
+        r_follows_temperature, on_collapse, r_scale, cost ("quadratic" | "quadratic+l1"), seed (the
+        controller part of `--seed`);
+      * any other key of a controller section (`r2r keys`), bare when one section has it
+        (make_controller(sc, "pi", kp=0.3)) or as sections={"pi": {"kp": [0.3] * 6}}; the value is
+        set in a copy of the scenario's section and read with the file's rules.
+    Unknown names or broken rules raise ConfigError naming the key and the rule.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError("make_controller: scenario must be an r2r.Scenario, got %r" % type(scenario).__name__)

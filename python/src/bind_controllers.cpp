@@ -299,6 +299,77 @@ io::ControllerOverrides overrides_from(const py::dict& kw) {
   return o;
 }
 
+namespace {
+// A Python value as a TOML literal (for a controller-section key given as a keyword).
+std::string toml_literal(const py::handle& v, const std::string& where) {
+  if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
+  if (py::isinstance<py::int_>(v)) return py::str(v).cast<std::string>();
+  if (py::isinstance<py::float_>(v)) return py::repr(v).cast<std::string>();  // shortest round trip
+  if (py::isinstance<py::str>(v)) {
+    std::string out = "\"";
+    for (char c : v.cast<std::string>()) {
+      if (c == '"' || c == '\\') out += '\\';
+      if (static_cast<unsigned char>(c) < 0x20) raise(config_error, where + ": control characters are not allowed");
+      out += c;
+    }
+    return out + "\"";
+  }
+  if (py::isinstance<py::list>(v) || py::isinstance<py::tuple>(v) ||
+      (py::hasattr(v, "tolist") && py::hasattr(v, "shape"))) {
+    py::object seq = py::hasattr(v, "tolist") ? v.attr("tolist")() : py::reinterpret_borrow<py::object>(v);
+    std::string out = "[";
+    bool first = true;
+    for (const py::handle item : seq) {
+      out += (first ? "" : ", ") + toml_literal(item, where);
+      first = false;
+    }
+    return out + "]";
+  }
+  raise(config_error, where + " = " + py::repr(v).cast<std::string>() + ": must be a number, bool, str or a list of them");
+  return "";
+}
+}  // namespace
+
+Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw) {
+  Settings out;
+  py::dict flags;
+  std::vector<io::SectionValue> values;
+  for (auto item : kw) {
+    const std::string key = item.first.cast<std::string>();
+    bool is_flag = key == "seed" || key == "lambda_";
+    for (const io::RunFlag& f : io::run_flags()) is_flag = is_flag || f.name == key;
+    if (is_flag) {
+      flags[item.first] = item.second;
+    } else if (key == "sections") {
+      if (!py::isinstance<py::dict>(item.second))
+        raise(config_error, "sections = " + py::repr(item.second).cast<std::string>() + ": must be a dict {section: {key: value}}");
+      for (auto sec : item.second.cast<py::dict>()) {
+        const std::string section = py::str(sec.first).cast<std::string>();
+        if (!py::isinstance<py::dict>(sec.second))
+          raise(config_error, "sections['" + section + "']: must be a dict {key: value}");
+        if (py::len(sec.second) == 0) raise(config_error, "sections['" + section + "']: is empty, give at least one key");
+        for (auto kv : sec.second.cast<py::dict>()) {
+          const std::string k = py::str(kv.first).cast<std::string>();
+          values.push_back({section, k, toml_literal(kv.second, section + "." + k)});
+        }
+      }
+    } else {
+      try {
+        values.push_back({io::section_of_key(key, kind, "make_controller"), key, toml_literal(item.second, key)});
+      } catch (const ConfigError& e) {
+        raise(config_error, e.what());
+      }
+    }
+  }
+  out.overrides = overrides_from(flags);
+  try {
+    out.file = io::with_section_values(file, values, "make_controller");
+  } catch (const ConfigError& e) {
+    raise(config_error, e.what());
+  }
+  return out;
+}
+
 // ---- bindings -----------------------------------------------------------------------------------
 
 void bind_controllers(py::module_& m) {
@@ -443,8 +514,8 @@ void bind_controllers(py::module_& m) {
   m.def(
       "_make_controller",
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
-        const io::ControllerOverrides ov = overrides_from(kw);
-        std::unique_ptr<Controller> c = io::make_controller(kind, s.file, ov);
+        const Settings st = settings_from(s.file, kind, kw);
+        std::unique_ptr<Controller> c = io::make_controller(kind, st.file, st.overrides);
         py::object o = py::cast(std::move(c));
         o.attr("_n") = s.file.scenario.line.n();
         return o;

@@ -57,10 +57,11 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec, const 
                              const std::shared_ptr<ReturnedControllers>& returned) {
   if (py::isinstance<py::tuple>(spec) && py::len(spec) == 2 && py::isinstance<py::str>(spec[py::int_(0)])) {
     const auto kind = spec[py::int_(0)].cast<std::string>();
-    const io::ControllerOverrides ov = overrides_from(spec[py::int_(1)].cast<py::dict>());
+    const Settings st = settings_from(s.file, kind, spec[py::int_(1)].cast<py::dict>());
+    const io::ControllerOverrides ov = st.overrides;
     // Validate once here (clear error before any thread starts), like the CLI does per run.
-    (void)io::make_controller(kind, s.file, ov);
-    const io::ScenarioFile file = s.file;
+    (void)io::make_controller(kind, st.file, ov);
+    const io::ScenarioFile file = st.file;
     return ControllerFactory([file, kind, ov](std::uint64_t seed) {
       io::ControllerOverrides o = ov;
       o.seed = seed;  // as `r2r run --seed` and `r2r paper`: the run seed keys the controller's sampling

@@ -9,6 +9,7 @@
 #include "common.hpp"
 #include "r2r/controller.hpp"
 #include "r2r/io/controllers.hpp"
+#include "r2r/io/section_values.hpp"
 
 namespace r2r::python {
 
@@ -45,6 +46,14 @@ class HeldController final : public Controller {
 /// Overrides from Python keyword arguments (samples=, iterations=, target_ess=, cost=, ...): the
 /// settings schema's overrides (io::run_flags) with the CLI's flag rules. Raises ConfigError for unknown names or values breaking a rule.
 io::ControllerOverrides overrides_from(const py::dict& kw);
+/// The keywords of make_controller: the overrides (run flags, seed), and every other key of a
+/// controller section, bare (kp=0.3: the section that has it, io::section_of_key) or as
+/// sections={"pi": {"kp": 0.3}}, set in a copy of the scenario's sections and validated with them.
+struct Settings {
+  io::ScenarioFile file;
+  io::ControllerOverrides overrides;
+};
+Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw);
 std::vector<std::string> kinds();
 
 }  // namespace r2r::python

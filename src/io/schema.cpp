@@ -86,32 +86,47 @@ namespace {
 struct SectionTable {
   const char* name;
   std::string (*markdown)();
+  std::vector<std::string> (*keys)();
 };
 template <class S>
 std::string rows_of(const std::vector<Key<S>>& (*keys)()) {
   return markdown_rows(keys(), S{});
 }
+template <class S>
+std::vector<std::string> names_of(const std::vector<Key<S>>& (*keys)()) {
+  std::vector<std::string> out;
+  for (const Key<S>& k : keys()) out.emplace_back(k.key);
+  return out;
+}
+#define R2R_SECTION(name, table) {name, [] { return rows_of(table); }, [] { return names_of(table); }}
 const SectionTable kSectionTables[] = {
-    {"controller", [] { return rows_of(shared_keys); }},
-    {"cost", [] { return rows_of(cost_keys); }},
-    {"mppi", [] { return rows_of(mppi_keys); }},
-    {"lmpc", [] { return rows_of(lmpc_keys); }},
-    {"lmpc_l1", [] { return rows_of(lmpc_l1_keys); }},
-    {"pi", [] { return rows_of(pi_keys); }},
-    {"quality", [] { return rows_of(quality_keys); }},
-    {"estimator", [] { return rows_of(estimator_keys); }},
-    {"effects.slack", [] { return rows_of(slack_keys); }},
-    {"effects.drive", [] { return rows_of(drive_keys); }},
-    {"effects.measurement", [] { return rows_of(measurement_keys); }},
-    {"effects.rewind", [] { return rows_of(rewind_keys); }},
-    {"effects.backlash", [] { return rows_of(backlash_keys); }},
+    R2R_SECTION("controller", shared_keys),
+    R2R_SECTION("cost", cost_keys),
+    R2R_SECTION("mppi", mppi_keys),
+    R2R_SECTION("lmpc", lmpc_keys),
+    R2R_SECTION("lmpc_l1", lmpc_l1_keys),
+    R2R_SECTION("pi", pi_keys),
+    R2R_SECTION("quality", quality_keys),
+    R2R_SECTION("estimator", estimator_keys),
+    R2R_SECTION("effects.slack", slack_keys),
+    R2R_SECTION("effects.drive", drive_keys),
+    R2R_SECTION("effects.measurement", measurement_keys),
+    R2R_SECTION("effects.rewind", rewind_keys),
+    R2R_SECTION("effects.backlash", backlash_keys),
 };
+#undef R2R_SECTION
 }  // namespace
 
 std::vector<std::string> settings_sections() {
   std::vector<std::string> out;
   for (const SectionTable& t : kSectionTables) out.emplace_back(t.name);
   return out;
+}
+
+std::vector<std::string> settings_section_keys(const std::string& section) {
+  for (const SectionTable& t : kSectionTables)
+    if (section == t.name) return t.keys();
+  throw ConfigError("section = " + check::quote(section, 40) + ": has no key table");
 }
 
 std::string settings_keys_markdown(const std::string& section) {

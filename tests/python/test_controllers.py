@@ -67,7 +67,7 @@ def sc_path(name):
 
 
 @pytest.mark.parametrize("kw,msg", [
-    ({"sample": 10}, "unknown override 'sample'"),
+    ({"sample": 10}, "unknown setting 'sample'"),
     ({"samples": 0}, "samples = 0"),
     ({"samples": 2.5}, "integer"),
     ({"cost": "l2"}, "cost"),

@@ -73,7 +73,7 @@ def test_failures(scenarios):
     assert r.failed() == 2 and "boom" in r.runs[2].error and r.runs[0].ok
     with pytest.raises(RuntimeError, match="must return an r2r.Controller"):
         r2r.run_experiment(scenarios[:1], [("bad", lambda s: 42)], 1)
-    with pytest.raises(r2r.ConfigError, match="unknown override"):
+    with pytest.raises(r2r.ConfigError, match="unknown setting"):
         r2r.run_experiment(scenarios[:1], [r2r.ControllerSpec("m", kind="mppi", sampels=3)], 1)
     with pytest.raises(r2r.ConfigError, match="unknown controller"):
         r2r.ControllerSpec("x", kind="mpc")

@@ -20,7 +20,7 @@ def test_keywords_are_the_cli_flags_with_their_rules(sc):
         r2r.make_controller(sc, "mppi", lambda_=0.0)
     with pytest.raises(r2r.ConfigError, match="must be one of"):
         r2r.make_controller(sc, "mppi", on_collapse="retry")
-    with pytest.raises(r2r.ConfigError, match="unknown override"):
+    with pytest.raises(r2r.ConfigError, match="unknown setting"):
         r2r.make_controller(sc, "mppi", horizn=3)
 
 

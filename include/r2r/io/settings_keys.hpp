@@ -17,6 +17,8 @@ namespace r2r::io {
 /// The sections that have a key table: "controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi",
 /// "quality", "estimator".
 std::vector<std::string> settings_sections();
+/// The keys of a section's table, in table order; ConfigError for an unknown section.
+std::vector<std::string> settings_section_keys(const std::string& section);
 /// The key table of a section as markdown (header and one row per key); ConfigError for an unknown section.
 std::string settings_keys_markdown(const std::string& section);
 

@@ -1,0 +1,32 @@
+#pragma once
+// Settings given by key outside a scenario file (Python's make_controller(sc, "pi", kp=0.3), a
+// suite row's `sections`): the scenario's controller sections with some keys replaced, read and
+// validated by the same readers as the file's own keys.
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "r2r/io/scenario_file.hpp"
+
+namespace r2r::io {
+
+/// One key of a controller section and its value as a TOML literal ("0.3", "[1, 2, 3]", "\"clamping\"").
+struct SectionValue {
+  std::string section;  ///< controller, cost, mppi, lmpc, lmpc_l1, pi, quality or estimator
+  std::string key;
+  std::string toml_value;
+};
+
+/// The controller sections whose key table has `key`, in table order.
+std::vector<std::string> controller_sections_with_key(std::string_view key);
+/// The section a bare key of controller kind `kind` ("pi", "lmpc+kf", ...) belongs to: the only
+/// controller section with it, else the kind's own section among several ([pi] for pi, [lmpc_l1]
+/// then [lmpc] for lmpc-l1, ...). ConfigError naming `where`, the key and the candidates when none or
+/// several fit.
+std::string section_of_key(std::string_view key, const std::string& kind, const std::string& where);
+/// A copy of `file` with the values set in its controller sections, then validated like the file
+/// (validate_controller_sections): ConfigError "<where>: section.key: rule" on any problem.
+ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<SectionValue>& values,
+                                 const std::string& where);
+
+}  // namespace r2r::io
