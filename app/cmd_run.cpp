@@ -61,6 +61,7 @@ void register_run(CLI::App& app) {
     std::string noise = "on";
     io::ControllerOverrides ov;
     std::string band;           // --band: replaces the scenario's [quality] band
+    std::vector<std::string> set;  // --set [section.]key=value: any controller-section key
     bool supervise = false;     // issue 22: the safety supervisor after the controller
     double deadline_budget = 0.0;
     SupervisorFlags sup;
@@ -78,6 +79,11 @@ void register_run(CLI::App& app) {
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
       ->check(cli::seed_value());
   sub->add_option("--band", o->band, kBandFlagHelp);
+  sub->add_option("--set", o->set,
+                  "Set any key of a controller section ([pi], [mppi], [lmpc], [cost], ...; `r2r keys`) for this run: "
+                  "--set pi.kp=0.3, --set 'pi.kp=[1,2,3]', or a bare key where one section has it (--set kp=0.3); "
+                  "the value is TOML, read with the file's rules; repeatable")
+      ->take_all();
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
   add_settings_flags(sub, o->ov);
   // --- issue 22 (fieldbus): the safety supervisor (docs/fieldbus.md, "Safety supervisor") ---
@@ -94,6 +100,7 @@ void register_run(CLI::App& app) {
   sub->callback([o] {
     if (!o->out.empty()) io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
+    if (!o->set.empty()) f = io::with_section_values(f, parse_set_flags(o->set, o->controller), "--set");
     if (!o->band.empty()) set_band(f, o->band);
     if (o->seed) {
       f.scenario.plant.seed = *o->seed;

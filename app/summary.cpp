@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "r2r/diagnostics.hpp"
+#include "r2r/error.hpp"
 #include "r2r/metrics.hpp"
 
 namespace r2r::app {
@@ -12,6 +13,27 @@ void set_band(io::ScenarioFile& f, const std::string& text) {
   ToleranceBand b = parse_band(text, "--band");
   b.validate("--band", f.scenario.line.n());
   f.scenario.band = std::move(b);
+}
+
+std::vector<io::SectionValue> parse_set_flags(const std::vector<std::string>& items, const std::string& kind) {
+  std::vector<io::SectionValue> out;
+  for (const std::string& item : items) {
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+      throw ConfigError("--set " + check::quote(item, 80) + ": must be [section.]key=value (e.g. pi.kp=0.3)");
+    std::string name = item.substr(0, eq);
+    const std::string value = item.substr(eq + 1);
+    const std::size_t dot = name.rfind('.');
+    std::string section;
+    if (dot == std::string::npos) {
+      section = io::section_of_key(name, kind, "--set " + name);
+    } else {
+      section = name.substr(0, dot);
+      name = name.substr(dot + 1);
+    }
+    out.push_back({section, name, value});
+  }
+  return out;
 }
 
 void print_summary(std::ostream& os, const Scenario& sc, const Trajectory& tr, const std::string& label,

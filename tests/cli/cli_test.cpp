@@ -245,7 +245,7 @@ TEST_F(Cli, NoiseOffHoldsTheEquilibriumBeforeTheEvent) {
 }
 
 TEST_F(Cli, SameSeedSameFileOtherSeedOtherFile) {
-  const std::string a = path("a.csv"), b = path("b.csv"), c = path("c.csv");
+  const std::string a = path("in_a.csv"), b = path("in_b.csv"), c = path("in_c.csv");
   ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 7 -o " + quote(a)).status, 0);
   ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 7 -o " + quote(b)).status, 0);
   ASSERT_EQ(r2r("simulate -s " + quote(kSpeedUp) + " --seed 8 -o " + quote(c)).status, 0);
@@ -683,4 +683,30 @@ TEST_F(Cli, BandFlagReplacesTheScenariosBandInTheSummary) {
   expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band 1,2 -o " + quote(out), out, {"--band", "1 or N = 6"});
   expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band abc -o " + quote(out), out, {"--band"});
   expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --band 200% -o " + quote(out), out, {"--band", "<= 100"});
+}
+
+// ---------------------------------------------------------------------------------- --set
+
+TEST_F(Cli, SetFlagEqualsTheKeyInTheFile) {
+  std::string text = slurp(kTensionStep);
+  const std::string with_pi = write("with_pi.toml", text + "\n[pi]\nkp = 2.5\nki = 7.0\n");
+  const std::string a = path("in_a.csv"), b = path("in_b.csv"), c = path("in_c.csv");
+  ASSERT_EQ(r2r("run -c pi -s " + quote(with_pi) + " --seed 3 -o " + quote(a)).status, 0);
+  const Result r = r2r("run -c pi -s " + quote(kTensionStep) + " --seed 3 --set pi.kp=2.5 --set ki=7.0 -o " + quote(b));
+  ASSERT_EQ(r.status, 0) << r.err;
+  ASSERT_EQ(r2r("run -c pi -s " + quote(kTensionStep) + " --seed 3 -o " + quote(c)).status, 0);
+  // Every column but the compute time: the same trajectory and torques.
+  const auto without_timing = [](const Csv& csv) {
+    std::vector<std::vector<std::string>> rows = csv.cells;
+    const std::size_t ct = static_cast<std::size_t>(csv.col("compute_time_s"));
+    for (auto& r : rows) r.erase(r.begin() + static_cast<std::ptrdiff_t>(ct));
+    return rows;
+  };
+  EXPECT_EQ(without_timing(read_csv(a)), without_timing(read_csv(b)));
+  EXPECT_NE(without_timing(read_csv(a)), without_timing(read_csv(c)));  // the key took effect
+  const std::string out = path("out.csv");
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --set kq=1 -o " + quote(out), out, {"--set", "'kq'", "did you mean 'kp'"});
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --set pi.kp=-1 -o " + quote(out), out, {"pi.kp", ">= 0"});
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --set kp -o " + quote(out), out, {"--set", "key=value"});
+  expect_bad_input("run -c pi -s " + quote(kTensionStep) + " --set band=1 -o " + quote(out), out, {"several sections"});
 }
