@@ -66,8 +66,24 @@ SuiteScenario read_scenario(const toml::table& t, const std::string& file, const
     std::error_code ec;
     if (!fs::is_regular_file(p, ec)) r.fail("file", "no such scenario file: " + p.string());
     s.path = p.lexically_normal().string();
+    // Optional: the same file with every drive held to one torque rate limit (the fair rerun of
+    // docs/where-mppi-wins.md holds every controller to it), under its own name.
+    const bool has_rate = r.has("drive_rate_limit");
+    const double rate = r.number("drive_rate_limit", 0.0, Rule::kPositive);
+    const std::string name = r.string("name", "", {});
+    if (r.has("name"))
+      if (const std::string rule = file_component_rule(name); !rule.empty()) r.fail("name", rule);
     r.finish();
     s.file = load_scenario(s.path);
+    if (has_rate) {
+      s.file.scenario.plant.effects.drive.rate_limit = {rate};
+      try {
+        s.file.scenario.validate();
+      } catch (const ConfigError& e) {
+        r.fail("drive_rate_limit", e.what());
+      }
+    }
+    if (!name.empty()) s.file.scenario.name = name;
     return s;
   }
   std::optional<TableReader> g = r.table("generate");

@@ -215,3 +215,28 @@ TEST_F(SuiteFile, ScenarioNameMustBeAFileComponent) {
 }
 
 }  // namespace
+
+// A [[scenario]] may hold every drive of its file to one torque rate limit, under its own name (the
+// fair rerun of docs/where-mppi-wins.md holds every controller to the same drive limit).
+TEST_F(SuiteFile, ScenarioDriveRateLimitAndName) {
+  const std::string head = "[suite]\nname = \"t\"\nseeds = 2\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n\n"
+                           "[[scenario]]\nfile = \"tiny-step.toml\"\nname = \"tiny-step-rate500\"\ndrive_rate_limit = 500.0\n\n";
+  const auto s = r2r::io::load_suite(write(head + kRow));
+  ASSERT_EQ(s.scenarios.size(), 2u);
+  EXPECT_TRUE(s.scenarios[0].file.scenario.plant.effects.drive.rate_limit.empty() ||
+              s.scenarios[0].file.scenario.plant.effects.drive.rate_limit[0] == 0.0);
+  EXPECT_EQ(s.scenarios[1].file.scenario.name, "tiny-step-rate500");
+  EXPECT_EQ(s.scenarios[1].file.scenario.plant.effects.drive.rate_limit, std::vector<double>({500.0}));
+  EXPECT_TRUE(s.scenarios[1].file.scenario.plant.effects.drive.enabled());
+  const auto error_of = [&](const std::string& scen) {
+    try {
+      (void)r2r::io::load_suite(write("[suite]\nname = \"t\"\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + scen + "\n" + kRow));
+    } catch (const r2r::ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("drive_rate_limit = -1.0").find("drive_rate_limit"), std::string::npos);
+  EXPECT_NE(error_of("drive_rate_limit = \"fast\"").find("drive_rate_limit"), std::string::npos);
+  EXPECT_NE(error_of("name = \"a/b\"").find("name"), std::string::npos);
+}
