@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "config_error.hpp"
 #include "r2r/band.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
@@ -17,14 +18,7 @@
 namespace {
 using namespace r2r;
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+const auto& error_of = r2r_test::config_error_of;
 
 TEST(Band, HalfWidthInNewtonsPerSpanAndInPercent) {
   const ToleranceBand one{{0.5}, false};

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "config_error.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/suite.hpp"
@@ -23,14 +24,7 @@ using r2r::ConfigError;
 
 const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
 
-std::string error_of(const std::function<void()>& f) {
-  try {
-    f();
-  } catch (const ConfigError& e) {
-    return e.what();
-  }
-  return "";
-}
+const auto& error_of = r2r_test::config_error_of;
 
 TEST(Shard, ParsesAndDealsJobsRoundRobin) {
   const auto s = r2r::io::parse_shard("2/3");
@@ -228,15 +222,12 @@ TEST_F(SuiteFile, ScenarioDriveRateLimitAndName) {
   EXPECT_EQ(s.scenarios[1].file.scenario.name, "tiny-step-rate500");
   EXPECT_EQ(s.scenarios[1].file.scenario.plant.effects.drive.rate_limit, std::vector<double>({500.0}));
   EXPECT_TRUE(s.scenarios[1].file.scenario.plant.effects.drive.enabled());
-  const auto error_of = [&](const std::string& scen) {
-    try {
+  const auto suite_error = [&](const std::string& scen) {
+    return error_of([&] {
       (void)r2r::io::load_suite(write("[suite]\nname = \"t\"\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + scen + "\n" + kRow));
-    } catch (const r2r::ConfigError& e) {
-      return std::string(e.what());
-    }
-    return std::string();
+    });
   };
-  EXPECT_NE(error_of("drive_rate_limit = -1.0").find("drive_rate_limit"), std::string::npos);
-  EXPECT_NE(error_of("drive_rate_limit = \"fast\"").find("drive_rate_limit"), std::string::npos);
-  EXPECT_NE(error_of("name = \"a/b\"").find("name"), std::string::npos);
+  EXPECT_NE(suite_error("drive_rate_limit = -1.0").find("drive_rate_limit"), std::string::npos);
+  EXPECT_NE(suite_error("drive_rate_limit = \"fast\"").find("drive_rate_limit"), std::string::npos);
+  EXPECT_NE(suite_error("name = \"a/b\"").find("name"), std::string::npos);
 }
