@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # The tables and figures of docs/where-mppi-wins.md.
 #
-# 1. The fair rerun (issue 19): suites/where-mppi-wins-fair.toml (six real-line scenarios x eight
-#    rows x 10 seeds) and suites/where-mppi-wins-rewind.toml (the winding roll, 3 seeds), through
-#    `r2r study`; the figure docs/figures/where-mppi-wins-fair.png. About 20 minutes on 2 cores.
+# 1. The fair rerun (issue 19), through `r2r study`: suites/where-mppi-wins-fair.toml (six
+#    real-line scenarios and four of them with every drive held to 500 N m/s, x the rows, 10 seeds),
+#    suites/where-mppi-wins-rewind.toml (the winding roll with and without the limit, 3 seeds),
+#    suites/where-mppi-wins-control.toml (what the rollout effects add on backlash); the figure
+#    (docs/figures/where-mppi-wins-fair.png) and the doc's compact tables. About 40 minutes on 2 cores.
 # 2. With FIRST=1 also the first comparison (issue 10: every line-effect and criterion scenario x
 #    {PI, LMPC, LMPC-L1, MPPI} with and without the Kalman estimator at the paper's settings, the
 #    '+drive' rows, the exact criterion forms, the NMPC bound, the first figure): ~25 more minutes.
@@ -17,9 +19,12 @@ R2R=${R2R:-build/release/r2r}
 mkdir -p "$OUT"
 "$R2R" study suites/where-mppi-wins-fair.toml --seeds "$SEEDS" --workers 2 -o "$OUT/fair"
 "$R2R" study suites/where-mppi-wins-rewind.toml --workers 2 -o "$OUT/fair-rewind"
+"$R2R" study suites/where-mppi-wins-control.toml --seeds "$SEEDS" --workers 2 -o "$OUT/fair-control"
 /usr/bin/python3 scripts/plot_where_mppi_wins_fair.py "$OUT/where-mppi-wins-fair.png" \
   "$OUT/fair/summary.csv" "$OUT/fair-rewind/summary.csv"
-cat "$OUT/fair/tables.md" "$OUT/fair-rewind/tables.md"
+# The compact tables of the doc (IAE, band, torque activity, step time per row and scenario).
+/usr/bin/python3 scripts/where_mppi_wins_tables.py "$OUT/fair/tables.md" "$OUT/fair-rewind/tables.md" \
+  "$OUT/fair-control/tables.md" | tee "$OUT/fair-tables.md"
 [ "${FIRST:-0}" = 1 ] || exit 0
 
 CTRL=pi,lmpc,lmpc+kf,lmpc-l1,lmpc-l1+kf,mppi,mppi+kf
