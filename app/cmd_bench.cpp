@@ -81,6 +81,9 @@ void print(const BenchResult& r, const MppiSettings& s, int n) {
               1e3 * r.median_s, 1e3 * r.p99_s, 1e3 * r.mean_s);
   std::printf("  rollout-steps/s %.3g  (%.2f ns per rollout-roller-step)\n", rollout_steps / r.median_s,
               1e9 * r.median_s / (rollout_steps * n));
+  if (s.uncertainty_on())
+    std::printf("  uncertainty sampling: M = %d parameter sets per perturbation (%.2f ns per perturbation-set-roller-step)\n",
+                s.parameter_samples, 1e9 * r.median_s / (rollout_steps * n * s.parameter_samples));
   if (s.backend == MppiBackend::kCuda)
     std::printf("  MPPI backend cuda (%s; R2R_CUDA_GRAPH=%s), normals %s; times include the transfers\n",
                 mppi_cuda_device_name().c_str(), std::getenv("R2R_CUDA_GRAPH") ? std::getenv("R2R_CUDA_GRAPH") : "1",
@@ -103,6 +106,8 @@ void register_bench(CLI::App& app) {
     std::string backend = "cpu";
     std::string isa = "auto";
     std::string scenario;  // --scenario F: its [effects.*] in the rollouts (mppi+effects)
+    int parameter_samples = 0;      // --parameter-samples M: the uncertainty sampling (0: off)
+    double uncertainty_ea = 0.2;    // --uncertainty-ea S: its E A spread (uniform half-width)
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -143,6 +148,15 @@ void register_bench(CLI::App& app) {
                   "Roll out this scenario's line effects ([effects.*], as mppi+effects does) on its N rollers:\n"
                   "the cost of the effects against the ideal model (issue 19)")
       ->check(CLI::ExistingFile);
+  sub->add_option("--parameter-samples", o->parameter_samples,
+                  "The uncertainty sampling ([mppi] parameter_samples): every perturbation rolled out under M\n"
+                  "drawn parameter sets (E A uniform within --uncertainty-ea); 0 = off (the default)")
+      ->check(cli::integer_in(0, 64))
+      ->capture_default_str();
+  sub->add_option("--uncertainty-ea", o->uncertainty_ea,
+                  "With --parameter-samples: the relative half-width of E A ([mppi] uncertainty_ea, uniform)")
+      ->check(CLI::Range(1e-6, 0.999))
+      ->capture_default_str();
   sub->callback([o] {
     const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
@@ -153,6 +167,11 @@ void register_bench(CLI::App& app) {
     ms.normals = o->normals == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
     ms.backend = o->backend == "cuda" ? MppiBackend::kCuda : MppiBackend::kCpu;
     ms.isa = o->isa == "avx512" ? MppiIsa::kAvx512 : o->isa == "portable" ? MppiIsa::kPortable : MppiIsa::kAuto;
+    if (o->parameter_samples > 0) {
+      ms.uncertainty_ea = {o->uncertainty_ea};
+      ms.uncertainty_distribution = UncertaintyDistribution::kUniform;
+      ms.parameter_samples = o->parameter_samples;
+    }
     if (!o->scenario.empty()) {
       const io::ScenarioFile f = io::load_scenario(o->scenario);
       ms.effects = f.scenario.plant.effects;

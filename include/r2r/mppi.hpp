@@ -67,6 +67,19 @@ enum class MppiIsa {
   kPortable,  ///< plain loops (vectorised by the compiler) and the generic rollout
 };
 
+/// How the uncertainty sampling draws the line's parameter factors (MppiSettings::uncertainty_*).
+enum class UncertaintyDistribution {
+  kNormal,   ///< factor 1 + sigma z, z standard normal truncated at +-3 (sigma = the key's value)
+  kUniform,  ///< factor 1 + h u, u uniform on [-1, 1] (h = the key's value, the half-width)
+};
+/// What the uncertainty sampling makes of a perturbation's M path costs.
+enum class UncertaintyRisk {
+  kMean,  ///< their mean (default)
+  kCvar,  ///< CVaR_alpha: the mean of the worst ceil((1 - alpha) M) of them
+};
+const char* to_string(UncertaintyDistribution v);
+const char* to_string(UncertaintyRisk v);
+
 const char* to_string(MppiBackend v);
 const char* to_string(MppiIsa v);
 const char* to_string(NormalTransform v);
@@ -129,6 +142,21 @@ struct MppiSettings {
   /// rate limit and delay are planned with through rate_limit / input_delay above). All off by
   /// default: the rollouts are then eq. (10) exactly, bit for bit.
   LineEffects effects;
+  /// The line's parameter uncertainty in the rollouts (docs/mppi.md, "Sampling the parameter
+  /// uncertainty"; off by default: all three empty or zero, the rollouts are then eq. (10) with the
+  /// controller's nominal [line], bit for bit). Relative spread (normal: the standard deviation;
+  /// uniform: the half-width) of E A per span, f per roller and J per roller, 1 entry or N. Every
+  /// step draws parameter_samples (M) parameter sets around the nominal from the seed and the step
+  /// counter (the same sets for all K perturbations and all iterations of the step); each
+  /// perturbation is rolled out under all M and its path cost is their mean or CVaR (risk).
+  std::vector<double> uncertainty_ea, uncertainty_f, uncertainty_j;
+  UncertaintyDistribution uncertainty_distribution = UncertaintyDistribution::kNormal;
+  int parameter_samples = 1;  ///< M parameter sets per step (1..64)
+  UncertaintyRisk risk = UncertaintyRisk::kMean;
+  double cvar_alpha = 0.75;   ///< CVaR level in (0, 1) (risk = cvar)
+  /// Whether the uncertainty sampling is on (any uncertainty_* entry > 0).
+  bool uncertainty_on() const;
+
   /// cpu (default) or cuda: the same algorithm, noise stream and settings on a CUDA device (one
   /// transfer in and one out per step). A build without the CUDA backend refuses "cuda" here; a
   /// CUDA build refuses it at construction when no device is usable, for custom cost terms,
@@ -227,6 +255,15 @@ class MppiReferenceController final : public Controller {
 /// This is the double-precision form (the oracle's; icdf16 by exact quantiles).
 double mppi_normal(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample,
                    std::uint32_t flat_index, NormalTransform normals = NormalTransform::kBoxMuller);
+/// The uncertainty sampling's parameter set m (0..M-1) of a step: the controller's nominal line
+/// with E (hence E A) of every span, f and J of every roller multiplied by their drawn factors
+/// (Philox4x32-10, key = seed, counter (m, q, 0xFFFFFFFF, step) with q = 0..3N-1 for E A, f, J;
+/// distinct from the noise stream, whose third word is the iteration). Both MPPI implementations
+/// roll out exactly these sets (the fast one in float).
+LineParams mppi_parameter_set(const MppiSettings& settings, const LineParams& nominal, std::uint32_t step, int m);
+/// The risk measure over one perturbation's M path costs (non-finite ones count as +inf).
+double mppi_risk(const MppiSettings& settings, std::span<double> costs);
+
 /// Eq. (11) weights with the minimum subtracted: w_k = exp(-(S_k - min S) / temperature).
 /// Returns the effective sample size (sum w)^2 / sum w^2.
 double mppi_weights(std::span<const double> costs, double temperature, std::span<double> weights);

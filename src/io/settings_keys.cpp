@@ -153,6 +153,32 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
        .doc = "remedy while collapsed", .flag = &O::on_collapse},
       {.key = "collapse_target_ess", .field = R2R_FIELD(S, collapse_target_ess), .rule = Rule::kPositive,
        .doc = "ESS target of the ess_temperature remedy (<= samples)"},
+      // The line's parameter uncertainty in the rollouts (docs/mppi.md, "Sampling the parameter uncertainty").
+      {.key = "uncertainty_ea", .field = R2R_FIELD(S, uncertainty_ea), .rule = Rule::kNonNegative,
+       .doc = "relative spread of E A per span in the rollouts (normal: std, uniform: half-width; 0 = none); any > 0 turns the uncertainty sampling on",
+       .default_text = "none", .rule_text = "number or N numbers in [0, 1/3) (normal) or [0, 1) (uniform)"},
+      {.key = "uncertainty_f", .field = R2R_FIELD(S, uncertainty_f), .rule = Rule::kNonNegative,
+       .doc = "relative spread of the friction f per roller in the rollouts", .default_text = "none",
+       .rule_text = "number or N numbers in [0, 1/3) (normal) or [0, 1) (uniform)"},
+      {.key = "uncertainty_j", .field = R2R_FIELD(S, uncertainty_j), .rule = Rule::kNonNegative,
+       .doc = "relative spread of the inertia J per roller in the rollouts", .default_text = "none",
+       .rule_text = "number or N numbers in [0, 1/3) (normal) or [0, 1) (uniform)"},
+      {.key = "uncertainty_distribution",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.uncertainty_distribution); },
+                          [](S& s, const std::string& v) {
+                            s.uncertainty_distribution = v == "uniform" ? UncertaintyDistribution::kUniform : UncertaintyDistribution::kNormal;
+                          },
+                          "normal|uniform"),
+       .doc = "the parameter factors: 1 + sigma z, z normal truncated at +-3, or 1 + h u, u uniform on [-1, 1]"},
+      {.key = "parameter_samples", .field = R2R_FIELD(S, parameter_samples), .min = 1, .max = 64,
+       .doc = "M parameter sets per step, each perturbation rolled out under all M (M x the rollout cost); > 1 needs an uncertainty_* > 0"},
+      {.key = "risk",
+       .field = choice<S>([](const S& s) -> std::string { return to_string(s.risk); },
+                          [](S& s, const std::string& v) { s.risk = v == "cvar" ? UncertaintyRisk::kCvar : UncertaintyRisk::kMean; },
+                          "mean|cvar"),
+       .doc = "a perturbation's path cost over the M sets: their mean, or CVaR (mean of the worst ceil((1 - cvar_alpha) M))"},
+      {.key = "cvar_alpha", .field = R2R_FIELD(S, cvar_alpha), .rule = Rule::kPositive,
+       .doc = "CVaR level of risk = \"cvar\"", .rule_text = "number in (0, 1)"},
   };
   return k;
 }

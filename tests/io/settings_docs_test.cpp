@@ -453,6 +453,17 @@ std::map<std::string, KeyCase> key_cases() {
   t["mppi.on_collapse"] = {"\"ess_temperature\"", m([](const MppiSettings& s) { return enum_value(s.on_collapse); }),
                            enum_value(CollapseRemedy::kEssTemperature)};
   t["mppi.collapse_target_ess"] = {"200", m([](const MppiSettings& s) { return Values{s.collapse_target_ess}; }), {200}};
+  // The parameter uncertainty in the rollouts (off unless an uncertainty_* entry is > 0).
+  t["mppi.uncertainty_ea"] = {"[0.1, 0.2, 0.05]", m([](const MppiSettings& s) { return cat({s.uncertainty_ea, flag(s.uncertainty_on())}); }),
+                              {0.1, 0.2, 0.05, 1}};
+  t["mppi.uncertainty_f"] = {"0.3", m([](const MppiSettings& s) { return cat({s.uncertainty_f, flag(s.uncertainty_on())}); }), {0.3, 0.3, 0.3, 1}};
+  t["mppi.uncertainty_j"] = {"[0.01, 0.02, 0.03]", m([](const MppiSettings& s) { return s.uncertainty_j; }), {0.01, 0.02, 0.03}};
+  t["mppi.uncertainty_distribution"] = {"\"uniform\"", m([](const MppiSettings& s) { return enum_value(s.uncertainty_distribution); }),
+                                        enum_value(UncertaintyDistribution::kUniform)};
+  t["mppi.parameter_samples"] = {"6", m([](const MppiSettings& s) { return Values{double(s.parameter_samples)}; }), {6},
+                                 "uncertainty_ea = 0.1\n"};
+  t["mppi.risk"] = {"\"cvar\"", m([](const MppiSettings& s) { return enum_value(s.risk); }), enum_value(UncertaintyRisk::kCvar)};
+  t["mppi.cvar_alpha"] = {"0.6", m([](const MppiSettings& s) { return Values{s.cvar_alpha}; }), {0.6}};
   // [lmpc] reaches lmpc (and, under [lmpc_l1], lmpc-l1); [lmpc_l1] reaches lmpc-l1.
   add_lmpc_cases(t, "lmpc", lmpc_of);
   add_lmpc_cases(t, "lmpc_l1", lmpc_l1_of);

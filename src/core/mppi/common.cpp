@@ -9,6 +9,7 @@
 #include "backend.hpp"
 #include "common.hpp"
 #include "kernels.hpp"
+#include "uncertainty.hpp"
 #include "cuda/engine.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
@@ -86,6 +87,7 @@ void MppiSettings::validate(int n) const {
   // sums, is about K H N / 32 bytes of device memory.
   if (backend == MppiBackend::kCuda && static_cast<long long>(samples) * horizon * n > 100'000'000'000LL)
     check::fail("mppi.samples", samples, "samples * horizon * N must be <= 1e11 with backend = \"cuda\"");
+  mppi_detail::validate_uncertainty(*this, n);  // uncertainty.cpp
   if (backend == MppiBackend::kCpu) (void)mppi_detail::cpu_backend(isa);  // throws where isa cannot run here
   if (backend == MppiBackend::kCuda) {
     if (!mppi_cuda_compiled())

@@ -11,6 +11,7 @@
 #include "r2r/per_roller.hpp"
 #include "rollout.hpp"
 #include "sampling.hpp"
+#include "uncertainty.hpp"
 #include "weights.hpp"
 #include "cuda/engine.hpp"
 #include "../thread_pool.hpp"
@@ -155,6 +156,7 @@ struct MppiController::Impl {
     if (!input_valid(in)) return reject(in, ControlStatus::kInvalidState, t0);
     prepare_step(in);
     if (observer) prepare_effects(in);
+    if (ws.unc) mppi_detail::prepare_uncertainty(ws);  // this step's M parameter sets
     if (engine) return device_step(in, t0);
     if (ws.drive_clamp) {
       start_torque(in);

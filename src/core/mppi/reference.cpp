@@ -34,6 +34,11 @@ struct MppiReferenceController::Impl {
   std::unique_ptr<detail::EffectsPlant> fplant;
   std::unique_ptr<EffectsObserver> observer;
   Eigen::VectorXd z0, ua0;  // the rollouts' start (extended state, applied torque)
+  // The parameter uncertainty (settings.uncertainty_*): this step's M parameter sets; the
+  // rollout model uses *rollout_params while set (the nominal line otherwise).
+  bool unc = false;
+  std::vector<LineParams> unc_sets;
+  const LineParams* rollout_params = nullptr;
 
   Impl(const LineModel& m, double dt_, MppiSettings st, CostSpec cs)
       : model(m), dt(dt_), s(std::move(st)), cost(std::move(cs)), c(mppi_detail::make_constants(model, dt, s)) {
@@ -51,6 +56,10 @@ struct MppiReferenceController::Impl {
       fplant = std::make_unique<detail::EffectsPlant>(model, rollout_effects(s.effects), false, s.model_substeps, false, 0);
       observer = std::make_unique<EffectsObserver>(model.params(), s.effects, dt);
     }
+    unc = s.uncertainty_on();
+    if (unc && fx)
+      throw ConfigError("mppi.parameter_samples: the uncertainty sampling (uncertainty_* > 0) does not compose with the "
+                        "line effects in the rollouts (mppi+effects); use one or the other");
   }
 
   /// The rollouts' start with the effects: z = [T^v, v, (R), (w_m, d) per backlash roller].
@@ -84,7 +93,7 @@ struct MppiReferenceController::Impl {
     for (int s_i = 0; s_i < s.model_substeps; ++s_i) model_substep(x, u, v0, dt / s.model_substeps);
   }
   void model_substep(std::vector<double>& x, const std::vector<double>& u, double v0, double hs) const {
-    const LineParams& p = model.params();
+    const LineParams& p = rollout_params != nullptr ? *rollout_params : model.params();
     std::vector<double> xn(x.size());
     for (int i = 0; i < n; ++i) {
       const auto a = static_cast<std::size_t>(i);
@@ -134,6 +143,10 @@ struct MppiReferenceController::Impl {
       return in.reference[std::min<std::size_t>(static_cast<std::size_t>(i), in.reference.size() - 1)];
     };
     if (fx) prepare_effects(in);
+    if (unc) {
+      unc_sets.clear();
+      for (int m = 0; m < s.parameter_samples; ++m) unc_sets.push_back(mppi_parameter_set(s, model.params(), step_count, m));
+    }
     const bool dev = s.control_cost == ControlCostReference::kDeviation;
     const double scale = s.cost_integration == CostIntegration::kDt ? dt : 1.0;
     ControlStatus status = ControlStatus::kOk;
@@ -162,10 +175,13 @@ struct MppiReferenceController::Impl {
       std::vector<double> parts(diag.term_share.size(), 0.0);
       for (int kk = 0; kk < k; ++kk) {
         perturbation(kk, du);
+        double C = 0.0;
+        auto path_cost = [&]() {
         std::vector<double> x(in.x->data(), in.x->data() + 2 * n);
         Eigen::VectorXd z = z0, u_applied = ua0;  // (ua: the nominal above)
         if (fx) physical(z, x);
-        double S = 0.0, C = 0.0;
+        double S = 0.0;
+        C = 0.0;
         for (int i = 1; i <= h - 1; ++i) {
           const ReferencePoint& rp = ref(i - 1);
           const double* d = &du[static_cast<std::size_t>((i - 1) * n)];
@@ -193,6 +209,20 @@ struct MppiReferenceController::Impl {
         }
         const auto& term = cost.terminal.empty() ? cost.stage : cost.terminal;
         S += state_cost(term, cost.terminal_weight, x, ref(h - 1), nullptr, nullptr, h, true) * scale;
+        return S;
+        };
+        double S = 0.0;
+        if (unc) {  // every parameter set; S = their mean or CVaR (the control part C is the same in each)
+          std::vector<double> sm(unc_sets.size());
+          for (std::size_t m = 0; m < unc_sets.size(); ++m) {
+            rollout_params = &unc_sets[m];
+            sm[m] = path_cost();
+          }
+          rollout_params = nullptr;
+          S = mppi_risk(s, sm);
+        } else {
+          S = path_cost();
+        }
         costs[static_cast<std::size_t>(kk)] = std::isnan(S) ? std::numeric_limits<double>::infinity() : S;
         control_costs[static_cast<std::size_t>(kk)] = C;
       }

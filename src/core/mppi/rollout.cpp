@@ -8,6 +8,10 @@
 namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
 void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
+  if (ws.unc) {  // the parameter uncertainty (off by default)
+    rollout_block_uncertain(ws, w, blk, part_sums);
+    return;
+  }
   if (ws.fx) {  // the line effects (off by default)
     rollout_block_effects(ws, w, blk, part_sums);
     return;

@@ -28,6 +28,11 @@ void model_substep(const Workspace& ws, const float* xa, float* xb, const float*
 /// paths when any effect is on (the fused kernel has no effects: it falls back to this one).
 void rollout_block_effects(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
 
+/// The rollout under the line's parameter uncertainty (settings.uncertainty_*; rollout_uncertain.cpp):
+/// every lane under each of the step's M parameter sets, S = their mean or CVaR. Replaces both
+/// paths when on (the fused kernel holds one model: it falls back to this generic one).
+void rollout_block_uncertain(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+
 // ---- pieces shared by the paths ----
 /// Adds weight * term over the entries into S and the per-part sums (rollout_generic.cpp).
 void add_terms(const Workspace& ws, BlockScratch& w, const std::vector<RolloutEntry>& entries, CostBatch& batch,

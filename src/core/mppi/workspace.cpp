@@ -5,6 +5,7 @@
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
+#include "uncertainty.hpp"
 
 #include <cmath>
 #include <cstring>
@@ -112,6 +113,16 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   }
 
   setup_effects();
+  // The parameter uncertainty (off by default; uncertainty.cpp, rollout_uncertain.cpp).
+  unc = settings.uncertainty_on();
+  if (unc) {
+    if (fx)
+      throw ConfigError("mppi.parameter_samples: the uncertainty sampling (uncertainty_* > 0) does not compose with the "
+                        "line effects in the rollouts (mppi+effects); use one or the other");
+    unc_m = settings.parameter_samples;
+    unc_tail = cvar_tail_count(settings.cvar_alpha, unc_m);
+    unc_roller.assign(static_cast<std::size_t>(unc_m * n), roller.front());
+  }
   fill(x_ref, h * 2 * n, 0.f);
   fill(u_eq, h * n, 0.f);
   fill(u_eq_d, h * n, 0.0);
@@ -147,6 +158,10 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
       w.fxa.alloc(static_cast<std::size_t>(nfx) * ub);
       w.fxb.alloc(static_cast<std::size_t>(nfx) * ub);
       if (fx_slack) w.x_phys.alloc(2 * static_cast<std::size_t>(n) * ub);
+    }
+    if (unc) {
+      w.unc_costs.alloc(static_cast<std::size_t>(unc_m) * ub);
+      w.unc_parts.assign(static_cast<std::size_t>(nparts), 0.0);
     }
   }
   records.resize(static_cast<std::size_t>(nblocks));

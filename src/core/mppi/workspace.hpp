@@ -58,6 +58,8 @@ struct alignas(64) BlockScratch {
   std::vector<std::uint8_t> group_needed;  ///< B/16: 16-lane group has a nonzero weight
   FloatBuffer fxa, fxb;        ///< nfx x B effect states (line effects only, effects_rollout.cpp)
   FloatBuffer x_phys;          ///< 2N x B physical state for the costs (slack only: T = max(0, T^v))
+  FloatBuffer unc_costs;       ///< M x B path costs under each parameter set (uncertainty sampling only)
+  std::vector<double> unc_parts;  ///< nparts: one parameter set's part sums (uncertainty sampling only)
   double t_sampling = 0.0, t_rollout = 0.0, t_update = 0.0;
 };
 
@@ -169,6 +171,12 @@ struct Workspace {
   float rw_th = 0, rw_jc = 0, rw_c4 = 0, rw_rc4 = 0, rw_jd = 0;  ///< h, J_core, 1/2 pi rho w, R_core^4, 2 pi rho w
   std::vector<float> fx_x0;       ///< 2N: the start state, tensions virtual (slack)
   std::vector<float> fx_s0;       ///< nfx: the effects' start state
+
+  // ---- the line's parameter uncertainty in the rollouts (settings.uncertainty_*, rollout_uncertain.cpp) ----
+  bool unc = false;                  ///< uncertainty sampling on: its rollout replaces both paths
+  int unc_m = 0;                     ///< M parameter sets per step
+  int unc_tail = 0;                  ///< risk = cvar: the worst costs averaged (ceil((1 - alpha) M))
+  std::vector<RollerModel> unc_roller;  ///< M x N: this step's sets (prepare_uncertainty)
 
   // ---- per iteration: the nominal sequence and its control-cost coefficients ----
   std::vector<double> nominal;       ///< (H-1) x N, stored as deviation or absolute
