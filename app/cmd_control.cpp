@@ -6,6 +6,7 @@
 #include <string>
 
 #include "cli_checks.hpp"
+#include "r2r/io/controllers.hpp"
 #include "commands.hpp"
 #include "stop_signal.hpp"
 #include "summary.hpp"
@@ -34,7 +35,7 @@ void register_control(CLI::App& app) {
       "with the register map of docs/fieldbus.md): read -> validate -> update (under a deadline) ->\n"
       "supervise -> write, every period. Writes `r2r run`'s CSV plus fallback and communication columns.");
   sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML): the controller's model and set-points")->required();
-  sub->add_option("-c,--controller", o->controller, "Controller, as `r2r run -c`: mppi, lmpc, lmpc-l1, pi (+kf, +drive, +effects, +startup)")
+  sub->add_option("-c,--controller", o->controller, "Controller, as `r2r run -c`: mppi, lmpc, lmpc-l1, pi (+kf, +drive, +effects, +startup; not +oracle)")
       ->capture_default_str();
   sub->add_option("--connect", o->connect, "HOST:PORT of the line")->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path")->required();
@@ -69,6 +70,10 @@ void register_control(CLI::App& app) {
       ov.seed = *o->seed;
     }
     o->s.supervisor.validate(f.scenario.line.n());
+    if (io::parse_controller_kind(o->controller).oracle)
+      throw ConfigError("--controller = '" + o->controller +
+                        "': '+oracle' reads the simulated plant's true hidden states, which a line over the "
+                        "fieldbus does not have (use it with r2r run, wins or study)");
     auto ctrl = io::make_controller(o->controller, f, ov);
     install_stop_handlers();
     const fieldbus::ControlResult r = fieldbus::run_control(f.scenario, *ctrl, o->s, stop_flag());

@@ -71,7 +71,7 @@ void register_run(CLI::App& app) {
       "sections ([mppi], [cost], [lmpc], [pi]); the flags below override the common ones. Writes the\n"
       "`simulate` CSV schema plus compute_time_s,status columns.");
   sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
-  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound; where built); suffixes +kf (Kalman estimate), +drive (plans with [effects.drive]), +effects (models the scenario's [effects.*]), +startup (start-up-from-slack sequence); docs/scenarios.md")
+  sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound; where built); suffixes +kf (Kalman estimate), +drive (plans with [effects.drive]), +effects (models the scenario's [effects.*]), +oracle (with +effects: reads the plant's TRUE hidden states of the effects instead of reconstructing them; an upper bound no real line has), +startup (start-up-from-slack sequence); docs/scenarios.md")
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path (without it the run prints its summary only)");
   sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")

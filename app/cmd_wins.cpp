@@ -71,7 +71,7 @@ void register_wins(CLI::App& app) {
       "and the quality criteria (band steps, limit violations, max deviation, offset). Writes\n"
       "OUT/summary.csv and OUT/tables.md. See docs/where-mppi-wins.md.");
   sub->add_option("-s,--scenario", o->scenarios, "Scenario files (TOML)")->required();
-  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
+  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+oracle' = with +effects, the plant's true hidden states (an upper bound no real line has), '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
       ->capture_default_str();
   sub->add_option("--seeds", o->seeds, "Seeds 1..n")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();

@@ -20,6 +20,8 @@ enum class ControlStatus {
 };
 const char* to_string(ControlStatus s);
 
+struct EffectsState;  // include/r2r/effects_model.hpp
+
 /// What a controller sees at one control instant.
 struct ControlInput {
   double t = 0.0;                          ///< [s]
@@ -29,6 +31,13 @@ struct ControlInput {
   std::span<const ReferencePoint> reference;
   /// [m] measured radius of the rewind roll (last roller), 0 when the line has none.
   double rewind_radius = 0.0;
+  /// [rad/s] measured motor speeds of the backlash rollers (LineEffects::backlash.rollers order)
+  /// where [effects.backlash] motor_encoder = true (quantised like the roller encoders), else null.
+  const Eigen::VectorXd* motor_speed = nullptr;
+  /// The plant's TRUE extended state (the hidden states of the line effects), filled by the
+  /// simulation only (run_closed_loop); null elsewhere. Only a "+oracle" controller reads it (an
+  /// upper bound that no real line has: include/r2r/effects_model.hpp); every other ignores it.
+  const EffectsState* plant_effects = nullptr;
 };
 
 struct ControlOutput {
@@ -43,6 +52,9 @@ struct ControlOutput {
 /// when it has none.
 struct TorqueBounds {
   std::vector<double> lo, hi;
+  /// [N m/s] the drive's rate limit the controller plans with (MppiSettings / LmpcSettings
+  /// rate_limit, 1 or N entries; empty: none): a wrapper that changes the output (+kf) holds it too.
+  std::vector<double> rate;
 };
 
 class Controller {
@@ -67,6 +79,10 @@ class Controller {
   /// The torque limits step()'s output stays within (none by default): what a run summary counts
   /// saturation against. A wrapper reports its inner controller's.
   virtual TorqueBounds torque_limits() const { return {}; }
+  /// A wrapper that changes step()'s output (+kf: u - d_u, clamped) reports the torque actually
+  /// sent for the period now starting, after step(); a controller that reconstructs the drive's
+  /// state from its commands (EffectsObserver) records it instead of its own output. Default: none.
+  virtual void command_sent(const Eigen::VectorXd& /*u*/) {}
 };
 
 /// True when every entry is finite and tensions/speeds lie within generous physical bounds

@@ -10,13 +10,23 @@
 //                           load cell reads zero (T^v = measured T while it reads > 0)
 //   rewind radius           as measured (ControlInput::rewind_radius: the winder's diameter
 //                           calculation)
-//   backlash twist, motor   the plant's encoders measure the roller (load) speeds only, no motor
-//   speed                   encoder: the shaft is taken as loaded in contact, w_m = w_l and
+//   backlash twist, motor   by default the plant's encoders measure the roller (load) speeds
+//   speed                   only: the shaft is taken as loaded in contact, w_m = w_l and
 //                           d = alpha sign(u) + u / k with u the reconstructed applied torque (the
-//                           plant's own initial state); with a motor encoder d would be the
-//                           integral of w_m - w_l
+//                           plant's own initial state). With [effects.backlash] motor_encoder = true
+//                           (the servo drive's own encoder on the motor, ControlInput::motor_speed):
+//                           w_m as measured and d integrated from the loaded initial state,
+//                           d += dt (w_m - v / R) per period (with encoder counts the measured
+//                           speeds are count differences, so the sum is the count difference of
+//                           motor and roller: exact to two counts; exact speeds: trapezoid)
+//
+// "+oracle" (EffectsObserver with oracle = true): the plant's TRUE hidden states instead
+// (ControlInput::plant_effects, filled by the simulation only): an upper bound that no real line
+// has. The virtual tension of a slack span (T^v <= 0) is the plant's; a taut span keeps the
+// load cell's reading, as without the oracle (the measurement is no hidden state).
 #include <Eigen/Dense>
 
+#include "r2r/controller.hpp"
 #include "r2r/line.hpp"
 #include "r2r/line_effects.hpp"
 
@@ -50,23 +60,36 @@ class EffectsObserver {
  public:
   /// line: the controller's line (its model); fx: the plant's effects (all of them: the drive's
   /// delay and rate limit shape the applied torque); dt: the control period.
-  EffectsObserver(const LineParams& line, const LineEffects& fx, double dt);
+  /// oracle: "+oracle", update(in) returns the plant's true hidden states (in.plant_effects).
+  EffectsObserver(const LineParams& line, const LineEffects& fx, double dt, bool oracle = false);
   void reset();
   /// y: measured [T, v] (size 2N); rewind_radius: measured; v0: the unwind speed of the period
-  /// now starting (the reference's: an exogenous known speed, held over the period).
-  const EffectsState& update(const Eigen::VectorXd& y, double rewind_radius, double v0);
-  /// The command sent for the period now starting.
+  /// now starting (the reference's: an exogenous known speed, held over the period);
+  /// motor_speed: the measured motor speeds of the backlash rollers (motor_encoder; null: none).
+  const EffectsState& update(const Eigen::VectorXd& y, double rewind_radius, double v0,
+                             const Eigen::VectorXd* motor_speed = nullptr);
+  /// update() with what the controller sees (in.x, in.rewind_radius, in.reference[0].v0,
+  /// in.motor_speed); under oracle the plant's hidden states (in.plant_effects) in place of the
+  /// reconstruction (which is still run, so that the command history stays current).
+  /// Needs usable(in).
+  const EffectsState& update(const ControlInput& in);
+  /// False when update(in) cannot run: the oracle without in.plant_effects (or of the wrong size).
+  bool usable(const ControlInput& in) const;
+  bool oracle() const { return oracle_; }
+  /// The command sent for the period now starting (a wrapper's command_sent() replaces it).
   void commanded(const Eigen::VectorXd& u);
-  const EffectsState& state() const { return s_; }
+  /// What the last update() returned (the oracle's state under oracle).
+  const EffectsState& state() const { return oracle_ ? o_ : s_; }
 
  private:
   LineParams p_;
   LineEffects fx_;
   double dt_;
   int n_;
-  bool started_ = false, have_cmd_ = false;
-  EffectsState s_;
-  Eigen::VectorXd cmd_, cmd_prev_, urate_, y_prev_;
+  bool oracle_ = false;
+  bool started_ = false, have_cmd_ = false, have_twist_ = false;
+  EffectsState s_, o_;
+  Eigen::VectorXd cmd_, cmd_prev_, urate_, y_prev_, wm_prev_;
   double v0_prev_ = 0.0;
 };
 

@@ -96,6 +96,7 @@ class EstimatingController final : public Controller {
   bool thread_safe() const override { return inner_->thread_safe(); }
   const Controller* instance() const override { return inner_->instance(); }
   TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
+  void command_sent(const Eigen::VectorXd& u) override { inner_->command_sent(u); }
   const SteadyStateKalman* filter() const { return kf_.get(); }
   const Controller& inner() const { return *inner_; }
 
@@ -107,6 +108,8 @@ class EstimatingController final : public Controller {
   std::unique_ptr<SteadyStateKalman> kf_;
   Eigen::VectorXd xh_, u_delayed_;  // u_delayed_: the command acting now (input_delay)
   Eigen::VectorXd u_lo_, u_hi_;     // the inner controller's torque limits (-inf/+inf: none)
+  Eigen::VectorXd rate_step_;       // the inner's rate limit times dt (+inf: none)
+  Eigen::VectorXd u_sent_;          // the last torque sent (the rate limit's reference)
   double v0_prev_ = 0.0;
   bool have_prev_ = false;
   ControlOutput out_;

@@ -66,6 +66,10 @@ struct BacklashSettings {
   double stiffness = 1e3;       ///< k [N m/rad] (> 0)
   double damping = 5.0;         ///< c [N m s/rad] (>= 0)
   double motor_fraction = 0.1;  ///< J_m / J_i, in (0, 1)
+  /// A motor encoder on each backlash roller (a servo drive's own encoder sits on the motor; the
+  /// roller encoders measure the load side): Plant::measured_motor_speed, counted with the
+  /// roller's effects.measurement.encoder_counts where set, else exact. Off: roller speeds only.
+  bool motor_encoder = false;
   bool enabled() const { return !rollers.empty(); }
 };
 

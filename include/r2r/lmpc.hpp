@@ -124,6 +124,10 @@ struct LmpcSettings {
   /// delay, rate limit and lag here feed the observer only. Slack, backlash and the measurement are
   /// not modelled (a QP holds neither T = max(0, .) nor a dead band). Nothing enabled = plain LMPC.
   LineEffects effects;
+  /// "+oracle": the lag state and the rewind radius from the plant's TRUE state
+  /// (ControlInput::plant_effects) instead of EffectsObserver's: an upper bound no real line has.
+  /// Without plant_effects a step returns the safe torque with kInvalidState.
+  bool effects_oracle = false;
   /// True if effects has a lag > 0 or a rewind roll (what changes the LMPC's model).
   bool effects_model_any() const;
 
@@ -158,9 +162,14 @@ class LmpcController final : public Controller {
 
   std::string name() const override { return settings_.variant == LmpcVariant::kL1 ? "lmpc-l1" : "lmpc"; }
   int horizon() const override { return settings_.horizon + 1; }
-  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max}; }
+  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max, settings_.rate_limit}; }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
+  /// Records the torque a wrapper actually sent (+kf) in the effects observer.
+  void command_sent(const Eigen::VectorXd& u) override;
+  /// The hidden states the last step planned from (lag state, radius); null without "+effects"
+  /// that changes the model (effects_model_any()).
+  const EffectsState* effects_state() const;
 
   const LmpcSettings& settings() const { return settings_; }
   const LmpcDiagnostics& diagnostics() const { return diag_; }

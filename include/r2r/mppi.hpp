@@ -129,6 +129,11 @@ struct MppiSettings {
   /// rate limit and delay are planned with through rate_limit / input_delay above). All off by
   /// default: the rollouts are then eq. (10) exactly, bit for bit.
   LineEffects effects;
+  /// "+oracle" (with effects): the rollouts start from the plant's TRUE hidden states
+  /// (ControlInput::plant_effects) instead of EffectsObserver's reconstruction: an upper bound
+  /// that no real line has (include/r2r/effects_model.hpp). Without plant_effects a step returns
+  /// the safe torque with kInvalidState. No effect in the rollouts: no effect at all.
+  bool effects_oracle = false;
   /// cpu (default) or cuda: the same algorithm, noise stream and settings on a CUDA device (one
   /// transfer in and one out per step). A build without the CUDA backend refuses "cuda" here; a
   /// CUDA build refuses it at construction when no device is usable, for custom cost terms,
@@ -179,9 +184,14 @@ class MppiController final : public Controller {
 
   std::string name() const override { return "mppi"; }
   int horizon() const override;
-  TorqueBounds torque_limits() const override { return {settings().u_min, settings().u_max}; }
+  TorqueBounds torque_limits() const override { return {settings().u_min, settings().u_max, settings().rate_limit}; }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
+  /// Records the torque a wrapper actually sent (+kf) in the effects observer.
+  void command_sent(const Eigen::VectorXd& u) override;
+  /// The hidden states of the line effects the last step's rollouts started from (the observer's
+  /// or, under effects_oracle, the plant's); null without effects in the rollouts.
+  const EffectsState* effects_state() const;
 
   const MppiDiagnostics& last_diagnostics() const;
   const MppiSettings& settings() const;
@@ -208,6 +218,8 @@ class MppiReferenceController final : public Controller {
   int horizon() const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
+  void command_sent(const Eigen::VectorXd& u) override;
+  const EffectsState* effects_state() const;
   const MppiDiagnostics& last_diagnostics() const;
   const std::vector<double>& last_costs() const;
   Eigen::MatrixXd nominal() const;

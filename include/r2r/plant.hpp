@@ -11,6 +11,8 @@
 
 namespace r2r {
 
+struct EffectsState;  // include/r2r/effects_model.hpp
+
 enum class Integrator {
   kEuler,  ///< Euler-Maruyama; with substeps = 1 exactly eqs. (3)-(5)
   kRk4,    ///< classic RK4 for the drift per sub-step, plus the additive noise increment
@@ -48,6 +50,13 @@ class Plant {
   const Eigen::VectorXd& measured() const;
   /// [m] the rewind roll's current radius (measured by the winder's diameter calculation); 0 if none.
   double rewind_radius() const;
+  /// [rad/s] measured motor speeds of the backlash rollers where [effects.backlash] motor_encoder
+  /// = true (quantised like the roller's encoder when it has counts), else empty.
+  const Eigen::VectorXd& measured_motor_speed() const;
+  /// The TRUE hidden states of the line effects at the start of the period (the virtual tensions,
+  /// the applied torque, the rewind radius, the backlash motor speeds and twists): what a
+  /// "+oracle" controller reads (ControlInput::plant_effects). False (out untouched) without effects.
+  bool true_effects(EffectsState& out) const;
   /// Advances one control period dt with torque u held and unwind speed v0 held.
   /// Step k's noise is drawn from counters (k, substep, roller).
   void advance(const Eigen::VectorXd& u, double v0, double dt);

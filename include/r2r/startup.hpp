@@ -37,6 +37,9 @@ class StartupSequence final : public Controller {
   bool thread_safe() const override { return inner_->thread_safe(); }
   const Controller* instance() const override { return inner_->instance(); }
   TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
+  void command_sent(const Eigen::VectorXd& u) override {
+    if (switched_) inner_->command_sent(u);
+  }
   /// True once the switch to tension control happened (since reset()).
   bool tension_control() const { return switched_; }
   /// [s] time of the switch (NaN before it).
@@ -51,6 +54,7 @@ class StartupSequence final : public Controller {
   int taut_steps_ = 0;
   double switch_time_;
   ControlOutput out_;
+  Eigen::VectorXd lo_, hi_;  // the inner controller's torque limits per roller (+-inf: none), read once
 };
 
 }  // namespace r2r

@@ -28,7 +28,7 @@ class ControllerSpec:
         if kind is not None:
             if not isinstance(kind, str):
                 raise TypeError("ControllerSpec(%r): kind must be a str, got %r" % (label, type(kind).__name__))
-            # The C++ grammar (base kind; +kf, +drive, +effects, +startup each at most once): ConfigError naming the rule.
+            # The C++ grammar (base kind; +kf, +drive, +effects, +oracle, +startup each at most once): ConfigError naming the rule.
             _r2r.parse_controller_kind(kind, "ControllerSpec(%r): kind" % (label,))
         self.label = str(label)
         self.kind = kind

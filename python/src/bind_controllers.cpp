@@ -421,7 +421,7 @@ void bind_controllers(py::module_& m) {
            py::arg("model"), py::arg("dt"), py::arg("settings") = NmpcSettings{});
 #endif
 
-  m.def("controller_kinds", &kinds, "Base names make_controller accepts (as `r2r run -c`), without the suffixes (+kf, +drive, +effects, +startup).");
+  m.def("controller_kinds", &kinds, "Base names make_controller accepts (as `r2r run -c`), without the suffixes (+kf, +drive, +effects, +oracle, +startup).");
   m.def(
       "parse_controller_kind",
       [](const std::string& kind, const std::string& what) {
@@ -432,12 +432,14 @@ void bind_controllers(py::module_& m) {
         d["kf"] = k.kf;
         d["effects"] = k.effects;
         d["startup"] = k.startup;
+        d["oracle"] = k.oracle;
         d["canonical"] = k.canonical();
         return d;
       },
       py::arg("kind"), py::arg("what") = "kind",
-      "parse_controller_kind(kind) -> {'base', 'drive', 'kf', 'effects', 'startup', 'canonical'}: the kind grammar\n"
-      "of make_controller (base kind, suffixes +kf, +drive, +effects and +startup each at most once, in any\n"
+      "parse_controller_kind(kind) -> {'base', 'drive', 'kf', 'effects', 'startup', 'oracle', 'canonical'}: the kind\n"
+      "grammar of make_controller (base kind, suffixes +kf, +drive, +effects, +oracle (needs +effects: the plant's\n"
+      "true hidden states, an upper bound) and +startup each at most once, in any\n"
       "order, at most 64 characters);\n"
       "ConfigError naming the kind and the rule it breaks.");
   m.def(

@@ -41,20 +41,22 @@ int effects_min_substeps(const LineEffects& fx, double dt) {
   return std::max(1, static_cast<int>(m));
 }
 
-EffectsObserver::EffectsObserver(const LineParams& line, const LineEffects& fx, double dt)
-    : p_(line), fx_(fx), dt_(dt), n_(line.n()) {
+EffectsObserver::EffectsObserver(const LineParams& line, const LineEffects& fx, double dt, bool oracle)
+    : p_(line), fx_(fx), dt_(dt), n_(line.n()), oracle_(oracle) {
   fx_.validate(n_);
   reset();
 }
 
 void EffectsObserver::reset() {
-  started_ = have_cmd_ = false;
+  started_ = have_cmd_ = have_twist_ = false;
   s_.tension.setZero(n_);
   s_.applied.setZero(n_);
   s_.rewind_radius = 0.0;
   const auto nb = static_cast<Eigen::Index>(fx_.backlash.rollers.size());
   s_.motor_speed.setZero(nb);
   s_.twist.setZero(nb);
+  o_ = s_;
+  wm_prev_.setZero(nb);
   cmd_.setZero(n_);
   cmd_prev_.setZero(n_);
   urate_.setZero(n_);
@@ -67,7 +69,28 @@ void EffectsObserver::commanded(const Eigen::VectorXd& u) {
   have_cmd_ = true;
 }
 
-const EffectsState& EffectsObserver::update(const Eigen::VectorXd& y, double rewind_radius, double v0) {
+bool EffectsObserver::usable(const ControlInput& in) const {
+  if (!oracle_) return true;
+  const EffectsState* t = in.plant_effects;
+  return t != nullptr && t->tension.size() == n_ && t->applied.size() == n_ &&
+         t->twist.size() == s_.twist.size() && t->motor_speed.size() == s_.motor_speed.size();
+}
+
+const EffectsState& EffectsObserver::update(const ControlInput& in) {
+  const Eigen::VectorXd& y = *in.x;
+  update(y, in.rewind_radius, in.reference[0].v0, in.motor_speed);
+  if (!oracle_ || !usable(in)) return s_;
+  const EffectsState& t = *in.plant_effects;
+  for (int i = 0; i < n_; ++i) o_.tension[i] = fx_.slack.enabled && t.tension[i] <= 0.0 ? t.tension[i] : y[i];
+  o_.applied = t.applied;
+  o_.rewind_radius = fx_.rewind.enabled ? t.rewind_radius : 0.0;
+  o_.motor_speed = t.motor_speed;
+  o_.twist = t.twist;
+  return o_;
+}
+
+const EffectsState& EffectsObserver::update(const Eigen::VectorXd& y, double rewind_radius, double v0,
+                                            const Eigen::VectorXd* motor_speed) {
   const int n = n_;
   auto phys = [&](double t) { return fx_.slack.enabled ? std::max(0.0, t) : t; };
   // The measured radius (a line without the measurement: the roll's initial radius).
@@ -115,13 +138,28 @@ const EffectsState& EffectsObserver::update(const Eigen::VectorXd& y, double rew
       s_.tension[i] = std::min(0.0, tv);  // the load cell reads zero: not taut
     }
   }
-  // Backlash: no motor encoder; the shaft taken as loaded (in contact, turning with the roller).
+  // Backlash. With a motor encoder: the motor speed as measured, the twist integrated from the
+  // loaded initial state. Without one: the shaft taken as loaded (in contact, turning with the roller).
+  const bool menc = fx_.backlash.motor_encoder && motor_speed != nullptr &&
+                    motor_speed->size() == static_cast<Eigen::Index>(fx_.backlash.rollers.size());
   for (std::size_t j = 0; j < fx_.backlash.rollers.size(); ++j) {
     const int i = fx_.backlash.rollers[j] - 1;
     const auto jj = static_cast<Eigen::Index>(j);
-    s_.motor_speed[jj] = y[n + i] / radius(i);
-    s_.twist[jj] = s_.applied[i] / fx_.backlash.stiffness + fx_.backlash.gap * sign(s_.applied[i]);
+    if (!menc || !have_twist_) {
+      s_.motor_speed[jj] = menc ? (*motor_speed)[jj] : y[n + i] / radius(i);
+      s_.twist[jj] = s_.applied[i] / fx_.backlash.stiffness + fx_.backlash.gap * sign(s_.applied[i]);
+    } else {
+      const double wm = (*motor_speed)[jj], wl = y[n + i] / radius(i);
+      // Encoder counts: the speeds are count differences over the period (their sum telescopes to
+      // the count difference); exact speeds: the trapezoid of the two samples.
+      const bool counted = per_roller_value(fx_.measurement.encoder_counts, i) > 0.0;
+      const double rate = counted ? wm - wl : 0.5 * (wm + wm_prev_[jj] - wl - y_prev_[n + i] / radius(i));
+      s_.motor_speed[jj] = wm;
+      s_.twist[jj] += dt_ * rate;
+    }
+    if (menc) wm_prev_[jj] = (*motor_speed)[jj];
   }
+  have_twist_ = menc;
   y_prev_ = y;
   v0_prev_ = v0;
   return s_;

@@ -161,6 +161,12 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
     if (!lim.lo.empty()) u_lo_[i] = lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
     if (!lim.hi.empty()) u_hi_[i] = lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
   }
+  // Nor the drive's rate limit the inner controller plans with (+drive / +effects: measured on
+  // real-drive-limits, lmpc+effects+kf changed 0.28 N m per period against 0.10 allowed).
+  rate_step_.setConstant(n, std::numeric_limits<double>::infinity());
+  for (int i = 0; i < n; ++i)
+    if (!lim.rate.empty()) rate_step_[i] = lim.rate[lim.rate.size() == 1 ? 0 : static_cast<std::size_t>(i)] * dt_;
+  u_sent_.setZero(n);
 }
 
 void EstimatingController::reset() {
@@ -189,8 +195,16 @@ const ControlOutput& EstimatingController::step(const ControlInput& in) {
   out_.u = o.u - kf_->d_u();
   for (int i = 0; i < out_.u.size(); ++i) {
     if (!std::isfinite(out_.u[i])) out_.u[i] = o.u[i];
+    // The rate limit from the last torque sent (the first period: from the drive's history, the
+    // reference's equilibrium torque, as the inner controller plans from), then the torque limits.
+    const double prev = have_prev_ ? u_sent_[i] : in.reference[0].u_eq[i];
+    if (std::isfinite(rate_step_[i]) && std::isfinite(prev))
+      out_.u[i] = std::clamp(out_.u[i], prev - rate_step_[i], prev + rate_step_[i]);
     out_.u[i] = std::clamp(out_.u[i], u_lo_[i], u_hi_[i]);
   }
+  u_sent_ = out_.u;
+  // The inner controller's effects observer records what the drive gets, not its own command.
+  inner_->command_sent(out_.u);
   if (s_.input_delay) {
     // The command of the previous period acts during this one (the first: the drive's history).
     if (!have_prev_) u_delayed_ = in.reference[0].u_eq;

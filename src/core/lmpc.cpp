@@ -396,7 +396,7 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
                       in.reference[0].u_eq.size() == n && in.reference[0].T.allFinite() &&
                       in.reference[0].v.allFinite() && in.reference[0].u_eq.allFinite() &&
                       std::isfinite(in.reference[0].v0);
-  if (in.x == nullptr || !ref_ok || !state_is_valid(model_, *in.x)) {
+  if (in.x == nullptr || !ref_ok || !state_is_valid(model_, *in.x) || (observer_ && !observer_->usable(in))) {
     out_.status = ControlStatus::kInvalidState;
     diag_.qp_status = qp::QpStatus::kUnsolved;
     safe_control(in.reference);

@@ -51,11 +51,11 @@ void LmpcController::init_effects() {
   lag_a_ = Eigen::Map<const Eigen::VectorXd>(a.data(), static_cast<Eigen::Index>(a.size()));
   lag_w_ = Eigen::Map<const Eigen::VectorXd>(w.data(), static_cast<Eigen::Index>(w.size()));
   lag_u0_.setZero(n_);
-  observer_ = std::make_unique<EffectsObserver>(base_line_, fx, dt_);
+  observer_ = std::make_unique<EffectsObserver>(base_line_, fx, dt_, settings_.effects_oracle);
 }
 
 std::span<const ReferencePoint> LmpcController::effects_update(const ControlInput& in, bool& model_changed) {
-  const EffectsState& e = observer_->update(*in.x, in.rewind_radius, in.reference[0].v0);
+  const EffectsState& e = observer_->update(in);
   lag_u0_ = e.applied;
   const RewindSettings& rw = settings_.effects.rewind;
   if (!rw.enabled) return in.reference;
@@ -85,6 +85,12 @@ std::span<const ReferencePoint> LmpcController::effects_update(const ControlInpu
   }
   return ref_fx_;
 }
+
+void LmpcController::command_sent(const Eigen::VectorXd& u) {
+  if (observer_) observer_->commanded(u);
+}
+
+const EffectsState* LmpcController::effects_state() const { return observer_ ? &observer_->state() : nullptr; }
 
 void LmpcController::augment_model(const ReferencePoint& ref0) {
   const int n = n_, n2 = 2 * n, nl = static_cast<int>(lag_roller_.size());

@@ -59,6 +59,15 @@ Plant& Plant::operator=(Plant&&) noexcept = default;
 const Eigen::VectorXd& Plant::state() const { return fx_ ? fx_->state() : x_; }
 const Eigen::VectorXd& Plant::measured() const { return fx_ ? fx_->measured() : x_; }
 double Plant::rewind_radius() const { return fx_ ? fx_->rewind_radius() : 0.0; }
+const Eigen::VectorXd& Plant::measured_motor_speed() const {
+  static const Eigen::VectorXd kNone;
+  return fx_ ? fx_->measured_motor_speed() : kNone;
+}
+bool Plant::true_effects(EffectsState& out) const {
+  if (!fx_) return false;
+  fx_->true_effects(out);
+  return true;
+}
 
 void Plant::reset(const Eigen::VectorXd& x0) {
   if (x0.size() != model_.nx())

@@ -50,6 +50,25 @@ EffectsPlant::EffectsPlant(const LineModel& model, const LineEffects& fx, bool r
   urate_.setZero(n_);
   target_.setZero(n_);
   counts_.assign(static_cast<std::size_t>(n_), 0.0);
+  if (fx_.backlash.motor_encoder) {
+    ym_.setZero(static_cast<Eigen::Index>(fx_.backlash.rollers.size()));
+    counts_m_.assign(fx_.backlash.rollers.size(), 0.0);
+  }
+}
+
+void EffectsPlant::true_effects(EffectsState& out) const {
+  const auto nb = static_cast<Eigen::Index>(fx_.backlash.rollers.size());
+  if (out.tension.size() != n_) out.tension.resize(n_);
+  if (out.applied.size() != n_) out.applied.resize(n_);
+  if (out.motor_speed.size() != nb) out.motor_speed.resize(nb);
+  if (out.twist.size() != nb) out.twist.resize(nb);
+  out.tension = z_.head(n_);
+  out.applied = ua_;
+  out.rewind_radius = rewind_radius();
+  for (Eigen::Index j = 0; j < nb; ++j) {
+    out.motor_speed[j] = z_[ibl_ + 2 * j];
+    out.twist[j] = z_[ibl_ + 2 * j + 1];
+  }
 }
 
 double EffectsPlant::radius(const Eigen::VectorXd& z, int i) const {
@@ -129,6 +148,7 @@ void EffectsPlant::reset(const Eigen::VectorXd& x0) {
     z_[ibl_ + 2 * static_cast<int>(j) + 1] = ua_[i] / fx_.backlash.stiffness + fx_.backlash.gap * sign(ua_[i]);
   }
   std::fill(counts_.begin(), counts_.end(), 0.0);
+  std::fill(counts_m_.begin(), counts_m_.end(), 0.0);
   update_outputs(0, 0.0);
 }
 
@@ -161,6 +181,20 @@ void EffectsPlant::update_outputs(long k, double dt) {
       // Speed from the count difference over the period (the first sample, without history, is exact).
       if (dt > 0.0) y_[n_ + i] = (c - counts_[static_cast<std::size_t>(i)]) * dth * radius(z_, i) / dt;
       counts_[static_cast<std::size_t>(i)] = c;
+    }
+  }
+  // The motor encoders (backlash rollers, motor_encoder): the motor angle theta_l + d counted with
+  // the roller's encoder_counts (the speed from the count difference, as the roller's), else exact.
+  for (std::size_t j = 0; j < counts_m_.size(); ++j) {
+    const int i = fx_.backlash.rollers[j] - 1;
+    const auto jj = static_cast<Eigen::Index>(j);
+    const double cpr = per_roller_value(ms.encoder_counts, i);
+    ym_[jj] = z_[ibl_ + 2 * static_cast<int>(j)];
+    if (cpr > 0.0) {
+      const double dth = kTwoPi / cpr;
+      const double c = std::floor((z_[ith_ + i] + z_[ibl_ + 2 * static_cast<int>(j) + 1]) / dth);
+      if (dt > 0.0) ym_[jj] = (c - counts_m_[j]) * dth / dt;
+      counts_m_[j] = c;
     }
   }
 }

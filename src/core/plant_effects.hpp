@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "r2r/effects_model.hpp"
 #include "r2r/line.hpp"
 #include "r2r/line_effects.hpp"
 
@@ -36,6 +37,10 @@ class EffectsPlant {
   const Eigen::VectorXd& applied() const { return ua_; }    ///< torque applied over the last period
   const Eigen::VectorXd& extended() const { return z_; }
   double rewind_radius() const;                             ///< 0 without a rewind roll
+  /// Measured motor speeds per backlash roller ([effects.backlash] motor_encoder; else empty).
+  const Eigen::VectorXd& measured_motor_speed() const { return ym_; }
+  /// The true hidden states (tension = the virtual tension T^v; Plant::true_effects).
+  void true_effects(EffectsState& out) const;
   double rewind_inertia() const;                            ///< 0 without a rewind roll
   /// The continuous drift of z for applied torque u (exposed for tests).
   void derivative(const Eigen::VectorXd& z, const Eigen::VectorXd& u, double v0, Eigen::VectorXd& dz) const;
@@ -55,6 +60,8 @@ class EffectsPlant {
   std::vector<int> bl_slot_;              // per roller: backlash slot or -1
   Eigen::VectorXd z_, k1_, k2_, k3_, k4_, tmp_, x_, y_, ua_, ucmd_prev_, urate_, target_;
   std::vector<double> counts_;            // encoder counts at the last sample (whole numbers)
+  Eigen::VectorXd ym_;                    // measured motor speeds (motor_encoder), per backlash roller
+  std::vector<double> counts_m_;          // the motor encoders' counts at the last sample
   bool encoders_ = false;
 };
 

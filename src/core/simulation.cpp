@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -139,7 +140,8 @@ Trajectory run_closed_loop(const Scenario& sc, Controller& controller) {
   for (int k = 0; k < steps + h; ++k) all[static_cast<std::size_t>(k)] = ref.at(k * sc.dt);
   std::vector<ReferencePoint> window(static_cast<std::size_t>(h), all.front());
   controller.reset();
-  Eigen::VectorXd x;
+  Eigen::VectorXd x, motor_speed;
+  EffectsState truth;  // the plant's hidden states ("+oracle" reads them; sized once)
   return drive(sc, [&](int k, double t, const Eigen::VectorXd& state, const ReferencePoint&, Trajectory& tr,
                              const Plant& plant) {
     for (int i = 0; i < h; ++i) {
@@ -156,6 +158,13 @@ Trajectory run_closed_loop(const Scenario& sc, Controller& controller) {
     in.x = &x;
     in.reference = window;
     in.rewind_radius = plant.rewind_radius();
+    // The motor encoders ([effects.backlash] motor_encoder) and the plant's true hidden states,
+    // which only a "+oracle" controller reads (ControlInput::plant_effects).
+    if (plant.measured_motor_speed().size() > 0) {
+      motor_speed = plant.measured_motor_speed();
+      in.motor_speed = &motor_speed;
+    }
+    if (plant.true_effects(truth)) in.plant_effects = &truth;
     const auto t0 = std::chrono::steady_clock::now();
     const ControlOutput& out = controller.step(in);
     const auto t1 = std::chrono::steady_clock::now();

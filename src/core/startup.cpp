@@ -23,6 +23,16 @@ StartupSequence::StartupSequence(std::unique_ptr<Controller> inner, const LineMo
   if (!inner_) throw ConfigError("startup: no inner controller");
   s_.validate();
   out_.u = Eigen::VectorXd::Zero(model_.n());
+  // The inner controller's torque limits, read once (step() does not allocate).
+  const TorqueBounds lim = inner_->torque_limits();
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  const int n = model_.n();
+  lo_.resize(n);
+  hi_.resize(n);
+  for (int i = 0; i < n; ++i) {
+    lo_[i] = lim.lo.empty() ? -kInf : lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+    hi_[i] = lim.hi.empty() ? kInf : lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
+  }
 }
 
 void StartupSequence::reset() {
@@ -33,13 +43,6 @@ void StartupSequence::reset() {
   out_ = ControlOutput{};
   out_.u = Eigen::VectorXd::Zero(model_.n());
 }
-
-namespace {
-double limit_of(const std::vector<double>& v, int i, double none) {
-  if (v.empty()) return none;
-  return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)];
-}
-}  // namespace
 
 const ControlOutput& StartupSequence::step(const ControlInput& in) {
   if (switched_) return inner_->step(in);
@@ -63,14 +66,16 @@ const ControlOutput& StartupSequence::step(const ControlInput& in) {
     switch_time_ = in.t;
     return inner_->step(in);
   }
-  const Eigen::VectorXd T = x.head(n);
-  const Eigen::VectorXd hold = model_.equilibrium_torque(T, r.v);
-  const TorqueBounds lim = inner_->torque_limits();
-  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // The torque holding the measured tensions at the reference speeds (LineModel::equilibrium_torque,
+  // f v / R + R (T_i - T_{i+1}), computed in place: no allocation per step).
+  const LineParams& p = model_.params();
   for (int i = 0; i < n; ++i) {
+    const auto k = static_cast<std::size_t>(i);
+    const double t_next = i + 1 < n ? x(i + 1) : 0.0;
+    const double hold = p.f[k] * r.v(i) / p.R[k] + p.R[k] * (x(i) - t_next);
     const double crawl = x(i) < s_.take_up_fraction * r.T(i) ? s_.crawl_speed : 0.0;
-    const double u = hold(i) + s_.kv * (r.v(i) + crawl - x(n + i));
-    out_.u(i) = std::clamp(u, limit_of(lim.lo, i, -kInf), limit_of(lim.hi, i, kInf));
+    const double u = hold + s_.kv * (r.v(i) + crawl - x(n + i));
+    out_.u(i) = std::clamp(u, lo_[i], hi_[i]);
   }
   if (!out_.u.allFinite()) out_.u.setZero();
   out_.status = ControlStatus::kOk;

@@ -242,6 +242,7 @@ const ControlOutput& SupervisedController::step(const ControlInput& in) {
   out_.iterations = o.iterations;
   out_.cost = o.cost;
   out_.u = sup_.filter(k_, in, o.u, missed);
+  inner_->command_sent(out_.u);  // what the drive gets (EffectsObserver records it)
   out_.compute_time_s = took;
   flags_.push_back(sup_.flags());
   ++k_;

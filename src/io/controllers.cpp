@@ -162,7 +162,8 @@ std::vector<std::string> controller_kinds() {
 }
 
 std::string ControllerKind::canonical() const {
-  return base + (drive ? "+drive" : "") + (effects ? "+effects" : "") + (kf ? "+kf" : "") + (startup ? "+startup" : "");
+  return base + (drive ? "+drive" : "") + (effects ? "+effects" : "") + (oracle ? "+oracle" : "") + (kf ? "+kf" : "") +
+         (startup ? "+startup" : "");
 }
 
 std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
@@ -184,7 +185,7 @@ std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
     const std::string what =
         plus == std::string::npos ? "unknown controller" : "unknown controller '" + check::printable(k.base, 20) + "'";
     if (hint.empty()) hint = did_you_mean(k.base, kinds);
-    return what + " (one of " + list + ", optionally with +kf, +drive, +effects and +startup)" + hint;
+    return what + " (one of " + list + ", optionally with +kf, +drive, +effects, +oracle and +startup)" + hint;
   }
   // The suffixes, left to right (no recursion: the length is bounded above anyway).
   for (std::size_t p = plus; p != std::string::npos;) {
@@ -194,14 +195,15 @@ std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
                  : suffix == "+drive"   ? &k.drive
                  : suffix == "+effects" ? &k.effects
                  : suffix == "+startup" ? &k.startup
+                 : suffix == "+oracle"  ? &k.oracle
                                         : nullptr;
     if (suffix == "+")
-      return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive, +effects, +startup)";
+      return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive, +effects, +oracle, +startup)";
     if (!flag)
-      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive, +effects, +startup)" +
-             did_you_mean(suffix, {"+kf", "+drive", "+effects", "+startup"});
+      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive, +effects, +oracle, +startup)" +
+             did_you_mean(suffix, {"+kf", "+drive", "+effects", "+oracle", "+startup"});
     if (*flag)
-      return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, +effects, +startup, in any order)";
+      return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, +effects, +oracle, +startup, in any order)";
     *flag = true;
     p = next;
   }
@@ -209,6 +211,9 @@ std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
     return "'+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
   if (k.effects && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
     return "'+effects' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
+  if (k.oracle && !k.effects)
+    return "'+oracle' needs '+effects' (it replaces the reconstruction of the effects' hidden states with the "
+           "plant's true ones: an upper bound, no real line has them)";
   if (out) *out = std::move(k);
   return "";
 }
@@ -222,10 +227,10 @@ ControllerKind parse_controller_kind(const std::string& kind, const std::string&
 
 namespace {
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps, bool knows_effects = false);
+                                  bool knows_drive, int substeps, bool knows_effects = false, bool oracle = false);
 std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
                                           const ControllerOverrides& o, bool knows_drive, int substeps,
-                                          bool knows_effects = false);
+                                          bool knows_effects = false, bool oracle = false);
 }  // namespace
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
@@ -241,7 +246,7 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
   const DriveSettings& dr = file.scenario.plant.effects.drive;
   const bool has_drive = dr.delay || std::any_of(dr.rate_limit.begin(), dr.rate_limit.end(), [](double v) { return v > 0.0; });
   std::unique_ptr<Controller> c =
-      build_located(k.base, file, o, k.drive || (k.effects && has_drive), substeps, k.effects);
+      build_located(k.base, file, o, k.drive || (k.effects && has_drive), substeps, k.effects, k.oracle);
   if (k.kf) c = with_estimator(std::move(c), file, substeps);
   // "+startup": the start-up-from-slack sequence around it (startup.hpp, docs/baselines.md).
   if (k.startup) c = std::make_unique<StartupSequence>(std::move(c), LineModel(file.scenario.line));
@@ -250,9 +255,9 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
 
 namespace {
 std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                          bool knows_drive, int substeps, bool knows_effects) {
+                                          bool knows_drive, int substeps, bool knows_effects, bool oracle) {
   try {
-    return build(kind, file, o, knows_drive, substeps, knows_effects);
+    return build(kind, file, o, knows_drive, substeps, knows_effects, oracle);
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
@@ -271,7 +276,7 @@ void plan_lmpc_with_effects(const ScenarioFile& file, LmpcSettings& s) {
 }
 
 std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps, bool knows_effects) {
+                                  bool knows_drive, int substeps, bool knows_effects, bool oracle) {
   check_controller_memory(kind, file, o);
   const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
   const LineModel model(file.scenario.line);
@@ -289,6 +294,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     // line effects"); a backlash shaft needs sub-steps h <= c / (2 k) for explicit Euler.
     if (knows_effects) {
       s.effects = file.scenario.plant.effects;
+      s.effects_oracle = oracle;  // "+oracle": the plant's true hidden states (an upper bound)
       s.model_substeps = std::max(s.model_substeps, effects_min_substeps(s.effects, dt));
     }
     return std::make_unique<MppiController>(model, dt, s, cost);
@@ -304,7 +310,10 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
     s.model_substeps = substeps;
-    if (knows_effects && kind != "nmpc") plan_lmpc_with_effects(file, s);
+    if (knows_effects && kind != "nmpc") {
+      plan_lmpc_with_effects(file, s);
+      s.effects_oracle = oracle;  // "+oracle": the lag state and radius from the plant's true state
+    }
     // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
     if (qs.lmpc_exact)
       apply_exact_criterion(qs, tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1,

@@ -72,6 +72,7 @@ void effects_tables(std::ostringstream& os, const LineEffects& fx) {
     for (std::size_t i = 0; i < b.rollers.size(); ++i) os << (i ? ", " : "") << b.rollers[i];
     os << "]\ngap = " << num(b.gap) << "\nstiffness = " << num(b.stiffness) << "\ndamping = " << num(b.damping)
        << "\nmotor_fraction = " << num(b.motor_fraction) << "\n";
+    if (b.motor_encoder) os << "motor_encoder = true\n";
   }
 }
 

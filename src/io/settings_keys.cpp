@@ -345,6 +345,8 @@ const std::vector<Key<BacklashSettings>>& backlash_keys() {
       {.key = "damping", .field = R2R_FIELD(S, damping), .rule = Rule::kNonNegative, .unit = "N m s/rad", .doc = "shaft damping c"},
       {.key = "motor_fraction", .field = R2R_FIELD(S, motor_fraction), .rule = Rule::kPositive, .doc = "J_m / J_i",
        .rule_text = "number in (0, 1)"},
+      {.key = "motor_encoder", .field = R2R_FIELD(S, motor_encoder),
+       .doc = "a motor-side encoder on each backlash roller (quantised with the roller's encoder_counts); the observer integrates the twist from it"},
   };
   return k;
 }

@@ -98,7 +98,7 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   if (std::find(bases.begin(), bases.end(), row.kind.substr(0, row.kind.find('+'))) == bases.end()) {
     std::string list;
     for (const auto& b : bases) list += (list.empty() ? "\"" : ", \"") + b + "\"";
-    r.fail("kind", "must be one of " + list + ", optionally with +kf, +drive, +effects and +startup (got " + check::quote(row.kind, 40) + ")");
+    r.fail("kind", "must be one of " + list + ", optionally with +kf, +drive, +effects, +oracle and +startup (got " + check::quote(row.kind, 40) + ")");
   }
   ControllerKind parsed;
   if (const std::string rule = controller_kind_rule(row.kind, &parsed); !rule.empty())

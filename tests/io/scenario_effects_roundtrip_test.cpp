@@ -27,6 +27,7 @@ r2r::Scenario with_every_effect() {
   fx.backlash.stiffness = 800.0;
   fx.backlash.damping = 3.0;
   fx.backlash.motor_fraction = 0.2;
+  fx.backlash.motor_encoder = true;
   return sc;
 }
 
@@ -58,6 +59,7 @@ TEST(ScenarioWriter, LineEffectsRoundTrip) {
   EXPECT_EQ(b.backlash.stiffness, a.backlash.stiffness);
   EXPECT_EQ(b.backlash.damping, a.backlash.damping);
   EXPECT_EQ(b.backlash.motor_fraction, a.backlash.motor_fraction);
+  EXPECT_EQ(b.backlash.motor_encoder, a.backlash.motor_encoder);
   // The same plant: open loop with the equilibrium torques, identical trajectories.
   const r2r::Trajectory ta = r2r::simulate_open_loop(sc, {}), tb = r2r::simulate_open_loop(back, {});
   EXPECT_EQ(ta.x, tb.x);

@@ -515,6 +515,8 @@ std::map<std::string, KeyCase> key_cases() {
   t["effects.backlash.damping"] = {"7", bl([](const BacklashSettings& s) { return Values{s.damping}; }), {7}, "rollers = [2]\n"};
   t["effects.backlash.motor_fraction"] = {"0.2", bl([](const BacklashSettings& s) { return Values{s.motor_fraction}; }), {0.2},
                                           "rollers = [2]\n"};
+  t["effects.backlash.motor_encoder"] = {"true", bl([](const BacklashSettings& s) { return flag(s.motor_encoder); }), {1},
+                                         "rollers = [2]\n"};
   return t;
 }
 

@@ -50,10 +50,10 @@ def test_suffixes_in_any_order(short):
     np.testing.assert_array_equal(a.u, b.u)
     assert r2r.parse_controller_kind("lmpc-l1+kf+drive") == {
         "base": "lmpc-l1", "drive": True, "kf": True, "effects": False, "startup": False,
-        "canonical": "lmpc-l1+drive+kf"}
+        "oracle": False, "canonical": "lmpc-l1+drive+kf"}
     assert r2r.parse_controller_kind("mppi+startup+kf+effects") == {
         "base": "mppi", "drive": False, "kf": True, "effects": True, "startup": True,
-        "canonical": "mppi+effects+kf+startup"}
+        "oracle": False, "canonical": "mppi+effects+kf+startup"}
     with pytest.raises(r2r.ConfigError, match=r"unknown suffix '\+foo'"):
         r2r.parse_controller_kind("lmpc+foo")
     with pytest.raises(r2r.ConfigError, match="'\\+drive' needs lmpc, lmpc-l1 or mppi"):

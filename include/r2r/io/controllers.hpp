@@ -42,7 +42,12 @@ struct ControllerKind {
   bool kf = false;     ///< "+kf"
   bool effects = false;  ///< "+effects" (issue 19: the line effects in the controller's model)
   bool startup = false;  ///< "+startup": the start-up-from-slack sequence around the controller
-  /// base, then "+drive", "+effects", "+kf", then "+startup" (the order make_controller builds them in).
+  /// "+oracle" (needs "+effects"): the controller reads the plant's TRUE hidden states of the
+  /// effects instead of reconstructing them (ControlInput::plant_effects): an upper bound that no
+  /// real line has; only run_closed_loop (r2r run, wins, study) fills them.
+  bool oracle = false;
+  /// base, then "+drive", "+effects", "+oracle", "+kf", then "+startup" (the order make_controller
+  /// builds them in).
   std::string canonical() const;
 };
 /// The rule `kind` breaks ("" when valid); fills *out (when given) with the parsed kind. Iterative:

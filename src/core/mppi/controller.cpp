@@ -45,7 +45,8 @@ struct MppiController::Impl {
     ws.u_start.assign(static_cast<std::size_t>(ws.n), 0.0f);
     u_start.setZero(ws.n);
     // Line effects in the rollouts (settings.effects): their hidden states, reconstructed.
-    if (ws.fx) observer = std::make_unique<EffectsObserver>(ws.model.params(), ws.settings.effects, ws.dt);
+    if (ws.fx)
+      observer = std::make_unique<EffectsObserver>(ws.model.params(), ws.settings.effects, ws.dt, ws.settings.effects_oracle);
     // ---- CUDA backend (settings.backend = cuda): the whole step on the device ----
     if (ws.settings.backend == MppiBackend::kCuda) engine = mppi_cuda::make_cuda_engine(mppi_cuda::make_engine_config(ws));
   }
@@ -54,7 +55,7 @@ struct MppiController::Impl {
 
   /// The rollouts' start with the line effects: virtual tensions, applied torques, radius, shaft.
   void prepare_effects(const ControlInput& in) {
-    const EffectsState& e = observer->update(*in.x, in.rewind_radius, in.reference[0].v0);
+    const EffectsState& e = observer->update(in);
     const int n = ws.n;
     for (int r = 0; r < n; ++r) {
       ws.fx_x0[static_cast<std::size_t>(r)] = static_cast<float>(ws.fx_slack ? e.tension[r] : (*in.x)[r]);
@@ -152,7 +153,7 @@ struct MppiController::Impl {
     const auto t0 = Clock::now();
     for (auto& w : ws.scratch) w.t_sampling = w.t_rollout = w.t_update = 0.0;
     out.iterations = 0;
-    if (!input_valid(in)) return reject(in, ControlStatus::kInvalidState, t0);
+    if (!input_valid(in) || (observer && !observer->usable(in))) return reject(in, ControlStatus::kInvalidState, t0);
     prepare_step(in);
     if (observer) prepare_effects(in);
     if (engine) return device_step(in, t0);
@@ -411,6 +412,12 @@ MppiController::MppiController(const LineModel& model, double dt, MppiSettings s
 MppiController::~MppiController() = default;
 int MppiController::horizon() const { return impl_->ws.h; }
 void MppiController::reset() { impl_->reset(); }
+void MppiController::command_sent(const Eigen::VectorXd& u) {
+  if (impl_->observer) impl_->observer->commanded(u);
+}
+const EffectsState* MppiController::effects_state() const {
+  return impl_->observer ? &impl_->observer->state() : nullptr;
+}
 const ControlOutput& MppiController::step(const ControlInput& in) { return impl_->step(in); }
 const MppiDiagnostics& MppiController::last_diagnostics() const { return impl_->diag; }
 const MppiSettings& MppiController::settings() const { return impl_->ws.settings; }

@@ -49,13 +49,13 @@ struct MppiReferenceController::Impl {
     fx = rollout_effects_any(s.effects);
     if (fx) {
       fplant = std::make_unique<detail::EffectsPlant>(model, rollout_effects(s.effects), false, s.model_substeps, false, 0);
-      observer = std::make_unique<EffectsObserver>(model.params(), s.effects, dt);
+      observer = std::make_unique<EffectsObserver>(model.params(), s.effects, dt, s.effects_oracle);
     }
   }
 
   /// The rollouts' start with the effects: z = [T^v, v, (R), (w_m, d) per backlash roller].
   void prepare_effects(const ControlInput& in) {
-    const EffectsState& e = observer->update(*in.x, in.rewind_radius, in.reference[0].v0);
+    const EffectsState& e = observer->update(in);
     z0 = fplant->extended();
     z0.setZero();
     for (int r = 0; r < n; ++r) {
@@ -115,7 +115,8 @@ struct MppiReferenceController::Impl {
 
   const ControlOutput& step(const ControlInput& in) {
     const auto t0 = std::chrono::steady_clock::now();
-    bool valid = in.x && in.x->size() == 2 * n && !in.reference.empty() && state_is_valid(model, *in.x);
+    bool valid = in.x && in.x->size() == 2 * n && !in.reference.empty() && state_is_valid(model, *in.x) &&
+                 (!observer || observer->usable(in));
     if (!valid) {
       out.status = ControlStatus::kInvalidState;
       if (!have_good) {
@@ -312,6 +313,12 @@ void MppiReferenceController::reset() {
   if (impl_->observer) impl_->observer->reset();
 }
 const ControlOutput& MppiReferenceController::step(const ControlInput& in) { return impl_->step(in); }
+void MppiReferenceController::command_sent(const Eigen::VectorXd& u) {
+  if (impl_->observer) impl_->observer->commanded(u);
+}
+const EffectsState* MppiReferenceController::effects_state() const {
+  return impl_->observer ? &impl_->observer->state() : nullptr;
+}
 const MppiDiagnostics& MppiReferenceController::last_diagnostics() const { return impl_->diag; }
 const std::vector<double>& MppiReferenceController::last_costs() const { return impl_->costs; }
 Eigen::MatrixXd MppiReferenceController::nominal() const {
