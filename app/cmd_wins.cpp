@@ -214,6 +214,11 @@ void register_wins(CLI::App& app) {
       m << " " << pm(r.effort_max, 2) << " | " << pm(r.torque_tv, 1) << " | " << pm(r.du_max, 2) << " | " << pm(r.at_limit, 1)
         << " |\n";
     }
+    // "+oracle" rows are labelled for what they are (docs/mppi.md "Hidden states").
+    if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return io::parse_controller_kind(r.controller).oracle; }))
+      m << "\nRows with `+oracle` read the plant's TRUE hidden states of the line effects (applied torque, slack "
+           "virtual tension, rewind radius, backlash twist and motor speed) instead of reconstructing them: an upper "
+           "bound that no real line has.\n";
     // The safe writer: temporary file + rename, inputs never overwritten, special files written
     // through, a failed write (disk full) an error.
     io::write_output_file(csv, c.str(), o->scenarios, "--out");
