@@ -52,9 +52,6 @@ struct ControlOutput {
 /// when it has none.
 struct TorqueBounds {
   std::vector<double> lo, hi;
-  /// [N m/s] the drive's rate limit the controller plans with (MppiSettings / LmpcSettings
-  /// rate_limit, 1 or N entries; empty: none): a wrapper that changes the output (+kf) holds it too.
-  std::vector<double> rate;
 };
 
 class Controller {
@@ -79,6 +76,10 @@ class Controller {
   /// The torque limits step()'s output stays within (none by default): what a run summary counts
   /// saturation against. A wrapper reports its inner controller's.
   virtual TorqueBounds torque_limits() const { return {}; }
+  /// [N m/s] the drive's rate limit the controller plans with (MppiSettings / LmpcSettings
+  /// rate_limit under +drive / +effects; 1 or N entries; empty: none): a wrapper that changes the
+  /// output (+kf) holds it too. A wrapper reports its inner controller's.
+  virtual std::vector<double> rate_limits() const { return {}; }
   /// A wrapper that changes step()'s output (+kf: u - d_u, clamped) reports the torque actually
   /// sent for the period now starting, after step(); a controller that reconstructs the drive's
   /// state from its commands (EffectsObserver) records it instead of its own output. Default: none.

@@ -162,7 +162,8 @@ class LmpcController final : public Controller {
 
   std::string name() const override { return settings_.variant == LmpcVariant::kL1 ? "lmpc-l1" : "lmpc"; }
   int horizon() const override { return settings_.horizon + 1; }
-  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max, settings_.rate_limit}; }
+  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max}; }
+  std::vector<double> rate_limits() const override { return settings_.rate_limit; }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   /// Records the torque a wrapper actually sent (+kf) in the effects observer.

@@ -184,7 +184,8 @@ class MppiController final : public Controller {
 
   std::string name() const override { return "mppi"; }
   int horizon() const override;
-  TorqueBounds torque_limits() const override { return {settings().u_min, settings().u_max, settings().rate_limit}; }
+  TorqueBounds torque_limits() const override { return {settings().u_min, settings().u_max}; }
+  std::vector<double> rate_limits() const override { return settings().rate_limit; }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   /// Records the torque a wrapper actually sent (+kf) in the effects observer.

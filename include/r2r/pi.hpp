@@ -57,7 +57,7 @@ class PiController final : public Controller {
   PiController(const LineModel& model, double dt, PiSettings settings = {});
   std::string name() const override { return "pi"; }
   int horizon() const override { return 1; }
-  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max, {}}; }
+  TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max}; }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   const PiSettings& settings() const { return settings_; }

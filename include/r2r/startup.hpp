@@ -37,6 +37,7 @@ class StartupSequence final : public Controller {
   bool thread_safe() const override { return inner_->thread_safe(); }
   const Controller* instance() const override { return inner_->instance(); }
   TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
+  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
   void command_sent(const Eigen::VectorXd& u) override {
     if (switched_) inner_->command_sent(u);
   }

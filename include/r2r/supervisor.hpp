@@ -134,6 +134,7 @@ class SupervisedController final : public Controller {
   bool thread_safe() const override { return inner_->thread_safe(); }
   const Controller* instance() const override { return inner_->instance(); }
   TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
+  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
   void command_sent(const Eigen::VectorXd& u) override { inner_->command_sent(u); }
   const Supervisor& supervisor() const { return sup_; }
   /// flags() of every step since reset().

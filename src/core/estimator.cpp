@@ -163,9 +163,10 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
   }
   // Nor the drive's rate limit the inner controller plans with (+drive / +effects: measured on
   // real-drive-limits, lmpc+effects+kf changed 0.28 N m per period against 0.10 allowed).
+  const std::vector<double> rate = inner_->rate_limits();
   rate_step_.setConstant(n, std::numeric_limits<double>::infinity());
   for (int i = 0; i < n; ++i)
-    if (!lim.rate.empty()) rate_step_[i] = lim.rate[lim.rate.size() == 1 ? 0 : static_cast<std::size_t>(i)] * dt_;
+    if (!rate.empty()) rate_step_[i] = rate[rate.size() == 1 ? 0 : static_cast<std::size_t>(i)] * dt_;
   u_sent_.setZero(n);
 }
 

@@ -295,7 +295,7 @@ NmpcController::~NmpcController() {
 int NmpcController::horizon() const { return impl_->H + 1; }
 int NmpcController::last_ipopt_status() const { return impl_->status; }
 const Eigen::MatrixXd& NmpcController::plan() const { return impl_->plan; }
-TorqueBounds NmpcController::torque_limits() const { return {impl_->s.u_min, impl_->s.u_max, {}}; }
+TorqueBounds NmpcController::torque_limits() const { return {impl_->s.u_min, impl_->s.u_max}; }
 
 void NmpcController::reset() {
   impl_->have_plan = false;

@@ -14,6 +14,7 @@
 
 #include "plant_effects.hpp"
 #include "r2r/effects_model.hpp"
+#include "r2r/error.hpp"
 #include "r2r/estimator.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
@@ -54,6 +55,7 @@ class Probe final : public Controller {
     return o;
   }
   TorqueBounds torque_limits() const override { return inner_.torque_limits(); }
+  std::vector<double> rate_limits() const override { return inner_.rate_limits(); }
 
  private:
   Controller& inner_;
@@ -98,8 +100,12 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
         ASSERT_TRUE(out.u.allFinite()) << name << " " << kind;
         for (Eigen::Index i = 0; i < out.u.size(); ++i) {
           const auto q = static_cast<std::size_t>(i);
-          if (!lim.hi.empty()) EXPECT_LE(out.u[i], lim.hi[lim.hi.size() == 1 ? 0 : q]) << name << " " << kind;
-          if (!lim.lo.empty()) EXPECT_GE(out.u[i], lim.lo[lim.lo.size() == 1 ? 0 : q]) << name << " " << kind;
+          if (!lim.hi.empty()) {
+            EXPECT_LE(out.u[i], lim.hi[lim.hi.size() == 1 ? 0 : q]) << name << " " << kind;
+          }
+          if (!lim.lo.empty()) {
+            EXPECT_GE(out.u[i], lim.lo[lim.lo.size() == 1 ? 0 : q]) << name << " " << kind;
+          }
         }
         const EffectsState* e = planned_from(*c);
         if (e == nullptr) return;  // no effect that this controller models (the observer is off)
@@ -109,8 +115,11 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
         EXPECT_EQ(e->rewind_radius, f.scenario.plant.effects.rewind.enabled ? t.rewind_radius : 0.0) << name;
         EXPECT_EQ(e->twist, t.twist) << name << " " << kind;
         EXPECT_EQ(e->motor_speed, t.motor_speed) << name << " " << kind;
-        for (Eigen::Index i = 0; i < t.tension.size(); ++i)
-          if (f.scenario.plant.effects.slack.enabled && t.tension[i] <= 0.0) EXPECT_EQ(e->tension[i], t.tension[i]) << name;
+        for (Eigen::Index i = 0; i < t.tension.size(); ++i) {
+          if (f.scenario.plant.effects.slack.enabled && t.tension[i] <= 0.0) {
+            EXPECT_EQ(e->tension[i], t.tension[i]) << name;
+          }
+        }
         ++compared;
       });
       const Trajectory tr = run_closed_loop(f.scenario, probe);
@@ -191,7 +200,7 @@ TEST(OracleKind, KalmanWrapperHoldsTheRateLimit) {
   const double step = 10.0 * f.scenario.dt;  // [effects.drive] rate_limit = 10 N m/s
   for (const char* kind : {"lmpc+effects+kf", "lmpc+drive+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, f, ov);
-    ASSERT_FALSE(c->torque_limits().rate.empty()) << kind;
+    ASSERT_FALSE(c->rate_limits().empty()) << kind;
     const Trajectory tr = run_closed_loop(f.scenario, *c);
     const Reference ref = f.scenario.reference();
     double worst = (tr.u.row(0).transpose() - ref.at(0.0).u_eq).cwiseAbs().maxCoeff();
