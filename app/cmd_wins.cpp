@@ -73,7 +73,7 @@ void register_wins(CLI::App& app) {
       "and the quality criteria (band steps, limit violations, max deviation, offset). Writes\n"
       "OUT/summary.csv and OUT/tables.md. See docs/where-mppi-wins.md.");
   sub->add_option("-s,--scenario", o->scenarios, "Scenario files (TOML)")->required();
-  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
+  sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+oracle' = with +effects, the plant's true hidden states (an upper bound no real line has), '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
       ->capture_default_str();
   sub->add_option("--seeds", o->seeds, "Seeds 1..n")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();
@@ -219,6 +219,11 @@ void register_wins(CLI::App& app) {
       m << " " << pm(r.effort_max, 2) << " | " << pm(r.torque_tv, 1) << " | " << pm(r.du_max, 2) << " | " << pm(r.at_limit, 1)
         << " |\n";
     }
+    // "+oracle" rows are labelled for what they are (docs/mppi.md "Hidden states").
+    if (std::any_of(rows.begin(), rows.end(), [](const Row& r) { return io::parse_controller_kind(r.controller).oracle; }))
+      m << "\nRows with `+oracle` read the plant's TRUE hidden states of the line effects (applied torque, slack "
+           "virtual tension, rewind radius, backlash twist and motor speed) instead of reconstructing them: an upper "
+           "bound that no real line has.\n";
     // The safe writer: temporary file + rename, inputs never overwritten, special files written
     // through, a failed write (disk full) an error.
     io::write_output_file(csv, c.str(), o->scenarios, "--out");
