@@ -5,9 +5,12 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "r2r/line.hpp"
 #include "r2r/line_effects.hpp"
+#include "r2r/line_layout.hpp"
 
 namespace r2r {
 
@@ -23,6 +26,7 @@ struct PlantOptions {
   std::uint64_t seed = 1;    ///< noise seed (Philox key); same seed -> same noise, any controller
   std::optional<LineParams> params;  ///< plant parameters if they differ from the model's
   LineEffects effects;               ///< real-line effects (all off by default: eqs. 1-2 exactly)
+  LineLayout layout;                 ///< line layouts (all off by default; docs/model.md "Line layouts")
   void validate() const;
 };
 
@@ -51,13 +55,22 @@ class Plant {
   /// Advances one control period dt with torque u held and unwind speed v0 held.
   /// Step k's noise is drawn from counters (k, substep, roller).
   void advance(const Eigen::VectorXd& u, double v0, double dt);
+  /// The set-points the layouts' local loops follow from now on (the line's PLC hands them to the
+  /// drives): tension T_ref (size N; the unwind's loop reads T_ref[0], the rewind's T_ref[N-1]) and
+  /// speeds v_ref (size N; the lead roll reads v_ref[j]). Until called they hold the state of reset().
+  /// No effect without a layout.
+  void set_layout_reference(const Eigen::VectorXd& T_ref, const Eigen::VectorXd& v_ref);
+  /// Names of the layouts' outputs ("dancer_x", "unwind_v", ...; empty without a layout) and
+  /// their current values (layout_outputs(), same order): docs/model.md "Line layouts".
+  std::vector<std::string> layout_output_names() const;
+  Eigen::VectorXd layout_outputs() const;
   long step_index() const { return k_; }
   const LineModel& model() const { return model_; }
 
  private:
   LineModel model_;
   PlantOptions opt_;
-  std::unique_ptr<detail::EffectsPlant> fx_;  // non-null when opt_.effects.any()
+  std::unique_ptr<detail::EffectsPlant> fx_;  // non-null when opt_.effects.any() or opt_.layout.any()
   Eigen::VectorXd x_, k1_, k2_, k3_, k4_, tmp_;
   long k_ = 0;
 };

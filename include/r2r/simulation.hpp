@@ -44,6 +44,10 @@ struct Trajectory {
   Eigen::MatrixXd x_ref;  ///< steps x 2N  [T_ref, v_ref]
   std::vector<double> compute_time_s;   ///< controller step() time (0 open loop)
   std::vector<ControlStatus> status;
+  /// The plant's layout outputs at each step (docs/model.md "Line layouts"), e.g. the dancer
+  /// position "dancer_x" [m]: steps x layout_names.size(); both empty without a layout.
+  std::vector<std::string> layout_names;
+  Eigen::MatrixXd layout;
   int steps() const { return static_cast<int>(t.size()); }
 };
 

@@ -47,9 +47,9 @@ Plant::Plant(const LineParams& model_params, PlantOptions options)
   k3_.setZero(nx);
   k4_.setZero(nx);
   tmp_.setZero(nx);
-  if (opt_.effects.any())
+  if (opt_.effects.any() || opt_.layout.any())
     fx_ = std::make_unique<detail::EffectsPlant>(model_, opt_.effects, opt_.integrator == Integrator::kRk4,
-                                                 opt_.substeps, opt_.noise, opt_.seed);
+                                                 opt_.substeps, opt_.noise, opt_.seed, opt_.layout);
 }
 
 Plant::~Plant() = default;
@@ -59,6 +59,14 @@ Plant& Plant::operator=(Plant&&) noexcept = default;
 const Eigen::VectorXd& Plant::state() const { return fx_ ? fx_->state() : x_; }
 const Eigen::VectorXd& Plant::measured() const { return fx_ ? fx_->measured() : x_; }
 double Plant::rewind_radius() const { return fx_ ? fx_->rewind_radius() : 0.0; }
+
+void Plant::set_layout_reference(const Eigen::VectorXd& T_ref, const Eigen::VectorXd& v_ref) {
+  if (fx_ && opt_.layout.any()) fx_->set_layout_reference(T_ref, v_ref);
+}
+std::vector<std::string> Plant::layout_output_names() const {
+  return fx_ ? fx_->layout_output_names() : std::vector<std::string>{};
+}
+Eigen::VectorXd Plant::layout_outputs() const { return fx_ ? fx_->layout_outputs() : Eigen::VectorXd(); }
 
 void Plant::reset(const Eigen::VectorXd& x0) {
   if (x0.size() != model_.nx())

@@ -33,6 +33,7 @@ void Scenario::validate() const {
                       " spans, must match line (N = " + std::to_string(line.n()) + ")");
   // What the effects derive with the plant's line and the control period (the state's rules).
   plant.effects.validate(plant.params ? *plant.params : line, dt);  // params validated by plant.validate()
+  if (plant.layout.any()) plant.layout.validate(plant.params ? *plant.params : line, plant.effects);
   const Reference ref = reference();  // checks the schedule count
   ref.validate(duration);
   if (x0) {
@@ -100,6 +101,8 @@ Trajectory drive(const Scenario& sc, TorqueFn&& torque_at) {
   Plant plant(sc.line, sc.plant);
   plant.reset(sc.initial_state());
   Trajectory tr = make_trajectory(n, steps);
+  tr.layout_names = plant.layout_output_names();  // empty without a layout (docs/model.md "Line layouts")
+  if (!tr.layout_names.empty()) tr.layout.resize(steps, static_cast<Eigen::Index>(tr.layout_names.size()));
   for (int k = 0; k < steps; ++k) {
     const double t = k * sc.dt;
     const ReferencePoint rp = ref.at(t);
@@ -110,6 +113,10 @@ Trajectory drive(const Scenario& sc, TorqueFn&& torque_at) {
     // Controllers see the measurement (= the state unless measurement effects are on).
     const Eigen::VectorXd u = torque_at(k, t, plant.measured(), rp, tr, plant);
     tr.u.row(k) = u.transpose();
+    if (!tr.layout_names.empty()) {
+      plant.set_layout_reference(rp.T, rp.v);
+      tr.layout.row(k) = plant.layout_outputs().transpose();
+    }
     plant.advance(u, rp.v0, sc.dt);
   }
   return tr;

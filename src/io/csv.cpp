@@ -34,7 +34,9 @@ std::string trajectory_header(int n, const CsvOptions& opt) {
 
 std::string trajectory_csv(const Trajectory& tr, const CsvOptions& opt) {
   const int n = tr.n;
-  std::string s = trajectory_header(n, opt) + "\n";
+  std::string s = trajectory_header(n, opt);
+  for (const std::string& name : tr.layout_names) s += "," + name;  // the layouts' outputs (dancer_x, ...)
+  s += "\n";
   s.reserve(static_cast<std::size_t>(tr.steps()) * static_cast<std::size_t>(n) * 5 * 22);
   for (int k = 0; k < tr.steps(); ++k) {
     const auto kk = static_cast<std::size_t>(k);
@@ -50,6 +52,7 @@ std::string trajectory_csv(const Trajectory& tr, const CsvOptions& opt) {
       s += ',';
       s += to_string(tr.status[kk]);
     }
+    for (Eigen::Index j = 0; j < tr.layout.cols(); ++j) { s += ','; put(s, tr.layout(k, j)); }
     s += '\n';
   }
   return s;

@@ -9,6 +9,7 @@
 
 #include "r2r/error.hpp"
 #include "line_effects_config.hpp"
+#include "line_layout_config.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
@@ -162,6 +163,12 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
     ref->finish();
   } else {
     top.fail("reference", "is required (tension set-points and v0)");
+  }
+
+  // [layout] (line layouts, docs/model.md "Line layouts"; read in line_layout_config.cpp)
+  if (auto ly = top.table("layout")) {
+    read_line_layout(*ly, n, sc.tension, sc.plant.effects, sc.plant.layout);
+    ly->finish();
   }
 
   // [initial]

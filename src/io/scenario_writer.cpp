@@ -75,6 +75,30 @@ void effects_tables(std::ostringstream& os, const LineEffects& fx) {
   }
 }
 
+/// The plant's [layout.*] sections (docs/model.md, "Line layouts"); nothing when all are off.
+void layout_tables(std::ostringstream& os, const LineLayout& ly) {
+  const DancerSettings& d = ly.dancer;
+  if (d.enabled())
+    os << "\n[layout.dancer]\nspan = " << d.span << "\nmass = " << num(d.mass) << "\ndamping = " << num(d.damping)
+       << "\nstiffness = " << num(d.stiffness) << "\nload = " << num(d.load) << "\ntravel = " << num(d.travel)
+       << "\nposition = " << num(d.position) << "\n";
+  const UnwindSettings& u = ly.unwind;
+  if (u.enabled)
+    os << "\n[layout.unwind]\nradius = " << num(u.radius) << "\ncore_radius = " << num(u.core_radius)
+       << "\ncore_inertia = " << num(u.core_inertia) << "\nthickness = " << num(u.thickness)
+       << "\ndensity = " << num(u.density) << "\nwidth = " << num(u.width) << "\nfriction = " << num(u.friction)
+       << "\ndamping_ratio = " << num(u.damping_ratio) << "\nintegral_time = " << num(u.integral_time)
+       << "\ntorque_max = " << num(u.torque_max) << "\n";
+  const RewindLoopSettings& r = ly.rewind;
+  if (r.enabled)
+    os << "\n[layout.rewind]\ndamping_ratio = " << num(r.damping_ratio) << "\nintegral_time = " << num(r.integral_time)
+       << "\ntorque_max = " << num(r.torque_max) << "\n";
+  const LeadRollSettings& l = ly.lead;
+  if (l.enabled())
+    os << "\n[layout.lead]\nroller = " << l.roller << "\nbandwidth = " << num(l.bandwidth)
+       << "\ntorque_max = " << num(l.torque_max) << "\n";
+}
+
 bool same_line(const LineParams& a, const LineParams& b) {
   return a.E == b.E && a.A == b.A && a.L == b.L && a.R == b.R && a.J == b.J && a.f == b.f && a.b == b.b;
 }
@@ -106,6 +130,7 @@ std::string scenario_to_toml(const Scenario& sc, const std::string& description,
     line_table(os, *sc.plant.params);
   }
   effects_tables(os, sc.plant.effects);
+  layout_tables(os, sc.plant.layout);
   os << "\n[reference]\nv0 = " << schedule(sc.v0) << "\n";
   bool same = true;
   for (const auto& s : sc.tension)

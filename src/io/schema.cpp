@@ -105,6 +105,10 @@ const SectionTable kSectionTables[] = {
     {"effects.measurement", [] { return rows_of(measurement_keys); }},
     {"effects.rewind", [] { return rows_of(rewind_keys); }},
     {"effects.backlash", [] { return rows_of(backlash_keys); }},
+    {"layout.dancer", [] { return rows_of(dancer_keys); }},
+    {"layout.unwind", [] { return rows_of(unwind_keys); }},
+    {"layout.rewind", [] { return rows_of(rewind_loop_keys); }},
+    {"layout.lead", [] { return rows_of(lead_keys); }},
 };
 }  // namespace
 

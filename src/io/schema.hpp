@@ -15,6 +15,7 @@
 #include "r2r/estimator.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/line_effects.hpp"
+#include "r2r/line_layout.hpp"
 #include "r2r/quality.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
@@ -149,5 +150,9 @@ const std::vector<Key<DriveSettings>>& drive_keys();              ///< [effects.
 const std::vector<Key<MeasurementSettings>>& measurement_keys();  ///< [effects.measurement]
 const std::vector<Key<RewindSettings>>& rewind_keys();            ///< [effects.rewind]
 const std::vector<Key<BacklashSettings>>& backlash_keys();        ///< [effects.backlash]
+const std::vector<Key<DancerSettings>>& dancer_keys();            ///< [layout.dancer]
+const std::vector<Key<UnwindSettings>>& unwind_keys();            ///< [layout.unwind]
+const std::vector<Key<RewindLoopSettings>>& rewind_loop_keys();   ///< [layout.rewind]
+const std::vector<Key<LeadRollSettings>>& lead_keys();            ///< [layout.lead]
 
 }  // namespace r2r::io

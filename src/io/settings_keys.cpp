@@ -349,4 +349,79 @@ const std::vector<Key<BacklashSettings>>& backlash_keys() {
   return k;
 }
 
+// ---- [layout.*]: the line layouts (docs/model.md "Line layouts", include/r2r/line_layout.hpp) ----
+
+const std::vector<Key<DancerSettings>>& dancer_keys() {
+  using S = DancerSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "span", .field = R2R_FIELD(S, span), .min = 1, .max = limits::kMaxSpans,
+       .doc = "1-based span whose length follows the dancer arm (L_s + 2x)", .default_text = "required",
+       .rule_text = "integer 1..N"},
+      {.key = "mass", .field = R2R_FIELD(S, mass), .rule = Rule::kPositive, .unit = "kg",
+       .doc = "m: effective mass of dancer roll and arm (m x'' = F - 2 T_s - c x' - k x)"},
+      {.key = "damping", .field = R2R_FIELD(S, damping), .rule = Rule::kNonNegative, .unit = "N s/m", .doc = "c: arm damping"},
+      {.key = "stiffness", .field = R2R_FIELD(S, stiffness), .rule = Rule::kNonNegative, .unit = "N/m",
+       .doc = "k: arm spring, 0 = constant-force (air-cylinder) load"},
+      {.key = "load", .rule = Rule::kPositive, .unit = "N", .doc = "F: load force on the arm (steady state 2 T_s = F - k x)",
+       .default_text = "2 x the span's reference tension at t = 0", .rule_text = "number > 0"},
+      {.key = "travel", .field = R2R_FIELD(S, travel), .rule = Rule::kPositive, .unit = "m",
+       .doc = "end stops at x = +-travel (inelastic)", .rule_text = "number > 0, < L_s / 4"},
+      {.key = "position", .field = R2R_FIELD(S, position), .unit = "m", .doc = "x(0): arm position at the start (> 0 lengthens the span)",
+       .rule_text = "number, abs <= travel"},
+  };
+  return k;
+}
+
+const std::vector<Key<UnwindSettings>>& unwind_keys() {
+  using S = UnwindSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "enabled", .field = R2R_FIELD(S, enabled), .doc = kEnabledDoc, .default_text = "true"},
+      {.key = "radius", .unit = "m", .doc = "R_0(0): the roll's radius at the start (it shrinks as the web pays out)",
+       .default_text = "0.2", .rule_text = "number in [core_radius, 10]"},
+      {.key = "core_radius", .field = R2R_FIELD(S, core_radius), .rule = Rule::kPositive, .unit = "m", .doc = "R_core"},
+      {.key = "core_inertia", .field = R2R_FIELD(S, core_inertia), .rule = Rule::kPositive, .unit = "kg m^2",
+       .doc = "J_core: inertia of core, shaft and motor"},
+      {.key = "thickness", .field = R2R_FIELD(S, thickness), .rule = Rule::kPositive, .unit = "m", .doc = "web thickness h"},
+      {.key = "density", .field = R2R_FIELD(S, density), .rule = Rule::kPositive, .unit = "kg/m^3", .doc = "web density rho"},
+      {.key = "width", .field = R2R_FIELD(S, width), .rule = Rule::kPositive, .unit = "m", .doc = "web width w"},
+      {.key = "friction", .field = R2R_FIELD(S, friction), .rule = Rule::kNonNegative, .unit = "N m s/rad",
+       .doc = "f_0: viscous friction of the unwind (the paper's form, f v_0 in the speed equation)"},
+      {.key = "damping_ratio", .field = R2R_FIELD(S, damping_ratio), .rule = Rule::kPositive,
+       .doc = "zeta of the unwind's tension loop on span 1 (docs/model.md, Tension loop)"},
+      {.key = "integral_time", .field = R2R_FIELD(S, integral_time), .rule = Rule::kPositive, .unit = "s",
+       .doc = "T_i of the tension loop's integral"},
+      {.key = "torque_max", .field = R2R_FIELD(S, torque_max), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "limit of the unwind torque abs(u_0)"},
+  };
+  return k;
+}
+
+const std::vector<Key<RewindLoopSettings>>& rewind_loop_keys() {
+  using S = RewindLoopSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "enabled", .field = R2R_FIELD(S, enabled), .doc = kEnabledDoc, .default_text = "true"},
+      {.key = "damping_ratio", .field = R2R_FIELD(S, damping_ratio), .rule = Rule::kPositive,
+       .doc = "zeta of roller N's own tension loop on span N (the controllers' u_N is not applied)"},
+      {.key = "integral_time", .field = R2R_FIELD(S, integral_time), .rule = Rule::kPositive, .unit = "s",
+       .doc = "T_i of the tension loop's integral"},
+      {.key = "torque_max", .field = R2R_FIELD(S, torque_max), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "limit of the rewind torque abs(u_N)"},
+  };
+  return k;
+}
+
+const std::vector<Key<LeadRollSettings>>& lead_keys() {
+  using S = LeadRollSettings;
+  static const std::vector<Key<S>> k = {
+      {.key = "roller", .field = R2R_FIELD(S, roller), .min = 1, .max = limits::kMaxSpans,
+       .doc = "1-based roller in speed mode (the controllers' command for it is not applied)", .default_text = "required",
+       .rule_text = "integer 1..N"},
+      {.key = "bandwidth", .field = R2R_FIELD(S, bandwidth), .rule = Rule::kPositive, .unit = "rad/s",
+       .doc = "w_s of the PI speed loop: kp = J w_s / R, ki = kp w_s / 4"},
+      {.key = "torque_max", .field = R2R_FIELD(S, torque_max), .rule = Rule::kPositive, .unit = "N m",
+       .doc = "limit of the lead roll's torque abs(u_j)"},
+  };
+  return k;
+}
+
 }  // namespace r2r::io

@@ -1,0 +1,90 @@
+// Line layouts (include/r2r/line_layout.hpp, docs/model.md "Line layouts"): their rules.
+#include "r2r/line_layout.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "r2r/error.hpp"
+
+namespace r2r {
+
+double layout_tension_loop(double sign, double R, double J, double ea_over_l, double zeta, double ti, double e,
+                           double de, double ie, double u_hold) {
+  (void)e;  // the proportional action is the roll's own: u_hold holds R T_ref, the web pulls R T
+  const double wn = R * std::sqrt(ea_over_l / J);
+  return u_hold + sign * R * (2.0 * zeta / wn * de + ie / ti);
+}
+
+namespace {
+void derived(const std::string& field, double value, const std::string& what, double d) {
+  if (!std::isfinite(d) || !(d > 0.0))
+    check::fail(field, value, "gives " + what + " = " + check::fmt(d) +
+                                  ", must be finite and > 0 (the settings overflow or underflow it)");
+}
+}  // namespace
+
+void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
+  const int n = p.n();
+  if (dancer.enabled()) {
+    const std::string d = "layout.dancer.";
+    if (dancer.span < 1 || dancer.span > n)
+      check::fail(d + "span", dancer.span, "must be an integer 1..N = " + std::to_string(n));
+    check::positive(d + "mass", dancer.mass);
+    check::non_negative(d + "damping", dancer.damping);
+    check::non_negative(d + "stiffness", dancer.stiffness);
+    check::positive(d + "load", dancer.load);
+    check::positive(d + "travel", dancer.travel);
+    const double L = p.L[static_cast<std::size_t>(dancer.span - 1)];
+    if (!(dancer.travel < 0.25 * L))
+      check::fail(d + "travel", dancer.travel, "must be < L_s / 4 = " + check::fmt(0.25 * L) + " m (span " +
+                                                    std::to_string(dancer.span) + ")");
+    check::finite(d + "position", dancer.position);
+    if (std::abs(dancer.position) > dancer.travel)
+      check::fail(d + "position", dancer.position, "must be within +-travel = " + check::fmt(dancer.travel) + " m");
+    derived(d + "load", dancer.load, "F / m", dancer.load / dancer.mass);
+  }
+  if (unwind.enabled) {
+    const std::string u = "layout.unwind.";
+    check::positive(u + "core_radius", unwind.core_radius);
+    check::positive(u + "core_inertia", unwind.core_inertia);
+    check::positive(u + "thickness", unwind.thickness);
+    check::positive(u + "density", unwind.density);
+    check::positive(u + "width", unwind.width);
+    check::non_negative(u + "friction", unwind.friction);
+    check::positive(u + "damping_ratio", unwind.damping_ratio);
+    check::positive(u + "integral_time", unwind.integral_time);
+    check::positive(u + "torque_max", unwind.torque_max);
+    check::positive(u + "radius", unwind.radius);
+    if (unwind.radius < unwind.core_radius)
+      check::fail(u + "radius", unwind.radius, "must be >= core_radius = " + check::fmt(unwind.core_radius));
+    if (unwind.radius > 10.0) check::fail(u + "radius", unwind.radius, "must be <= 10 m");
+    const double j = unwind.core_inertia + 0.5 * std::numbers::pi * unwind.density * unwind.width *
+                                               (std::pow(unwind.radius, 4) - std::pow(unwind.core_radius, 4));
+    derived(u + "radius", unwind.radius, "J(R) / R^2", j / (unwind.radius * unwind.radius));
+    derived(u + "core_inertia", unwind.core_inertia, "R_core^2 / J_core",
+            unwind.core_radius * unwind.core_radius / unwind.core_inertia);
+  }
+  if (rewind.enabled) {
+    const std::string r = "layout.rewind.";
+    check::positive(r + "damping_ratio", rewind.damping_ratio);
+    check::positive(r + "integral_time", rewind.integral_time);
+    check::positive(r + "torque_max", rewind.torque_max);
+  }
+  if (lead.enabled()) {
+    const std::string l = "layout.lead.";
+    if (lead.roller < 1 || lead.roller > n)
+      check::fail(l + "roller", lead.roller, "must be an integer 1..N = " + std::to_string(n));
+    check::positive(l + "bandwidth", lead.bandwidth);
+    check::positive(l + "torque_max", lead.torque_max);
+    for (int b : fx.backlash.rollers)
+      if (b == lead.roller) check::fail(l + "roller", lead.roller, "must not be a backlash roller ([effects.backlash])");
+    if (lead.roller == n && (rewind.enabled || fx.rewind.enabled))
+      check::fail(l + "roller", lead.roller, "must not be the rewind roll (roller N) with [layout.rewind] or [effects.rewind]");
+  }
+  if (rewind.enabled)
+    for (int b : fx.backlash.rollers)
+      if (b == n) check::fail("layout.rewind.enabled", 1.0, "needs roller N without backlash ([effects.backlash])");
+}
+
+}  // namespace r2r
