@@ -44,6 +44,7 @@ struct UnwindSettings {
   double density = 1400.0;      ///< rho [kg/m^3] (> 0)
   double width = 0.12;          ///< w [m] (> 0)
   double friction = 0.0;        ///< f [N m s/rad] (>= 0)
+  double bandwidth = 20.0;      ///< w_c [rad/s] of the tension loop (> 0; at least the roll's own w_n)
   double damping_ratio = 0.7;   ///< zeta of the tension loop (> 0)
   double integral_time = 1.0;   ///< T_i [s] of the tension loop (> 0)
   double torque_max = 50.0;     ///< [N m] |u_0| limit (> 0)
@@ -53,6 +54,7 @@ struct UnwindSettings {
 /// [effects.rewind] on, with the wound radius and inertia); the controllers' u_N is not applied.
 struct RewindLoopSettings {
   bool enabled = false;
+  double bandwidth = 20.0;     ///< w_c [rad/s] (> 0; at least the roll's own w_n)
   double damping_ratio = 0.7;  ///< zeta (> 0)
   double integral_time = 1.0;  ///< T_i [s] (> 0)
   double torque_max = 50.0;    ///< [N m] |u_N| limit (> 0)
@@ -83,9 +85,11 @@ struct LineLayout {
 /// the torque [N m] for radius R, inertia J, span E A / L, tension error e = T - T_ref, its rate
 /// de = dT/dt of eq. (1) from the measured tensions and speeds, integral ie and holding torque u_hold
 /// (f w - R T_ref for the unwind, f w + R T_ref for the rewind), before the torque limit:
-///   u = u_hold + sign R (2 zeta / w_n de + ie / T_i),   w_n = R sqrt(E A / (L J))
-/// sign = +1 for the unwind (upstream of its span), -1 for the rewind (downstream).
-double layout_tension_loop(double sign, double R, double J, double ea_over_l, double zeta, double ti, double e,
-                           double de, double ie, double u_hold);
+///   w_n = R sqrt(E A / (L J)),  w_e = max(w_c, w_n),  kp = (w_e / w_n)^2 - 1,
+///   u = u_hold + sign R (kp e + 2 zeta w_e / w_n^2 de + w_e^2 / (w_n^2 T_i) ie)
+/// (closed loop s^3 + 2 zeta w_e s^2 + w_e^2 s + w_e^2 / T_i). sign = +1 for the unwind (upstream
+/// of its span), -1 for the rewind (downstream).
+double layout_tension_loop(double sign, double R, double J, double ea_over_l, double wc, double zeta, double ti,
+                           double e, double de, double ie, double u_hold);
 
 }  // namespace r2r

@@ -1,6 +1,7 @@
 // Line layouts (include/r2r/line_layout.hpp, docs/model.md "Line layouts"): their rules.
 #include "r2r/line_layout.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <string>
@@ -9,11 +10,12 @@
 
 namespace r2r {
 
-double layout_tension_loop(double sign, double R, double J, double ea_over_l, double zeta, double ti, double e,
-                           double de, double ie, double u_hold) {
-  (void)e;  // the proportional action is the roll's own: u_hold holds R T_ref, the web pulls R T
-  const double wn = R * std::sqrt(ea_over_l / J);
-  return u_hold + sign * R * (2.0 * zeta / wn * de + ie / ti);
+double layout_tension_loop(double sign, double R, double J, double ea_over_l, double wc, double zeta, double ti,
+                           double e, double de, double ie, double u_hold) {
+  const double wn = R * std::sqrt(ea_over_l / J);  // the roll's inertia against the span's stiffness
+  const double we = std::max(wc, wn);
+  const double r2 = (we / wn) * (we / wn);
+  return u_hold + sign * R * ((r2 - 1.0) * e + 2.0 * zeta * we / (wn * wn) * de + r2 / ti * ie);
 }
 
 namespace {
@@ -52,6 +54,7 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
     check::positive(u + "density", unwind.density);
     check::positive(u + "width", unwind.width);
     check::non_negative(u + "friction", unwind.friction);
+    check::positive(u + "bandwidth", unwind.bandwidth);
     check::positive(u + "damping_ratio", unwind.damping_ratio);
     check::positive(u + "integral_time", unwind.integral_time);
     check::positive(u + "torque_max", unwind.torque_max);
@@ -67,6 +70,7 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
   }
   if (rewind.enabled) {
     const std::string r = "layout.rewind.";
+    check::positive(r + "bandwidth", rewind.bandwidth);
     check::positive(r + "damping_ratio", rewind.damping_ratio);
     check::positive(r + "integral_time", rewind.integral_time);
     check::positive(r + "torque_max", rewind.torque_max);

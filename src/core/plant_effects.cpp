@@ -274,7 +274,7 @@ double EffectsPlant::loop_torque(const Eigen::VectorXd& z, int which, double v0,
     const double e = tension(z, 0) - lref_T_[0];
     // T_1' from eq. (1) with the measured tensions and speeds (T_0 = 0 upstream of the unwind).
     const double de = (model_.ea()[0] * (z[n_] - v) - tension(z, 0) * z[n_]) / p.L[0];
-    u = layout_tension_loop(1.0, r, j, eal, w.damping_ratio, w.integral_time, e, de, z[iuw_ + 2],
+    u = layout_tension_loop(1.0, r, j, eal, w.bandwidth, w.damping_ratio, w.integral_time, e, de, z[iuw_ + 2],
                             w.friction * v / r - r * lref_T_[0]);
     limit = w.torque_max;
   } else if (which == 1) {  // rewind: span N, downstream
@@ -288,7 +288,8 @@ double EffectsPlant::loop_torque(const Eigen::VectorXd& z, int which, double v0,
     const double v_in = i > 0 ? z[n_ + i - 1] : (iuw_ >= 0 ? z[iuw_] : v0);
     const double e = tension(z, i) - lref_T_[i];
     const double de = (model_.ea()[i] * (v - v_in) + tension(z, i - 1) * v_in - tension(z, i) * v) / p.L[s];  // T_N', eq. (1)
-    u = layout_tension_loop(-1.0, r, j, eal, ly_.rewind.damping_ratio, ly_.rewind.integral_time, e, de, z[irl_],
+    u = layout_tension_loop(-1.0, r, j, eal, ly_.rewind.bandwidth, ly_.rewind.damping_ratio, ly_.rewind.integral_time, e,
+                            de, z[irl_],
                             p.f[s] * v / r + r * lref_T_[i]);
     limit = ly_.rewind.torque_max;
   } else {  // lead roll: PI speed loop

@@ -87,11 +87,11 @@ void layout_tables(std::ostringstream& os, const LineLayout& ly) {
     os << "\n[layout.unwind]\nradius = " << num(u.radius) << "\ncore_radius = " << num(u.core_radius)
        << "\ncore_inertia = " << num(u.core_inertia) << "\nthickness = " << num(u.thickness)
        << "\ndensity = " << num(u.density) << "\nwidth = " << num(u.width) << "\nfriction = " << num(u.friction)
-       << "\ndamping_ratio = " << num(u.damping_ratio) << "\nintegral_time = " << num(u.integral_time)
+       << "\nbandwidth = " << num(u.bandwidth) << "\ndamping_ratio = " << num(u.damping_ratio) << "\nintegral_time = " << num(u.integral_time)
        << "\ntorque_max = " << num(u.torque_max) << "\n";
   const RewindLoopSettings& r = ly.rewind;
   if (r.enabled)
-    os << "\n[layout.rewind]\ndamping_ratio = " << num(r.damping_ratio) << "\nintegral_time = " << num(r.integral_time)
+    os << "\n[layout.rewind]\nbandwidth = " << num(r.bandwidth) << "\ndamping_ratio = " << num(r.damping_ratio) << "\nintegral_time = " << num(r.integral_time)
        << "\ntorque_max = " << num(r.torque_max) << "\n";
   const LeadRollSettings& l = ly.lead;
   if (l.enabled())

@@ -386,8 +386,10 @@ const std::vector<Key<UnwindSettings>>& unwind_keys() {
       {.key = "width", .field = R2R_FIELD(S, width), .rule = Rule::kPositive, .unit = "m", .doc = "web width w"},
       {.key = "friction", .field = R2R_FIELD(S, friction), .rule = Rule::kNonNegative, .unit = "N m s/rad",
        .doc = "f_0: viscous friction of the unwind (the paper's form, f v_0 in the speed equation)"},
+      {.key = "bandwidth", .field = R2R_FIELD(S, bandwidth), .rule = Rule::kPositive, .unit = "rad/s",
+       .doc = "w_c of the unwind's tension loop on span 1 (at least the roll's own w_n; docs/model.md, Tension loop)"},
       {.key = "damping_ratio", .field = R2R_FIELD(S, damping_ratio), .rule = Rule::kPositive,
-       .doc = "zeta of the unwind's tension loop on span 1 (docs/model.md, Tension loop)"},
+       .doc = "zeta of the unwind's tension loop"},
       {.key = "integral_time", .field = R2R_FIELD(S, integral_time), .rule = Rule::kPositive, .unit = "s",
        .doc = "T_i of the tension loop's integral"},
       {.key = "torque_max", .field = R2R_FIELD(S, torque_max), .rule = Rule::kPositive, .unit = "N m",
@@ -400,8 +402,10 @@ const std::vector<Key<RewindLoopSettings>>& rewind_loop_keys() {
   using S = RewindLoopSettings;
   static const std::vector<Key<S>> k = {
       {.key = "enabled", .field = R2R_FIELD(S, enabled), .doc = kEnabledDoc, .default_text = "true"},
+      {.key = "bandwidth", .field = R2R_FIELD(S, bandwidth), .rule = Rule::kPositive, .unit = "rad/s",
+       .doc = "w_c of roller N's own tension loop on span N (the controllers' u_N is not applied)"},
       {.key = "damping_ratio", .field = R2R_FIELD(S, damping_ratio), .rule = Rule::kPositive,
-       .doc = "zeta of roller N's own tension loop on span N (the controllers' u_N is not applied)"},
+       .doc = "zeta of the rewind's tension loop"},
       {.key = "integral_time", .field = R2R_FIELD(S, integral_time), .rule = Rule::kPositive, .unit = "s",
        .doc = "T_i of the tension loop's integral"},
       {.key = "torque_max", .field = R2R_FIELD(S, torque_max), .rule = Rule::kPositive, .unit = "N m",
