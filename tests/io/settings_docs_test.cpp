@@ -515,6 +515,39 @@ std::map<std::string, KeyCase> key_cases() {
   t["effects.backlash.damping"] = {"7", bl([](const BacklashSettings& s) { return Values{s.damping}; }), {7}, "rollers = [2]\n"};
   t["effects.backlash.motor_fraction"] = {"0.2", bl([](const BacklashSettings& s) { return Values{s.motor_fraction}; }), {0.2},
                                           "rollers = [2]\n"};
+  // [layout.*]: the plant's LineLayout (docs/model.md "Line layouts").
+  auto dn = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.plant.layout.dancer); }; };
+  const char* span2 = "span = 2\n";
+  t["layout.dancer.span"] = {"2", dn([](const DancerSettings& s) { return Values{double(s.span), s.load}; }), {2, 40}, "", false};
+  t["layout.dancer.mass"] = {"7", dn([](const DancerSettings& s) { return Values{s.mass}; }), {7}, span2};
+  t["layout.dancer.damping"] = {"90", dn([](const DancerSettings& s) { return Values{s.damping}; }), {90}, span2};
+  t["layout.dancer.stiffness"] = {"300", dn([](const DancerSettings& s) { return Values{s.stiffness}; }), {300}, span2};
+  t["layout.dancer.load"] = {"50", dn([](const DancerSettings& s) { return Values{s.load}; }), {50}, span2};
+  t["layout.dancer.travel"] = {"0.1", dn([](const DancerSettings& s) { return Values{s.travel}; }), {0.1}, span2};
+  t["layout.dancer.position"] = {"0.01", dn([](const DancerSettings& s) { return Values{s.position}; }), {0.01}, span2};
+  auto uw = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.plant.layout.unwind); }; };
+  t["layout.unwind.enabled"] = {"false", uw([](const UnwindSettings& s) { return flag(s.enabled); }), {0}};
+  t["layout.unwind.radius"] = {"0.3", uw([](const UnwindSettings& s) { return Values{s.radius}; }), {0.3}};
+  t["layout.unwind.core_radius"] = {"0.05", uw([](const UnwindSettings& s) { return Values{s.core_radius}; }), {0.05}};
+  t["layout.unwind.core_inertia"] = {"0.2", uw([](const UnwindSettings& s) { return Values{s.core_inertia}; }), {0.2}};
+  t["layout.unwind.thickness"] = {"3e-4", uw([](const UnwindSettings& s) { return Values{s.thickness}; }), {3e-4}};
+  t["layout.unwind.density"] = {"900", uw([](const UnwindSettings& s) { return Values{s.density}; }), {900}};
+  t["layout.unwind.width"] = {"0.3", uw([](const UnwindSettings& s) { return Values{s.width}; }), {0.3}};
+  t["layout.unwind.friction"] = {"3", uw([](const UnwindSettings& s) { return Values{s.friction}; }), {3}};
+  t["layout.unwind.bandwidth"] = {"35", uw([](const UnwindSettings& s) { return Values{s.bandwidth}; }), {35}};
+  t["layout.unwind.damping_ratio"] = {"0.9", uw([](const UnwindSettings& s) { return Values{s.damping_ratio}; }), {0.9}};
+  t["layout.unwind.integral_time"] = {"2", uw([](const UnwindSettings& s) { return Values{s.integral_time}; }), {2}};
+  t["layout.unwind.torque_max"] = {"30", uw([](const UnwindSettings& s) { return Values{s.torque_max}; }), {30}};
+  auto rl = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.plant.layout.rewind); }; };
+  t["layout.rewind.enabled"] = {"false", rl([](const RewindLoopSettings& s) { return flag(s.enabled); }), {0}};
+  t["layout.rewind.bandwidth"] = {"35", rl([](const RewindLoopSettings& s) { return Values{s.bandwidth}; }), {35}};
+  t["layout.rewind.damping_ratio"] = {"0.9", rl([](const RewindLoopSettings& s) { return Values{s.damping_ratio}; }), {0.9}};
+  t["layout.rewind.integral_time"] = {"2", rl([](const RewindLoopSettings& s) { return Values{s.integral_time}; }), {2}};
+  t["layout.rewind.torque_max"] = {"30", rl([](const RewindLoopSettings& s) { return Values{s.torque_max}; }), {30}};
+  auto ld = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.plant.layout.lead); }; };
+  t["layout.lead.roller"] = {"2", ld([](const LeadRollSettings& s) { return Values{double(s.roller)}; }), {2}, "", false};
+  t["layout.lead.bandwidth"] = {"35", ld([](const LeadRollSettings& s) { return Values{s.bandwidth}; }), {35}, "roller = 1\n"};
+  t["layout.lead.torque_max"] = {"30", ld([](const LeadRollSettings& s) { return Values{s.torque_max}; }), {30}, "roller = 1\n"};
   return t;
 }
 
