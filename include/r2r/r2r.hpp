@@ -11,6 +11,7 @@
 #include "r2r/experiment.hpp"
 #include "r2r/line.hpp"
 #include "r2r/line_effects.hpp"
+#include "r2r/line_layout.hpp"
 #include "r2r/line_generator.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/memory_estimate.hpp"
