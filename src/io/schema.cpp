@@ -113,6 +113,10 @@ const SectionTable kSectionTables[] = {
     R2R_SECTION("effects.measurement", measurement_keys),
     R2R_SECTION("effects.rewind", rewind_keys),
     R2R_SECTION("effects.backlash", backlash_keys),
+    R2R_SECTION("layout.dancer", dancer_keys),
+    R2R_SECTION("layout.unwind", unwind_keys),
+    R2R_SECTION("layout.rewind", rewind_loop_keys),
+    R2R_SECTION("layout.lead", lead_keys),
 };
 #undef R2R_SECTION
 }  // namespace
