@@ -19,7 +19,10 @@ R2R=${R2R:-build/release/r2r}
 mkdir -p "$OUT"
 "$R2R" study suites/where-mppi-wins-fair.toml --seeds "$SEEDS" --workers 2 -o "$OUT/fair"
 "$R2R" study suites/where-mppi-wins-rewind.toml --workers 2 -o "$OUT/fair-rewind"
-"$R2R" study suites/where-mppi-wins-control.toml --seeds "$SEEDS" --workers 2 -o "$OUT/fair-control"
+"$R2R" study suites/where-mppi-wins-control.toml --seeds "$SEEDS" --workers 1 -o "$OUT/fair-control"
+# Sampling the parameter uncertainty (the doc's last section).
+"$R2R" study suites/uncertainty-mismatch.toml --seeds "$SEEDS" --workers 2 -o "$OUT/uncertainty-mismatch"
+"$R2R" study suites/uncertainty-modulus.toml --seeds "$SEEDS" --workers 2 -o "$OUT/uncertainty-modulus"
 /usr/bin/python3 scripts/plot_where_mppi_wins_fair.py "$OUT/where-mppi-wins-fair.png" \
   "$OUT/fair/summary.csv" "$OUT/fair-rewind/summary.csv"
 # The compact tables of the doc (IAE, band, torque activity, step time per row and scenario).
