@@ -21,8 +21,10 @@ void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_s
 void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
 void rollout_block_generic(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
 /// One explicit-Euler sub-step (ws.h_sub) of the rollout model at reference index ri, from the
-/// block's states xa into xb (both paths; the fused one after its first sub-step).
-void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri);
+/// block's states xa into xb (both paths; the fused one after its first sub-step; the uncertainty
+/// rollout with each parameter set as rm).
+void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri,
+                   const RollerModel* rm = nullptr);
 
 /// The rollout with the line effects (settings.effects; effects_rollout.cpp): replaces both
 /// paths when any effect is on (the fused kernel has no effects: it falls back to this one).

@@ -47,8 +47,12 @@ void add_control_part(const Workspace& ws, BlockScratch& w, std::size_t ri, cons
   part_sums[ws.nparts - 1] += lane_sum(o, valid);
 }
 
-/// Dynamics, eq. (10), one sub-step: x+ = x + (f(x) + G (u_nom + du)) h_sub, from xa into xb.
-void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri) {
+/// Dynamics, eq. (10), one sub-step: x+ = x + (f(x) + G (u_nom + du)) h_sub, from xa into xb, with
+/// the rollout model rm (N entries; nullptr: the nominal ws.roller, else e.g. a parameter set of
+/// the uncertainty sampling).
+void model_substep(const Workspace& ws, const float* xa, float* xb, const float* du, std::size_t ri,
+                   const RollerModel* rm) {
+  if (rm == nullptr) rm = ws.roller.data();
   const int b = ws.block, n = ws.n;
   const auto ub = static_cast<std::size_t>(b);
   const float fdt = static_cast<float>(ws.h_sub);
@@ -58,7 +62,7 @@ void model_substep(const Workspace& ws, const float* xa, float* xb, const float*
     const float* __restrict T = xa + u * ub;
     const float* __restrict v = xa + (static_cast<std::size_t>(n) + u) * ub;
     float* __restrict Tn = xb + u * ub;
-    const float eal = ws.roller[u].ea_over_l, il = ws.roller[u].inv_l;
+    const float eal = rm[u].ea_over_l, il = rm[u].inv_l;
     if (sp == 0) {
       for (int l = 0; l < b; ++l) Tn[l] = T[l] + fdt * (eal * (v[l] - v0) - il * T[l] * v[l]);
     } else {
@@ -73,8 +77,7 @@ void model_substep(const Workspace& ws, const float* xa, float* xb, const float*
     const float* __restrict v = xa + (static_cast<std::size_t>(n) + u) * ub;
     const float* __restrict e = du + u * ub;
     float* __restrict vn = xb + (static_cast<std::size_t>(n) + u) * ub;
-    const RollerModel& rm = ws.roller[u];
-    const float a = rm.r2_over_j, fr = rm.f_over_j, g = rm.r_over_j;
+    const float a = rm[u].r2_over_j, fr = rm[u].f_over_j, g = rm[u].r_over_j;
     const float un = ws.u_nominal[ri * static_cast<std::size_t>(n) + u];
     if (ro == n - 1) {
       for (int l = 0; l < b; ++l) vn[l] = v[l] + fdt * (-a * T[l] - fr * v[l] + g * (un + e[l]));

@@ -13,49 +13,6 @@
 
 namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
 
-namespace {
-
-/// Eq. (10), one sub-step, with the rollout model rm (N entries): rollout_generic.cpp's
-/// model_substep with the parameter set as an argument.
-void substep_with(const Workspace& ws, const RollerModel* rm, const float* xa, float* xb, const float* du,
-                  std::size_t ri) {
-  const int b = ws.block, n = ws.n;
-  const auto ub = static_cast<std::size_t>(b);
-  const float fdt = static_cast<float>(ws.h_sub);
-  const float v0 = ws.v0[ri];
-  for (int sp = 0; sp < n; ++sp) {
-    const auto u = static_cast<std::size_t>(sp);
-    const float* __restrict T = xa + u * ub;
-    const float* __restrict v = xa + (static_cast<std::size_t>(n) + u) * ub;
-    float* __restrict Tn = xb + u * ub;
-    const float eal = rm[u].ea_over_l, il = rm[u].inv_l;
-    if (sp == 0) {
-      for (int l = 0; l < b; ++l) Tn[l] = T[l] + fdt * (eal * (v[l] - v0) - il * T[l] * v[l]);
-    } else {
-      const float* __restrict Tp = xa + (u - 1) * ub;
-      const float* __restrict vp = xa + (static_cast<std::size_t>(n) + u - 1) * ub;
-      for (int l = 0; l < b; ++l) Tn[l] = T[l] + fdt * (eal * (v[l] - vp[l]) + il * (Tp[l] * vp[l] - T[l] * v[l]));
-    }
-  }
-  for (int ro = 0; ro < n; ++ro) {
-    const auto u = static_cast<std::size_t>(ro);
-    const float* __restrict T = xa + u * ub;
-    const float* __restrict v = xa + (static_cast<std::size_t>(n) + u) * ub;
-    const float* __restrict e = du + u * ub;
-    float* __restrict vn = xb + (static_cast<std::size_t>(n) + u) * ub;
-    const float a = rm[u].r2_over_j, fr = rm[u].f_over_j, g = rm[u].r_over_j;
-    const float un = ws.u_nominal[ri * static_cast<std::size_t>(n) + u];
-    if (ro == n - 1) {
-      for (int l = 0; l < b; ++l) vn[l] = v[l] + fdt * (-a * T[l] - fr * v[l] + g * (un + e[l]));
-    } else {
-      const float* __restrict Tq = xa + (u + 1) * ub;
-      for (int l = 0; l < b; ++l) vn[l] = v[l] + fdt * (a * (Tq[l] - T[l]) - fr * v[l] + g * (un + e[l]));
-    }
-  }
-}
-
-}  // namespace
-
 void rollout_block_uncertain(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
   const int b = ws.block, m_count = ws.unc_m;
   const auto ub = static_cast<std::size_t>(b);
@@ -76,7 +33,7 @@ void rollout_block_uncertain(const Workspace& ws, BlockScratch& w, int blk, doub
       add_terms(ws, w, ws.stage, batch, valid, parts, 0);
       add_control_part(ws, w, ri, du, valid, parts);
       for (int s = 0; s < ws.substeps; ++s) {
-        substep_with(ws, rm, xa, xb, du, ri);
+        model_substep(ws, xa, xb, du, ri, rm);
         std::swap(xa, xb);
       }
     }
