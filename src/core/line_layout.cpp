@@ -24,6 +24,15 @@ void derived(const std::string& field, double value, const std::string& what, do
     check::fail(field, value, "gives " + what + " = " + check::fmt(d) +
                                   ", must be finite and > 0 (the settings overflow or underflow it)");
 }
+
+/// The settings of a local tension loop (unwind and rewind alike): all > 0.
+template <class S>
+void check_tension_loop(const std::string& f, const S& s) {
+  check::positive(f + "bandwidth", s.bandwidth);
+  check::positive(f + "damping_ratio", s.damping_ratio);
+  check::positive(f + "integral_time", s.integral_time);
+  check::positive(f + "torque_max", s.torque_max);
+}
 }  // namespace
 
 void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
@@ -54,10 +63,7 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
     check::positive(u + "density", unwind.density);
     check::positive(u + "width", unwind.width);
     check::non_negative(u + "friction", unwind.friction);
-    check::positive(u + "bandwidth", unwind.bandwidth);
-    check::positive(u + "damping_ratio", unwind.damping_ratio);
-    check::positive(u + "integral_time", unwind.integral_time);
-    check::positive(u + "torque_max", unwind.torque_max);
+    check_tension_loop(u, unwind);
     check::positive(u + "radius", unwind.radius);
     if (unwind.radius < unwind.core_radius)
       check::fail(u + "radius", unwind.radius, "must be >= core_radius = " + check::fmt(unwind.core_radius));
@@ -69,11 +75,7 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
             unwind.core_radius * unwind.core_radius / unwind.core_inertia);
   }
   if (rewind.enabled) {
-    const std::string r = "layout.rewind.";
-    check::positive(r + "bandwidth", rewind.bandwidth);
-    check::positive(r + "damping_ratio", rewind.damping_ratio);
-    check::positive(r + "integral_time", rewind.integral_time);
-    check::positive(r + "torque_max", rewind.torque_max);
+    check_tension_loop("layout.rewind.", rewind);
   }
   if (lead.enabled()) {
     const std::string l = "layout.lead.";
