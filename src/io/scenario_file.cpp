@@ -12,6 +12,7 @@
 #include "line_layout_config.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/quality_config.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/memory_estimate.hpp"
@@ -24,8 +25,6 @@ namespace {
 // Controller/cost sections are read by the controller factory (controllers.cpp); parse_scenario
 // validates them all at load (validate_controller_sections), whichever command runs.
 using limits::kMaxSteps;
-
-const std::vector<std::string> kControllerSections = {"controller", "mppi", "lmpc", "lmpc_l1", "pi", "cost", "estimator", "quality"};
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);
@@ -91,7 +90,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   Scenario sc;
   sc.name = top.string("name", std::filesystem::path(file).stem().string(), {});
   top.string("description", "", {});
-  for (const auto& s : kControllerSections) (void)top.node(s);
+  for (const auto& s : controller_sections()) (void)top.node(s);  // section_values.hpp
   // [paper] is reserved: a table with no keys (r2r paper takes its settings from flags).
   if (auto paper = top.table("paper")) paper->finish();
 

@@ -14,8 +14,6 @@
 namespace r2r::io {
 
 namespace {
-const std::vector<std::string> kControllerSections = {"controller", "cost",    "mppi",    "lmpc",
-                                                      "lmpc_l1",    "pi",      "quality", "estimator"};
 
 std::string join(const std::vector<std::string>& v) {
   std::string s;
@@ -24,9 +22,14 @@ std::string join(const std::vector<std::string>& v) {
 }
 }  // namespace
 
+const std::vector<std::string>& controller_sections() {
+  static const std::vector<std::string> s = {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi", "quality", "estimator"};
+  return s;
+}
+
 std::vector<std::string> controller_sections_with_key(std::string_view key) {
   std::vector<std::string> out;
-  for (const std::string& s : kControllerSections) {
+  for (const std::string& s : controller_sections()) {
     const std::vector<std::string> keys = settings_section_keys(s);
     if (std::find(keys.begin(), keys.end(), key) != keys.end()) out.push_back(s);
   }
@@ -38,7 +41,7 @@ std::string section_of_key(std::string_view key, const std::string& kind, const 
   if (found.size() == 1) return found[0];
   if (found.empty()) {
     std::vector<std::string> all;
-    for (const std::string& s : kControllerSections)
+    for (const std::string& s : controller_sections())
       for (const std::string& k : settings_section_keys(s)) all.push_back(k);
     throw ConfigError(where + ": unknown setting '" + std::string(key) +
                       "' (no flag and no controller section has it; `r2r keys` lists them)" +
@@ -61,9 +64,9 @@ ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<Sec
   const auto& doc = *static_cast<const toml::table*>(file.document.get());
   auto merged = std::make_shared<toml::table>(doc);
   for (const SectionValue& v : values) {
-    if (std::find(kControllerSections.begin(), kControllerSections.end(), v.section) == kControllerSections.end())
-      throw ConfigError(where + ": unknown section '" + v.section + "' (one of " + join(kControllerSections) + ")" +
-                        did_you_mean(v.section, kControllerSections));
+    if (std::find(controller_sections().begin(), controller_sections().end(), v.section) == controller_sections().end())
+      throw ConfigError(where + ": unknown section '" + v.section + "' (one of " + join(controller_sections()) + ")" +
+                        did_you_mean(v.section, controller_sections()));
     const std::vector<std::string> keys = settings_section_keys(v.section);
     if (std::find(keys.begin(), keys.end(), v.key) == keys.end())
       throw ConfigError(where + ": " + v.section + "." + v.key + ": unknown key of [" + v.section + "]" +

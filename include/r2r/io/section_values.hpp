@@ -17,6 +17,9 @@ struct SectionValue {
   std::string toml_value;
 };
 
+/// The controller sections of a scenario file, in the order messages list them: controller, cost,
+/// mppi, lmpc, lmpc_l1, pi, quality, estimator.
+const std::vector<std::string>& controller_sections();
 /// The controller sections whose key table has `key`, in table order.
 std::vector<std::string> controller_sections_with_key(std::string_view key);
 /// The section a bare key of controller kind `kind` ("pi", "lmpc+kf", ...) belongs to: the only
