@@ -76,6 +76,9 @@ class LineModel {
   Equilibrium equilibrium(const Eigen::VectorXd& T_ref, double v0) const;
   /// Equilibrium torques for arbitrary (T, v) (no validation).
   Eigen::VectorXd equilibrium_torque(const Eigen::VectorXd& T, const Eigen::VectorXd& v) const;
+  /// The same into u (size N; no allocation).
+  void equilibrium_torque(const Eigen::Ref<const Eigen::VectorXd>& T, const Eigen::Ref<const Eigen::VectorXd>& v,
+                          Eigen::Ref<Eigen::VectorXd> u) const;
 
  private:
   LineParams p_;

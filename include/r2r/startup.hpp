@@ -55,6 +55,7 @@ class StartupSequence final : public Controller {
   int taut_steps_ = 0;
   double switch_time_;
   ControlOutput out_;
+  Eigen::VectorXd hold_;      // the holding torque of the last take-up step (step() does not allocate)
   Eigen::VectorXd lo_, hi_;  // the inner controller's torque limits per roller (+-inf: none), read once
 };
 

@@ -141,12 +141,17 @@ void LineModel::jacobians(const Eigen::VectorXd& x, double v0, double dt, Eigen:
 
 Eigen::VectorXd LineModel::equilibrium_torque(const Eigen::VectorXd& T, const Eigen::VectorXd& v) const {
   Eigen::VectorXd u(n_);
+  equilibrium_torque(T, v, u);
+  return u;
+}
+
+void LineModel::equilibrium_torque(const Eigen::Ref<const Eigen::VectorXd>& T, const Eigen::Ref<const Eigen::VectorXd>& v,
+                                   Eigen::Ref<Eigen::VectorXd> u) const {
   for (int i = 0; i < n_; ++i) {
     const auto k = static_cast<std::size_t>(i);
     const double T_next = i + 1 < n_ ? T[i + 1] : 0.0;
     u[i] = p_.f[k] * v[i] / p_.R[k] + p_.R[k] * (T[i] - T_next);
   }
-  return u;
 }
 
 // Eq. (15) generalised to per-span E_i A_i: v_i = (E_iA_i - T_{i-1}) / (E_iA_i - T_i) v_{i-1}.

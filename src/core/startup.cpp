@@ -29,6 +29,7 @@ StartupSequence::StartupSequence(std::unique_ptr<Controller> inner, const LineMo
   const int n = model_.n();
   lo_.resize(n);
   hi_.resize(n);
+  hold_.resize(n);
   for (int i = 0; i < n; ++i) {
     lo_[i] = lim.lo.empty() ? -kInf : lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
     hi_[i] = lim.hi.empty() ? kInf : lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
@@ -66,13 +67,10 @@ const ControlOutput& StartupSequence::step(const ControlInput& in) {
     switch_time_ = in.t;
     return inner_->step(in);
   }
-  // The torque holding the measured tensions at the reference speeds (LineModel::equilibrium_torque,
-  // f v / R + R (T_i - T_{i+1}), computed in place: no allocation per step).
-  const LineParams& p = model_.params();
+  // The torque holding the measured tensions at the reference speeds (into hold_: no allocation).
+  model_.equilibrium_torque(x.head(n), r.v, hold_);
   for (int i = 0; i < n; ++i) {
-    const auto k = static_cast<std::size_t>(i);
-    const double t_next = i + 1 < n ? x(i + 1) : 0.0;
-    const double hold = p.f[k] * r.v(i) / p.R[k] + p.R[k] * (x(i) - t_next);
+    const double hold = hold_[i];
     const double crawl = x(i) < s_.take_up_fraction * r.T(i) ? s_.crawl_speed : 0.0;
     const double u = hold + s_.kv * (r.v(i) + crawl - x(n + i));
     out_.u(i) = std::clamp(u, lo_[i], hi_[i]);
