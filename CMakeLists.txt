@@ -119,8 +119,12 @@ else()
   message(STATUS "r2r: MPPI CUDA backend OFF")
 endif()
 
-# Core: model, controllers, simulation, metrics. No file I/O, no CLI.
-file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp ${PROJECT_SOURCE_DIR}/src/core/mppi/*.cpp
+# Core: model, controllers, simulation, metrics. No file I/O, no CLI. One folder per concept
+# (README "Layout"); private headers are included by their folder ("model/plant_effects.hpp").
+set(R2R_CORE_FOLDERS model control cost mpc qp eval util)
+list(TRANSFORM R2R_CORE_FOLDERS REPLACE "(.+)" "${PROJECT_SOURCE_DIR}/src/core/\\1/*.cpp" OUTPUT_VARIABLE R2R_CORE_GLOBS)
+file(GLOB R2R_CORE_FOLDER_SOURCES CONFIGURE_DEPENDS ${R2R_CORE_GLOBS})
+file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/mppi/*.cpp
      ${PROJECT_SOURCE_DIR}/src/core/mppi/cuda/*.cpp)
 # The MPPI phase files, compiled once per CPU ISA path into their own namespace: every
 # src/core/mppi/*.cpp that opens `namespace r2r::mppi_detail::inline R2R_MPPI_ISA` (isa.hpp).
@@ -135,6 +139,7 @@ foreach(f ${R2R_CORE_SOURCES})
   endif()
 endforeach()
 list(REMOVE_ITEM R2R_CORE_SOURCES ${R2R_MPPI_ISA_SOURCES})
+list(APPEND R2R_CORE_SOURCES ${R2R_CORE_FOLDER_SOURCES})
 add_library(r2r_core ${R2R_CORE_SOURCES})
 foreach(isa ${R2R_MPPI_ISAS})
   add_library(r2r_mppi_${isa} OBJECT ${R2R_MPPI_ISA_SOURCES})
@@ -157,7 +162,7 @@ endif()
 add_library(r2r::core ALIAS r2r_core)
 target_include_directories(r2r_core PUBLIC
   $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:include>)
-target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR})
+target_include_directories(r2r_core PRIVATE ${RANDOM123_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/src/core)
 target_link_libraries(r2r_core PUBLIC Eigen3::Eigen Threads::Threads PRIVATE $<BUILD_INTERFACE:r2r_flags>)
 # No CPU flag is forced on consumers: the ISA flags stay private (r2r_flags). What must agree across
 # the library boundary is Eigen's alignment (it sets the layout of fixed-size members and how Eigen
@@ -172,14 +177,15 @@ else()
   set(R2R_BUILD_ISA "compiler default")
 endif()
 set(R2R_BUILD_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
-configure_file(${PROJECT_SOURCE_DIR}/src/core/build_config.hpp.in ${PROJECT_BINARY_DIR}/include/r2r/build_config.hpp @ONLY)
+configure_file(${PROJECT_SOURCE_DIR}/src/core/util/build_config.hpp.in ${PROJECT_BINARY_DIR}/include/r2r/build_config.hpp @ONLY)
 target_include_directories(r2r_core PUBLIC $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>)
 
 # I/O: scenario files (TOML), CSV.
-file(GLOB R2R_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*.cpp)
+file(GLOB R2R_IO_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/io/*/*.cpp)  # toml, settings, scenario, factory, output
 add_library(r2r_io ${R2R_IO_SOURCES})
 add_library(r2r::io ALIAS r2r_io)
 target_link_libraries(r2r_io PUBLIC r2r_core PRIVATE tomlplusplus::tomlplusplus $<BUILD_INTERFACE:r2r_flags>)
+target_include_directories(r2r_io PRIVATE ${PROJECT_SOURCE_DIR}/src/io)
 
 # Optional NMPC reference controller built on Ipopt (offline quality bound).
 if(IPOPT_FOUND)

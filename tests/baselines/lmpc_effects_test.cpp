@@ -1,4 +1,4 @@
-// "lmpc+effects" (issue 19 item 3, LmpcSettings::effects, src/core/lmpc_effects.cpp): the drive's
+// "lmpc+effects" (issue 19 item 3, LmpcSettings::effects, src/core/mpc/lmpc_effects.cpp): the drive's
 // current-loop lag as extra linear states of the LMPC, checked against the plant's lag over one
 // period and in the limit tau -> 0; the kind equal to lmpc / lmpc+drive bit for bit where no
 // model effect is on; closed loops on real-drive-limits and real-rewind (finite, in-limit torques,
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"

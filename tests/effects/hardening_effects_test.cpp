@@ -9,7 +9,7 @@
 #include <fstream>
 #include <string>
 
-#include "../../src/core/plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/line_effects.hpp"

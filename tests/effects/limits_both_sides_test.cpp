@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "baselines/lmpc_oracle.hpp"
-#include "plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/line_effects.hpp"
 #include "r2r/lmpc.hpp"

@@ -7,7 +7,7 @@
 #include <numbers>
 #include <vector>
 
-#include "../../src/core/plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/error.hpp"
 #include "r2r/plant.hpp"
 #include "r2r/simulation.hpp"

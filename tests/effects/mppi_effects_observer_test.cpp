@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/line.hpp"
 

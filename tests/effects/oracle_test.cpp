@@ -12,7 +12,7 @@
 #include <numbers>
 #include <string>
 
-#include "plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/estimator.hpp"

@@ -1,4 +1,4 @@
-// The settings schema (src/io/settings_keys.cpp): the docs' key tables are the schema's, and the
+// The settings schema (src/io/settings/settings_keys.cpp): the docs' key tables are the schema's, and the
 // newcomer traps of issue 9 stay gone — one name, one rule and one default per idea across
 // [cost], [controller], [mppi], [lmpc], [lmpc_l1], [pi] and the one controller factory.
 #include <gtest/gtest.h>

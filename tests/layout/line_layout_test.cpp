@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "../../src/core/plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/csv.hpp"

@@ -9,7 +9,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/reference.hpp"
-#include "reference_check.hpp"
+#include "model/reference_check.hpp"
 
 namespace {
 

@@ -13,7 +13,7 @@
 #include "mppi/common.hpp"
 #include "mppi/kernels.hpp"
 #include "mppi/sampling.hpp"
-#include "thread_pool.hpp"
+#include "util/thread_pool.hpp"
 #include "r2r/mppi.hpp"
 
 namespace r2r {

@@ -1,4 +1,4 @@
-// Properties of the line effects (include/r2r/line_effects.hpp, src/core/plant_effects.cpp) and
+// Properties of the line effects (include/r2r/line_effects.hpp, src/core/model/plant_effects.cpp) and
 // their limit cases on random lines, states and command sequences: a taut web with slack on is
 // the ideal plant, a slack web never pushes; the rate limit holds in both directions and is the
 // only change; the lag approaches its target exactly and never overshoots; the delay is the ideal
@@ -11,7 +11,7 @@
 #include <numbers>
 #include <vector>
 
-#include "plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "property/property_util.hpp"
 #include "r2r/line_effects.hpp"
 #include "r2r/plant.hpp"

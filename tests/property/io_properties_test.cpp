@@ -1,5 +1,5 @@
-// Round trips of the file formats (src/io/csv.cpp, src/io/scenario_writer.cpp,
-// src/io/scenario_file.cpp): a trajectory written as CSV reads back bit for bit (every double,
+// Round trips of the file formats (src/io/output/csv.cpp, src/io/scenario/scenario_writer.cpp,
+// src/io/scenario/scenario_file.cpp): a trajectory written as CSV reads back bit for bit (every double,
 // also -0, subnormals, extremes, inf and NaN), its t,u columns read back through the torque-CSV
 // reader; a scenario written as TOML parses back to the same scenario, and writing that again
 // gives the same text.

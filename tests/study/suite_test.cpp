@@ -1,4 +1,4 @@
-// Suite files (src/io/suite.cpp): shard specs, file-name rules and the strict reader, in process.
+// Suite files (src/io/scenario/suite.cpp): shard specs, file-name rules and the strict reader, in process.
 #include <gtest/gtest.h>
 
 #include <unistd.h>

@@ -14,7 +14,7 @@
 #include "uncertainty.hpp"
 #include "weights.hpp"
 #include "cuda/engine.hpp"
-#include "../thread_pool.hpp"
+#include "util/thread_pool.hpp"
 
 namespace r2r {
 

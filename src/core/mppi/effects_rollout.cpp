@@ -1,5 +1,5 @@
 // The rollout with the line effects (issue 19; docs/mppi.md "Rollouts with the line effects"):
-// the plant's own equations (src/core/plant_effects.cpp, EffectsPlant::derivative) in float,
+// the plant's own equations (src/core/model/plant_effects.cpp, EffectsPlant::derivative) in float,
 // explicit Euler per sub-step, over the block's lanes:
 //   lag        per sub-step u_a += (1 - e^{-h/tau}) (u - u_a), then the step with u_a (the plant's order)
 //   slack      the tension rows hold the virtual tension T^v; T = max(0, T^v) in the transport terms,

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "../plant_effects.hpp"
+#include "model/plant_effects.hpp"
 #include "common.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"

@@ -1,0 +1,344 @@
+#include "r2r/io/controllers.hpp"
+
+#include "factory/drive_limits.hpp"
+#include "r2r/startup.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "r2r/cost.hpp"
+#include "r2r/effects_model.hpp"
+#include "r2r/error.hpp"
+#include "r2r/io/baseline_config.hpp"
+#include "r2r/io/estimator_config.hpp"
+#include "r2r/io/limits.hpp"
+#include "r2r/io/mppi_config.hpp"
+#include "r2r/io/prediction_config.hpp"
+#include "r2r/io/quality_config.hpp"
+#include "r2r/io/suggest.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
+#include "r2r/pi.hpp"
+#include "settings/cost_config.hpp"
+#include "settings/schema.hpp"
+#include "toml/toml_reader.hpp"
+#ifdef R2R_HAVE_NMPC
+#include "r2r/nmpc.hpp"
+#endif
+
+namespace r2r::io {
+
+namespace {
+
+/// Equilibrium-torque feed-forward (no feedback): the open-loop baseline.
+class FeedForward final : public Controller {
+ public:
+  explicit FeedForward(int n) { out_.u.setZero(n); }
+  std::string name() const override { return "ff"; }
+  int horizon() const override { return 1; }
+  void reset() override {}
+  const ControlOutput& step(const ControlInput& in) override {
+    out_.u = in.reference[0].u_eq;
+    out_.status = ControlStatus::kOk;
+    return out_;
+  }
+
+ private:
+  ControlOutput out_;
+};
+
+bool section_has(const ScenarioFile& f, const char* section, const char* key) {
+  const auto* t = document_of(f)[section].as_table();
+  return t != nullptr && t->contains(key);
+}
+
+std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
+
+}  // namespace
+
+// Upper bound of the MPPI workspace [bytes]: per-block records of the (H-1) N plan at the
+// smallest block (16 rollouts) plus each worker's block of at most 256 rollouts (8 float buffers).
+double mppi_workspace_bytes(const MppiSettings& s, int n) {
+  const double flat = static_cast<double>(s.horizon - 1) * n;
+  return 8.0 * std::ceil(s.samples / 16.0) * (flat + 8.0) + s.threads * 256.0 * (flat + 4.0 * n + 8.0) * 4.0 * 8.0;
+}
+
+namespace {
+
+/// The dense LMPC QP and condensing matrices [bytes]: five nz x nz matrices (Hessian, factors),
+/// the constraint matrix and its transpose (m x nz), the prediction blocks (2 x 2N x N H).
+double lmpc_bytes(const LmpcSettings& s, int n) {
+  const double nz = (s.variant == LmpcVariant::kL1 ? 2.0 : 1.0) * n * s.horizon;
+  const double m = s.variant == LmpcVariant::kL1 ? 2.0 * n * s.horizon : 0.0;
+  return 8.0 * (5.0 * nz * nz + 2.0 * m * nz + 4.0 * n * n * s.horizon);
+}
+
+// At load only the sections the file has are checked for memory (the defaults of a controller
+// that is never built must not refuse a large line); make_controller checks the one it builds.
+void check_memory(const ScenarioFile& f, const char* section, const char* key, const std::string& what, double bytes) {
+  if (bytes <= limits::kMaxMemoryBytes) return;
+  if (!document_of(f)[section].as_table()) return;
+  std::string where = f.path;
+  if (const auto* t = document_of(f)[section].as_table()) {
+    const toml::node* n = t->get(key);
+    const auto line = (n ? n->source() : t->source()).begin.line;
+    if (line > 0) where += ":" + std::to_string(line);
+  }
+  throw ConfigError(where + ": " + section + "." + key + ": " + what + " needs about " + mb(bytes) +
+                    ", must be <= " + mb(limits::kMaxMemoryBytes) + " (io::limits::kMaxMemoryBytes)");
+}
+
+void validate_sections(const ScenarioFile& file);
+
+}  // namespace
+
+void validate_controller_sections(const ScenarioFile& file) {
+  try {
+    validate_sections(file);
+  } catch (const ConfigError& e) {
+    throw_located(document_of(file), file.path, e.what());
+  }
+}
+
+namespace {
+void validate_sections(const ScenarioFile& file) {
+  const int n = file.scenario.line.n();
+  MppiSettings ms;
+  CostSpec cost;
+  read_mppi_config(file, ms, cost, {});
+  check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
+                                            std::to_string(ms.horizon) + ", N = " + std::to_string(n),
+               mppi_workspace_bytes(ms, n));
+  for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
+    const LmpcSettings ls = read_lmpc_settings(file, v);
+    check_memory(file, v == LmpcVariant::kL1 && section_has(file, "lmpc_l1", "horizon") ? "lmpc_l1" : "lmpc",
+                 "horizon",
+                 std::string(v == LmpcVariant::kL1 ? "LMPC-L1" : "LMPC") + " with H = " + std::to_string(ls.horizon) +
+                     ", N = " + std::to_string(n),
+                 lmpc_bytes(ls, n));
+  }
+  (void)read_pi_settings(file);
+  (void)read_estimator_settings(file);
+  (void)read_quality_settings(file);
+}
+}  // namespace
+
+void check_controller_memory(const std::string& full_kind, const ScenarioFile& file, const ControllerOverrides& o) {
+  const std::string kind = parse_controller_kind(full_kind).base;  // the suffixes add no workspace to speak of
+  const int n = file.scenario.line.n();
+  if (kind == "mppi") {
+    MppiSettings ms;
+    CostSpec cost;
+    read_mppi_config(file, ms, cost, o);
+    const double bytes = mppi_workspace_bytes(ms, n);
+    if (bytes > limits::kMaxMemoryBytes)
+      throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
+                        std::to_string(ms.horizon) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
+                        ", must be <= " + mb(limits::kMaxMemoryBytes));
+  }
+  if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
+    LmpcSettings ls = read_lmpc_settings(file, kind == "lmpc-l1" ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
+    if (o.horizon) ls.horizon = static_cast<int>(*o.horizon);
+    const double bytes = lmpc_bytes(ls, n);
+    if (bytes > limits::kMaxMemoryBytes)
+      throw ConfigError("--horizon: " + kind + " with H = " + std::to_string(ls.horizon) + ", N = " +
+                        std::to_string(n) + " needs about " + mb(bytes) + ", must be <= " + mb(limits::kMaxMemoryBytes));
+  }
+}
+
+MppiSettings make_mppi_settings(const ScenarioFile& file) {
+  MppiSettings s;
+  CostSpec cost;
+  read_mppi_config(file, s, cost, {});
+  return s;
+}
+
+std::vector<std::string> controller_kinds() {
+#ifdef R2R_HAVE_NMPC
+  return {"mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"};
+#else
+  return {"mppi", "lmpc", "lmpc-l1", "pi", "ff"};
+#endif
+}
+
+std::string ControllerKind::canonical() const {
+  return base + (drive ? "+drive" : "") + (effects ? "+effects" : "") + (oracle ? "+oracle" : "") + (kf ? "+kf" : "") +
+         (startup ? "+startup" : "");
+}
+
+std::string controller_kind_rule(const std::string& kind, ControllerKind* out) {
+  if (kind.size() > ControllerKind::kMaxLength)
+    return "is " + std::to_string(kind.size()) + " characters long, must be at most " +
+           std::to_string(ControllerKind::kMaxLength) + " (a base kind and each suffix at most once)";
+  ControllerKind k;
+  const std::size_t plus = kind.find('+');
+  k.base = kind.substr(0, plus);
+  const std::vector<std::string> kinds = controller_kinds();
+  if (std::find(kinds.begin(), kinds.end(), k.base) == kinds.end()) {
+    std::string list;
+    for (const auto& b : kinds) list += (list.empty() ? "" : ", ") + b;
+    // The kind is spelt with '-', its section and result label with '_' ([lmpc_l1], "lmpc_l1").
+    std::string hint;
+    if (k.base == "lmpc_l1") hint = "; the controller is lmpc-l1, its section [lmpc_l1]";
+    if (k.base == "nmpc") hint = "; nmpc is not built (Ipopt was not found at configure time)";
+    if (k.base == "lmpc_same_q") hint = "; the paper tables' lmpc_same_q row is -c lmpc (r_scale = 1)";
+    const std::string what =
+        plus == std::string::npos ? "unknown controller" : "unknown controller '" + check::printable(k.base, 20) + "'";
+    if (hint.empty()) hint = did_you_mean(k.base, kinds);
+    return what + " (one of " + list + ", optionally with +kf, +drive, +effects, +oracle and +startup)" + hint;
+  }
+  // The suffixes, left to right (no recursion: the length is bounded above anyway).
+  for (std::size_t p = plus; p != std::string::npos;) {
+    const std::size_t next = kind.find('+', p + 1);
+    const std::string suffix = kind.substr(p, next == std::string::npos ? std::string::npos : next - p);
+    bool* flag = suffix == "+kf"        ? &k.kf
+                 : suffix == "+drive"   ? &k.drive
+                 : suffix == "+effects" ? &k.effects
+                 : suffix == "+startup" ? &k.startup
+                 : suffix == "+oracle"  ? &k.oracle
+                                        : nullptr;
+    if (suffix == "+")
+      return "empty suffix at character " + std::to_string(p + 1) + " (suffixes: +kf, +drive, +effects, +oracle, +startup)";
+    if (!flag)
+      return "unknown suffix '" + check::printable(suffix, 20) + "' (suffixes: +kf, +drive, +effects, +oracle, +startup)" +
+             did_you_mean(suffix, {"+kf", "+drive", "+effects", "+oracle", "+startup"});
+    if (*flag)
+      return "repeats '" + suffix + "': each suffix at most once (+kf, +drive, +effects, +oracle, +startup, in any order)";
+    *flag = true;
+    p = next;
+  }
+  if (k.drive && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
+    return "'+drive' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
+  if (k.effects && k.base != "lmpc" && k.base != "lmpc-l1" && k.base != "mppi")
+    return "'+effects' needs lmpc, lmpc-l1 or mppi (a model-based controller)";
+  if (k.oracle && !k.effects)
+    return "'+oracle' needs '+effects' (it replaces the reconstruction of the effects' hidden states with the "
+           "plant's true ones: an upper bound, no real line has them)";
+  if (out) *out = std::move(k);
+  return "";
+}
+
+ControllerKind parse_controller_kind(const std::string& kind, const std::string& what) {
+  ControllerKind k;
+  const std::string rule = controller_kind_rule(kind, &k);
+  if (!rule.empty()) throw ConfigError(what + " = " + check::quote(kind, 40) + ": " + rule);
+  return k;
+}
+
+namespace {
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive, int substeps, bool knows_effects = false, bool oracle = false);
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
+                                          const ControllerOverrides& o, bool knows_drive, int substeps,
+                                          bool knows_effects = false, bool oracle = false);
+}  // namespace
+
+std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
+                                            const ControllerOverrides& o) {
+  // Parsed once (controller_kind_rule): "+drive": lmpc, lmpc-l1 or mppi planning with the
+  // scenario's [effects.drive] rate limits and delay (drive_limits.hpp, docs/where-mppi-wins.md);
+  // "+kf": that controller acting on a Kalman estimate (estimator_config.hpp).
+  const ControllerKind k = parse_controller_kind(kind);
+  // The prediction model of every model-based part (controller, Kalman filter): resolved once.
+  const bool model_based = k.kf || k.base == "mppi" || k.base == "lmpc" || k.base == "lmpc-l1" || k.base == "nmpc";
+  const int substeps = model_based ? prediction_model(file, o).substeps : 1;
+  // "+effects" implies what "+drive" plans with, where the scenario has a rate limit or delay.
+  const DriveSettings& dr = file.scenario.plant.effects.drive;
+  const bool has_drive = dr.delay || std::any_of(dr.rate_limit.begin(), dr.rate_limit.end(), [](double v) { return v > 0.0; });
+  std::unique_ptr<Controller> c =
+      build_located(k.base, file, o, k.drive || (k.effects && has_drive), substeps, k.effects, k.oracle);
+  if (k.kf) c = with_estimator(std::move(c), file, substeps);
+  // "+startup": the start-up-from-slack sequence around it (startup.hpp, docs/baselines.md).
+  if (k.startup) c = std::make_unique<StartupSequence>(std::move(c), LineModel(file.scenario.line));
+  return c;
+}
+
+namespace {
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                          bool knows_drive, int substeps, bool knows_effects, bool oracle) {
+  try {
+    return build(kind, file, o, knows_drive, substeps, knows_effects, oracle);
+  } catch (const ConfigError& e) {
+    // Core validation (constructors, settings) names the key; add the file and line.
+    if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
+    throw_located(document_of(file), file.path, e.what());
+  }
+}
+
+// "lmpc+effects" / "lmpc-l1+effects" (issue 19 item 3, docs/baselines.md): the LMPC plans with the
+// scenario's lag (extra linear states) and rewind roll (the model from the measured radius); the
+// drive's rate limit and delay come in through the "+drive" limits build() sets. Nothing is set
+// where the scenario has neither, so the controller is lmpc (or lmpc+drive) bit for bit.
+void plan_lmpc_with_effects(const ScenarioFile& file, LmpcSettings& s) {
+  LmpcSettings probe;
+  probe.effects = file.scenario.plant.effects;
+  if (probe.effects_model_any()) s.effects = file.scenario.plant.effects;
+}
+
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
+                                  bool knows_drive, int substeps, bool knows_effects, bool oracle) {
+  check_controller_memory(kind, file, o);
+  const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
+  const LineModel model(file.scenario.line);
+  const double dt = file.scenario.dt;
+  if (kind == "ff") return std::make_unique<FeedForward>(model.n());
+  if (kind == "mppi") {
+    MppiSettings s;
+    CostSpec cost;
+    read_mppi_config(file, s, cost, o);
+    add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
+    s.model_substeps = substeps;
+    // "+effects": the rollouts model the scenario's [effects.*] (docs/mppi.md "Rollouts with the
+    // line effects"); a backlash shaft needs sub-steps h <= c / (2 k) for explicit Euler.
+    if (knows_effects) {
+      s.effects = file.scenario.plant.effects;
+      s.effects_oracle = oracle;  // "+oracle": the plant's true hidden states (an upper bound)
+      s.model_substeps = std::max(s.model_substeps, effects_min_substeps(s.effects, dt));
+    }
+    return std::make_unique<MppiController>(model, dt, s, cost);
+  }
+  if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
+    // Q and q_L1 come from [cost] (the same as MPPI's) unless [lmpc] / [lmpc_l1] set their own.
+    const bool l1 = kind == "lmpc-l1";
+    LmpcSettings s = read_lmpc_settings(file, l1 ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
+    apply_overrides(lmpc_keys(), o, s);
+    const QualitySettings qs = read_quality_settings(file);
+    // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
+    if (l1 && qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) {
+      const ToleranceBand& band = file.scenario.band;  // [quality] band, or --band
+      if (!band.uniform_newtons())
+        throw ConfigError(file.path + ": quality.lmpc_dead_zone: needs one band width in N for every span (the dead-zone "
+                          "L1 has one width; got " + band.text() + ")");
+      s.l1_band = band.width[0];
+    }
+    s.rate_limit = drive.rate_limit;
+    s.input_delay = drive.delay;
+    s.model_substeps = substeps;
+    if (knows_effects && kind != "nmpc") {
+      plan_lmpc_with_effects(file, s);
+      s.effects_oracle = oracle;  // "+oracle": the lag state and radius from the plant's true state
+    }
+    // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
+    if (qs.lmpc_exact)
+      apply_exact_criterion(qs, tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1,
+                            s, model.n());
+    if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
+#ifdef R2R_HAVE_NMPC
+    // The NMPC (offline quality bound) mirrors the LMPC: same Q, R, torque limits and horizon.
+    const LmpcController lmpc(model, dt, s);
+    return std::make_unique<NmpcController>(model, dt, nmpc_settings_like(lmpc));
+#endif
+  }
+  if (kind == "pi") {
+    auto pi = std::make_unique<PiController>(model, dt, read_pi_settings(file));
+    // On a line with a rewind roll the PI is the winder's: diameter-adapted (docs/baselines.md).
+    if (file.scenario.plant.effects.rewind.enabled) pi->adapt_to_rewind(file.scenario.plant.effects.rewind);
+    return pi;
+  }
+  return nullptr;
+}
+}  // namespace
+
+}  // namespace r2r::io

@@ -1,0 +1,69 @@
+#pragma once
+// Private to r2r_io: the settings every controller shares, read once from a scenario — the
+// tracking weights of [cost] (Q and q_L1: MPPI, LMPC, LMPC-L1 and NMPC use the same ones) and the
+// torque limits of [controller] — and the per-section torque-limit override. Keys: settings_keys.cpp.
+#include <Eigen/Dense>
+#include <optional>
+#include <vector>
+
+#include "r2r/cost.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "r2r/line.hpp"
+#include "toml/toml_reader.hpp"
+
+namespace r2r::io {
+
+/// [cost]. The defaults are the paper's (section 5.1): Bryson's rule with |T - T_ref| <= 30 N
+/// (weight 3e5) and |v - v_ref| <= 0.01 m/s (weight 1), q_L1 = 100 Q_11.
+struct CostSettings {
+  double tension_max = 30.0;      // [N]
+  double tension_weight = 3e5;
+  double velocity_max = 0.01;     // [m/s]
+  double velocity_weight = 1.0;
+  std::vector<double> q_tension;  // explicit Q entries (1 or N); empty = Bryson
+  std::vector<double> q_velocity;
+  bool l1 = false;
+  std::optional<double> q_l1;     // explicit q_L1; absent = q_l1_factor * Q_11
+  double q_l1_factor = 100.0;
+  std::optional<double> band;     // TensionBand term if given
+  double band_weight = 1.0;
+  bool band_count = false;
+  std::optional<double> t_min, t_max;  // TensionLimits term if either is given
+  double limits_weight = 1e4;
+  double terminal_weight = 1.0;
+};
+
+/// [controller]: what every controller shares unless its own section says otherwise.
+struct SharedSettings {
+  std::vector<double> u_min = {-50.0}, u_max = {50.0};  // [N m]
+  bool torque_limits = true;
+  int model_substeps = 0;  // prediction model sub-steps per period; 0 = auto (prediction_config.hpp)
+};
+
+/// Q (2N: tensions, then speeds) and q_L1 from [cost]: the one set of tracking weights.
+struct TrackingWeights {
+  Eigen::VectorXd q;
+  double q_l1 = 0.0;
+};
+
+/// Reads and checks [cost] of the document (absent: the defaults). Throws ConfigError "file:line: cost.key: rule".
+CostSettings read_cost_settings(const toml::table& doc, const std::string& file, int n);
+/// Reads [controller].
+SharedSettings read_shared_settings(const toml::table& doc, const std::string& file, int n);
+TrackingWeights tracking_weights(const CostSettings& c, int n);
+/// The MPPI cost: the tracking term, the L1 term when `l1`, the band and limits terms if given.
+CostSpec mppi_cost(const CostSettings& c, const LineModel& model, bool l1);
+
+/// The torque limits of [controller] (none with torque_limits = false).
+void shared_torque_limits(const SharedSettings& shared, std::vector<double>& u_min, std::vector<double>& u_max);
+/// A controller section's u_min / u_max (each overrides its side) and torque_limits = false (none).
+void read_torque_limits(TableReader& section, int n, std::vector<double>& u_min, std::vector<double>& u_max);
+
+const toml::table& document_of(const ScenarioFile& file);
+/// A reader of the section [name] of a document (TableReader::table on its root); nullopt if the
+/// document has none. Throws ConfigError "file:line: name: must be a table (got ...)" if the key
+/// holds something else. The ScenarioFile form also gives nullopt for a file without a document.
+std::optional<TableReader> section_reader(const toml::table& doc, const std::string& file, const char* name);
+std::optional<TableReader> section_reader(const ScenarioFile& file, const char* name);
+
+}  // namespace r2r::io

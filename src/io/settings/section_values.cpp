@@ -1,0 +1,98 @@
+// Controller-section keys set outside the file (include/r2r/io/section_values.hpp).
+#include "r2r/io/section_values.hpp"
+
+#include <algorithm>
+#include <memory>
+
+#include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/quality_config.hpp"
+#include "r2r/io/settings_keys.hpp"
+#include "r2r/io/suggest.hpp"
+#include "toml/toml_reader.hpp"
+
+namespace r2r::io {
+
+namespace {
+
+std::string join(const std::vector<std::string>& v) {
+  std::string s;
+  for (const auto& x : v) s += (s.empty() ? "" : ", ") + x;
+  return s;
+}
+}  // namespace
+
+const std::vector<std::string>& controller_sections() {
+  static const std::vector<std::string> s = {"controller", "cost", "mppi", "lmpc", "lmpc_l1", "pi", "quality", "estimator"};
+  return s;
+}
+
+std::vector<std::string> controller_sections_with_key(std::string_view key) {
+  std::vector<std::string> out;
+  for (const std::string& s : controller_sections()) {
+    const std::vector<std::string> keys = settings_section_keys(s);
+    if (std::find(keys.begin(), keys.end(), key) != keys.end()) out.push_back(s);
+  }
+  return out;
+}
+
+std::string section_of_key(std::string_view key, const std::string& kind, const std::string& where) {
+  const std::vector<std::string> found = controller_sections_with_key(key);
+  if (found.size() == 1) return found[0];
+  if (found.empty()) {
+    std::vector<std::string> all;
+    for (const std::string& s : controller_sections())
+      for (const std::string& k : settings_section_keys(s)) all.push_back(k);
+    throw ConfigError(where + ": unknown setting '" + std::string(key) +
+                      "' (no flag and no controller section has it; `r2r keys` lists them)" +
+                      did_you_mean(std::string(key), all));
+  }
+  // Several sections have it: the kind's own section decides ([lmpc_l1] before [lmpc] for lmpc-l1).
+  std::string base = kind.substr(0, kind.find('+'));
+  std::replace(base.begin(), base.end(), '-', '_');
+  std::vector<std::string> own = {base};
+  if (base == "lmpc_l1" || base == "nmpc") own.push_back("lmpc");
+  for (const std::string& s : own)
+    if (std::find(found.begin(), found.end(), s) != found.end()) return s;
+  throw ConfigError(where + ": '" + std::string(key) + "' is a key of several sections (" + join(found) +
+                    "); give it with its section, e.g. sections={'" + found[0] + "': {'" + std::string(key) + "': ...}}");
+}
+
+ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<SectionValue>& values,
+                                 const std::string& where) {
+  if (values.empty()) return file;
+  const auto& doc = *static_cast<const toml::table*>(file.document.get());
+  auto merged = std::make_shared<toml::table>(doc);
+  for (const SectionValue& v : values) {
+    if (std::find(controller_sections().begin(), controller_sections().end(), v.section) == controller_sections().end())
+      throw ConfigError(where + ": unknown section '" + v.section + "' (one of " + join(controller_sections()) + ")" +
+                        did_you_mean(v.section, controller_sections()));
+    const std::vector<std::string> keys = settings_section_keys(v.section);
+    if (std::find(keys.begin(), keys.end(), v.key) == keys.end())
+      throw ConfigError(where + ": " + v.section + "." + v.key + ": unknown key of [" + v.section + "]" +
+                        did_you_mean(v.key, keys));
+    toml::table one;
+    try {
+      one = toml::parse("v = " + v.toml_value, where);
+    } catch (const toml::parse_error& e) {
+      throw ConfigError(where + ": " + v.section + "." + v.key + ": not a value (" + std::string(e.description()) + ")");
+    }
+    toml::table* target = (*merged)[v.section].as_table();
+    if (target == nullptr) {
+      merged->insert_or_assign(v.section, toml::table{});
+      target = (*merged)[v.section].as_table();
+    }
+    target->insert_or_assign(v.key, *one.get("v"));
+  }
+  ScenarioFile out = file;
+  out.document = merged;
+  try {
+    validate_controller_sections(out);
+  } catch (const ConfigError& e) {
+    throw ConfigError(where + ": " + e.what());
+  }
+  out.scenario.band = read_quality_settings(out).band;  // a [quality] band given here judges the run too
+  return out;
+}
+
+}  // namespace r2r::io
