@@ -20,6 +20,7 @@
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
@@ -108,6 +109,30 @@ TEST(SettingsSchema, DeprecatedSpellingIsReadWithAWarning) {
   EXPECT_EQ(s.q[3], 7.0);
   EXPECT_EQ(s.q[0], 5.0);
   expect_config_error([] { (void)scenario("[lmpc]\nq_speed = 7\nq_velocity = 7\n"); }, "lmpc.q_speed", "both spellings");
+}
+
+// One spelling per enum value, the same in files and in Python (FillRule.repeat_last,
+// AntiWindup.back_calculation); the old file spellings are still read, with a warning naming the
+// file, the line, the old and the new value.
+TEST(SettingsSchema, OldEnumSpellingsAreReadWithAWarning) {
+  std::vector<std::string> warnings;
+  set_warning_sink([&](const std::string& w) { warnings.push_back(w); });
+  const ScenarioFile f = scenario("[mppi]\nfill = \"repeat\"\n[pi]\nanti_windup = \"back-calculation\"\n");
+  const ScenarioFile g = scenario("[mppi]\nfill = \"repeat_last\"\n[pi]\nanti_windup = \"clamping\"\n");
+  set_warning_sink(nullptr);
+  ASSERT_EQ(warnings.size(), 2u);
+  EXPECT_NE(warnings[0].find("s.toml:7:"), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[0].find("mppi.fill = \"repeat\" is deprecated, use \"repeat_last\""), std::string::npos) << warnings[0];
+  EXPECT_NE(warnings[1].find("pi.anti_windup = \"back-calculation\" is deprecated, use \"back_calculation\""),
+            std::string::npos)
+      << warnings[1];
+  EXPECT_EQ(make_mppi_settings(f).fill, FillRule::kRepeatLast);
+  EXPECT_EQ(read_pi_settings(f).anti_windup, AntiWindup::kBackCalculation);
+  EXPECT_EQ(make_mppi_settings(g).fill, FillRule::kRepeatLast);
+  EXPECT_EQ(read_pi_settings(g).anti_windup, AntiWindup::kClamping);
+  EXPECT_EQ(to_string(FillRule::kRepeatLast), "repeat_last");
+  EXPECT_EQ(to_string(AntiWindup::kBackCalculation), "back_calculation");
+  expect_config_error([] { (void)scenario("[mppi]\nfill = \"repeated\"\n"); }, "mppi.fill", "\"repeat_last\"");
 }
 
 // Trap: q_tension >= 0 in [cost] and > 0 in [lmpc]. One rule (> 0), in every section.
@@ -263,7 +288,9 @@ struct KeyCase {
   Values want;                 // what the probe must read with the key set
   std::string context = {};    // lines both files have in the section
   bool section_in_base = true; // false: the file without the key has no such section
-  std::string refused = {};    // non-empty: this build refuses the value with this text (a missing optional backend)
+  std::string refused = {};    // non-empty: the reader refuses the value with this text (a missing optional
+                               // backend; a key whose rule needs another key)
+  std::string base = {};       // the rest of the file, for the sections kBase has ([line], [reference])
 };
 
 Values cat(std::initializer_list<Values> parts) {
@@ -562,6 +589,44 @@ std::map<std::string, KeyCase> key_cases() {
   t["layout.lead.roller"] = {"2", ld([](const LeadRollSettings& s) { return Values{double(s.roller)}; }), {2}, "", false};
   t["layout.lead.bandwidth"] = {"35", ld([](const LeadRollSettings& s) { return Values{s.bandwidth}; }), {35}, "roller = 1\n"};
   t["layout.lead.torque_max"] = {"30", ld([](const LeadRollSettings& s) { return Values{s.torque_max}; }), {30}, "roller = 1\n"};
+  // The scenario's own sections: [line] and [reference] replace kBase's (base: the rest of the file).
+  const std::string ref3 = "[reference]\nv0 = 0.01\ntension = 30\n", line3 = "[line]\nn = 3\n";
+  auto ln = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.line); }; };
+  const char* n3 = "n = 3\n";
+  t["line.n"] = {"4", ln([](const LineParams& lp) { return Values{double(lp.n())}; }), {4}, "", true, "", ref3};
+  t["line.E"] = {"3e8", ln([](const LineParams& lp) { return lp.E; }), repeat(3e8, 3), n3, true, "", ref3};
+  t["line.A"] = {"2e-5", ln([](const LineParams& lp) { return lp.A; }), repeat(2e-5, 3), n3, true, "", ref3};
+  t["line.EA"] = {"3000", ln([](const LineParams& lp) { return cat({lp.E, lp.A}); }), cat({repeat(3000, 3), repeat(1, 3)}), n3,
+                  true, "", ref3};
+  t["line.L"] = {"1.5", ln([](const LineParams& lp) { return lp.L; }), repeat(1.5, 3), n3, true, "", ref3};
+  t["line.R"] = {"0.05", ln([](const LineParams& lp) { return lp.R; }), repeat(0.05, 3), n3, true, "", ref3};
+  t["line.J"] = {"[1.1, 1.2, 1.3]", ln([](const LineParams& lp) { return lp.J; }), {1.1, 1.2, 1.3}, n3, true, "", ref3};
+  t["line.f"] = {"5", ln([](const LineParams& lp) { return lp.f; }), repeat(5, 3), n3, true, "", ref3};
+  t["line.b"] = {"0.02", ln([](const LineParams& lp) { return lp.b; }), repeat(0.02, 3), n3, true, "", ref3};
+  auto sm = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario); }; };
+  t["simulation.dt"] = {"0.02", sm([](const Scenario& s) { return Values{s.dt}; }), {0.02}};
+  t["simulation.duration"] = {"4", sm([](const Scenario& s) { return Values{s.duration}; }), {4}};
+  t["simulation.event_time"] = {"0.7", sm([](const Scenario& s) { return Values{s.event_time}; }), {0.7}};
+  t["simulation.seed"] = {"9", sm([](const Scenario& s) { return Values{double(s.plant.seed)}; }), {9}};
+  t["simulation.preview"] = {"true", sm([](const Scenario& s) { return flag(s.preview); }), {1}};
+  auto pl = [](auto get) { return [get](const ScenarioFile& f) { return get(f.scenario.plant); }; };
+  t["plant.integrator"] = {"\"rk4\"", pl([](const PlantOptions& o) { return enum_value(o.integrator); }),
+                           enum_value(Integrator::kRk4)};
+  t["plant.substeps"] = {"4", pl([](const PlantOptions& o) { return Values{double(o.substeps)}; }), {4}};
+  t["plant.noise"] = {"false", pl([](const PlantOptions& o) { return flag(o.noise); }), {0}};
+  t["plant.line"] = {"{ J = 1.2 }", pl([](const PlantOptions& o) { return o.params ? o.params->J : Values{-1}; }),
+                     repeat(1.2, 3)};
+  t["reference.v0"] = {"0.02", sm([](const Scenario& s) { return Values{s.v0.at(0)}; }), {0.02}, "", true, "", line3};
+  t["reference.tension"] = {"[31, 20, 25]", sm([](const Scenario& s) {
+                              Values v;
+                              for (const Schedule& x : s.tension) v.push_back(x.at(0));
+                              return v;
+                            }),
+                            {31, 20, 25}, "", true, "", line3};
+  auto x0 = sm([](const Scenario& s) { return s.x0 ? of(*s.x0) : Values{-1}; });
+  t["initial.state"] = {"\"given\"", x0, {}, "", true, "is required when the initial state is given"};
+  t["initial.T"] = {"[30, 20, 25]", x0, {30, 20, 25, 0.01, 0.02, 0.03}, "v = [0.01, 0.02, 0.03]\n"};
+  t["initial.v"] = {"[0.01, 0.02, 0.03]", x0, {30, 20, 25, 0.01, 0.02, 0.03}, "T = [30, 20, 25]\n"};
   return t;
 }
 
@@ -579,9 +644,12 @@ std::string text_of(const Values& v) {
   return s.str() + "}";
 }
 // The probe's reading of a file, or "error: ..." if a reader refused it.
+ScenarioFile file_of(const KeyCase& c, const std::string& text) {
+  return c.base.empty() ? scenario(text) : parse_scenario(c.base + text, "s.toml");
+}
 std::string reading(const KeyCase& c, const std::string& text) {
   try {
-    return text_of(c.probe(scenario(text)));
+    return text_of(c.probe(file_of(c, text)));
   } catch (const std::exception& e) {
     return std::string("error: ") + e.what();
   }
@@ -608,6 +676,7 @@ std::vector<std::string> table_keys(const std::string& section) {
 TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
   const std::map<std::string, KeyCase> cases = key_cases();
   std::set<std::string> documented;
+  int set_outside = 0;
   for (const std::string& section : settings_sections())
     for (const std::string& key : table_keys(section)) {
       const std::string name = section + "." + key;
@@ -628,14 +697,27 @@ TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
       }
       EXPECT_EQ(reading(c, with), text_of(c.want)) << name << " does not reach its setting";
       EXPECT_NE(reading(c, without), text_of(c.want)) << name << ": the value is the default: the case cannot see it ignored";
+      // A controller-section key set from outside the file (`r2r run --set`, Python keywords and
+      // sections=, suite rows: io::with_section_values) lands where the file's key lands.
+      const auto& ctrl = controller_sections();
+      if (std::find(ctrl.begin(), ctrl.end(), section) != ctrl.end()) {
+        try {
+          const ScenarioFile set = with_section_values(file_of(c, without), {{section, key, c.value}}, "--set");
+          EXPECT_TRUE(same_values(c.probe(set), c.want)) << name << " set from outside the file: " << text_of(c.probe(set));
+          ++set_outside;
+        } catch (const std::exception& e) {
+          ADD_FAILURE() << name << " set from outside the file: " << e.what();
+        }
+      }
       try {
-        EXPECT_TRUE(same_values(c.probe(scenario(with)), c.want)) << name;
+        EXPECT_TRUE(same_values(c.probe(file_of(c, with)), c.want)) << name;
       } catch (const std::exception& e) {
         ADD_FAILURE() << name << ": " << e.what();
       }
     }
   for (const auto& [name, c] : cases) EXPECT_TRUE(documented.count(name)) << name << " has a case but is not in the key tables";
   EXPECT_GT(documented.size(), 100u);
+  EXPECT_GT(set_outside, 60);
 }
 
 // Every `r2r run` flag (also a suite row key and a Python keyword) reaches the settings of the

@@ -25,7 +25,7 @@ const PiSettings& validated(const PiSettings& s, int n, double dt) {
 const char* to_string(AntiWindup a) {
   switch (a) {
     case AntiWindup::kClamping: return "clamping";
-    case AntiWindup::kBackCalculation: return "back-calculation";
+    case AntiWindup::kBackCalculation: return "back_calculation";
   }
   return "unknown";
 }

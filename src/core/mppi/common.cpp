@@ -27,7 +27,7 @@ const char* to_string(MppiBackend v) { return v == MppiBackend::kCpu ? "cpu" : "
 const char* to_string(NormalTransform v) { return v == NormalTransform::kBoxMuller ? "box_muller" : "icdf16"; }
 const char* to_string(FillRule v) {
   switch (v) {
-    case FillRule::kRepeatLast: return "repeat";
+    case FillRule::kRepeatLast: return "repeat_last";
     case FillRule::kEquilibrium: return "equilibrium";
     case FillRule::kZero: return "zero";
   }

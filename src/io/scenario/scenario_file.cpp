@@ -16,6 +16,7 @@
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/memory_estimate.hpp"
+#include "settings/schema.hpp"
 #include "toml/toml_reader.hpp"
 
 namespace r2r::io {
@@ -28,22 +29,13 @@ using limits::kMaxSteps;
 
 LineParams read_line(TableReader& r, int n, const LineParams* base) {
   LineParams p = base ? *base : LineParams::paper(n);
-  auto get = [&](const char* key, std::vector<double>& dst, Rule rule) {
-    if (r.has(key)) dst = r.numbers(key, n, 0.0, rule);
-  };
-  get("E", p.E, Rule::kPositive);
-  get("A", p.A, Rule::kPositive);
+  read_keys(r, line_keys(), n, p);  // E, A, L, R, J, f, b (settings/scenario_keys.cpp)
   if (r.has("EA")) {
     // E*A given directly: store it as E with A = 1.
     if (r.has("E") || r.has("A")) r.fail("EA", "give either EA or E and A, not both");
     p.E = r.numbers("EA", n, 0.0, Rule::kPositive);
     p.A.assign(static_cast<std::size_t>(n), 1.0);
   }
-  get("L", p.L, Rule::kPositive);
-  get("R", p.R, Rule::kPositive);
-  get("J", p.J, Rule::kPositive);
-  get("f", p.f, Rule::kNonNegative);
-  get("b", p.b, Rule::kNonNegative);
   return p;
 }
 
@@ -107,11 +99,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
 
   // [simulation]
   if (auto sim = top.table("simulation")) {
-    sc.dt = sim->number("dt", sc.dt, Rule::kPositive);
-    sc.duration = sim->number("duration", sc.duration, Rule::kPositive);
-    sc.event_time = sim->number("event_time", sc.event_time, Rule::kNonNegative);
-    sc.plant.seed = static_cast<std::uint64_t>(sim->integer("seed", 1, 0, limits::kMaxSeed));
-    sc.preview = sim->boolean("preview", false);
+    read_keys(*sim, simulation_keys(), n, sc);  // dt, duration, event_time, seed, preview
     if (sc.duration < sc.dt) sim->fail("duration", "must be >= dt");
     // Scenario::steps() rounds duration/dt to an int: bound it before it can overflow.
     if (sc.duration / sc.dt > kMaxSteps)
@@ -122,10 +110,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
 
   // [plant]
   if (auto pl = top.table("plant")) {
-    const std::string integ = pl->string("integrator", "euler", {"euler", "rk4"});
-    sc.plant.integrator = integ == "rk4" ? Integrator::kRk4 : Integrator::kEuler;
-    sc.plant.substeps = static_cast<int>(pl->integer("substeps", 1, 1, limits::kMaxSubsteps));
-    sc.plant.noise = pl->boolean("noise", true);
+    read_keys(*pl, plant_keys(), n, sc.plant);  // integrator, substeps, noise
     if (auto pline = pl->table("line")) {
       sc.plant.params = read_line(*pline, n, &sc.line);
       pline->finish();

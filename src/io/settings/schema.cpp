@@ -51,7 +51,7 @@ template <class S>
 std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
   std::string out = "| key | type and rule | default | unit | flag | meaning |\n|---|---|---|---|---|---|\n";
   for (const Key<S>& k : keys) {
-    std::string type, def;
+    std::string type, def, old_values;
     std::visit(
         [&](auto&& f) {
           using F = std::decay_t<decltype(f)>;
@@ -67,6 +67,10 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
           } else if constexpr (std::is_same_v<F, Choice<S>>) {
             for (const auto& o : split_options(f.options)) type += (type.empty() ? "" : ", ") + ("`\"" + o + "\"`");
             def = "`\"" + f.get(d) + "\"`";
+            if (!f.deprecated.empty())
+              for (const auto& pair : split_options(f.deprecated))
+                old_values += " (`\"" + pair.substr(0, pair.find('>')) + "\"`: deprecated spelling of `\"" +
+                              pair.substr(pair.find('>') + 1) + "\"`, read with a warning)";
           }
         },
         k.field.v);
@@ -74,6 +78,7 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
     if (!k.default_text.empty()) def = k.default_text;
     std::string doc(k.doc);
     if (!k.old_key.empty()) doc += " (`" + std::string(k.old_key) + "`: deprecated spelling, read with a warning)";
+    doc += old_values;
     const std::string flag = std::holds_alternative<std::monostate>(k.flag.v) ? "" : "`" + flag_of(k.key) + "`";
     out += "| `" + std::string(k.key) + "` | " + type + " | " + def + " | " + std::string(k.unit) + " | " + flag + " | " + doc + " |\n";
   }
@@ -89,8 +94,16 @@ struct SectionTable {
   std::vector<std::string> (*keys)();
 };
 template <class S>
+S defaults_of() {
+  return S{};
+}
+template <>
+LineParams defaults_of<LineParams>() {
+  return LineParams::paper(1);  // Table 2 (LineParams{} has no spans)
+}
+template <class S>
 std::string rows_of(const std::vector<Key<S>>& (*keys)()) {
-  return markdown_rows(keys(), S{});
+  return markdown_rows(keys(), defaults_of<S>());
 }
 template <class S>
 std::vector<std::string> names_of(const std::vector<Key<S>>& (*keys)()) {
@@ -100,6 +113,11 @@ std::vector<std::string> names_of(const std::vector<Key<S>>& (*keys)()) {
 }
 #define R2R_SECTION(name, table) {name, [] { return rows_of(table); }, [] { return names_of(table); }}
 const SectionTable kSectionTables[] = {
+    R2R_SECTION("line", line_keys),
+    R2R_SECTION("simulation", simulation_keys),
+    R2R_SECTION("plant", plant_keys),
+    R2R_SECTION("reference", reference_keys),
+    R2R_SECTION("initial", initial_keys),
     R2R_SECTION("controller", shared_keys),
     R2R_SECTION("cost", cost_keys),
     R2R_SECTION("mppi", mppi_keys),
@@ -254,6 +272,20 @@ void set_warning_sink(std::function<void(const std::string&)> sink) {
   std::lock_guard<std::mutex> lock(g_warn_mutex);
   g_sink = std::move(sink);
   g_warned.clear();
+}
+
+namespace {
+void warn_once(const std::string& msg) {
+  std::lock_guard<std::mutex> lock(g_warn_mutex);
+  if (!g_warned.insert(msg).second) return;
+  if (g_sink) g_sink(msg);
+  else std::cerr << "r2r: " << msg << "\n";
+}
+}  // namespace
+
+void warn_deprecated_value(const TableReader& r, std::string_view key, std::string_view old_value, std::string_view new_value) {
+  warn_once(r.location(key) + ": warning: " + r.field(key) + " = \"" + std::string(old_value) + "\" is deprecated, use \"" +
+            std::string(new_value) + "\" (the old spelling is read until the next release)");
 }
 
 void warn_deprecated(const TableReader& r, std::string_view old_key, std::string_view new_key) {

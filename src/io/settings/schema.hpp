@@ -20,6 +20,7 @@
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
+#include "r2r/simulation.hpp"
 #include "toml/toml_reader.hpp"
 
 namespace r2r::io {
@@ -29,7 +30,8 @@ template <class S>
 struct Choice {
   std::string (*get)(const S&);
   void (*set)(S&, const std::string&);
-  std::string_view options;  ///< "a|b|c"
+  std::string_view options;  ///< "a|b|c": one spelling per value, the same as Python's enum names
+  std::string_view deprecated = {};  ///< "old>new|...": old spellings, still read (with a warning)
 };
 
 /// Where a key's value goes. monostate: the section's reader reads this key itself (rules that
@@ -75,6 +77,30 @@ std::vector<std::string> split_options(std::string_view options);
 /// (stderr unless set_warning_sink), once per message.
 void warn_deprecated(const TableReader& r, std::string_view old_key, std::string_view new_key);
 
+/// "file:line: warning: section.key = \"old\" is deprecated, use \"new\" ..." (once per message).
+void warn_deprecated_value(const TableReader& r, std::string_view key, std::string_view old_value, std::string_view new_value);
+
+/// Reads a Choice entry: one of its options, or a deprecated spelling (warned, then mapped).
+template <class S>
+std::string read_choice(TableReader& r, std::string_view name, const Choice<S>& c, const S& s) {
+  std::vector<std::string> accepted = split_options(c.options);
+  std::vector<std::pair<std::string, std::string>> old;
+  if (!c.deprecated.empty())
+    for (const std::string& pair : split_options(c.deprecated)) {
+      const std::size_t gt = pair.find('>');
+      old.emplace_back(pair.substr(0, gt), pair.substr(gt + 1));
+    }
+  if (!r.has(name)) return c.get(s);
+  for (const auto& [from, to] : old) accepted.push_back(from);
+  std::string v = r.string(name, c.get(s), accepted);
+  for (std::size_t i = 0; i < old.size(); ++i)
+    if (v == old[i].first) {
+      warn_deprecated_value(r, name, v, old[i].second);
+      return old[i].second;
+    }
+  return v;
+}
+
 /// The key to read for entry `k` of table `r`: its name, or its deprecated spelling (warned) when
 /// only that is present; both present is an error.
 template <class S>
@@ -90,6 +116,7 @@ template <class S>
 void read_keys(TableReader& r, const std::vector<Key<S>>& keys, int n, S& s) {
   for (const Key<S>& k : keys) {
     const std::string_view name = key_in(r, k);
+    r.known(k.key);  // finish()'s "did you mean" knows every key of the table
     if (!r.has(name)) continue;
     std::visit(
         [&](auto&& f) {
@@ -100,7 +127,7 @@ void read_keys(TableReader& r, const std::vector<Key<S>>& keys, int n, S& s) {
             f(s) = static_cast<std::uint64_t>(r.integer(name, static_cast<std::int64_t>(f(s)), k.min, k.max));
           else if constexpr (std::is_same_v<F, bool& (*)(S&)>) f(s) = r.boolean(name, f(s));
           else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) f(s) = r.numbers(name, n, 0.0, k.rule);
-          else if constexpr (std::is_same_v<F, Choice<S>>) f.set(s, r.string(name, f.get(s), split_options(f.options)));
+          else if constexpr (std::is_same_v<F, Choice<S>>) f.set(s, read_choice(r, name, f, s));
         },
         k.field.v);
   }
@@ -154,5 +181,11 @@ const std::vector<Key<DancerSettings>>& dancer_keys();            ///< [layout.d
 const std::vector<Key<UnwindSettings>>& unwind_keys();            ///< [layout.unwind]
 const std::vector<Key<RewindLoopSettings>>& rewind_loop_keys();   ///< [layout.rewind]
 const std::vector<Key<LeadRollSettings>>& lead_keys();            ///< [layout.lead]
+// The scenario's own sections (scenario_keys.cpp).
+const std::vector<Key<LineParams>>& line_keys();      ///< [line] and [plant.line]
+const std::vector<Key<Scenario>>& simulation_keys();  ///< [simulation]
+const std::vector<Key<PlantOptions>>& plant_keys();   ///< [plant]
+const std::vector<Key<Scenario>>& reference_keys();   ///< [reference] (schedules: read by hand)
+const std::vector<Key<Scenario>>& initial_keys();     ///< [initial] (read by hand)
 
 }  // namespace r2r::io

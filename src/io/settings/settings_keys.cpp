@@ -16,8 +16,9 @@ using O = ControllerOverrides;
 
 namespace {
 template <class S>
-Choice<S> choice(std::string (*get)(const S&), void (*set)(S&, const std::string&), std::string_view options) {
-  return Choice<S>{get, set, options};
+Choice<S> choice(std::string (*get)(const S&), void (*set)(S&, const std::string&), std::string_view options,
+                 std::string_view deprecated = {}) {
+  return Choice<S>{get, set, options, deprecated};
 }
 
 constexpr std::string_view kLimitsDoc = "torque limit (absolute torque); overrides [controller]'s for this controller";
@@ -127,9 +128,9 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
       {.key = "fill",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.fill); },
                           [](S& s, const std::string& v) {
-                            s.fill = v == "repeat" ? FillRule::kRepeatLast : v == "equilibrium" ? FillRule::kEquilibrium : FillRule::kZero;
+                            s.fill = v == "repeat_last" ? FillRule::kRepeatLast : v == "equilibrium" ? FillRule::kEquilibrium : FillRule::kZero;
                           },
-                          "repeat|equilibrium|zero"),
+                          "repeat_last|equilibrium|zero", "repeat>repeat_last"),
        .doc = "last control after the shift"},
       {.key = "u_min", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (-50)", .rule_text = "number or N numbers"},
       {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
@@ -254,7 +255,7 @@ const std::vector<Key<PiSettings>>& pi_keys() {
                           [](S& s, const std::string& v) {
                             s.anti_windup = v == "clamping" ? AntiWindup::kClamping : AntiWindup::kBackCalculation;
                           },
-                          "clamping|back-calculation"),
+                          "clamping|back_calculation", "back-calculation>back_calculation"),
        .doc = "anti-windup rule"},
       {.key = "tracking_time", .field = R2R_FIELD(S, tracking_time), .rule = Rule::kNonNegative, .unit = "s",
        .doc = "back-calculation T_t; 0 = kp / ki of each loop"},

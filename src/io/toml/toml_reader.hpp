@@ -21,6 +21,8 @@ class TableReader {
   TableReader(const toml::table& table, std::string file, std::string prefix);
 
   bool has(std::string_view key) const;
+  /// Marks `key` as a key of this table even when absent: finish()'s "did you mean" offers it.
+  void known(std::string_view key) { read_.insert(std::string(key)); }
   /// Full dotted name of key under this table, e.g. "mppi.samples".
   std::string field(std::string_view key) const;
   const std::string& file() const { return file_; }
