@@ -78,6 +78,7 @@ if _r2r.HAVE_NMPC:
     from ._r2r import NmpcController, NmpcSettings  # noqa: F401
 
 from ._r2r import excite, identify  # noqa: F401  (identification, issue 21: docs/identification.md)
+from ._r2r import controller_sections, settings_keys, settings_sections  # noqa: F401  (the key tables)
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
 
 __version__ = _r2r.__version__

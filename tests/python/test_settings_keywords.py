@@ -69,3 +69,22 @@ def test_keywords_reach_the_experiment_runner():
     res = r2r.run_experiment([sc], [spec], [2], keep_trajectories=True)
     direct = r2r.run(sc, "pi", seed=2, kp=[4.0, 5.0, 6.0])
     np.testing.assert_array_equal(res.runs[0].trajectory.u, direct.u)
+
+
+def test_every_key_of_every_controller_section_reaches_its_reader():
+    """Walks the key tables (r2r.settings_keys, the tables of `r2r keys`): every key of every
+    controller section is a make_controller keyword, read with the file's rule (a value of the wrong
+    type is refused naming section.key, never as an unknown setting)."""
+    sc = scenario()
+    assert set(r2r.controller_sections()) <= set(r2r.settings_sections())
+    walked = 0
+    for section in r2r.controller_sections():
+        for key in r2r.settings_keys(section):
+            with pytest.raises(r2r.ConfigError) as e:
+                r2r.make_controller(sc, "pi", sections={section: {key: "not-a-value"}})
+            assert f"{section}.{key}" in str(e.value), (section, key, str(e.value))
+            assert "unknown" not in str(e.value), (section, key, str(e.value))
+            walked += 1
+    assert walked > 60
+    with pytest.raises(r2r.ConfigError):
+        r2r.settings_keys("mpc")
