@@ -12,6 +12,7 @@
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/simulation.hpp"
+#include "pi_test_util.hpp"
 
 namespace {
 
@@ -33,10 +34,7 @@ r2r::RewindSettings board() {  // real-rewind.toml's roll on the paper line (R_N
 TEST(PiRewind, GainsFollowThePlantGainOfTheWoundRoll) {
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
-  PiSettings s;
-  s.kp = {30.0};
-  s.ki = {10.0};
-  s.kv = {2000.0};
+  const PiSettings s = r2r_test::pi_gains(30.0, 10.0, 2000.0);
   PiController c(model, 0.01, s);
   EXPECT_FALSE(c.rewind_adapted());
   EXPECT_DOUBLE_EQ(c.rewind_gains(0.08)(0), 30.0);  // not adapted: the fixed gains
@@ -61,10 +59,7 @@ TEST(PiRewind, GainsFollowThePlantGainOfTheWoundRoll) {
 TEST(PiRewind, StepUsesAdaptedGainsAndTheHoldingTorqueAtTheMeasuredRadius) {
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
-  PiSettings s;
-  s.kp = {2.0};
-  s.ki = {5.0};
-  s.kv = {100.0};
+  const PiSettings s = r2r_test::pi_gains(2.0, 5.0, 100.0);
   PiController c(model, 0.01, s);
   c.adapt_to_rewind(board());
   const std::vector<r2r::ReferencePoint> pts = {sc.reference().at(0.0)};

@@ -9,6 +9,7 @@
 #include "r2r/error.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/simulation.hpp"
+#include "pi_test_util.hpp"
 
 namespace {
 
@@ -32,10 +33,7 @@ std::string config_error(const PiSettings& s) {
 TEST(Pi, ControlLawByHand) {
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
-  PiSettings s;
-  s.kp = {2.0};
-  s.ki = {5.0};
-  s.kv = {100.0};
+  const PiSettings s = r2r_test::pi_gains(2.0, 5.0, 100.0);
   PiController c(model, 0.01, s);
   const auto pts = ref_at(sc, 0.0);
   Eigen::VectorXd x = pts[0].x();
@@ -59,10 +57,7 @@ TEST(Pi, AntiWindupClampingAndBackCalculation) {
   const auto pts = ref_at(sc, 0.0);
   Eigen::VectorXd x = pts[0].x();
   x(0) -= 10.0;  // e = 10 N: kp e = 10 N m pushes u_1 far above u_max = u_eq,1 + 1
-  PiSettings s;
-  s.kp = {1.0};
-  s.ki = {2.0};
-  s.kv = {0.0};
+  PiSettings s = r2r_test::pi_gains(1.0, 2.0, 0.0);
   s.u_max = {pts[0].u_eq(0) + 1.0};
   s.u_min = {-50.0};
   s.anti_windup = AntiWindup::kClamping;
@@ -144,10 +139,7 @@ TEST(Pi, PureTensionPiIsWorseThanWithSpeedLoop) {
   // The documented reason for the kv term: with kv = 0 the same scenario leaves large errors.
   const r2r::Scenario sc = r2r::paper_tension_step();
   const r2r::LineModel model(sc.line);
-  PiSettings pure;
-  pure.kp = {1.0};
-  pure.ki = {0.5};
-  pure.kv = {0.0};
+  const PiSettings pure = r2r_test::pi_gains(1.0, 0.5, 0.0);
   PiController a(model, sc.dt, pure), b(model, sc.dt, {});
   const auto ta = r2r::run_closed_loop(sc, a), tb = r2r::run_closed_loop(sc, b);
   auto iae = [](const r2r::Trajectory& t) {

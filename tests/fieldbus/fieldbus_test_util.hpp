@@ -7,6 +7,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -17,6 +18,9 @@
 #include <vector>
 
 #include "csv_cells.hpp"
+#include "r2r/controller.hpp"
+#include "r2r/fieldbus/control_service.hpp"
+#include "r2r/fieldbus/line_server.hpp"
 #include "shell_util.hpp"
 
 namespace r2r_test::fieldbus {
@@ -25,6 +29,38 @@ using r2r_test::quote;
 using r2r_test::slurp;
 
 inline std::string scenario(const std::string& name) { return std::string(R2R_SOURCE_DIR) + "/scenarios/" + name; }
+
+inline r2r::fieldbus::ServerSettings loopback_server(r2r::fieldbus::ServerMode mode) {
+  r2r::fieldbus::ServerSettings ss;
+  ss.port = 0;  // any free port on 127.0.0.1
+  ss.mode = mode;
+  return ss;
+}
+
+/// A LineServer of `sc` in its own thread and `ctrl` run against it in process through
+/// fb::run_control (verbose off) until the run ends; the server thread is stopped and joined
+/// whatever happens. `server` stays for its log and statistics.
+struct InProcessLoop {
+  r2r::fieldbus::LineServer server;
+  r2r::fieldbus::ControlResult result;
+  InProcessLoop(const r2r::Scenario& sc, r2r::fieldbus::ServerMode mode, r2r::Controller& ctrl)
+      : server(sc, loopback_server(mode)) {
+    std::atomic<bool> stop{false};
+    std::thread t([&] { server.run(stop); });
+    r2r::fieldbus::ControlSettings cs;
+    cs.port = server.port();
+    cs.verbose = false;
+    try {
+      result = r2r::fieldbus::run_control(sc, ctrl, cs, stop);
+    } catch (...) {
+      stop = true;
+      t.join();
+      throw;
+    }
+    stop = true;
+    t.join();
+  }
+};
 
 /// A child process running the r2r tool, stdout and stderr to files. Killed when destroyed.
 class Child {

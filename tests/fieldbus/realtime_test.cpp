@@ -26,26 +26,10 @@ double quantile(std::vector<double> v, double q) {
 TEST(FieldbusRealtime, TenSecondsOfLmpcWithJitterAndDeadlineStatistics) {
   r2r::io::ScenarioFile f = r2r::io::load_scenario(scenario("paper-tension-step.toml"));
   f.scenario.duration = 10.0;
-  fb::ServerSettings ss;
-  ss.port = 0;
-  ss.mode = fb::ServerMode::kRealtime;
-  fb::LineServer server(f.scenario, ss);
-  std::atomic<bool> stop{false};
-  std::thread t([&] { server.run(stop); });
   auto ctrl = r2r::io::make_controller("lmpc", f);
-  fb::ControlSettings cs;
-  cs.port = server.port();
-  cs.verbose = false;
-  fb::ControlResult r;
-  try {
-    r = fb::run_control(f.scenario, *ctrl, cs, stop);
-  } catch (...) {
-    stop = true;
-    t.join();
-    throw;
-  }
-  stop = true;
-  t.join();
+  const InProcessLoop loop(f.scenario, fb::ServerMode::kRealtime, *ctrl);
+  const fb::LineServer& server = loop.server;
+  const fb::ControlResult& r = loop.result;
   const double dt = f.scenario.dt;
   const fb::JitterStats j = fb::period_jitter(r, dt);
   std::vector<double> late, compute;

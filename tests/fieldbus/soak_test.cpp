@@ -21,18 +21,10 @@ TEST(FieldbusSoak, ThreeMinutesRealtimeMppi) {
   if (!on || std::string(on) != "1") GTEST_SKIP() << "soak test: set R2R_SOAK=1 (ctest -L soak)";
   r2r::io::ScenarioFile f = r2r::io::load_scenario(scenario("paper-tension-step.toml"));
   f.scenario.duration = 180.0;
-  fb::ServerSettings ss;
-  ss.port = 0;
-  fb::LineServer server(f.scenario, ss);
-  std::atomic<bool> stop{false};
-  std::thread t([&] { server.run(stop); });
   auto ctrl = r2r::io::make_controller("mppi", f);
-  fb::ControlSettings cs;
-  cs.port = server.port();
-  cs.verbose = false;
-  const fb::ControlResult r = fb::run_control(f.scenario, *ctrl, cs, stop);
-  stop = true;
-  t.join();
+  const InProcessLoop loop(f.scenario, fb::ServerMode::kRealtime, *ctrl);
+  const fb::LineServer& server = loop.server;
+  const fb::ControlResult& r = loop.result;
   const fb::JitterStats j = fb::period_jitter(r, f.scenario.dt);
   std::cout << "[ soak ] " << r.tr.steps() << " periods, jitter median " << j.median * 1e3 << " ms p99 " << j.p99 * 1e3
             << " ms max " << j.max * 1e3 << " ms, " << r.deadline_misses << " misses, " << server.stats().held_steps
