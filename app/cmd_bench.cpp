@@ -32,7 +32,7 @@ struct BenchResult {
 /// Times `steps` control steps (after `warmup`) of MPPI on a uniform Table 2 line of n rollers,
 /// 30 N everywhere, started 2 N off its set-point on span 1 (closed loop on the model itself).
 BenchResult bench_once(const MppiSettings& s, int n, int steps, int warmup) {
-  const int h = s.horizon;
+  const int h = mppi_steps(s);  // reference points = Algorithm 1's H
   const LineModel model(LineParams::paper(n));
   MppiController c(model, 0.01, s, CostSpec::quadratic(bryson_q(n, 30.0, 3e5, 0.01, 1.0)));
   const Eigen::VectorXd t_ref = Eigen::VectorXd::Constant(n, 30.0);
@@ -75,7 +75,7 @@ BenchResult bench_once(const MppiSettings& s, int n, int steps, int warmup) {
 }
 
 void print(const BenchResult& r, const MppiSettings& s, int n) {
-  const int k = s.samples, h = s.horizon;
+  const int k = s.samples, h = mppi_steps(s);
   const double rollout_steps = static_cast<double>(k) * (h - 1);
   std::printf("K=%d H=%d N=%d threads=%d: median %.3f ms  p99 %.3f ms  mean %.3f ms\n", k, h, n, s.threads,
               1e3 * r.median_s, 1e3 * r.p99_s, 1e3 * r.mean_s);
@@ -158,10 +158,10 @@ void register_bench(CLI::App& app) {
       ->check(CLI::Range(1e-6, 0.999))
       ->capture_default_str();
   sub->callback([o] {
-    const int h = o->horizon + 1;  // Algorithm 1's H (MppiSettings::horizon), as printed
     MppiSettings ms;
     ms.samples = o->samples;
-    ms.horizon = h;
+    ms.horizon = o->horizon;  // control moves, as MppiSettings::horizon
+    const int h = mppi_steps(ms);  // Algorithm 1's H, as printed
     ms.threads = o->threads;
     ms.model_substeps = o->model_substeps;
     ms.normals = o->normals == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;

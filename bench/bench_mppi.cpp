@@ -24,7 +24,7 @@ void bm_step(benchmark::State& state, int k, int h, int n, int threads, double t
   const r2r::LineModel model(r2r::LineParams::paper(n));
   r2r::MppiSettings s;
   s.samples = k;
-  s.horizon = h;
+  s.horizon = h - 1;  // h = Algorithm 1's H (the benchmark's argument)
   s.threads = threads;
   s.target_ess = target_ess;
   s.iterations = iterations;

@@ -90,7 +90,9 @@ const char* to_string(CollapseRemedy v);
 
 struct MppiSettings {
   int samples = 30000;   ///< K rollouts
-  int horizon = 9;       ///< H: H-1 controls, terminal cost at x_H (>= 2); a scenario's `horizon` key counts the H-1 moves
+  /// Control moves (>= 1), as a scenario's `horizon` key, `--horizon` and LmpcSettings count them.
+  /// Algorithm 1's H = horizon + 1 (states x_1..x_H, controls u_1..u_{H-1}) is mppi_steps().
+  int horizon = 8;
   double lambda = 1.0;   ///< temperature lambda; also scales R of eq. (8)
   double nu = 1.0;       ///< exploration variance scale nu of eq. (10)
   int iterations = 1;    ///< MPPI iterations per control step (re-sample around the update)
@@ -131,7 +133,7 @@ struct MppiSettings {
   /// torque after reset()); the clamped perturbation is the one the path cost and the update use.
   std::vector<double> rate_limit;
   /// One-period actuation delay: the first control of every rollout is the last emitted torque
-  /// (it acts during this period) and the controller emits the second one. Needs horizon >= 3.
+  /// (it acts during this period) and the controller emits the second one. Needs horizon >= 2 moves.
   bool input_delay = false;
   /// Explicit-Euler sub-steps of the rollout model per control period (include/r2r/prediction.hpp;
   /// a scenario's [controller] model_substeps, auto by default); 1 = eq. (10) as printed.
@@ -173,6 +175,11 @@ struct MppiSettings {
   /// Throws ConfigError naming field (mppi.<name>), value and rule. n = rollers.
   void validate(int n) const;
 };
+
+/// Algorithm 1's H: the rollout points x_{1|t}..x_{H|t} of MppiSettings::horizon control moves,
+/// H = horizon + 1 (also the reference points the controllers ask for, Controller::horizon()).
+/// The one place the + 1 is added: every user of H calls it.
+inline int mppi_steps(const MppiSettings& s) { return s.horizon + 1; }
 
 /// Per-step diagnostics of the last step() (of its last iteration where noted).
 struct MppiDiagnostics {
@@ -291,7 +298,7 @@ std::string mppi_isas_built();
 bool mppi_isa_available(MppiIsa isa);
 /// The ISA path `isa` resolves to ("avx512" | "portable"); throws ConfigError where unavailable.
 const char* mppi_resolve_isa(MppiIsa isa);
-/// Samples per block of the fast controller for N rollers, H = horizon + 1 points and K samples
+/// Samples per block of the fast controller for N rollers, H = mppi_steps() points and K samples
 /// (docs/mppi.md; the work decomposition that makes results independent of the thread count).
 int mppi_block_size(int n, int horizon_points, int samples);
 

@@ -86,11 +86,11 @@ void bind_settings(py::module_& m) {
   enum_by_name(aw, {{"clamping", AntiWindup::kClamping}, {"back_calculation", AntiWindup::kBackCalculation}});
 
   py::class_<MppiSettings> ms(m, "MppiSettings",
-                              "MPPI settings (docs/mppi.md): samples K, horizon H, lambda, nu, iterations, seed, threads,\n"
+                              "MPPI settings (docs/mppi.md): samples K, horizon (control moves; H = horizon + 1), lambda, nu, iterations, seed, threads,\n"
                               "cost_integration, control_cost, fill, u_min/u_max [N m] (1 or N entries), target_ess (0 = off),\n"
                               "exploration_std [N m] (1 or N; empty = eq. 10), normals. MppiSettings(**settings).");
   ms.def_readwrite("samples", &MppiSettings::samples, "K rollouts")
-      .def_readwrite("horizon", &MppiSettings::horizon, "H (>= 2)")
+      .def_readwrite("horizon", &MppiSettings::horizon, "control moves (>= 1), as make_controller(horizon=); Algorithm 1's H = horizon + 1")
       .def_readwrite("lambda_", &MppiSettings::lambda, "temperature lambda (also scales R)")
       .def_readwrite("nu", &MppiSettings::nu, "exploration variance scale")
       .def_readwrite("iterations", &MppiSettings::iterations, "MPPI iterations per control step")

@@ -59,7 +59,7 @@ std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"
 // Upper bound of the MPPI workspace [bytes]: per-block records of the (H-1) N plan at the
 // smallest block (16 rollouts) plus each worker's block of at most 256 rollouts (8 float buffers).
 double mppi_workspace_bytes(const MppiSettings& s, int n) {
-  const double flat = static_cast<double>(s.horizon - 1) * n;
+  const double flat = static_cast<double>(s.horizon) * n;  // (H-1) N = moves x N
   return 8.0 * std::ceil(s.samples / 16.0) * (flat + 8.0) + s.threads * 256.0 * (flat + 4.0 * n + 8.0) * 4.0 * 8.0;
 }
 
@@ -107,7 +107,7 @@ void validate_sections(const ScenarioFile& file) {
   CostSpec cost;
   read_mppi_config(file, ms, cost, {});
   check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
-                                            std::to_string(ms.horizon) + ", N = " + std::to_string(n),
+                                            std::to_string(mppi_steps(ms)) + ", N = " + std::to_string(n),
                mppi_workspace_bytes(ms, n));
   for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
     const LmpcSettings ls = read_lmpc_settings(file, v);
@@ -133,7 +133,7 @@ void check_controller_memory(const std::string& full_kind, const ScenarioFile& f
     const double bytes = mppi_workspace_bytes(ms, n);
     if (bytes > limits::kMaxMemoryBytes)
       throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
-                        std::to_string(ms.horizon) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
+                        std::to_string(mppi_steps(ms)) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
                         ", must be <= " + mb(limits::kMaxMemoryBytes));
   }
   if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {

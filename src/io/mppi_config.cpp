@@ -5,7 +5,6 @@
 
 #include "cost_config.hpp"
 #include "r2r/error.hpp"
-#include "r2r/io/limits.hpp"
 #include "schema.hpp"
 
 namespace r2r::io {
@@ -15,10 +14,6 @@ CostSpec default_mppi_cost(int n, bool l1) {
   return l1 ? CostSpec::quadratic_l1(w.q, w.q_l1) : CostSpec::quadratic(w.q);
 }
 
-namespace {
-constexpr int kDefaultMoves = 9;  // the horizon of every controller without one (control moves)
-}  // namespace
-
 void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, const ControllerOverrides& o) {
   const toml::table& doc = document_of(f);
   const int n = f.scenario.line.n();
@@ -26,15 +21,12 @@ void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, co
   const SharedSettings shared = read_shared_settings(doc, f.path, n);
   std::optional<TableReader> m = section_reader(doc, f.path, "mppi");
   shared_torque_limits(shared, s.u_min, s.u_max);
-  s.horizon = kDefaultMoves + 1;
   if (m) {
     read_keys(*m, mppi_keys(), n, s);
-    s.horizon = static_cast<int>(m->integer("horizon", kDefaultMoves, 2, limits::kMaxHorizon)) + 1;
     read_torque_limits(*m, n, s.u_min, s.u_max);
     m->finish();
   }
   apply_overrides(mppi_keys(), o, s);
-  if (o.horizon) s.horizon = static_cast<int>(*o.horizon) + 1;
   // The run seed keys the controller's sampling unless [mppi] fixes its own seed.
   if (o.seed && !(m && m->has("seed"))) s.seed = *o.seed * 0x9E3779B97F4A7C15ull + 1;
   try {

@@ -80,9 +80,8 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
   static const std::vector<Key<S>> k = {
       {.key = "samples", .field = R2R_FIELD(S, samples), .min = 1, .max = limits::kMaxSamples, .doc = "K rollouts",
        .flag = &O::samples},
-      {.key = "horizon", .min = 2, .max = limits::kMaxHorizon, .unit = "steps", .doc = kHorizonDoc, .flag = &O::horizon,
-       .default_text = "9",
-       .rule_text = kHorizonRule},
+      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = 2, .max = limits::kMaxHorizon, .unit = "steps",
+       .doc = kHorizonDoc, .flag = &O::horizon, .rule_text = kHorizonRule},
       {.key = "lambda", .field = R2R_FIELD(S, lambda), .rule = Rule::kPositive, .doc = "temperature; also scales R (eq. 8)",
        .flag = &O::lambda},
       {.key = "nu", .field = R2R_FIELD(S, nu), .rule = Rule::kPositive, .doc = "exploration variance scale (eq. 10)", .flag = &O::nu},

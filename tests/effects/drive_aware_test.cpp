@@ -49,7 +49,7 @@ struct SmallWorkspace {
   static r2r::MppiSettings settings(double target_ess) {
     r2r::MppiSettings s;
     s.samples = 64;
-    s.horizon = 6;
+    s.horizon = 5;  // H = 6
     s.u_min = {-50.0};
     s.u_max = {50.0};
     s.target_ess = target_ess;
@@ -160,7 +160,7 @@ TEST(DriveAware, MppiClosedLoopKeepsTheRateLimitAndTheDelayedFirstMove) {
     prev = o.u;
   }
   r2r::MppiSettings bad = s;
-  bad.horizon = 2;
+  bad.horizon = 1;  // input_delay needs 2 moves
   EXPECT_THROW({ r2r::MppiController b(model, sc.dt, bad, r2r::CostSpec::quadratic(q)); }, r2r::ConfigError);
   bad = s;
   bad.rate_limit = {0.0};

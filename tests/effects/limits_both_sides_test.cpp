@@ -185,7 +185,7 @@ TEST(LimitsBothSides, TorqueLimitsOfPiLmpcAndMppi) {
   }
   r2r::MppiSettings ms;
   ms.samples = 512;
-  ms.horizon = 5;
+  ms.horizon = 4;  // H = 5
   const r2r::CostSpec cost = r2r::CostSpec::quadratic(r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0));
   for (const bool oracle : {false, true}) {
     const char* what = oracle ? "mppi oracle" : "mppi";
@@ -253,7 +253,7 @@ TEST(LimitsBothSides, RateLimitsOfLmpcAndMppi) {
   }
   r2r::MppiSettings ms;
   ms.samples = 512;
-  ms.horizon = 5;
+  ms.horizon = 4;  // H = 5
   const r2r::CostSpec cost = r2r::CostSpec::quadratic(r2r::bryson_q(6, 30.0, 3e5, 0.01, 1.0));
   r2r::MppiController free(model, sc.dt, ms, cost);
   const Moves mf = moves(emitted(free, sc, 6), ueq);
@@ -331,7 +331,7 @@ TEST(LimitsBothSides, MppiTorqueExactlyWithinAnActiveLimit) {
     const double hi = -4.0 + k * 1e-3 + 5.24e-6;
     r2r::MppiSettings s;
     s.samples = 64;
-    s.horizon = 4;
+    s.horizon = 3;  // H = 4
     s.u_min = {hi - 1.0};
     s.u_max = {hi};
     r2r::MppiController fast(model, 0.01, s, cost);

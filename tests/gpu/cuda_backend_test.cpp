@@ -80,7 +80,7 @@ struct Variant {
 MppiSettings settings_of(const Variant& v, MppiBackend b) {
   MppiSettings s;
   s.samples = 30000;
-  s.horizon = 9;
+  s.horizon = 8;  // H = 9
   s.seed = 7;
   s.backend = b;
   s.iterations = v.iterations;

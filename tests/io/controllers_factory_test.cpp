@@ -62,7 +62,9 @@ TEST(ControllerFactory, OverridesAndUnknownKind) {
   const auto* mppi = dynamic_cast<const MppiController*>(c.get());
   ASSERT_NE(mppi, nullptr);
   EXPECT_EQ(mppi->settings().samples, 128);
-  EXPECT_EQ(mppi->settings().horizon, 6);  // --horizon 5 = 5 control moves: Algorithm 1's H = 6
+  EXPECT_EQ(mppi->settings().horizon, 5);  // --horizon 5 = 5 control moves
+  EXPECT_EQ(mppi_steps(mppi->settings()), 6);  // Algorithm 1's H = 6
+  EXPECT_EQ(mppi->horizon(), 6);
   EXPECT_EQ(mppi->nominal().rows(), 5);
   EXPECT_EQ(mppi->settings().iterations, 2);
   EXPECT_DOUBLE_EQ(mppi->settings().target_ess, 40.0);

@@ -179,14 +179,16 @@ TEST(SettingsSchema, OneTorqueLimitDefault) {
 }
 
 // Trap: MPPI horizon = 9 meant 8 moves, LMPC horizon = 9 meant 9. One meaning: control moves.
+// Defaults: MPPI 8 moves (MppiSettings{}, every shipped scenario), LMPC 9 (the paper's).
 TEST(SettingsSchema, OneHorizonMeaning) {
   for (const std::string& extra : {std::string(), std::string("[mppi]\nhorizon = 5\n[lmpc]\nhorizon = 5\n")}) {
     const ScenarioFile f = scenario(extra);
     const auto mppi = make_controller("mppi", f);
     const auto lmpc = make_controller("lmpc", f);
-    const long moves = extra.empty() ? 9 : 5;
-    EXPECT_EQ(as<MppiController>(mppi).nominal().rows(), moves) << extra;  // H-1 controls
-    EXPECT_EQ(as<LmpcController>(lmpc).settings().horizon, moves) << extra;
+    const long mppi_moves = extra.empty() ? MppiSettings{}.horizon : 5, lmpc_moves = extra.empty() ? LmpcSettings{}.horizon : 5;
+    EXPECT_EQ(as<MppiController>(mppi).nominal().rows(), mppi_moves) << extra;  // H-1 controls
+    EXPECT_EQ(as<MppiController>(mppi).settings().horizon, mppi_moves) << extra;
+    EXPECT_EQ(as<LmpcController>(lmpc).settings().horizon, lmpc_moves) << extra;
   }
   ControllerOverrides o;
   o.horizon = 4;
@@ -421,10 +423,10 @@ std::map<std::string, KeyCase> key_cases() {
   t["cost.t_max"] = {"100", limits, {0, 1, 1e4}};
   t["cost.limits_weight"] = {"7", limits, {1, 0, 7}, "t_min = 5\n"};
   t["cost.terminal_weight"] = {"2.5", [](const ScenarioFile& f) { return Values{cost_of(f).terminal_weight}; }, {2.5}};
-  // [mppi]: horizon counts control moves (H = moves + 1).
+  // [mppi]: horizon counts control moves (Algorithm 1's H = mppi_steps() = moves + 1).
   auto m = [](auto get) { return [get](const ScenarioFile& f) { return get(mppi_of(f)); }; };
   t["mppi.samples"] = {"1234", m([](const MppiSettings& s) { return Values{double(s.samples)}; }), {1234}};
-  t["mppi.horizon"] = {"5", m([](const MppiSettings& s) { return Values{double(s.horizon)}; }), {6}};
+  t["mppi.horizon"] = {"5", m([](const MppiSettings& s) { return Values{double(s.horizon), double(mppi_steps(s))}; }), {5, 6}};
   t["mppi.lambda"] = {"2.5", m([](const MppiSettings& s) { return Values{s.lambda}; }), {2.5}};
   t["mppi.nu"] = {"0.5", m([](const MppiSettings& s) { return Values{s.nu}; }), {0.5}};
   t["mppi.iterations"] = {"3", m([](const MppiSettings& s) { return Values{double(s.iterations)}; }), {3}};
@@ -662,7 +664,7 @@ TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
           return cat({{double(mppi_of(f, o).horizon)}, {double(as<LmpcController>(make_controller("lmpc", f, o)).settings().horizon)},
                       {double(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings().horizon)}});
         },
-        {6, 5, 5}}},
+        {5, 5, 5}}},
       {"lambda", {"2.5", m([](const MppiSettings& s) { return Values{s.lambda}; }), {2.5}}},
       {"nu", {"0.5", m([](const MppiSettings& s) { return Values{s.nu}; }), {0.5}}},
       {"iterations", {"3", m([](const MppiSettings& s) { return Values{double(s.iterations)}; }), {3}}},

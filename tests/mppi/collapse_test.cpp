@@ -39,7 +39,7 @@ struct Case {
 MppiSettings collapsing_settings() {
   MppiSettings s;
   s.samples = 500;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.lambda = 1e-6;  // the cost spread is ~1e3: one sample takes all the weight
   s.collapse_steps = 3;
   return s;
@@ -72,7 +72,7 @@ TEST(MppiCollapse, HealthyWeightsNeverCollapse) {
   Case c;
   MppiSettings s;
   s.samples = 500;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.target_ess = 50;
   s.collapse_steps = 1;
   MppiController fast(c.model, c.dt, s, c.cost());
@@ -148,7 +148,7 @@ TEST(MppiRFollowsTemperature, StepEqualsPlainMppiAtTheFoundTemperature) {
   Case c;
   MppiSettings s;
   s.samples = 400;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.target_ess = 30;
   s.r_follows_temperature = true;
   MppiReferenceController oracle(c.model, c.dt, s, c.cost());

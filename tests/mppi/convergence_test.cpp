@@ -75,7 +75,7 @@ double mean_error(const Problem& p, int K, const Eigen::VectorXd& opt, int seeds
   for (int seed = 1; seed <= seeds; ++seed) {
     MppiSettings s;
     s.samples = K;
-    s.horizon = p.h;
+    s.horizon = p.h - 1;  // p.h = Algorithm 1's H
     s.seed = static_cast<std::uint64_t>(seed);
     MppiController c(p.model, p.dt, s, CostSpec::quadratic(p.q));
     const auto refs = test::constant_reference(p.ref, p.h);

@@ -212,7 +212,7 @@ TEST_P(CudaRollout, CostsMatchTheCpuControllersOnTheSameNoise) {
   Case c(h);
   MppiSettings s;
   s.samples = 256;
-  s.horizon = h;
+  s.horizon = h - 1;  // h = Algorithm 1's H
   s.seed = 42;
   s.normals = v.icdf16 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
   if (v.literal) {
@@ -326,7 +326,7 @@ TEST(CudaSampleOps, NonFiniteRolloutCostsInfinity) {
   Case c(4);
   MppiSettings s;
   s.samples = 16;
-  s.horizon = 4;
+  s.horizon = 3;  // H = 4
   md::Workspace ws(c.model, c.dt, s, c.cost(false));
   const mc::EngineConfig cfg = mc::make_engine_config(ws);
   const mc::Problem p = mc::host_problem(cfg);
@@ -448,7 +448,7 @@ TEST_P(CudaSerialStep, ComposesIntoTheCpuStep) {
   Case c(h);
   MppiSettings s;
   s.samples = 1500;
-  s.horizon = h;
+  s.horizon = h - 1;  // h = Algorithm 1's H
   s.seed = 3;
   s.normals = v.icdf16 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
   const bool search = v.all_terms && !v.drive;
@@ -604,7 +604,7 @@ TEST(CudaSampleOps, EngineConfigRefusesWhatTheDeviceCannotEvaluate) {
   Case c(4);
   MppiSettings s;
   s.samples = 32;
-  s.horizon = 4;
+  s.horizon = 3;  // H = 4
   CostSpec cost = c.cost(false);
   cost.add(std::make_shared<CustomTerm>(), 1.0);
   md::Workspace ws(c.model, c.dt, s, cost);
@@ -629,7 +629,7 @@ TEST(CudaSampleOps, CudaBackendIsRefusedClearlyWhereItCannotRun) {
   Case c(4);
   MppiSettings s;
   s.samples = 64;
-  s.horizon = 4;
+  s.horizon = 3;  // H = 4
   s.backend = MppiBackend::kCuda;
   EXPECT_STREQ(to_string(s.backend), "cuda");
   if (!mppi_cuda_compiled()) {

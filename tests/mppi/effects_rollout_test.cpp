@@ -58,7 +58,7 @@ TEST_P(MppiEffectsFastVsOracle, SameNoiseSameResult) {
   x[8] -= v.slack ? 1e-3 : 0.0;
   MppiSettings s;
   s.samples = 300;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.seed = 7;
   s.effects = make_effects(v);
   s.model_substeps = effects_min_substeps(s.effects, dt);
@@ -66,7 +66,7 @@ TEST_P(MppiEffectsFastVsOracle, SameNoiseSameResult) {
   const Eigen::VectorXd q = bryson_q(6, 30.0, 3e5, 0.01, 1.0);
   MppiController fast(model, dt, s, CostSpec::quadratic_l1(q, q[0]));
   MppiReferenceController oracle(model, dt, s, CostSpec::quadratic_l1(q, q[0]));
-  const auto refs = constant_reference(ref, s.horizon);
+  const auto refs = constant_reference(ref, mppi_steps(s));
   ControlInput in;
   in.x = &x;
   in.reference = refs;
@@ -116,7 +116,7 @@ TEST(MppiEffects, EffectsChangeTheCosts) {
   in.rewind_radius = 0.06;
   MppiSettings plain;
   plain.samples = 64;
-  plain.horizon = 6;
+  plain.horizon = 5;  // H = 6
   for (const FxVariant& v : {FxVariant{"lag", false, true, false, false}, FxVariant{"rewind", false, false, true, false},
                              FxVariant{"backlash", false, false, false, true}}) {
     MppiSettings s = plain;

@@ -22,7 +22,7 @@ namespace {
 MppiSettings small_settings(MppiIsa isa) {
   MppiSettings s;
   s.samples = 512;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.seed = 3;
   s.isa = isa;
   return s;

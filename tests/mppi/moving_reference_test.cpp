@@ -51,7 +51,7 @@ Hand hand(const LineModel& model, double dt, const MppiSettings& s, const Eigen:
           const Eigen::MatrixXd& nominal, const Eigen::VectorXd& x0, const std::vector<ReferencePoint>& refs,
           const std::vector<double>& lo, const std::vector<double>& hi) {
   const LineParams& p = model.params();
-  const int n = model.n(), H = s.horizon;
+  const int n = model.n(), H = mppi_steps(s);
   const bool dev = s.control_cost == ControlCostReference::kDeviation;
   auto ref = [&](int i) -> const ReferencePoint& { return refs[static_cast<std::size_t>(std::min<int>(i, static_cast<int>(refs.size()) - 1))]; };
   auto q = [&](const Eigen::VectorXd& x, const ReferencePoint& rp) {
@@ -124,11 +124,11 @@ TEST_P(MppiMovingReference, CostsAndUpdateMatchHandDerivationWithLineModelStep) 
   const double dt = 0.01;
   MppiSettings s;
   s.samples = 37;  // not a multiple of the block
-  s.horizon = 5;   // four control moves
+  s.horizon = 4;   // four control moves: H = 5
   s.seed = 17;
   s.lambda = 4.0;  // keeps several samples weighted (the update then depends on every cost)
   s.control_cost = v.control;
-  const auto refs_full = moving_reference(model, s.horizon, v.step_at, v.ramp);
+  const auto refs_full = moving_reference(model, mppi_steps(s), v.step_at, v.ramp);
   std::vector<ReferencePoint> refs(refs_full.begin(), refs_full.begin() + v.ref_points);
   std::vector<double> lo(kN, -std::numeric_limits<double>::infinity()), hi(kN, std::numeric_limits<double>::infinity());
   if (v.limits) {
@@ -142,11 +142,11 @@ TEST_P(MppiMovingReference, CostsAndUpdateMatchHandDerivationWithLineModelStep) 
   }
   Eigen::VectorXd x(2 * kN);
   x << refs[0].T[0] + 1.5, refs[0].T[1] - 2.0, refs[0].T[2] + 0.5, refs[0].v[0] - 1e-4, refs[0].v[1] + 2e-4, refs[0].v[2];
-  Eigen::MatrixXd nominal(s.horizon - 1, kN);
-  for (int i = 0; i < s.horizon - 1; ++i)
+  Eigen::MatrixXd nominal(s.horizon, kN);
+  for (int i = 0; i < s.horizon; ++i)
     for (int r = 0; r < kN; ++r) nominal(i, r) = 0.2 * (i + 1) - 0.15 * r;
   if (v.control == ControlCostReference::kAbsolute)
-    for (int i = 0; i < s.horizon - 1; ++i) nominal.row(i) += refs[0].u_eq.transpose();
+    for (int i = 0; i < s.horizon; ++i) nominal.row(i) += refs[0].u_eq.transpose();
   Eigen::VectorXd qd(2 * kN);
   qd << 2.0, 3.0, 1.5, 1e4, 2e4, 5e3;
   CostSpec cost = CostSpec::quadratic(qd);

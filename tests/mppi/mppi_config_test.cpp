@@ -62,7 +62,8 @@ limits_weight = 1e5
 terminal_weight = 2
 )", s, c);
   EXPECT_EQ(s.samples, 500);
-  EXPECT_EQ(s.horizon, 6);  // horizon = 5 control moves: Algorithm 1's H = 6 (docs/mppi.md)
+  EXPECT_EQ(s.horizon, 5);  // horizon = 5 control moves
+  EXPECT_EQ(mppi_steps(s), 6);  // Algorithm 1's H = 6 (docs/mppi.md)
   EXPECT_EQ(s.lambda, 2.0);
   EXPECT_EQ(s.nu, 1.5);
   EXPECT_EQ(s.iterations, 2);

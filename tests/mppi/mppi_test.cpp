@@ -109,7 +109,7 @@ TEST_P(MppiTiny, CostsWeightsAndUpdateMatchHandDerivation) {
   TinyCase tc;
   MppiSettings s;
   s.samples = 37;  // not a multiple of the block: padded lanes must not count
-  s.horizon = 2;
+  s.horizon = 1;  // one control move: H = 2
   s.nu = v.nu;
   s.lambda = v.lambda;
   s.seed = 99;
@@ -232,7 +232,7 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
   PaperCase pc;
   MppiSettings s;
   s.samples = 700;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.nu = v.nu;
   s.seed = 5;
   s.iterations = v.iterations;
@@ -252,9 +252,9 @@ TEST_P(MppiFastVsReference, SameNoiseSameResult) {
   for (const bool moving : {false, true}) {
   MppiController fast(pc.model, pc.dt, s, pc.cost(v.l1));
   MppiReferenceController oracle(pc.model, pc.dt, s, pc.cost(v.l1));
-  std::vector<ReferencePoint> refs = constant_reference(pc.ref, s.horizon);
+  std::vector<ReferencePoint> refs = constant_reference(pc.ref, mppi_steps(s));
   if (moving)
-    for (int i = 0; i < s.horizon; ++i) {
+    for (int i = 0; i < mppi_steps(s); ++i) {
       Eigen::VectorXd t = test::paper_tensions();
       if (i >= 3) t[2] = 28.0;
       refs[static_cast<std::size_t>(i)] = eq_point(pc.model, t, 0.01 + 0.002 * i, 0.01 * i);
@@ -319,7 +319,7 @@ TEST(Mppi, BitwiseIdenticalForAnyThreadCount) {
     for (double ess : {0.0, 100.0}) {
       MppiSettings s;
       s.samples = 3001;
-      s.horizon = 9;
+      s.horizon = 8;  // H = 9
       s.threads = threads;
       s.normals = ess > 0.0 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;  // both streams
       s.iterations = 2;
@@ -350,7 +350,7 @@ TEST(Mppi, SeedAndStepChangeTheNoise) {
   PaperCase pc;
   MppiSettings s;
   s.samples = 256;
-  s.horizon = 4;
+  s.horizon = 3;  // H = 4
   const auto refs = constant_reference(pc.ref, 4);
   ControlInput in;
   in.x = &pc.x;
@@ -369,7 +369,7 @@ TEST(Mppi, InvalidStateGivesSafeFiniteControl) {
   PaperCase pc;
   MppiSettings s;
   s.samples = 128;
-  s.horizon = 4;
+  s.horizon = 3;  // H = 4
   MppiController c(pc.model, pc.dt, s, pc.cost());
   const auto refs = constant_reference(pc.ref, 4);
   ControlInput in;
@@ -407,7 +407,7 @@ TEST(Mppi, ShortReferenceIsPaddedWithItsLastPoint) {
   PaperCase pc;
   MppiSettings s;
   s.samples = 300;
-  s.horizon = 5;
+  s.horizon = 4;  // H = 5
   // Two distinct points (span 3 steps by 6 N, v0 rises) given; the full window repeats the last.
   Eigen::VectorXd t2 = test::paper_tensions();
   t2[2] += 6.0;
@@ -480,7 +480,7 @@ TEST(Mppi, DeviationNominalFollowsAReferenceChange) {
   PaperCase pc;
   MppiSettings s;
   s.samples = 64;
-  s.horizon = 3;
+  s.horizon = 2;  // H = 3
   s.exploration_std = {1e-6};  // no exploration: the update is ~0
   MppiController c(pc.model, pc.dt, s, pc.cost());
   Eigen::VectorXd t2 = test::paper_tensions();
@@ -509,7 +509,7 @@ TEST(Mppi, ConstructionValidatesSettings) {
     }
   };
   expect_error([](MppiSettings& s) { s.samples = 0; }, "mppi.samples");
-  expect_error([](MppiSettings& s) { s.horizon = 1; }, "mppi.horizon");
+  expect_error([](MppiSettings& s) { s.horizon = 0; }, "mppi.horizon");
   expect_error([](MppiSettings& s) { s.lambda = 0.0; }, "mppi.lambda");
   expect_error([](MppiSettings& s) { s.nu = -1.0; }, "mppi.nu");
   expect_error([](MppiSettings& s) { s.threads = 0; }, "mppi.threads");
@@ -543,7 +543,7 @@ TEST(Mppi, UserTermsAreCalledOncePerBlockAndTimeStep) {
   cost.add(term, 0.5);
   MppiSettings s;
   s.samples = 1000;
-  s.horizon = 9;
+  s.horizon = 8;  // H = 9
   s.threads = 2;
   MppiController c(pc.model, pc.dt, s, cost);
   const auto refs = constant_reference(pc.ref, 9);

@@ -48,7 +48,7 @@ struct Problem {
 MppiSettings base_settings() {
   MppiSettings s;
   s.samples = 300;
-  s.horizon = 6;
+  s.horizon = 5;  // H = 6
   s.seed = 11;
   return s;
 }

@@ -105,7 +105,7 @@ R2R_PROPERTY(PropertyMppiWeights, EssGrowsWithTheTemperature, 300, ()) {
 r2r::MppiSettings random_limited_settings(int n, int k, int h) {
   r2r::MppiSettings s;
   s.samples = k;
-  s.horizon = h;
+  s.horizon = h - 1;  // h = Algorithm 1's H
   s.seed = static_cast<std::uint64_t>(int_in(1, 1 << 30));
   s.normals = coin() ? r2r::NormalTransform::kBoxMuller : r2r::NormalTransform::kIcdf16;
   const bool per_roller = coin();
@@ -274,10 +274,10 @@ R2R_PROPERTY(PropertyControllers, ReferenceMppiTorqueStaysWithinLimits, 60, ()) 
   p.T = e.T;
   p.v = e.v;
   p.u_eq = e.u;
-  std::vector<r2r::ReferencePoint> window(static_cast<std::size_t>(s.horizon), p);
+  std::vector<r2r::ReferencePoint> window(static_cast<std::size_t>(r2r::mppi_steps(s)), p);
   c.reset();
   if (coin()) {
-    Eigen::MatrixXd nom(s.horizon - 1, n);
+    Eigen::MatrixXd nom(s.horizon, n);
     for (int i = 0; i < nom.size(); ++i) nom.data()[i] = uniform(-1e3, 1e3);
     c.set_nominal(nom);
   }

@@ -97,8 +97,8 @@ def test_overrides_reach_the_settings(sc):
 
 def test_settings_objects_and_direct_construction(sc):
     model = sc.model()
-    s = r2r.MppiSettings(samples=400, horizon=7, cost_integration="literal", u_min=[-50.0], u_max=[50.0])
-    assert s.cost_integration == r2r.CostIntegration.literal and "horizon=7" in repr(s)
+    s = r2r.MppiSettings(samples=400, horizon=6, cost_integration="literal", u_min=[-50.0], u_max=[50.0])
+    assert s.cost_integration == r2r.CostIntegration.literal and "horizon=6" in repr(s)
     with pytest.raises(r2r.ConfigError, match="unknown setting 'sample'"):
         r2r.MppiSettings(sample=3)
     with pytest.raises(r2r.ConfigError, match="unknown value"):
@@ -107,7 +107,7 @@ def test_settings_objects_and_direct_construction(sc):
         r2r.PiSettings(kp="high")
     q = r2r.bryson_q(6, 30.0, 3e5, 0.01, 1.0)
     mppi = r2r.MppiController(model, sc.dt, s, r2r.CostSpec.quadratic(q))
-    assert mppi.horizon == 7
+    assert mppi.horizon == 7  # 6 control moves: 7 reference points (Algorithm 1's H)
     with pytest.raises(r2r.ConfigError, match="mppi.samples"):
         r2r.MppiController(model, sc.dt, r2r.MppiSettings(samples=0), r2r.CostSpec.quadratic(q))
     pi = r2r.PiController(model, sc.dt, r2r.PiSettings(kp=[10.0], anti_windup="clamping"))

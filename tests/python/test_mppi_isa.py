@@ -18,7 +18,7 @@ def test_isa_paths_are_reported_and_selectable(sc):
     built = r2r.mppi_isas_built().split()
     assert "portable" in built and r2r.mppi_backend() in built
     assert r2r.MppiSettings().isa == r2r.MppiIsa.auto
-    s = r2r.MppiSettings(samples=300, horizon=6, isa="portable")
+    s = r2r.MppiSettings(samples=300, horizon=5, isa="portable")
     assert s.isa == r2r.MppiIsa.portable and "isa=" in repr(s)
     with pytest.raises(r2r.ConfigError, match="unknown value"):
         r2r.MppiSettings(isa="sse9")
@@ -26,7 +26,7 @@ def test_isa_paths_are_reported_and_selectable(sc):
     q = r2r.bryson_q(6, 30.0, 3e5, 0.01, 1.0)
     runs = {}
     for isa in built:
-        c = r2r.MppiController(model, sc.dt, r2r.MppiSettings(samples=300, horizon=6, seed=4, isa=isa),
+        c = r2r.MppiController(model, sc.dt, r2r.MppiSettings(samples=300, horizon=5, seed=4, isa=isa),
                                r2r.CostSpec.quadratic(q))
         tr = r2r.run_closed_loop(sc, c, seed=2)
         assert np.isfinite(tr.u).all()

@@ -36,7 +36,7 @@ def _non_negative(v):
 # field -> (strategy of values, predicate of validity, name in the message)
 MPPI_FIELDS = {
     "samples": (st.integers(-5, 50), lambda v: v >= 1, "mppi.samples"),
-    "horizon": (st.integers(-3, 12), lambda v: v >= 2, "mppi.horizon"),
+    "horizon": (st.integers(-3, 12), lambda v: v >= 1, "mppi.horizon"),  # control moves
     "lambda_": (any_float, _positive, "mppi.lambda"),
     "nu": (any_float, _positive, "mppi.nu"),
     "iterations": (st.integers(-3, 5), lambda v: v >= 1, "mppi.iterations"),

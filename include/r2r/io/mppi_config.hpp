@@ -9,9 +9,9 @@
 namespace r2r::io {
 
 /// Fills `settings` from [mppi] (with the torque limits of [controller]) and `cost` from [cost],
-/// then applies the overrides (`cost` picks the L1 term like [cost] l1). `horizon` in the file and
-/// the overrides counts control moves: settings.horizon = H = moves + 1 (Algorithm 1's H counts the
-/// measured state). Throws ConfigError "file:line: mppi.key: rule"; validates (MppiSettings::validate).
+/// then applies the overrides (`cost` picks the L1 term like [cost] l1). `horizon` in the file,
+/// the overrides and settings.horizon count control moves (8 when the file has none, as
+/// MppiSettings{}); Algorithm 1's H is mppi_steps(settings). Throws ConfigError "file:line: mppi.key: rule"; validates (MppiSettings::validate).
 void read_mppi_config(const ScenarioFile& file, MppiSettings& settings, CostSpec& cost,
                       const ControllerOverrides& overrides = {});
 

@@ -46,7 +46,7 @@ double per_roller(const std::vector<double>& v, int r) { return v.size() == 1 ? 
 
 void MppiSettings::validate(int n) const {
   check::at_least("mppi.samples", static_cast<long>(samples), 1L);
-  check::at_least("mppi.horizon", static_cast<long>(horizon), 2L);
+  check::at_least("mppi.horizon", static_cast<long>(horizon), 1L);  // control moves (H = mppi_steps() >= 2)
   check::positive("mppi.lambda", lambda);
   check::positive("mppi.nu", nu);
   check::at_least("mppi.iterations", static_cast<long>(iterations), 1L);
@@ -80,13 +80,13 @@ void MppiSettings::validate(int n) const {
   check_per_roller("mppi.rate_limit", rate_limit, n);
   for (std::size_t i = 0; i < rate_limit.size(); ++i) check::positive("mppi.rate_limit[" + std::to_string(i + 1) + "]", rate_limit[i]);
   check::in_range("mppi.model_substeps", static_cast<double>(model_substeps), 1.0, static_cast<double>(kMaxModelSubsteps));
-  if (input_delay && horizon < 3) check::fail("mppi.horizon", horizon, "must be >= 3 with input_delay (the first control is fixed)");
-  if (backend == MppiBackend::kCpu && static_cast<long long>(samples) * horizon * n > 4'000'000'000LL)
-    check::fail("mppi.samples", samples, "samples * horizon * N must be <= 4e9");
+  if (input_delay && horizon < 2) check::fail("mppi.horizon", horizon, "must be >= 2 control moves with input_delay (the first control is fixed)");
+  if (backend == MppiBackend::kCpu && static_cast<long long>(samples) * mppi_steps(*this) * n > 4'000'000'000LL)
+    check::fail("mppi.samples", samples, "samples * (horizon + 1) * N must be <= 4e9");
   // The CUDA backend never stores K x (H-1) N values; its largest buffer, the per-block weighted
   // sums, is about K H N / 32 bytes of device memory.
-  if (backend == MppiBackend::kCuda && static_cast<long long>(samples) * horizon * n > 100'000'000'000LL)
-    check::fail("mppi.samples", samples, "samples * horizon * N must be <= 1e11 with backend = \"cuda\"");
+  if (backend == MppiBackend::kCuda && static_cast<long long>(samples) * mppi_steps(*this) * n > 100'000'000'000LL)
+    check::fail("mppi.samples", samples, "samples * (horizon + 1) * N must be <= 1e11 with backend = \"cuda\"");
   mppi_detail::validate_uncertainty(*this, n);  // uncertainty.cpp
   if (backend == MppiBackend::kCpu) (void)mppi_detail::cpu_backend(isa);  // throws where isa cannot run here
   if (backend == MppiBackend::kCuda) {

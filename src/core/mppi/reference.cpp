@@ -44,7 +44,7 @@ struct MppiReferenceController::Impl {
       : model(m), dt(dt_), s(std::move(st)), cost(std::move(cs)), c(mppi_detail::make_constants(model, dt, s)) {
     cost.validate(model.n());
     n = model.n();
-    h = s.horizon;
+    h = mppi_steps(s);
     k = s.samples;
     nom.assign(static_cast<std::size_t>((h - 1) * n), 0.0);
     costs.assign(static_cast<std::size_t>(k), 0.0);

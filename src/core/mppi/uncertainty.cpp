@@ -126,8 +126,8 @@ void validate_uncertainty(const MppiSettings& s, int n) {
     return;
   }
   // The rollout work is M K (H-1) N lane-steps per iteration: the same bound as samples alone.
-  if (static_cast<long long>(s.parameter_samples) * s.samples * s.horizon * n > 4'000'000'000LL)
-    check::fail("mppi.parameter_samples", s.parameter_samples, "parameter_samples * samples * horizon * N must be <= 4e9");
+  if (static_cast<long long>(s.parameter_samples) * s.samples * mppi_steps(s) * n > 4'000'000'000LL)
+    check::fail("mppi.parameter_samples", s.parameter_samples, "parameter_samples * samples * (horizon + 1) * N must be <= 4e9");
   if (s.backend == MppiBackend::kCuda)
     check::fail("mppi.parameter_samples", s.parameter_samples,
                 "the uncertainty sampling runs on backend = \"cpu\" only (uncertainty_* > 0 with backend = \"cuda\")");

@@ -62,7 +62,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   substeps = settings.model_substeps;
   h_sub = dt / substeps;
   n = model.n();
-  h = settings.horizon;
+  h = mppi_steps(settings);
   k = settings.samples;
   nflat = (h - 1) * n;
   group_rows = settings.normals == NormalTransform::kIcdf16 ? 8 : 4;
