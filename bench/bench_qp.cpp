@@ -48,6 +48,7 @@ class Recorder final : public r2r::Controller {
     step_.reserve(1 << 16);
   }
   std::string name() const override { return c_.name(); }
+  int n() const override { return c_.n(); }
   int horizon() const override { return c_.horizon(); }
   void reset() override { c_.reset(); }
   const r2r::ControlOutput& step(const r2r::ControlInput& in) override {

@@ -20,7 +20,8 @@ enum class ControlStatus {
 };
 const char* to_string(ControlStatus s);
 
-struct EffectsState;  // include/r2r/effects_model.hpp
+struct EffectsState;     // include/r2r/effects_model.hpp
+class StepDiagnostics;  // include/r2r/diagnostics.hpp
 
 /// What a controller sees at one control instant.
 struct ControlInput {
@@ -58,6 +59,10 @@ class Controller {
  public:
   virtual ~Controller() = default;
   virtual std::string name() const = 0;
+  /// Number of rollers (inputs, torques of step()'s output) the controller controls: the line's N
+  /// (>= 1). A wrapper reports its inner controller's. (A Python controller that declares no `n`
+  /// reports 0: callers then take N from the state.)
+  virtual int n() const = 0;
   /// Number of reference points step() wants (>= 1).
   virtual int horizon() const = 0;
   /// Clears warm starts and internal state.
@@ -84,6 +89,11 @@ class Controller {
   /// sent for the period now starting, after step(); a controller that reconstructs the drive's
   /// state from its commands (EffectsObserver) records it instead of its own output. Default: none.
   virtual void command_sent(const Eigen::VectorXd& /*u*/) {}
+  /// The last step()'s diagnostics as plain data (include/r2r/diagnostics.hpp): clears `out`, then
+  /// adds (name, value) pairs, e.g. MPPI's "ess", the LMPC's "qp_iterations" (docs/metrics.md
+  /// "Step diagnostics" lists them). Allocates nothing. A wrapper reports its inner controller's
+  /// (and may add its own). Default: none. Before the first step() the values are those of reset().
+  virtual void step_diagnostics(StepDiagnostics& out) const;
 };
 
 /// True when every entry is finite and tensions/speeds lie within generous physical bounds

@@ -90,7 +90,9 @@ class EstimatingController final : public Controller {
   EstimatingController(std::unique_ptr<Controller> inner, const LineModel& model, double dt,
                        const ReferencePoint& op, EstimatorSettings settings = {});
   std::string name() const override { return inner_->name() + "+kf"; }
+  int n() const override { return inner_->n(); }
   int horizon() const override { return inner_->horizon(); }
+  void step_diagnostics(StepDiagnostics& out) const override { inner_->step_diagnostics(out); }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   bool thread_safe() const override { return inner_->thread_safe(); }

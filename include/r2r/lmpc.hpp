@@ -161,6 +161,7 @@ class LmpcController final : public Controller {
   ~LmpcController() override;
 
   std::string name() const override { return settings_.variant == LmpcVariant::kL1 ? "lmpc-l1" : "lmpc"; }
+  int n() const override { return n_; }
   int horizon() const override { return settings_.horizon + 1; }
   TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max}; }
   std::vector<double> rate_limits() const override { return settings_.rate_limit; }
@@ -174,6 +175,9 @@ class LmpcController final : public Controller {
 
   const LmpcSettings& settings() const { return settings_; }
   const LmpcDiagnostics& diagnostics() const { return diag_; }
+  /// diagnostics() as plain data: qp_status, qp_iterations, active_constraints, qp_solve_time_s,
+  /// build_time_s, relinearized, sparse, fallback.
+  void step_diagnostics(StepDiagnostics& out) const override;
   /// The QP of the last step (for tests against an independent solver). Variables
   /// [du_0..du_{H-1}] (and [s_1..s_H] for lmpc-l1, N each, k-major).
   /// Dense path only (empty matrices on the sparse path).

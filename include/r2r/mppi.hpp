@@ -182,6 +182,7 @@ struct MppiSettings {
 inline int mppi_steps(const MppiSettings& s) { return s.horizon + 1; }
 
 /// Per-step diagnostics of the last step() (of its last iteration where noted).
+/// Controller::step_diagnostics reports its numbers through the base class.
 struct MppiDiagnostics {
   ControlStatus status = ControlStatus::kOk;
   int iterations = 0;
@@ -218,6 +219,7 @@ class MppiController final : public Controller {
   MppiController& operator=(const MppiController&) = delete;
 
   std::string name() const override { return "mppi"; }
+  int n() const override;
   int horizon() const override;
   TorqueBounds torque_limits() const override { return {settings().u_min, settings().u_max}; }
   std::vector<double> rate_limits() const override { return settings().rate_limit; }
@@ -230,6 +232,8 @@ class MppiController final : public Controller {
   const EffectsState* effects_state() const;
 
   const MppiDiagnostics& last_diagnostics() const;
+  /// last_diagnostics()'s numbers as plain data (include/r2r/diagnostics.hpp).
+  void step_diagnostics(StepDiagnostics& out) const override;
   const MppiSettings& settings() const;
   /// R of eq. (8), diagonal (N): lambda (g_i / b_i)^2.
   const Eigen::VectorXd& r_diag() const;
@@ -251,12 +255,14 @@ class MppiReferenceController final : public Controller {
   MppiReferenceController(const LineModel& model, double dt, MppiSettings settings, CostSpec cost);
   ~MppiReferenceController() override;
   std::string name() const override { return "mppi-reference"; }
+  int n() const override;
   int horizon() const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   void command_sent(const Eigen::VectorXd& u) override;
   const EffectsState* effects_state() const;
   const MppiDiagnostics& last_diagnostics() const;
+  void step_diagnostics(StepDiagnostics& out) const override;
   const std::vector<double>& last_costs() const;
   Eigen::MatrixXd nominal() const;
   void set_nominal(const Eigen::MatrixXd& nominal);

@@ -45,7 +45,10 @@ class NmpcController final : public Controller {
   NmpcController(const LineModel& model, double dt, NmpcSettings settings = {});
   ~NmpcController() override;
   std::string name() const override { return "nmpc"; }
+  int n() const override;
   int horizon() const override;
+  /// ipopt_status (last_ipopt_status()).
+  void step_diagnostics(StepDiagnostics& out) const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   /// False: Ipopt's linear solver (MUMPS) is not thread-safe. Every use of Ipopt here (construction,

@@ -56,9 +56,12 @@ class PiController final : public Controller {
   /// dt [s]: control period. Throws ConfigError on bad settings.
   PiController(const LineModel& model, double dt, PiSettings settings = {});
   std::string name() const override { return "pi"; }
+  int n() const override { return n_; }
   int horizon() const override { return 1; }
   TorqueBounds torque_limits() const override { return {settings_.u_min, settings_.u_max}; }
   void reset() override;
+  /// integrator_max_abs: max_i |I_i| [N m].
+  void step_diagnostics(StepDiagnostics& out) const override;
   const ControlOutput& step(const ControlInput& in) override;
   const PiSettings& settings() const { return settings_; }
   /// Diameter-adapted gains of the rewind (the winder's last roller N; docs/baselines.md "PI on the

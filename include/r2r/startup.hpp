@@ -31,7 +31,10 @@ class StartupSequence final : public Controller {
   /// Throws ConfigError for a null inner controller or bad settings.
   StartupSequence(std::unique_ptr<Controller> inner, const LineModel& model, StartupSettings settings = {});
   std::string name() const override { return inner_->name() + "+startup"; }
+  int n() const override { return inner_->n(); }
   int horizon() const override { return inner_->horizon(); }
+  /// The inner controller's, then tension_control (0/1).
+  void step_diagnostics(StepDiagnostics& out) const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   bool thread_safe() const override { return inner_->thread_safe(); }

@@ -128,7 +128,10 @@ class SupervisedController final : public Controller {
  public:
   SupervisedController(std::unique_ptr<Controller> inner, Supervisor supervisor, double budget_s = 0.0);
   std::string name() const override { return inner_->name(); }
+  int n() const override { return inner_->n(); }
   int horizon() const override { return inner_->horizon(); }
+  /// The inner controller's, then supervisor_flags (this step's flags(), 0 before the first step).
+  void step_diagnostics(StepDiagnostics& out) const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
   bool thread_safe() const override { return inner_->thread_safe(); }

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "controllers.hpp"
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
@@ -75,13 +76,10 @@ ReferenceWindow window_of(std::span<const ReferencePoint> ref) {
   return w;
 }
 
-/// N of a C++ controller (-1 if unknown).
-int controller_n(const py::object& self, const Controller& c) {
-  if (py::hasattr(self, "_n")) return self.attr("_n").cast<int>();
-  if (const auto* m = dynamic_cast<const MppiController*>(&c)) return static_cast<int>(m->r_diag().size());
-  if (const auto* l = dynamic_cast<const LmpcController*>(&c)) return static_cast<int>(l->q_diag().size() / 2);
-  if (const auto* p = dynamic_cast<const PiController*>(&c)) return static_cast<int>(p->integrators().size());
-  return -1;
+/// N of a controller (Controller::n(); -1 for a Python controller that declares no n).
+int controller_n(const Controller& c) {
+  const int n = c.n();
+  return n >= 1 ? n : -1;
 }
 
 /// A ReferenceWindow back as points (a Python controller handing its window to a C++ one).
@@ -133,6 +131,11 @@ std::vector<ReferencePoint> reference_arg(const py::handle& reference, int n) {
 
 py::dict diagnostics_of(const Controller& c) {
   py::dict d;
+  // The numbers every controller (and wrapper) reports through the base class; below, the
+  // controller-specific arrays and names of the plain ones (as before issue 17).
+  StepDiagnostics sd;
+  c.step_diagnostics(sd);
+  for (const StepDiagnostic& e : sd.items()) d[py::str(e.name)] = e.value;
   if (const auto* m = dynamic_cast<const MppiController*>(&c)) {
     const MppiDiagnostics& g = m->last_diagnostics();
     d["status"] = to_string(g.status);
@@ -174,7 +177,7 @@ StepResult step_from_python(const py::object& self, double t, const py::handle& 
                             bool allow_invalid) {
   Controller& c = self.cast<Controller&>();
   if (!std::isfinite(t)) raise(config_error, "t = " + check::fmt(t) + ": must be finite");
-  int n = controller_n(self, c);
+  int n = controller_n(c);
   if (n < 0) {  // unknown controller: take N from the state
     const auto len = py::len(x);
     n = static_cast<int>(len / 2);
@@ -209,6 +212,15 @@ std::string PyController::name() const {
   py::object v = own_attr(self, "name");
   if (py::isinstance<py::str>(v)) return v.cast<std::string>();
   return py::type::of(self).attr("__name__").cast<std::string>();
+}
+
+int PyController::n() const {
+  py::gil_scoped_acquire gil;
+  py::handle self = self_of(this);
+  if (!self) return 0;
+  py::object v = own_attr(self, "n");
+  if (v.is_none()) return 0;
+  return std::max(0, v.cast<int>());
 }
 
 int PyController::horizon() const {
@@ -403,12 +415,14 @@ void bind_controllers(py::module_& m) {
       "Base of every controller. C++ controllers: reset(), step(t, x, reference) -> StepResult.\n"
       "Python controllers subclass it (call super().__init__()), define step(self, t, x, reference) -> (N,)\n"
       "torques [N m] (x: (2N,) state, reference: ReferenceWindow), and optionally reset(self), name and\n"
-      "horizon (attributes or methods; horizon = reference points wanted, default 1). They run in\n"
+      "horizon (attributes or methods; horizon = reference points wanted, default 1) and n (rollers; default:\n"
+      "from the state). They run in\n"
       "run_closed_loop and run_experiment like C++ controllers.",
       py::dynamic_attr())
       .def(py::init<>())
       .def_property_readonly("name", &Controller::name)
       .def_property_readonly("horizon", &Controller::horizon, "reference points step() wants")
+      .def_property_readonly("n", &Controller::n, "rollers N the controller controls (0: a Python controller without n)")
       .def("reset", [](Controller& c) { without_gil([&] { c.reset(); }); }, "reset(): clear warm starts and state")
       .def("step", &step_from_python, py::arg("t"), py::arg("x"), py::arg("reference"), py::arg("allow_invalid") = false,
            "step(t, x, reference, allow_invalid=False) -> StepResult. t [s]; x (2N,) state [N, m/s]; reference: a\n"
@@ -518,9 +532,7 @@ void bind_controllers(py::module_& m) {
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
         const Settings st = settings_from(s.file, kind, kw);
         std::unique_ptr<Controller> c = io::make_controller(kind, st.file, st.overrides);
-        py::object o = py::cast(std::move(c));
-        o.attr("_n") = s.file.scenario.line.n();
-        return o;
+        return py::cast(std::move(c));
       },
       py::arg("scenario"), py::arg("kind"), py::arg("overrides"));
 
@@ -531,11 +543,7 @@ void bind_controllers(py::module_& m) {
         Scenario sc = s.file.scenario;
         if (!seed.is_none()) sc.plant.seed = seed.cast<std::uint64_t>();
         if (!noise.is_none()) sc.plant.noise = noise.cast<bool>();
-        Controller& c = controller.cast<Controller&>();
-        const int n = controller_n(controller, c);
-        if (n >= 0 && n != sc.line.n())
-          raise(config_error, "controller: has N = " + std::to_string(n) + " rollers, the scenario has N = " +
-                                  std::to_string(sc.line.n()));
+        Controller& c = controller.cast<Controller&>();  // run_closed_loop refuses another N (Controller::n())
         PyTrajectory p;
         p.closed_loop = true;
         p.tr = without_gil([&] { return run_closed_loop(sc, c); });

@@ -17,6 +17,8 @@ namespace r2r::python {
 class PyController : public Controller {
  public:
   std::string name() const override;
+  /// The `n` attribute or method (0 when the subclass has none: N then comes from the state).
+  int n() const override;
   int horizon() const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
@@ -32,7 +34,9 @@ class HeldController final : public Controller {
   explicit HeldController(py::object obj);
   ~HeldController() override;
   std::string name() const override { return c_->name(); }
+  int n() const override { return c_->n(); }
   int horizon() const override { return c_->horizon(); }
+  void step_diagnostics(StepDiagnostics& out) const override { c_->step_diagnostics(out); }
   void reset() override { c_->reset(); }
   const ControlOutput& step(const ControlInput& in) override { return c_->step(in); }
   bool thread_safe() const override { return c_->thread_safe(); }

@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "r2r/diagnostics.hpp"
+
 namespace r2r {
 
 const char* to_string(ControlStatus s) {
@@ -14,6 +16,8 @@ const char* to_string(ControlStatus s) {
   }
   return "unknown";
 }
+
+void Controller::step_diagnostics(StepDiagnostics& out) const { out.clear(); }
 
 bool state_is_valid(const LineModel& model, const Eigen::VectorXd& x) {
   const int n = model.n();

@@ -16,6 +16,7 @@
 #include <string>
 
 #include "lmpc_sparse.hpp"
+#include "r2r/diagnostics.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
@@ -203,6 +204,18 @@ LmpcController::LmpcController(const LineModel& model, double dt, LmpcSettings s
   xsim_.setZero(nx);
   xsim2_.setZero(nx);
   init_effects();
+}
+
+void LmpcController::step_diagnostics(StepDiagnostics& out) const {
+  out.clear();
+  out.add("qp_status", static_cast<double>(diag_.qp_status));
+  out.add("qp_iterations", diag_.qp_iterations);
+  out.add("active_constraints", diag_.active_constraints);
+  out.add("qp_solve_time_s", diag_.qp_solve_time_s);
+  out.add("build_time_s", diag_.build_time_s);
+  out.add("relinearized", diag_.relinearized ? 1.0 : 0.0);
+  out.add("sparse", diag_.sparse ? 1.0 : 0.0);
+  out.add("fallback", static_cast<double>(diag_.fallback));
 }
 
 void LmpcController::reset() {

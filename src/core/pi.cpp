@@ -6,6 +6,7 @@
 #include <limits>
 #include <numbers>
 
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
 
@@ -82,6 +83,11 @@ Eigen::Vector3d PiController::rewind_gains(double r) const {
   // at the controller's line.
   const double s = (J / J0) * (R0 / r);
   return {kp_(N) * s, ki_(N) * s, kv_(N) * s};
+}
+
+void PiController::step_diagnostics(StepDiagnostics& out) const {
+  out.clear();
+  out.add("integrator_max_abs", integ_.size() > 0 ? integ_.cwiseAbs().maxCoeff() : 0.0);
 }
 
 void PiController::reset() {

@@ -140,6 +140,10 @@ Trajectory simulate_open_loop(const Scenario& sc, const TorqueSchedule& torque) 
 
 Trajectory run_closed_loop(const Scenario& sc, Controller& controller) {
   sc.validate();
+  // A controller built for another line (n() = 0: a Python controller that declares no n).
+  if (const int cn = controller.n(); cn >= 1 && cn != sc.line.n())
+    throw ConfigError("controller: has N = " + std::to_string(cn) + " rollers, the scenario has N = " +
+                      std::to_string(sc.line.n()));
   const Reference ref = sc.reference();
   const int h = std::max(1, controller.horizon());
   const int steps = sc.steps();

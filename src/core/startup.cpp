@@ -7,6 +7,7 @@
 #include <cmath>
 #include <limits>
 
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -34,6 +35,11 @@ StartupSequence::StartupSequence(std::unique_ptr<Controller> inner, const LineMo
     lo_[i] = lim.lo.empty() ? -kInf : lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
     hi_[i] = lim.hi.empty() ? kInf : lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
   }
+}
+
+void StartupSequence::step_diagnostics(StepDiagnostics& out) const {
+  inner_->step_diagnostics(out);
+  out.add("tension_control", switched_ ? 1.0 : 0.0);
 }
 
 void StartupSequence::reset() {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -220,6 +221,11 @@ SupervisedController::SupervisedController(std::unique_ptr<Controller> inner, Su
   if (!inner_) throw ConfigError("supervisor: no controller to supervise");
   check::non_negative("supervisor.budget", budget_s);
   flags_.reserve(1 << 16);
+}
+
+void SupervisedController::step_diagnostics(StepDiagnostics& out) const {
+  inner_->step_diagnostics(out);
+  out.add("supervisor_flags", flags_.empty() ? 0.0 : static_cast<double>(flags_.back()));
 }
 
 void SupervisedController::reset() {

@@ -35,6 +35,7 @@ class FeedForward final : public Controller {
  public:
   explicit FeedForward(int n) { out_.u.setZero(n); }
   std::string name() const override { return "ff"; }
+  int n() const override { return static_cast<int>(out_.u.size()); }
   int horizon() const override { return 1; }
   void reset() override {}
   const ControlOutput& step(const ControlInput& in) override {

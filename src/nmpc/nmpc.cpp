@@ -11,6 +11,7 @@
 #include <limits>
 #include <mutex>
 
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/prediction.hpp"
@@ -292,7 +293,12 @@ NmpcController::~NmpcController() {
   const std::lock_guard<std::mutex> lock(ipopt_mutex());
   impl_.reset();
 }
+int NmpcController::n() const { return impl_->n; }
 int NmpcController::horizon() const { return impl_->H + 1; }
+void NmpcController::step_diagnostics(StepDiagnostics& out) const {
+  out.clear();
+  out.add("ipopt_status", impl_->status);
+}
 int NmpcController::last_ipopt_status() const { return impl_->status; }
 const Eigen::MatrixXd& NmpcController::plan() const { return impl_->plan; }
 TorqueBounds NmpcController::torque_limits() const { return {impl_->s.u_min, impl_->s.u_max}; }

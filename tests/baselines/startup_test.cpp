@@ -22,6 +22,7 @@ class Seven final : public r2r::Controller {
  public:
   explicit Seven(int n) { out_.u = Eigen::VectorXd::Constant(n, 7.0); }
   std::string name() const override { return "seven"; }
+  int n() const override { return static_cast<int>(out_.u.size()); }
   int horizon() const override { return 1; }
   void reset() override { steps = 0; }
   const r2r::ControlOutput& step(const r2r::ControlInput&) override {

@@ -236,6 +236,7 @@ class Constant final : public r2r::Controller {
  public:
   explicit Constant(Eigen::VectorXd u) { out_.u = std::move(u); }
   std::string name() const override { return "const"; }
+  int n() const override { return static_cast<int>(out_.u.size()); }
   int horizon() const override { return 1; }
   void reset() override {}
   const r2r::ControlOutput& step(const r2r::ControlInput&) override { return out_; }

@@ -47,6 +47,7 @@ class Probe final : public Controller {
   Probe(Controller& inner, std::function<void(const ControlInput&, const ControlOutput&)> check)
       : inner_(inner), check_(std::move(check)) {}
   std::string name() const override { return inner_.name(); }
+  int n() const override { return inner_.n(); }
   int horizon() const override { return inner_.horizon(); }
   void reset() override { inner_.reset(); }
   const ControlOutput& step(const ControlInput& in) override {

@@ -29,6 +29,7 @@ class Torque final : public Controller {
  public:
   Torque(int n, int from_step) : from_(from_step) { out_.u = Eigen::VectorXd::Zero(n); }
   std::string name() const override { return "torque"; }
+  int n() const override { return static_cast<int>(out_.u.size()); }
   int horizon() const override { return 1; }
   void reset() override { k_ = 0; }
   const ControlOutput& step(const ControlInput& in) override {

@@ -20,6 +20,7 @@ class FeedForward final : public Controller {
  public:
   explicit FeedForward(int n, double kd = 0.0) : kd_(kd) { out_.u = Eigen::VectorXd::Zero(n); }
   std::string name() const override { return kd_ > 0.0 ? "damped" : "feedforward"; }
+  int n() const override { return static_cast<int>(out_.u.size()); }
   int horizon() const override { return 1; }
   void reset() override {}
   const ControlOutput& step(const ControlInput& in) override {

@@ -158,6 +158,7 @@ TEST(TorqueActivity, LineMaxAbsDeviationIsTheMaxCriterion) {
 class AtLimit final : public Controller {
  public:
   std::string name() const override { return "at-limit"; }
+  int n() const override { return 2; }  // the test's two-span line
   int horizon() const override { return 1; }
   void reset() override {}
   const ControlOutput& step(const ControlInput& in) override {

@@ -193,6 +193,7 @@ class Borrowing final : public Controller {
  public:
   Borrowing(Controller* c, std::shared_ptr<Gate> g) : c_(c), gate_(std::move(g)) {}
   std::string name() const override { return c_->name(); }
+  int n() const override { return c_->n(); }
   int horizon() const override { return c_->horizon(); }
   void reset() override { c_->reset(); }
   const ControlOutput& step(const ControlInput& in) override {

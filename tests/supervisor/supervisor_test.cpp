@@ -23,6 +23,7 @@ class ScriptedController final : public Controller {
     out_.u = Eigen::VectorXd::Zero(n);
   }
   std::string name() const override { return "scripted"; }
+  int n() const override { return n_; }
   int horizon() const override { return 1; }
   void reset() override { k_ = 0; }
   const ControlOutput& step(const ControlInput& in) override {

@@ -11,6 +11,7 @@
 #include "kernels.hpp"
 #include "uncertainty.hpp"
 #include "cuda/engine.hpp"
+#include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/prediction.hpp"
@@ -211,3 +212,24 @@ double mppi_weights(std::span<const double> costs, double temperature, std::span
 }
 
 }  // namespace r2r
+
+namespace r2r::mppi_detail {
+
+void add_step_diagnostics(const MppiDiagnostics& d, StepDiagnostics& out) {
+  out.add("iterations", d.iterations);
+  out.add("ess", d.ess);
+  out.add("temperature", d.temperature);
+  out.add("r_factor", d.r_factor);
+  out.add("min_cost", d.min_cost);
+  out.add("mean_cost", d.mean_cost);
+  out.add("low_ess_run", d.low_ess_run);
+  out.add("collapsed", d.collapsed ? 1.0 : 0.0);
+  out.add("collapsed_steps", static_cast<double>(d.collapsed_steps));
+  out.add("remedy_active", d.remedy_active ? 1.0 : 0.0);
+  out.add("time_sampling_s", d.time_sampling_s);
+  out.add("time_rollout_s", d.time_rollout_s);
+  out.add("time_update_s", d.time_update_s);
+  out.add("time_total_s", d.time_total_s);
+}
+
+}  // namespace r2r::mppi_detail

@@ -9,6 +9,10 @@
 #include "r2r/line.hpp"
 #include "r2r/mppi.hpp"
 
+namespace r2r {
+class StepDiagnostics;  // r2r/diagnostics.hpp
+}
+
 namespace r2r::mppi_detail {
 
 struct MppiConstants {
@@ -129,5 +133,8 @@ double temperature_for_ess(double target, double spread, EssOf&& ess_of) {
   }
   return std::exp(y);
 }
+
+/// The numbers of d as Controller::step_diagnostics reports them (both MPPI implementations).
+void add_step_diagnostics(const MppiDiagnostics& d, StepDiagnostics& out);
 
 }  // namespace r2r::mppi_detail

@@ -5,10 +5,12 @@
 #include <cmath>
 #include <limits>
 
+#include "r2r/diagnostics.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/per_roller.hpp"
+#include "common.hpp"
 #include "rollout.hpp"
 #include "sampling.hpp"
 #include "uncertainty.hpp"
@@ -412,6 +414,7 @@ struct MppiController::Impl {
 MppiController::MppiController(const LineModel& model, double dt, MppiSettings settings, CostSpec cost)
     : impl_(std::make_unique<Impl>(model, dt, std::move(settings), std::move(cost))) {}
 MppiController::~MppiController() = default;
+int MppiController::n() const { return impl_->ws.n; }
 int MppiController::horizon() const { return impl_->ws.h; }
 void MppiController::reset() { impl_->reset(); }
 void MppiController::command_sent(const Eigen::VectorXd& u) {
@@ -422,6 +425,10 @@ const EffectsState* MppiController::effects_state() const {
 }
 const ControlOutput& MppiController::step(const ControlInput& in) { return impl_->step(in); }
 const MppiDiagnostics& MppiController::last_diagnostics() const { return impl_->diag; }
+void MppiController::step_diagnostics(StepDiagnostics& out) const {
+  out.clear();
+  mppi_detail::add_step_diagnostics(impl_->diag, out);
+}
 const MppiSettings& MppiController::settings() const { return impl_->ws.settings; }
 const Eigen::VectorXd& MppiController::r_diag() const { return impl_->ws.constants.r; }
 std::span<const float> MppiController::last_costs() const {

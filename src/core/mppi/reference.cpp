@@ -7,6 +7,7 @@
 
 #include "../plant_effects.hpp"
 #include "common.hpp"
+#include "r2r/diagnostics.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
@@ -330,6 +331,7 @@ MppiReferenceController::MppiReferenceController(const LineModel& model, double 
                 ? std::make_unique<Impl>(model, dt, std::move(settings), std::move(cost))
                 : throw ConfigError("mppi.rate_limit / mppi.input_delay: not supported by the reference controller (MppiController only)")) {}
 MppiReferenceController::~MppiReferenceController() = default;
+int MppiReferenceController::n() const { return impl_->n; }
 int MppiReferenceController::horizon() const { return impl_->h; }
 void MppiReferenceController::reset() {
   std::fill(impl_->nom.begin(), impl_->nom.end(), 0.0);
@@ -350,6 +352,10 @@ const EffectsState* MppiReferenceController::effects_state() const {
   return impl_->observer ? &impl_->observer->state() : nullptr;
 }
 const MppiDiagnostics& MppiReferenceController::last_diagnostics() const { return impl_->diag; }
+void MppiReferenceController::step_diagnostics(StepDiagnostics& out) const {
+  out.clear();
+  mppi_detail::add_step_diagnostics(impl_->diag, out);
+}
 const std::vector<double>& MppiReferenceController::last_costs() const { return impl_->costs; }
 Eigen::MatrixXd MppiReferenceController::nominal() const {
   Eigen::MatrixXd m(impl_->h - 1, impl_->n);
