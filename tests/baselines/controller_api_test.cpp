@@ -126,7 +126,9 @@ TEST(ControllerApi, EveryKindReportsNAndItsDiagnosticsThroughTheBase) {
 TEST(ControllerApi, SupervisedControllerForwardsAndAddsItsFlags) {
   const io::ScenarioFile f = io::parse_scenario(kFile, "api.toml");
   const LineModel model(f.scenario.line);
-  SupervisedController s(io::make_controller("mppi", f), Supervisor(model, f.scenario.dt, SupervisorSettings{}));
+  SupervisorSettings ss;
+  ss.on_trip = TripAction::kHold;
+  SupervisedController s(io::make_controller("mppi", f), Supervisor(model, f.scenario.dt, ss));
   EXPECT_EQ(s.n(), 2);
   step_twice(s, f);
   StepDiagnostics d;
@@ -143,8 +145,8 @@ TEST(ControllerApi, StepDiagnosticsHoldsAFixedNumber) {
   for (int i = 0; i < StepDiagnostics::kCapacity + 3; ++i) d.add(i == 0 ? "first" : "more", i);
   EXPECT_EQ(d.size(), StepDiagnostics::kCapacity);
   EXPECT_EQ(d.dropped(), 3);
-  EXPECT_EQ(d.find("first"), 0.0);
-  EXPECT_EQ(d.find("more"), 1.0);  // the first entry of that name
+  EXPECT_EQ(*d.find("first"), 0.0);
+  EXPECT_EQ(*d.find("more"), 1.0);  // the first entry of that name
   EXPECT_FALSE(d.find("absent").has_value());
   d.clear();
   EXPECT_TRUE(d.empty());

@@ -12,7 +12,7 @@ import r2r
 @pytest.fixture()
 def sc():
     s = r2r.paper_tension_step()
-    s.duration = 0.3
+    s.duration = 0.8
     return s
 
 def test_mppi_settings_horizon_is_moves_like_make_controller(sc):
