@@ -453,7 +453,7 @@ void bind_controllers(py::module_& m) {
       .def_property_readonly("r_diag", [](const MppiController& c) { return to_array(c.r_diag()); }, "R of eq. (8)")
       .def_property_readonly("block_size",
                              [](const MppiController& c) {
-                               return mppi_block_size(static_cast<int>(c.r_diag().size()), mppi_steps(c.settings()),
+                               return mppi_block_size(c.n(), mppi_steps(c.settings()),
                                                         c.settings().samples);
                              },
                              "samples per block (one cost-term call covers one block at one time index)")
