@@ -13,7 +13,7 @@ def sc(short_scenario_file):
 def test_keywords_are_the_cli_flags_with_their_rules(sc):
     c = r2r.make_controller(sc, "mppi", samples=200, horizon=4, on_collapse="ess_temperature", r_follows_temperature=False)
     assert c.settings.samples == 200
-    assert c.settings.horizon == 5  # 4 control moves: Algorithm 1's H = 5
+    assert c.settings.horizon == 4 and c.horizon == 5  # 4 control moves: Algorithm 1's H = 5 reference points
     with pytest.raises(r2r.ConfigError, match=r"horizon.*must be an integer in \[2, 10000\]"):
         r2r.make_controller(sc, "lmpc", horizon=1)
     with pytest.raises(r2r.ConfigError, match="must be > 0"):
@@ -44,5 +44,5 @@ def test_one_horizon_and_one_torque_limit_for_every_controller(tmp_path):
     mppi = r2r.make_controller(sc, "mppi", samples=64, horizon=6)
     lmpc = r2r.make_controller(sc, "lmpc", horizon=6)
     pi = r2r.make_controller(sc, "pi")
-    assert mppi.settings.horizon - 1 == lmpc.settings.horizon == 6
+    assert mppi.settings.horizon == lmpc.settings.horizon == 6 and mppi.horizon == lmpc.horizon == 7
     assert mppi.settings.u_max == lmpc.settings.u_max == pi.settings.u_max == [50.0]
