@@ -270,6 +270,8 @@ ControlResult run_control(const Scenario& sc, Controller& controller, const Cont
   sc.validate();
   s.validate();
   const int n = sc.line.n();
+  if (const int cn = controller.n(); cn >= 1 && cn != n)  // as run_closed_loop: built for another line
+    throw ConfigError("controller: has N = " + std::to_string(cn) + " rollers, the scenario has N = " + std::to_string(n));
   const LineModel model(sc.line);
   const Reference ref = sc.reference();
   const double dt = sc.dt;

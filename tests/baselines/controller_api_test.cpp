@@ -3,6 +3,7 @@
 // through the base class only; the values agree with the controller-specific accessors.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <set>
 #include <string>
@@ -11,6 +12,7 @@
 #include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/estimator.hpp"
+#include "r2r/fieldbus/control_service.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/lmpc.hpp"
@@ -164,6 +166,14 @@ TEST(ControllerApi, ClosedLoopRefusesAnotherN) {
   ASSERT_EQ(c->n(), 3);
   try {
     (void)run_closed_loop(two.scenario, *c);
+    ADD_FAILURE() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("controller: has N = 3 rollers, the scenario has N = 2"), std::string::npos) << e.what();
+  }
+  // The fieldbus service too, before it connects to anything.
+  const std::atomic<bool> stop{false};
+  try {
+    (void)fieldbus::run_control(two.scenario, *c, fieldbus::ControlSettings{}, stop);
     ADD_FAILURE() << "no error";
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("controller: has N = 3 rollers, the scenario has N = 2"), std::string::npos) << e.what();
