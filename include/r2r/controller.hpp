@@ -3,6 +3,7 @@
 // closed loop. Lifecycle: construct (validates settings, allocates) -> reset() -> step()*.
 // step() does not allocate and does not throw.
 #include <Eigen/Dense>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -94,6 +95,27 @@ class Controller {
   /// "Step diagnostics" lists them). Allocates nothing. A wrapper reports its inner controller's
   /// (and may add its own). Default: none. Before the first step() the values are those of reset().
   virtual void step_diagnostics(StepDiagnostics& out) const;
+};
+
+/// A controller around another one (+kf, +startup, the supervisor): every query forwards to the
+/// inner controller unless the wrapper overrides it; the wrapper implements step() and reset().
+class ControllerWrapper : public Controller {
+ public:
+  /// Throws ConfigError "<what>: no inner controller" for a null inner controller.
+  ControllerWrapper(std::unique_ptr<Controller> inner, const char* what);
+  std::string name() const override { return inner_->name(); }
+  int n() const override { return inner_->n(); }
+  int horizon() const override { return inner_->horizon(); }
+  bool thread_safe() const override { return inner_->thread_safe(); }
+  const Controller* instance() const override { return inner_->instance(); }
+  TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
+  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
+  void command_sent(const Eigen::VectorXd& u) override { inner_->command_sent(u); }
+  void step_diagnostics(StepDiagnostics& out) const override { inner_->step_diagnostics(out); }
+  const Controller& inner() const { return *inner_; }
+
+ protected:
+  std::unique_ptr<Controller> inner_;
 };
 
 /// True when every entry is finite and tensions/speeds lie within generous physical bounds

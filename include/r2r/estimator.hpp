@@ -84,27 +84,17 @@ class SteadyStateKalman {
   int iters_ = 0;
 };
 
-class EstimatingController final : public Controller {
+class EstimatingController final : public ControllerWrapper {
  public:
   /// op: the operating point of the filter's linearisation (e.g. the reference at t = 0).
   EstimatingController(std::unique_ptr<Controller> inner, const LineModel& model, double dt,
                        const ReferencePoint& op, EstimatorSettings settings = {});
   std::string name() const override { return inner_->name() + "+kf"; }
-  int n() const override { return inner_->n(); }
-  int horizon() const override { return inner_->horizon(); }
-  void step_diagnostics(StepDiagnostics& out) const override { inner_->step_diagnostics(out); }
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
-  bool thread_safe() const override { return inner_->thread_safe(); }
-  const Controller* instance() const override { return inner_->instance(); }
-  TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
-  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
-  void command_sent(const Eigen::VectorXd& u) override { inner_->command_sent(u); }
   const SteadyStateKalman* filter() const { return kf_.get(); }
-  const Controller& inner() const { return *inner_; }
 
  private:
-  std::unique_ptr<Controller> inner_;
   LineModel model_;
   double dt_;
   EstimatorSettings s_;

@@ -26,21 +26,15 @@ struct StartupSettings {
   void validate() const;
 };
 
-class StartupSequence final : public Controller {
+class StartupSequence final : public ControllerWrapper {
  public:
   /// Throws ConfigError for a null inner controller or bad settings.
   StartupSequence(std::unique_ptr<Controller> inner, const LineModel& model, StartupSettings settings = {});
   std::string name() const override { return inner_->name() + "+startup"; }
-  int n() const override { return inner_->n(); }
-  int horizon() const override { return inner_->horizon(); }
   /// The inner controller's, then tension_control (0/1).
   void step_diagnostics(StepDiagnostics& out) const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
-  bool thread_safe() const override { return inner_->thread_safe(); }
-  const Controller* instance() const override { return inner_->instance(); }
-  TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
-  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
   void command_sent(const Eigen::VectorXd& u) override {
     if (switched_) inner_->command_sent(u);
   }
@@ -48,10 +42,8 @@ class StartupSequence final : public Controller {
   bool tension_control() const { return switched_; }
   /// [s] time of the switch (NaN before it).
   double switch_time() const { return switch_time_; }
-  const Controller& inner() const { return *inner_; }
 
  private:
-  std::unique_ptr<Controller> inner_;
   LineModel model_;
   StartupSettings s_;
   bool switched_ = false;

@@ -124,27 +124,18 @@ class Supervisor {
 /// A controller with the supervisor after it (`r2r run --supervise`): step() runs the inner
 /// controller, treats a step slower than budget_s (> 0) as a deadline miss (its output is then
 /// replaced by the held torque, as the service does), filters, and records flags per step.
-class SupervisedController final : public Controller {
+class SupervisedController final : public ControllerWrapper {
  public:
   SupervisedController(std::unique_ptr<Controller> inner, Supervisor supervisor, double budget_s = 0.0);
-  std::string name() const override { return inner_->name(); }
-  int n() const override { return inner_->n(); }
-  int horizon() const override { return inner_->horizon(); }
   /// The inner controller's, then supervisor_flags (this step's flags(), 0 before the first step).
   void step_diagnostics(StepDiagnostics& out) const override;
   void reset() override;
   const ControlOutput& step(const ControlInput& in) override;
-  bool thread_safe() const override { return inner_->thread_safe(); }
-  const Controller* instance() const override { return inner_->instance(); }
-  TorqueBounds torque_limits() const override { return inner_->torque_limits(); }
-  std::vector<double> rate_limits() const override { return inner_->rate_limits(); }
-  void command_sent(const Eigen::VectorXd& u) override { inner_->command_sent(u); }
   const Supervisor& supervisor() const { return sup_; }
   /// flags() of every step since reset().
   const std::vector<std::uint32_t>& step_flags() const { return flags_; }
 
  private:
-  std::unique_ptr<Controller> inner_;
   Supervisor sup_;
   double budget_s_;
   long k_ = 0;

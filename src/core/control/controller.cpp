@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "r2r/diagnostics.hpp"
+#include "r2r/error.hpp"
 
 namespace r2r {
 
@@ -18,6 +19,10 @@ const char* to_string(ControlStatus s) {
 }
 
 void Controller::step_diagnostics(StepDiagnostics& out) const { out.clear(); }
+
+ControllerWrapper::ControllerWrapper(std::unique_ptr<Controller> inner, const char* what) : inner_(std::move(inner)) {
+  if (!inner_) throw ConfigError(std::string(what) + ": no inner controller");
+}
 
 bool state_is_valid(const LineModel& model, const Eigen::VectorXd& x) {
   const int n = model.n();

@@ -145,8 +145,7 @@ void SteadyStateKalman::predict(const Eigen::VectorXd& u, double v0) {
 
 EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, const LineModel& model, double dt,
                                            const ReferencePoint& op, EstimatorSettings settings)
-    : inner_(std::move(inner)), model_(model), dt_(dt), s_(std::move(settings)) {
-  if (!inner_) throw ConfigError("estimator: no inner controller");
+    : ControllerWrapper(std::move(inner), "estimator"), model_(model), dt_(dt), s_(std::move(settings)) {
   kf_ = std::make_unique<SteadyStateKalman>(model_, dt_, op.x(), op.u_eq, op.v0, s_);
   xh_.setZero(model_.nx());
   u_delayed_.setZero(model_.n());
@@ -155,18 +154,12 @@ EstimatingController::EstimatingController(std::unique_ptr<Controller> inner, co
   // (found on real-slack-startup: mppi+kf emitted 75 N m against +-50).
   const TorqueBounds lim = inner_->torque_limits();
   const int n = model_.n();
-  u_lo_.setConstant(n, -std::numeric_limits<double>::infinity());
-  u_hi_.setConstant(n, std::numeric_limits<double>::infinity());
-  for (int i = 0; i < n; ++i) {
-    if (!lim.lo.empty()) u_lo_[i] = lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-    if (!lim.hi.empty()) u_hi_[i] = lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-  }
+  u_lo_ = expand_per_roller(lim.lo, n, -std::numeric_limits<double>::infinity());
+  u_hi_ = expand_per_roller(lim.hi, n, std::numeric_limits<double>::infinity());
   // Nor the drive's rate limit the inner controller plans with (+drive / +effects: measured on
   // real-drive-limits, lmpc+effects+kf changed 0.28 N m per period against 0.10 allowed).
   const std::vector<double> rate = inner_->rate_limits();
-  rate_step_.setConstant(n, std::numeric_limits<double>::infinity());
-  for (int i = 0; i < n; ++i)
-    if (!rate.empty()) rate_step_[i] = rate[rate.size() == 1 ? 0 : static_cast<std::size_t>(i)] * dt_;
+  rate_step_ = expand_per_roller(rate, n, std::numeric_limits<double>::infinity()) * dt_;
   u_sent_.setZero(n);
 }
 

@@ -9,6 +9,7 @@
 
 #include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
+#include "r2r/per_roller.hpp"
 
 namespace r2r {
 
@@ -20,21 +21,17 @@ void StartupSettings::validate() const {
 }
 
 StartupSequence::StartupSequence(std::unique_ptr<Controller> inner, const LineModel& model, StartupSettings settings)
-    : inner_(std::move(inner)), model_(model), s_(settings), switch_time_(std::numeric_limits<double>::quiet_NaN()) {
-  if (!inner_) throw ConfigError("startup: no inner controller");
+    : ControllerWrapper(std::move(inner), "startup"), model_(model), s_(settings),
+      switch_time_(std::numeric_limits<double>::quiet_NaN()) {
   s_.validate();
   out_.u = Eigen::VectorXd::Zero(model_.n());
   // The inner controller's torque limits, read once (step() does not allocate).
   const TorqueBounds lim = inner_->torque_limits();
   constexpr double kInf = std::numeric_limits<double>::infinity();
   const int n = model_.n();
-  lo_.resize(n);
-  hi_.resize(n);
+  lo_ = expand_per_roller(lim.lo, n, -kInf);
+  hi_ = expand_per_roller(lim.hi, n, kInf);
   hold_.resize(n);
-  for (int i = 0; i < n; ++i) {
-    lo_[i] = lim.lo.empty() ? -kInf : lim.lo[lim.lo.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-    hi_[i] = lim.hi.empty() ? kInf : lim.hi[lim.hi.size() == 1 ? 0 : static_cast<std::size_t>(i)];
-  }
 }
 
 void StartupSequence::step_diagnostics(StepDiagnostics& out) const {

@@ -217,8 +217,7 @@ const Eigen::VectorXd& Supervisor::filter(long step, const ControlInput& in, con
 }
 
 SupervisedController::SupervisedController(std::unique_ptr<Controller> inner, Supervisor supervisor, double budget_s)
-    : inner_(std::move(inner)), sup_(std::move(supervisor)), budget_s_(budget_s) {
-  if (!inner_) throw ConfigError("supervisor: no controller to supervise");
+    : ControllerWrapper(std::move(inner), "supervisor"), sup_(std::move(supervisor)), budget_s_(budget_s) {
   check::non_negative("supervisor.budget", budget_s);
   flags_.reserve(1 << 16);
 }
