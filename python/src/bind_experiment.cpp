@@ -58,15 +58,12 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec, const 
   if (py::isinstance<py::tuple>(spec) && py::len(spec) == 2 && py::isinstance<py::str>(spec[py::int_(0)])) {
     const auto kind = spec[py::int_(0)].cast<std::string>();
     const Settings st = settings_from(s.file, kind, spec[py::int_(1)].cast<py::dict>());
-    const io::ControllerOverrides ov = st.overrides;
-    // Validate once here (clear error before any thread starts), like the CLI does per run.
-    (void)io::make_controller(kind, st.file, ov);
-    const io::ScenarioFile file = st.file;
-    return ControllerFactory([file, kind, ov](std::uint64_t seed) {
-      io::ControllerOverrides o = ov;
-      o.seed = seed;  // as `r2r run --seed` and `r2r paper`: the run seed keys the controller's sampling
-      return io::make_controller(kind, file, o);
-    });
+    // The kind parsed once; validated once here (clear error before any thread starts), like the CLI.
+    const io::ControllerKind k = io::parse_controller_kind(kind);
+    (void)io::make_controller(k, st.file, st.overrides);
+    // The seeded factory of r2r study / wins (io::seeded_controller_factory): the run seed keys the
+    // controller's sampling, as `r2r run --seed` does.
+    return io::seeded_controller_factory(k, std::make_shared<const io::ScenarioFile>(st.file), st.overrides);
   }
   if (!PyCallable_Check(spec.ptr()))
     throw py::type_error("controller spec: must be (kind, overrides) or a callable seed -> r2r.Controller");

@@ -235,10 +235,23 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
 
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
                                             const ControllerOverrides& o) {
+  return make_controller(parse_controller_kind(kind), file, o);
+}
+
+ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file,
+                                            const ControllerOverrides& overrides) {
+  return [kind, file = std::move(file), overrides](std::uint64_t seed) {
+    ControllerOverrides o = overrides;
+    o.seed = seed;  // as `r2r run --seed`: the run seed keys the controller's sampling
+    return make_controller(kind, *file, o);
+  };
+}
+
+std::unique_ptr<Controller> make_controller(const ControllerKind& k, const ScenarioFile& file,
+                                            const ControllerOverrides& o) {
   // Parsed once (controller_kind_rule): "+drive": lmpc, lmpc-l1 or mppi planning with the
   // scenario's [effects.drive] rate limits and delay (drive_limits.hpp, docs/where-mppi-wins.md);
   // "+kf": that controller acting on a Kalman estimate (estimator_config.hpp).
-  const ControllerKind k = parse_controller_kind(kind);
   // The prediction model of every model-based part (controller, Kalman filter): resolved once.
   const bool model_based = k.kf || k.base == "mppi" || k.base == "lmpc" || k.base == "lmpc-l1" || k.base == "nmpc";
   const int substeps = model_based ? prediction_model(file, o).substeps : 1;

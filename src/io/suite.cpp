@@ -109,16 +109,11 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   if (const std::string rule = file_component_rule(row.label); !rule.empty()) r.fail("label", rule);
   row.kind = r.string("kind", "", {});
   if (!r.has("kind")) r.fail("kind", "is required");
-  // The make_controller grammar (base kind, +kf, +drive), parsed once here.
-  const std::vector<std::string> bases = controller_kinds();
-  if (std::find(bases.begin(), bases.end(), row.kind.substr(0, row.kind.find('+'))) == bases.end()) {
-    std::string list;
-    for (const auto& b : bases) list += (list.empty() ? "\"" : ", \"") + b + "\"";
-    r.fail("kind", "must be one of " + list + ", optionally with +kf, +drive, +effects, +oracle and +startup (got " + check::quote(row.kind, 40) + ")");
-  }
-  ControllerKind parsed;
-  if (const std::string rule = controller_kind_rule(row.kind, &parsed); !rule.empty())
+  // The controller-kind grammar (io::parse_controller_kind: base kind and suffixes), parsed once
+  // here into row.parsed; the refusal is the grammar's rule, the same as `r2r run -c` and Python's.
+  if (const std::string rule = controller_kind_rule(row.kind, &row.parsed); !rule.empty())
     r.fail("kind", check::quote(row.kind, 40) + ": " + rule);
+  const ControllerKind& parsed = row.parsed;
   row.description = r.string("description", "", {});
   // The controller overrides: the settings schema's (the `r2r run` flags, io::run_flags), same rules.
   for (const RunFlag& f : run_flags()) {

@@ -139,7 +139,8 @@ TEST(HardeningKinds, SuiteRowKindsUseTheGrammar) {
   const std::string twice = load("mppi+kf+kf");
   EXPECT_NE(twice.find("controller[2].kind"), std::string::npos) << twice;
   EXPECT_NE(twice.find("at most once"), std::string::npos) << twice;
-  EXPECT_NE(load("nmpc9").find("controller[2].kind: must be one of"), std::string::npos) << load("nmpc9");
+  EXPECT_NE(load("nmpc9").find("controller[2].kind: \"nmpc9\": unknown controller (one of"), std::string::npos)
+      << load("nmpc9");
   EXPECT_NE(load("pi+drive").find("'+drive' needs lmpc"), std::string::npos) << load("pi+drive");
   std::string lng = "pi";
   for (int i = 0; i < 40000; ++i) lng += "+kf";

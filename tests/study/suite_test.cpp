@@ -160,7 +160,7 @@ TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {
       {kHead + kRow + "colour = \"red\"\n", "s.toml:11: controller[1].colour: unknown key"},
       {kHead + kRow + "samples = 0\n", "controller[1].samples: must be >= 1"},
       {kHead + "[[controller]]\nlabel = \"a/b\"\nkind = \"pi\"\n", "controller[1].label: may hold only"},
-      {kHead + "[[controller]]\nlabel = \"x\"\nkind = \"nmpc9\"\n", "controller[1].kind: must be one of"},
+      {kHead + "[[controller]]\nlabel = \"x\"\nkind = \"nmpc9\"\n", "controller[1].kind: \"nmpc9\": unknown controller (one of"},
       {kHead + kRow + kRow, "label: \"pi\" is used by two rows"},
       {kHead + kRow + "match_amplitude = \"mppi\"\n", "match_amplitude: calibrates the LMPC"},
       {"[suite]\nname = \"t\"\n[[scenario]]\nfile = \"nope.toml\"\n" + kRow, "scenario[1].file: no such scenario file"},

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "r2r/controller.hpp"
+#include "r2r/experiment.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
 
@@ -79,8 +80,19 @@ double mppi_workspace_bytes(const MppiSettings& settings, int n);
 /// The MPPI settings of the file's [mppi] section (defaults without one), validated.
 MppiSettings make_mppi_settings(const ScenarioFile& file);
 
-/// Throws ConfigError (naming file, section and key) for unknown kinds or bad settings.
+/// Throws ConfigError (naming file, section and key) for unknown kinds or bad settings. The kind
+/// text is parsed by parse_controller_kind (the same grammar and refusals as suite rows and Python).
 std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
+                                            const ControllerOverrides& overrides = {});
+/// The same from a kind already parsed (a suite row's SuiteRow::parsed).
+std::unique_ptr<Controller> make_controller(const ControllerKind& kind, const ScenarioFile& file,
+                                            const ControllerOverrides& overrides = {});
+
+/// The seeded controller factory of every multi-run tool (r2r study / paper / wins, Python's
+/// run_experiment): seed -> make_controller(kind, *file, overrides with seed = the run seed), the
+/// rule `r2r run --seed S` follows (the run seed keys the controller's sampling and the plant
+/// noise). The file is shared, not copied, by the factory's calls.
+ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file,
                                             const ControllerOverrides& overrides = {});
 
 }  // namespace r2r::io

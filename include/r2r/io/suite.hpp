@@ -30,7 +30,8 @@ struct SuiteScenario {
 struct SuiteRow {
   std::string where;        ///< "suite.toml:30"
   std::string label;        ///< name in tables and file names
-  std::string kind;         ///< make_controller kind
+  std::string kind;         ///< make_controller kind, as written
+  ControllerKind parsed;    ///< the kind, parsed (io::parse_controller_kind) when the suite is read
   std::string description;  ///< may hold {iterations}, {target_ess}, {samples} placeholders
   ControllerOverrides ov;
   /// Calibrate LMPC's r_scale per scenario so that this row's mean maximum torque amplitude equals
