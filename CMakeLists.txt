@@ -205,10 +205,17 @@ add_library(r2r::fieldbus ALIAS r2r_fieldbus)
 target_link_libraries(r2r_fieldbus PUBLIC r2r_io PRIVATE PkgConfig::MODBUS $<BUILD_INTERFACE:r2r_flags>)
 # --- end issue 22 ---
 
+# Study engine (src/study, include/r2r/study.hpp; docs/study.md): suites, shards, manifests, merge,
+# reports. r2r study / paper / merge and Python's r2r.run_suite call it.
+file(GLOB R2R_STUDY_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/study/*.cpp)
+add_library(r2r_study ${R2R_STUDY_SOURCES})
+add_library(r2r::study ALIAS r2r_study)
+target_link_libraries(r2r_study PUBLIC r2r_io PRIVATE $<BUILD_INTERFACE:r2r_flags>)
+
 # Command-line tool.
 file(GLOB R2R_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
 add_executable(r2r ${R2R_APP_SOURCES})
-target_link_libraries(r2r PRIVATE r2r_io r2r_fieldbus CLI11::CLI11 $<BUILD_INTERFACE:r2r_flags>)
+target_link_libraries(r2r PRIVATE r2r_study r2r_io r2r_fieldbus CLI11::CLI11 $<BUILD_INTERFACE:r2r_flags>)
 if(TARGET r2r_nmpc)
   target_link_libraries(r2r PRIVATE r2r_nmpc)
 endif()
@@ -280,7 +287,8 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 set_target_properties(r2r_core PROPERTIES EXPORT_NAME core)
 set_target_properties(r2r_io PROPERTIES EXPORT_NAME io)
-set(R2R_INSTALL_LIBS r2r_core r2r_io)
+set_target_properties(r2r_study PROPERTIES EXPORT_NAME study)
+set(R2R_INSTALL_LIBS r2r_core r2r_io r2r_study)
 if(TARGET r2r_nmpc)
   set_target_properties(r2r_nmpc PROPERTIES EXPORT_NAME nmpc)
   list(APPEND R2R_INSTALL_LIBS r2r_nmpc)

@@ -4,7 +4,8 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "study.hpp"
+#include "data_dir.hpp"
+#include "r2r/study.hpp"
 
 namespace r2r::app {
 
@@ -22,7 +23,7 @@ void register_merge(CLI::App& app) {
   sub->add_option("dirs", o->dirs, "Shard output directories (each with manifest.txt)")->required();
   sub->add_option("-o,--out", o->out, "Output directory")->required();
   sub->add_flag("--no-plots", o->no_plots, "Do not call the plotting script");
-  sub->callback([o] { merge_studies(o->dirs, o->out, o->no_plots); });
+  sub->callback([o] { (void)study::merge_studies(o->dirs, o->out, o->no_plots, plot_script()); });
 }
 
 }  // namespace r2r::app

@@ -1,12 +1,14 @@
 // r2r paper: reruns section 5 of the paper (Tables 3-4, Figures 3-4) with the fair baselines. It is
-// the shipped suite suites/paper.toml run by the study engine (study.hpp, docs/study.md).
+// the shipped suite suites/paper.toml run by the study engine (r2r/study.hpp, docs/study.md).
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include "commands.hpp"
 #include "r2r/error.hpp"
-#include "study.hpp"
+#include "data_dir.hpp"
+#include "r2r/study.hpp"
 
 namespace r2r::app {
 
@@ -19,7 +21,7 @@ struct PaperOptions {
   std::string scenario_dir;  ///< default: the suite's paths
   int workers = 0;
   std::string shard = "1/1";
-  PaperAdjustments adj;
+  study::PaperAdjustments adj;
   bool no_plots = false;
 };
 
@@ -55,7 +57,7 @@ void register_paper(CLI::App& app) {
   sub->add_flag("--no-plots", o->no_plots, "Do not call the plotting script");
   sub->callback([o] {
     namespace fs = std::filesystem;
-    StudyOptions so;
+    study::StudyOptions so;
     so.shard = io::parse_shard(o->shard);
     std::string suite_path = o->suite;
     if (suite_path.empty()) {
@@ -70,13 +72,12 @@ void register_paper(CLI::App& app) {
         sc.path = (fs::path(o->scenario_dir) / fs::path(sc.path).filename()).string();
         sc.file = io::load_scenario(sc.path);
       }
-    check_study_inputs(o->out, suite);  // an input inside --out with a name the study owns
-    so.overrides_note = adjust_rows(suite, o->adj);
     so.out = o->out;
     so.workers = o->workers;
     so.seeds = o->seeds;
     so.no_plots = o->no_plots;
-    run_study(suite, so);
+    so.plot_script = plot_script();
+    (void)study::run_suite(std::move(suite), so, o->adj);
   });
 }
 

@@ -3,7 +3,8 @@
 #include <string>
 
 #include "commands.hpp"
-#include "study.hpp"
+#include "data_dir.hpp"
+#include "r2r/study.hpp"
 
 namespace r2r::app {
 
@@ -27,16 +28,14 @@ void register_study(CLI::App& app) {
   sub->add_option("--workers", o->workers, "Parallel runs (0: all cores)")->check(CLI::Range(0, 256));
   sub->add_flag("--no-plots", o->no_plots, "Do not call the plotting script");
   sub->callback([o] {
-    StudyOptions so;
+    study::StudyOptions so;
     so.shard = io::parse_shard(o->shard);
-    io::Suite suite = io::load_suite(o->suite);
-    check_study_inputs(o->out, suite);  // an input inside --out with a name the study owns
-    so.overrides_note = adjust_rows(suite, {});
     so.out = o->out;
     so.workers = o->workers;
     so.seeds = o->seeds;
     so.no_plots = o->no_plots;
-    run_study(suite, so);
+    so.plot_script = plot_script();
+    (void)study::run_suite(io::load_suite(o->suite), so);
   });
 }
 

@@ -107,17 +107,14 @@ void register_wins(CLI::App& app) {
     }
     std::vector<ExperimentJob> jobs;
     const std::vector<std::uint64_t> seeds = seed_range(o->seeds);
-    for (const auto& f : files)
-      for (const auto& k : kinds)
-        for (std::uint64_t seed : seeds) {
-          const auto fp = std::make_shared<const io::ScenarioFile>(f);
-          ControllerFactory make = [fp, k](std::uint64_t s) {
-            io::ControllerOverrides ov;
-            ov.seed = s;
-            return io::make_controller(k, *fp, ov);
-          };
-          jobs.push_back(ExperimentJob{f.scenario, k, make, seed});
-        }
+    std::vector<io::ControllerKind> parsed;
+    for (const auto& k : kinds) parsed.push_back(io::parse_controller_kind(k, "--controllers"));
+    for (const auto& f : files) {
+      const auto fp = std::make_shared<const io::ScenarioFile>(f);  // one copy per scenario, shared
+      for (std::size_t c = 0; c < kinds.size(); ++c)
+        for (std::uint64_t seed : seeds)
+          jobs.push_back(ExperimentJob{f.scenario, kinds[c], io::seeded_controller_factory(parsed[c], fp), seed});
+    }
     ExperimentOptions eo;
     eo.workers = o->workers;
     // Controllers that are not thread-safe (nmpc, nmpc+kf: Ipopt's MUMPS) are serialised by the

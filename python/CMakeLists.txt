@@ -31,7 +31,7 @@ file(GLOB R2R_PY_BINDINGS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cp
 # their public headers (include/r2r). NO_EXTRAS: no LTO. --exclude-libs: the libraries' symbols
 # stay inside the module.
 pybind11_add_module(_r2r MODULE NO_EXTRAS ${R2R_PY_BINDINGS})
-target_link_libraries(_r2r PRIVATE r2r_io r2r_ident r2r_flags)
+target_link_libraries(_r2r PRIVATE r2r_study r2r_io r2r_ident r2r_flags)
 if(TARGET r2r_nmpc)
   target_link_libraries(_r2r PRIVATE r2r_nmpc)
 endif()

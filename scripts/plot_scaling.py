@@ -26,7 +26,7 @@ FIELDS = ["controller", "n", "event", "line_seed", "seed", "diverged", "conv_s",
 
 
 def read_manifest(path):
-    """Run lines of an r2r study manifest (app/study_manifest.cpp: run_fields order)."""
+    """Run lines of an r2r study manifest (src/study/manifest.cpp: run_fields order)."""
     rows = []
     for line in open(path):
         t = line.rstrip("\n").split("\t")

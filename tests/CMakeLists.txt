@@ -6,7 +6,7 @@ list(FILTER R2R_TEST_SOURCES EXCLUDE REGEX "/tests/gpu/")  # the gpu-labelled ex
 add_executable(r2r_tests ${R2R_TEST_SOURCES})
 target_include_directories(r2r_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${RANDOM123_INCLUDE_DIR}
                            ${PROJECT_SOURCE_DIR}/src/core)  # private headers (test hooks of r2r_core)
-target_link_libraries(r2r_tests PRIVATE r2r_io GTest::gtest GTest::gtest_main $<BUILD_INTERFACE:r2r_flags>)
+target_link_libraries(r2r_tests PRIVATE r2r_study r2r_io GTest::gtest GTest::gtest_main $<BUILD_INTERFACE:r2r_flags>)
 target_link_libraries(r2r_tests PRIVATE rapidcheck)
 target_link_libraries(r2r_tests PRIVATE r2r_ident)  # identification (issue 21)
 target_link_libraries(r2r_tests PRIVATE r2r_fieldbus PkgConfig::MODBUS)  # issue 22 (fieldbus)

@@ -19,3 +19,5 @@
 #include "r2r/io/suggest.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/io/tuning.hpp"
+// The study engine on top of the I/O layer: its own library, r2r::study (link r2r_study).
+#include "r2r/study.hpp"

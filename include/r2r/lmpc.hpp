@@ -290,11 +290,13 @@ struct RScaleCalibration {
   bool bracketed = false;   ///< the target lay between the amplitudes at lo and hi
 };
 
-/// The paper's calibration (section 5.1): finds r_scale in [lo, hi] with amplitude(r_scale) =
-/// target by bisection on log(r_scale), assuming the amplitude decreases as r_scale grows
-/// (a larger control penalty gives smaller torques). Stops when hi/lo < 1 + rel_tol or after
-/// max_evaluations calls. If the target is outside the bracket the nearer end is returned with
-/// bracketed = false. Throws ConfigError for lo <= 0, hi <= lo, target <= 0.
+/// The paper's calibration (section 5.1), the one `r2r study` / `r2r paper` use (match_amplitude):
+/// finds r_scale in [lo, hi] with amplitude(r_scale) = target by bisection on log(r_scale), assuming
+/// the amplitude decreases as r_scale grows (a larger control penalty gives smaller torques). Only
+/// midpoints are evaluated; stops when the bracket's hi/lo < 1 + rel_tol or after
+/// max_evaluations - 1 midpoints, and returns the bracket's log midpoint with the amplitude there
+/// (one more evaluation). bracketed = false when every midpoint fell on one side of the target (the
+/// result is then near that end). Throws ConfigError for lo <= 0, hi <= lo, target <= 0 (or NaN).
 RScaleCalibration calibrate_r_scale(const std::function<double(double r_scale)>& amplitude, double target,
                                     double lo = 1e-3, double hi = 1e3, double rel_tol = 1e-3,
                                     int max_evaluations = 60);

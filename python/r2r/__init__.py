@@ -79,6 +79,7 @@ if _r2r.HAVE_NMPC:
 
 from ._r2r import excite, identify  # noqa: F401  (identification, issue 21: docs/identification.md)
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
+from ._study import merge_suite, run_suite  # noqa: F401  (the study engine, docs/study.md)
 
 __version__ = _r2r.__version__
 HAVE_NMPC = _r2r.HAVE_NMPC

@@ -102,6 +102,7 @@ void throw_callback_error_if_any() {
 
 namespace r2r::python {
 void bind_ident(py::module_& m);  // bind_ident.cpp (issue 21)
+void bind_run_suite(py::module_& m);  // bind_run_suite.cpp (issue 17: the study engine)
 }
 
 PYBIND11_MODULE(_r2r, m) {
@@ -141,4 +142,5 @@ PYBIND11_MODULE(_r2r, m) {
   bind_metrics(m);
   bind_experiment(m);
   bind_ident(m);  // issue 21
+  bind_run_suite(m);  // issue 17: r2r.run_suite / r2r.merge_suite
 }

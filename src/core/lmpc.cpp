@@ -489,42 +489,31 @@ RScaleCalibration calibrate_r_scale(const std::function<double(double)>& amplitu
   check::positive("calibration.target", target);
   check::positive("calibration.rel_tol", rel_tol);
   check::at_least("calibration.max_evaluations", static_cast<long>(max_evaluations), 3L);
+  // The arithmetic of the paper's study (r2r study / paper, match_amplitude): bisection on
+  // log(r_scale) by midpoints only (the ends are never evaluated), the amplitude decreasing as
+  // r_scale grows; stop once the bracket is narrower than log1p(rel_tol) or after
+  // max_evaluations - 1 midpoints; the result is the bracket's (log) midpoint, and the last
+  // evaluation is the amplitude there.
   RScaleCalibration res;
-  const double a_lo = amplitude(lo), a_hi = amplitude(hi);
-  res.evaluations = 2;
-  // Amplitude decreases with r_scale: a_lo >= target >= a_hi brackets the solution.
-  if (!(a_lo >= target)) {
-    res.r_scale = lo;
-    res.amplitude = a_lo;
-    return res;
-  }
-  if (!(a_hi <= target)) {
-    res.r_scale = hi;
-    res.amplitude = a_hi;
-    return res;
-  }
-  res.bracketed = true;
-  double l = std::log(lo), h = std::log(hi), al = a_lo, ah = a_hi;
-  while (h - l > std::log1p(rel_tol) && res.evaluations < max_evaluations) {
+  const double tol = std::log1p(rel_tol);
+  double l = std::log(lo), h = std::log(hi);
+  bool above = false, below = false;  // a midpoint's amplitude above / at or below the target
+  while (res.evaluations < max_evaluations - 1) {
     const double mid = 0.5 * (l + h);
-    const double am = amplitude(std::exp(mid));
     ++res.evaluations;
-    if (am > target) {
+    if (amplitude(std::exp(mid)) > target) {
       l = mid;
-      al = am;
+      above = true;
     } else {
       h = mid;
-      ah = am;
+      below = true;
     }
+    if (h - l < tol) break;
   }
-  // Return the end whose amplitude is closer to the target.
-  if (std::abs(al - target) <= std::abs(ah - target)) {
-    res.r_scale = std::exp(l);
-    res.amplitude = al;
-  } else {
-    res.r_scale = std::exp(h);
-    res.amplitude = ah;
-  }
+  res.r_scale = std::exp(0.5 * (l + h));
+  res.amplitude = amplitude(res.r_scale);
+  ++res.evaluations;
+  res.bracketed = above && below;
   return res;
 }
 

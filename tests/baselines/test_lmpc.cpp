@@ -245,10 +245,11 @@ TEST(Lmpc, CalibrationBisectionFindsTheScale) {
   EXPECT_NEAR(res.r_scale, 4.0, 4.0 * 2e-6);
   EXPECT_NEAR(res.amplitude, 5.0, 1e-5);
   EXPECT_EQ(res.evaluations, calls);
-  // Target above the amplitude at lo: not bracketed, lo returned.
+  // Target above the amplitude at lo: not bracketed, the result at lo (within the tolerance).
   const auto out = r2r::calibrate_r_scale(amp, 1e6, 1e-3, 1e3);
   EXPECT_FALSE(out.bracketed);
-  EXPECT_DOUBLE_EQ(out.r_scale, 1e-3);
+  EXPECT_NEAR(out.r_scale, 1e-3, 1e-3 * 1e-3);
+  EXPECT_GE(out.r_scale, 1e-3);
   EXPECT_THROW(r2r::calibrate_r_scale(amp, 5.0, 2.0, 1.0), r2r::ConfigError);
 }
 

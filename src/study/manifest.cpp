@@ -12,9 +12,9 @@
 #include <tuple>
 
 #include "r2r/error.hpp"
-#include "study.hpp"
+#include "r2r/study.hpp"
 
-namespace r2r::app {
+namespace r2r::study {
 
 namespace {
 
@@ -300,4 +300,4 @@ StudyManifest parse_manifest(const std::string& text, const std::string& path) {
   return m;
 }
 
-}  // namespace r2r::app
+}  // namespace r2r::study

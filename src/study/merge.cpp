@@ -11,9 +11,9 @@
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/input_file.hpp"
-#include "study.hpp"
+#include "r2r/study.hpp"
 
-namespace r2r::app {
+namespace r2r::study {
 
 namespace fs = std::filesystem;
 
@@ -58,7 +58,8 @@ bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; 
 
 }  // namespace
 
-void merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots) {
+StudyResult merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots,
+                          const std::string& plot_script, bool quiet) {
   if (dirs.empty()) throw ConfigError("merge: needs at least one shard directory");
   std::vector<Part> read;
   std::error_code ec;
@@ -150,12 +151,17 @@ void merge_studies(const std::vector<std::string>& dirs, const std::string& out,
   io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
   const std::string md = tables_md(m);
   io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
-  std::cout << md;
-  std::cout.flush();
-  if (m.plots == "paper" && !no_plots) figures = plot_study(stage.path());
+  if (!quiet) {
+    std::cout << md;
+    std::cout.flush();
+  }
+  if (m.plots == "paper" && !no_plots) figures = plot_study(stage.path(), plot_script);
   stage.commit();
+  StudyResult result{out, io::Shard{}, m.runs.size(), m.total_jobs, figures, 0.0};
+  if (quiet) return result;
   for (const auto& f : figures) std::cout << "wrote " << (fs::path(out) / f).string() << "\n";
   std::cout << "merged " << parts.size() << " shards (" << m.runs.size() << " runs) into " << out << "\n";
+  return result;
 }
 
-}  // namespace r2r::app
+}  // namespace r2r::study

@@ -18,10 +18,11 @@
 #include "r2r/experiment.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/lmpc.hpp"
 #include "r2r/memory_estimate.hpp"
-#include "study.hpp"
+#include "r2r/study.hpp"
 
-namespace r2r::app {
+namespace r2r::study {
 
 namespace {
 
@@ -60,9 +61,9 @@ std::string file_bytes(const std::string& path) {
 
 class Progress {
  public:
-  explicit Progress(std::string phase) : phase_(std::move(phase)), tty_(isatty(STDERR_FILENO) != 0) {}
+  Progress(std::string phase, bool quiet) : phase_(std::move(phase)), tty_(isatty(STDERR_FILENO) != 0), quiet_(quiet) {}
   void operator()(const ExperimentProgress& p) {
-    if (p.total == 0) return;
+    if (p.total == 0 || quiet_) return;
     const int pct = 100 * p.done / p.total;
     if (tty_) {
       std::fprintf(stderr, "\r%s: %d/%d runs, %.0f s", phase_.c_str(), p.done, p.total, p.elapsed_s);
@@ -76,6 +77,7 @@ class Progress {
  private:
   std::string phase_;
   bool tty_;
+  bool quiet_;
   int last_ = -100;
 };
 
@@ -94,17 +96,16 @@ struct Plan {
   std::vector<std::shared_ptr<const io::ScenarioFile>> files;
   std::vector<Job> jobs;
 
+  /// The seeded factory of row x scenario (io::seeded_controller_factory, the rule of `r2r run
+  /// --seed`), with the calibrated r_scale where given. A row with `sections` gets its copy of the
+  /// scenario here, shared by the factory's calls and dropped with it.
   ControllerFactory factory(std::size_t sc, std::size_t row, std::optional<double> r_scale) const {
     std::shared_ptr<const io::ScenarioFile> f = files[sc];
-    const io::SuiteRow* r = &suite->rows[row];
-    io::ControllerOverrides ov = r->ov;
+    const io::SuiteRow& r = suite->rows[row];
+    io::ControllerOverrides ov = r.ov;
     if (r_scale) ov.r_scale = *r_scale;
-    return [f, r, ov](std::uint64_t seed) {
-      io::ControllerOverrides o = ov;
-      o.seed = seed;
-      if (r->sections) return io::make_controller(r->kind, io::scenario_for_row(*f, *r), o);
-      return io::make_controller(r->kind, *f, o);
-    };
+    if (r.sections) f = std::make_shared<const io::ScenarioFile>(io::scenario_for_row(*f, r));
+    return io::seeded_controller_factory(r.parsed, std::move(f), ov);
   }
 };
 
@@ -204,10 +205,10 @@ void check_study_memory(const Plan& p, int workers) {
 /// metrics (RunRecord) are kept.
 void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::size_t, double>& r_scale_of_scenario,
               const io::Shard& shard, const std::string& runs_dir, const std::string& phase, int workers,
-              std::map<std::size_t, RunRecord>& records) {
+              bool quiet, std::map<std::size_t, RunRecord>& records) {
   if (jobs.empty()) return;
   const std::size_t kChunk = static_cast<std::size_t>(effective_workers(workers));
-  auto prog = std::make_shared<Progress>(phase);
+  auto prog = std::make_shared<Progress>(phase, quiet);
   const auto t0 = std::chrono::steady_clock::now();
   io::CsvOptions copt;
   copt.closed_loop_columns = true;
@@ -250,8 +251,8 @@ std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
   std::string note;
   for (auto& row : suite.rows) {
     // Every MPPI row, with or without suffixes (mppi+kf, mppi+drive): by the parsed base kind.
-    if (adj.samples && io::parse_controller_kind(row.kind).base == "mppi") row.ov.samples = adj.samples;
-    if (adj.backend && io::parse_controller_kind(row.kind).base == "mppi") row.ov.backend = adj.backend;
+    if (adj.samples && row.parsed.base == "mppi") row.ov.samples = adj.samples;
+    if (adj.backend && row.parsed.base == "mppi") row.ov.backend = adj.backend;
     if (row.ov.target_ess) {
       if (adj.ess_iterations) row.ov.iterations = adj.ess_iterations;
       if (adj.target_ess) row.ov.target_ess = adj.target_ess;
@@ -267,7 +268,7 @@ std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
   return note;
 }
 
-void run_study(const io::Suite& suite, const StudyOptions& opt) {
+StudyResult run_study(const io::Suite& suite, const StudyOptions& opt) {
   const auto t_start = std::chrono::steady_clock::now();
   const Plan p = make_plan(suite, opt);
   check_study_memory(p, opt.workers);
@@ -323,9 +324,10 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
     if (needed) phase1.push_back(j);
   }
   std::map<std::size_t, RunRecord> records;  // by job index (owned and reference runs)
-  run_jobs(p, phase1, {}, shard, runs_dir, "runs", opt.workers, records);
+  run_jobs(p, phase1, {}, shard, runs_dir, "runs", opt.workers, opt.quiet, records);
 
-  // Phase 2: calibrations (paper, 5.1): bisection on log(r_scale) so that the calibrated row's mean
+  // Phase 2: calibrations (paper, 5.1): core's calibrate_r_scale (bisection on log(r_scale) in
+  // [1e-4, 1e4] to a bracket of 1e-3 in log, at most 30 midpoints) so that the calibrated row's mean
   // maximum amplitude over its first calibration seeds equals the reference row's over all seeds.
   std::map<std::size_t, std::map<std::size_t, double>> r_scale;  // [row][scenario]
   for (const auto& [key, yes] : needs_cal) {
@@ -346,16 +348,16 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
       eo.keep_trajectories = false;
       return run_experiment(cj, eo).groups().front().stats.effort_max.mean;
     };
-    double lo = std::log(1e-4), hi = std::log(1e4);  // amplitude falls as r_scale grows
-    for (int it = 0; it < 30; ++it) {
-      const double mid = 0.5 * (lo + hi);
-      if (amplitude_at(std::exp(mid)) > target) lo = mid; else hi = mid;
-      if (hi - lo < 1e-3) break;
-    }
-    Calibration c{suite.scenarios[sc].file.scenario.name, row.label, std::exp(0.5 * (lo + hi)), target, 0.0};
-    c.matched_amplitude = amplitude_at(c.r_scale);
+    if (!(target > 0.0) || !std::isfinite(target))
+      throw ConfigError(row.where + ": match_amplitude = \"" + row.match_amplitude + "\" on scenario \"" +
+                        suite.scenarios[sc].file.scenario.name + "\": the reference row's mean maximum amplitude is " +
+                        fmt("%g", target) + " N m (its runs diverged or never moved the torques); must be > 0 to match it");
+    // rel_tol = expm1(1e-3): the bracket's log width below 1e-3; 31 evaluations = 30 midpoints + the
+    // amplitude at the result (the paper's outputs, bit for bit).
+    const RScaleCalibration cal = calibrate_r_scale(amplitude_at, target, 1e-4, 1e4, std::expm1(1e-3), 31);
+    Calibration c{suite.scenarios[sc].file.scenario.name, row.label, cal.r_scale, target, cal.amplitude};
     r_scale[r][sc] = c.r_scale;
-    std::fprintf(stderr, "%s: %s R scaled by %.4g -> max amplitude %.2f N m (%s: %.2f N m)\n", c.scenario.c_str(),
+    if (!opt.quiet) std::fprintf(stderr, "%s: %s R scaled by %.4g -> max amplitude %.2f N m (%s: %.2f N m)\n", c.scenario.c_str(),
                  row.label.c_str(), c.r_scale, c.matched_amplitude, row.match_amplitude.c_str(), target);
     m.calibrations.push_back(c);
   }
@@ -367,7 +369,7 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
     for (const Job& j : p.jobs)
       if (j.row == r && shard.owns(j.index)) phase3.push_back(j);
     run_jobs(p, phase3, r_scale[r], shard, runs_dir, "calibrated runs (" + suite.rows[r].label + ")", opt.workers,
-             records);
+             opt.quiet, records);
   }
 
   for (auto& [index, rec] : records)
@@ -379,13 +381,17 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
     const std::string md = tables_md(m);
     io::write_file_atomic((fs::path(stage.path()) / "summary.csv").string(), summary_csv(m));
     io::write_file_atomic((fs::path(stage.path()) / "tables.md").string(), md);
-    std::cout << md;
-    std::cout.flush();
-    if (suite.plots == "paper" && !opt.no_plots) figures = plot_study(stage.path());
+    if (!opt.quiet) {
+      std::cout << md;
+      std::cout.flush();
+    }
+    if (suite.plots == "paper" && !opt.no_plots) figures = plot_study(stage.path(), opt.plot_script);
   }
   stage.commit();
-  for (const auto& f : figures) std::cout << "wrote " << (fs::path(opt.out) / f).string() << "\n";
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  StudyResult result{opt.out, shard, m.runs.size(), m.total_jobs, figures, wall};
+  if (opt.quiet) return result;
+  for (const auto& f : figures) std::cout << "wrote " << (fs::path(opt.out) / f).string() << "\n";
   if (shard.count == 1)
     std::cout << "wrote " << (out / "tables.md").string() << ", " << (out / "summary.csv").string() << ", "
               << (out / "runs").string() << "/ in " << fmt("%.0f", wall) << " s\n";
@@ -393,6 +399,13 @@ void run_study(const io::Suite& suite, const StudyOptions& opt) {
     std::cout << "shard " << shard.index << "/" << shard.count << ": wrote " << m.runs.size() << " of " << m.total_jobs
               << " runs to " << (out / "runs").string() << "/ and " << (out / kManifestName).string() << " in "
               << fmt("%.0f", wall) << " s; combine all shards with `r2r merge`\n";
+  return result;
 }
 
-}  // namespace r2r::app
+StudyResult run_suite(io::Suite suite, StudyOptions opt, const PaperAdjustments& adj) {
+  check_study_inputs(opt.out, suite);  // an input inside the output with a name the study owns
+  opt.overrides_note += adjust_rows(suite, adj);
+  return run_study(suite, opt);
+}
+
+}  // namespace r2r::study

@@ -4,7 +4,7 @@
 #include <array>
 #include <string>
 
-namespace r2r::app {
+namespace r2r::study {
 
 struct PaperRow {
   const char* controller;  ///< our label: "lmpc", "mppi", "mppi_l1"
@@ -36,4 +36,4 @@ inline const std::array<PaperTable, 2>& paper_tables() {
   return t;
 }
 
-}  // namespace r2r::app
+}  // namespace r2r::study

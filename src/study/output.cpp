@@ -20,11 +20,11 @@
 #include <set>
 
 #include "r2r/error.hpp"
-#include "study.hpp"
+#include "r2r/study.hpp"
 
 extern char** environ;
 
-namespace r2r::app {
+namespace r2r::study {
 
 namespace fs = std::filesystem;
 
@@ -321,13 +321,12 @@ bool run_plot_script(const std::string& script, const std::string& dir) {
   return WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
-std::vector<std::string> plot_study(const std::string& dir) {
-  const std::string dd = data_dir();
-  const std::string script = dd.empty() ? "" : (fs::path(dd) / "scripts" / "plot_paper.py").string();
+std::vector<std::string> plot_study(const std::string& dir, const std::string& script) {
   std::error_code ec;
   std::vector<std::string> figures;
   if (script.empty() || !fs::is_regular_file(script, ec)) {
-    std::cerr << "r2r: warning: scripts/plot_paper.py not found beside the tool; figures skipped\n";
+    std::cerr << "r2r: warning: scripts/plot_paper.py not found" << (script.empty() ? " beside the tool" : " at " + script)
+              << "; figures skipped\n";
   } else if (!run_plot_script(script, dir)) {
     std::cerr << "r2r: warning: plotting failed (/usr/bin/python3 " << script << "); tables and CSVs are written\n";
   }
@@ -337,17 +336,4 @@ std::vector<std::string> plot_study(const std::string& dir) {
   return figures;
 }
 
-std::string data_dir() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (ec) return "";
-  const fs::path bin = exe.parent_path();
-  const fs::path installed = (bin / R2R_APP_DATA_REL).lexically_normal();
-  if (fs::is_directory(installed / "suites", ec)) return installed.string();
-  // A build-tree executable uses its source tree.
-  if (fs::equivalent(bin, fs::path(R2R_APP_BUILD_DIR), ec) && fs::is_directory(fs::path(R2R_APP_SOURCE_DIR) / "suites", ec))
-    return R2R_APP_SOURCE_DIR;
-  return "";
-}
-
-}  // namespace r2r::app
+}  // namespace r2r::study

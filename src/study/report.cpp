@@ -5,9 +5,9 @@
 
 #include "paper_values.hpp"
 #include "r2r/error.hpp"
-#include "study.hpp"
+#include "r2r/study.hpp"
 
-namespace r2r::app {
+namespace r2r::study {
 
 namespace {
 
@@ -186,4 +186,4 @@ std::string tables_md(const StudyManifest& m) {
   return md.str();
 }
 
-}  // namespace r2r::app
+}  // namespace r2r::study

@@ -1,5 +1,6 @@
 #pragma once
-// The study engine behind `r2r study`, `r2r paper` and `r2r merge` (docs/study.md): a suite's jobs
+// r2r::study (library r2r_study, CMake r2r::study): the study engine behind `r2r study`, `r2r paper`,
+// `r2r merge` and Python's r2r.run_suite / r2r.merge_suite (docs/study.md): a suite's jobs
 // (scenario x row x seed, in that order) are dealt round-robin to shards; each shard writes its run
 // CSVs and a manifest with its runs' metrics; the report (summary.csv, tables.md) is computed from
 // manifests only, so a merge of all shards reports exactly what one unsharded run reports.
@@ -13,7 +14,7 @@
 #include "r2r/io/suite.hpp"
 #include "r2r/metrics.hpp"
 
-namespace r2r::app {
+namespace r2r::study {
 
 /// One finished run, as the report needs it.
 struct RunRecord {
@@ -52,7 +53,21 @@ struct StudyOptions {
   std::optional<int> seeds;  ///< replaces [suite] seeds
   io::Shard shard;
   bool no_plots = false;
+  /// The plot script of a suite with plots = "paper" (scripts/plot_paper.py; the CLI finds it beside
+  /// the tool). "" with plots = "paper" and no no_plots: figures skipped with a warning.
+  std::string plot_script;
+  bool quiet = false;          ///< no progress, calibration lines, tables or "wrote" lines (Python)
   std::string overrides_note;  ///< command-line overrides, part of the fingerprint
+};
+
+/// What a study or a merge wrote.
+struct StudyResult {
+  std::string out;                   ///< the output directory
+  io::Shard shard;                   ///< this shard (1/1 unsharded and for a merge)
+  std::size_t runs = 0;              ///< runs written to out/runs (this shard's)
+  std::size_t total_jobs = 0;        ///< jobs of the whole study
+  std::vector<std::string> figures;  ///< figure files written (names in out)
+  double wall_s = 0;
 };
 
 /// Command-line adjustments `r2r paper` applies to the shipped suite before running it.
@@ -66,12 +81,20 @@ struct PaperAdjustments {
 /// {samples}) from each row's settings; returns a note for the fingerprint.
 std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj);
 
+/// `r2r study` / `r2r paper` after their flags, in one call: refuses an input of the (loaded)
+/// suite that the study in opt.out would replace (check_study_inputs), applies adj (adjust_rows;
+/// none for `r2r study`), adds its note to the fingerprint and runs the suite (run_study). What the
+/// CLI and Python's r2r.run_suite call.
+StudyResult run_suite(io::Suite suite, StudyOptions opt, const PaperAdjustments& adj = {});
+
 /// Runs the suite (this shard's part) into a staging directory beside opt.out and moves it into
 /// place. Throws ConfigError for bad input before writing anything.
-void run_study(const io::Suite& suite, const StudyOptions& opt);
+StudyResult run_study(const io::Suite& suite, const StudyOptions& opt);
 
-/// Merges shard directories into out (exactly one of each shard 1..N of the same study).
-void merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots);
+/// Merges shard directories into out (exactly one of each shard 1..N of the same study); plots as
+/// run_study does (plot_script, when the suite has plots = "paper" and no_plots is false).
+StudyResult merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots,
+                          const std::string& plot_script = "", bool quiet = false);
 
 // ---- pieces (study_*.cpp) ----
 std::string manifest_text(const StudyManifest& m);
@@ -114,13 +137,9 @@ void check_study_inputs(const std::string& out, const io::Suite& suite);
 
 /// Runs /usr/bin/python3 SCRIPT --runs DIR/runs --out DIR --quiet without a shell; false on failure.
 bool run_plot_script(const std::string& script, const std::string& dir);
-/// The plot step of a study written to dir (suite option plots = "paper"), with warnings on failure.
-/// Returns the figure files written (names in dir).
-std::vector<std::string> plot_study(const std::string& dir);
+/// The plot step of a study written to dir (suite option plots = "paper"): /usr/bin/python3 script,
+/// with warnings on failure ("" script: skipped with a warning). Returns the figure files written
+/// (names in dir).
+std::vector<std::string> plot_study(const std::string& dir, const std::string& script);
 
-/// The data directory of the installed tool (holding scenarios/, suites/, scripts/), found from
-/// the executable's location: <prefix>/share/r2r beside <prefix>/bin, or the source tree of a
-/// build-tree executable. "" when neither exists.
-std::string data_dir();
-
-}  // namespace r2r::app
+}  // namespace r2r::study
