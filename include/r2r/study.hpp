@@ -5,6 +5,7 @@
 // CSVs and a manifest with its runs' metrics; the report (summary.csv, tables.md) is computed from
 // manifests only, so a merge of all shards reports exactly what one unsharded run reports.
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -96,7 +97,31 @@ StudyResult run_study(const io::Suite& suite, const StudyOptions& opt);
 StudyResult merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots,
                           const std::string& plot_script = "", bool quiet = false);
 
-// ---- pieces (study_*.cpp) ----
+// ---- r2r wins (src/study/wins.cpp; docs/where-mppi-wins.md) ----
+
+/// `r2r wins` after its flags: scenario files x controller kinds x seeds 1..seeds (common random
+/// numbers), the paper's metrics and the quality criteria, written to out/summary.csv and
+/// out/tables.md through io::write_output_file (the scenario files are its inputs).
+struct WinsOptions {
+  std::vector<std::string> scenarios;  ///< scenario files; each name once
+  std::vector<std::string> kinds;      ///< controller kinds (the grammar of make_controller), each once
+  int seeds = 10;
+  int workers = 2;
+  std::string out;  ///< an existing directory (the CLI checks and makes it)
+  /// Applied to each scenario after loading (`r2r wins --band`); may be empty.
+  std::function<void(io::ScenarioFile&)> adjust_scenario;
+  bool quiet = false;  ///< no progress or "wrote" line
+};
+struct WinsResult {
+  std::string summary_csv, tables_md;  ///< the paths written
+  std::size_t runs = 0;
+  double wall_s = 0;
+};
+/// Refuses (ConfigError "--controllers: ...") an empty list or a kind given twice.
+void check_wins_kinds(const std::vector<std::string>& kinds);
+WinsResult run_wins(const WinsOptions& opt);
+
+// ---- pieces (src/study/*.cpp) ----
 std::string manifest_text(const StudyManifest& m);
 StudyManifest parse_manifest(const std::string& text, const std::string& path);
 inline constexpr const char* kManifestName = "manifest.txt";
