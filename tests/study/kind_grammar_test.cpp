@@ -8,12 +8,14 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/suite.hpp"
+#include "r2r/study.hpp"
 
 namespace r2r {
 namespace {
@@ -85,6 +87,31 @@ TEST_F(KindGrammar, ABadKindIsRefusedWithTheSameRuleByMakeControllerAndTheSuite)
     EXPECT_NE(s.find("controller[1].kind"), std::string::npos) << s;  // the suite names the row and key
     EXPECT_NE(s.find("s.toml:"), std::string::npos) << s;             // and the file
   }
+}
+
+// A suite row with a suffixed kind runs through the study library (r2r::study::run_suite), as `r2r
+// run -c mppi+kf` does: one run per seed, a summary line per span, finite metrics.
+TEST_F(KindGrammar, ASuiteWithAnMppiKfRowRuns) {
+  io::Suite s;
+  ASSERT_EQ(load("mppi+kf", &s), "");
+  study::StudyOptions o;
+  o.out = (dir_ / "out").string();
+  o.quiet = true;
+  o.seeds = 2;
+  const study::StudyResult r = study::run_suite(s, o);
+  EXPECT_EQ(r.runs, 2u);
+  EXPECT_EQ(r.total_jobs, 2u);
+  std::ifstream in(dir_ / "out" / "summary.csv");
+  std::stringstream text;
+  text << in.rdbuf();
+  int rows = 0;
+  for (std::string line; std::getline(text, line);) {
+    if (line.rfind("tiny-step,x,", 0) != 0) continue;
+    ++rows;
+    EXPECT_EQ(line.find("nan"), std::string::npos) << line;
+  }
+  EXPECT_EQ(rows, 6);  // one per span
+  EXPECT_TRUE(fs::exists(dir_ / "out" / "runs" / "tiny-step__x__seed1.csv"));
 }
 
 }  // namespace
