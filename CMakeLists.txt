@@ -49,7 +49,7 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   target_compile_options(r2r_flags INTERFACE -fno-semantic-interposition)
 endif()
 
-# The fast MPPI's CPU ISA paths (src/core/mppi/backend.hpp, isa.hpp): the portable path always;
+# The fast MPPI's CPU ISA paths (src/core/mppi/backend.hpp, backend/<isa>/): the portable path always;
 # the AVX-512 path too when the project's compiler flags (R2R_NATIVE on this CPU) enable AVX-512F
 # and AVX-512DQ ("auto") or by request ("avx512"). MppiSettings::isa picks one at run time.
 if(R2R_MPPI_BACKEND STREQUAL "auto")
@@ -86,7 +86,7 @@ if(R2R_SANITIZE)
   target_link_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE})
 endif()
 
-# ---- CUDA backend of MPPI (src/core/mppi/cuda/, docs/mppi.md "CUDA backend") ----
+# ---- CUDA backend of MPPI (src/core/mppi/backend/cuda/, docs/mppi.md "CUDA backend") ----
 # R2R_CUDA defaults to ON when nvcc is found (on PATH, $CUDA_PATH/bin or /usr/local/cuda/bin).
 # The kernels (engine.cu) are compiled for CMAKE_CUDA_ARCHITECTURES (default 90: sm_90 code for
 # the H100 plus compute_90 PTX, which newer GPUs JIT-compile). Without it the backend is absent
@@ -110,7 +110,7 @@ if(R2R_CUDA)
   set(CMAKE_CUDA_STANDARD_REQUIRED ON)
   find_package(CUDAToolkit REQUIRED)
   # The kernels, without the project's host flags (-march, -W...): their objects go into r2r_core.
-  add_library(r2r_cuda_objs OBJECT ${PROJECT_SOURCE_DIR}/src/core/mppi/cuda/engine.cu)
+  add_library(r2r_cuda_objs OBJECT ${PROJECT_SOURCE_DIR}/src/core/mppi/backend/cuda/engine.cu)
   target_include_directories(r2r_cuda_objs PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_SOURCE_DIR}/src/core
                              ${RANDOM123_INCLUDE_DIR})
   target_compile_options(r2r_cuda_objs PRIVATE $<$<COMPILE_LANGUAGE:CUDA>:-Xcompiler=-Wall>)
@@ -121,32 +121,23 @@ endif()
 
 # Core: model, controllers, simulation, metrics. No file I/O, no CLI.
 file(GLOB R2R_CORE_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/*.cpp ${PROJECT_SOURCE_DIR}/src/core/mppi/*.cpp
-     ${PROJECT_SOURCE_DIR}/src/core/mppi/cuda/*.cpp)
-# The MPPI phase files, compiled once per CPU ISA path into their own namespace: every
-# src/core/mppi/*.cpp that opens `namespace r2r::mppi_detail::inline R2R_MPPI_ISA` (isa.hpp).
-# (A file that starts or stops doing so needs a re-configure: cmake --preset release.)
-set(R2R_MPPI_ISA_SOURCES)
-foreach(f ${R2R_CORE_SOURCES})
-  if(f MATCHES "/src/core/mppi/[^/]+\\.cpp$")
-    file(STRINGS ${f} r2r_isa_marker REGEX "^namespace r2r::mppi_detail::inline R2R_MPPI_ISA" LIMIT_COUNT 1)
-    if(r2r_isa_marker)
-      list(APPEND R2R_MPPI_ISA_SOURCES ${f})
-    endif()
-  endif()
-endforeach()
-list(REMOVE_ITEM R2R_CORE_SOURCES ${R2R_MPPI_ISA_SOURCES})
+     ${PROJECT_SOURCE_DIR}/src/core/mppi/backend/cuda/*.cpp)
 add_library(r2r_core ${R2R_CORE_SOURCES})
+# The fast MPPI's CPU backends (src/core/mppi/backend.hpp): the kernels of each folder
+# src/core/mppi/backend/<isa>/ in their own object library, linked into r2r_core. The phase files
+# (src/core/mppi/*.cpp) are compiled once, in r2r_core, and call the kernels of the backend that
+# MppiSettings::isa resolves to. A backend's target flags, if it ever needs its own, go on its
+# object library only (the installed package forces none on consumers).
 foreach(isa ${R2R_MPPI_ISAS})
-  add_library(r2r_mppi_${isa} OBJECT ${R2R_MPPI_ISA_SOURCES})
+  file(GLOB r2r_backend_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/mppi/backend/${isa}/*.cpp)
+  add_library(r2r_mppi_${isa} OBJECT ${r2r_backend_sources})
   target_include_directories(r2r_mppi_${isa} PRIVATE ${PROJECT_SOURCE_DIR}/include ${PROJECT_BINARY_DIR}/include
                              ${RANDOM123_INCLUDE_DIR})
   target_link_libraries(r2r_mppi_${isa} PRIVATE Eigen3::Eigen r2r_flags)
-  target_compile_definitions(r2r_mppi_${isa} PRIVATE R2R_MPPI_ISA=isa_${isa} EIGEN_MAX_ALIGN_BYTES=64
-                             EIGEN_MAX_STATIC_ALIGN_BYTES=64)
+  target_compile_definitions(r2r_mppi_${isa} PRIVATE EIGEN_MAX_ALIGN_BYTES=64 EIGEN_MAX_STATIC_ALIGN_BYTES=64)
   target_sources(r2r_core PRIVATE $<TARGET_OBJECTS:r2r_mppi_${isa}>)
 endforeach()
 if(TARGET r2r_mppi_avx512)
-  target_compile_definitions(r2r_mppi_avx512 PRIVATE R2R_MPPI_BACKEND_AVX512=1)
   target_compile_definitions(r2r_core PRIVATE R2R_MPPI_HAVE_AVX512_PATH=1)
 endif()
 if(R2R_CUDA)

@@ -1,5 +1,6 @@
-// Closed-loop experiment runner: a pool of std::threads pulling jobs in index order; results are
-// written to the job's own slot, so the outcome does not depend on the worker count or timing.
+// Closed-loop experiment runner: the jobs on a thread pool (thread_pool.hpp), taken in index order;
+// results are written to the job's own slot, so the outcome does not depend on the worker count
+// or timing.
 #include "r2r/experiment.hpp"
 
 #include <algorithm>
@@ -10,9 +11,9 @@
 #include <map>
 #include <mutex>
 #include <stdexcept>
-#include <thread>
 
 #include "r2r/error.hpp"
+#include "thread_pool.hpp"
 
 namespace r2r {
 
@@ -218,41 +219,18 @@ ExperimentResult run_experiment(const std::vector<ExperimentJob>& jobs, const Ex
   ExperimentResult result;
   result.runs.resize(jobs.size());
   std::vector<std::exception_ptr> errors(jobs.size());
-  int workers = opt.workers > 0 ? opt.workers : static_cast<int>(std::thread::hardware_concurrency());
+  int workers = opt.workers > 0 ? opt.workers : ThreadPool::hardware_threads();
   workers = std::max(1, std::min(workers, total));
   result.workers = total > 0 ? workers : 0;
   const auto t0 = Clock::now();
 
-  std::atomic<int> next{0};
   std::atomic<bool> stop{false};
   std::mutex mu;
   std::condition_variable cv;
-  int done = 0, failed = 0, active = workers;  // guarded by mu
+  int done = 0, failed = 0, settled = 0;  // guarded by mu; settled: done, or skipped after a stop
 
   auto report = [&](int d, int f) {
     if (opt.progress) opt.progress(ExperimentProgress{d, total, seconds_since(t0), f});
-  };
-  auto work = [&] {
-    for (;;) {
-      if (stop.load()) break;
-      const int j = next.fetch_add(1);
-      if (j >= total) break;
-      const auto js = static_cast<std::size_t>(j);
-      run_job(jobs[js], opt, result.runs[js], errors[js]);
-      const bool ok = result.runs[js].ok;
-      if (!ok && opt.stop_on_error) stop.store(true);
-      {
-        std::lock_guard<std::mutex> lk(mu);
-        ++done;
-        if (!ok) ++failed;
-      }
-      cv.notify_all();
-    }
-    {
-      std::lock_guard<std::mutex> lk(mu);
-      --active;
-    }
-    cv.notify_all();
   };
 
   report(0, 0);
@@ -270,31 +248,49 @@ ExperimentResult run_experiment(const std::vector<ExperimentJob>& jobs, const Ex
         report(done, failed);
       }
     } else {
-      std::vector<std::thread> pool;
-      pool.reserve(static_cast<std::size_t>(workers));
-      for (int w = 0; w < workers; ++w) pool.emplace_back(work);
-      std::exception_ptr callback_error;
-      int reported = 0;
-      std::unique_lock<std::mutex> lk(mu);
-      for (;;) {
-        cv.wait(lk, [&] { return done != reported || active == 0; });
-        if (done != reported) {
-          reported = done;
-          const int f = failed;
-          lk.unlock();
-          try {
-            report(reported, f);
-          } catch (...) {
-            if (!callback_error) callback_error = std::current_exception();
-            stop.store(true);
-          }
-          lk.lock();
-          continue;
+      // The jobs on `workers` pool threads, taken in index order; the calling thread reports the
+      // progress meanwhile (ProgressCallback: on the calling thread, never concurrently).
+      ThreadPool pool(workers + 1);
+      auto job = [&](int j, int /*worker*/) {
+        const auto js = static_cast<std::size_t>(j);
+        const bool run = !stop.load();
+        if (run) {
+          run_job(jobs[js], opt, result.runs[js], errors[js]);
+          if (!result.runs[js].ok && opt.stop_on_error) stop.store(true);
         }
-        if (active == 0) break;
-      }
-      lk.unlock();
-      for (std::thread& t : pool) t.join();
+        {
+          std::lock_guard<std::mutex> lk(mu);
+          ++settled;
+          if (run) {
+            ++done;
+            if (!result.runs[js].ok) ++failed;
+          }
+        }
+        cv.notify_all();
+      };
+      std::exception_ptr callback_error;
+      auto report_progress = [&] {
+        int reported = 0;
+        std::unique_lock<std::mutex> lk(mu);
+        for (;;) {
+          cv.wait(lk, [&] { return done != reported || settled == total; });
+          if (done != reported) {
+            reported = done;
+            const int f = failed;
+            lk.unlock();
+            try {
+              report(reported, f);
+            } catch (...) {
+              if (!callback_error) callback_error = std::current_exception();
+              stop.store(true);
+            }
+            lk.lock();
+            continue;
+          }
+          if (settled == total) break;
+        }
+      };
+      pool.parallel_for_background(total, job, report_progress);
       if (callback_error) std::rethrow_exception(callback_error);
     }
   }

@@ -1,5 +1,7 @@
 #include "thread_pool.hpp"
 
+#include <algorithm>
+
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -47,12 +49,20 @@ void ThreadPool::work(std::uint32_t generation, int worker) {
   }
 }
 
+int ThreadPool::hardware_threads() { return std::max(1, static_cast<int>(std::thread::hardware_concurrency())); }
+
 void ThreadPool::run(int tasks, Fn fn, void* ctx) {
   if (tasks <= 0) return;
   if (size_ == 1 || tasks == 1) {
     for (int t = 0; t < tasks; ++t) fn(ctx, t, 0);
     return;
   }
+  start(tasks, fn, ctx);
+  work(generation_, 0);
+  finish(tasks);
+}
+
+void ThreadPool::start(int tasks, Fn fn, void* ctx) {
   ++generation_;
   fn_ = fn;
   ctx_ = ctx;
@@ -61,8 +71,12 @@ void ThreadPool::run(int tasks, Fn fn, void* ctx) {
   claim_.store(static_cast<std::uint64_t>(generation_) << 32, std::memory_order_release);
   epoch_.store(generation_, std::memory_order_release);
   epoch_.notify_all();
-  work(generation_, 0);
-  // Every task is claimed; wait for those still running on other threads.
+}
+
+void ThreadPool::finish(int tasks) {
+  if (tasks <= 0) return;
+  // Wait for the tasks still running (or, in parallel_for_background, not yet claimed) on other
+  // threads.
   int spins = 0;
   for (;;) {
     const int d = done_.load(std::memory_order_acquire);

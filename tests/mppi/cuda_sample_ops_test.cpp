@@ -1,4 +1,4 @@
-// The CUDA backend's per-sample functions (src/core/mppi/cuda/sample_ops.hpp), compiled for the
+// The CUDA backend's per-sample functions (src/core/mppi/backend/cuda/sample_ops.hpp), compiled for the
 // host and checked against the CPU path on the same counters: the Philox words bit for bit
 // (Random123 vs the CPU's own Philox), the float transforms against the CPU kernels and the
 // double-precision stream, the clamped / rate-limited perturbations against the CPU's sampling
@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "mppi/common.hpp"
-#include "mppi/cuda/engine.hpp"
-#include "mppi/cuda/sample_ops.hpp"
+#include "mppi/backend/cuda/engine.hpp"
+#include "mppi/backend/cuda/sample_ops.hpp"
 #include "mppi/kernels.hpp"
 #include "mppi/sampling.hpp"
 #include "mppi/workspace.hpp"

@@ -7,6 +7,8 @@
 #include <atomic>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
+#include <thread>
 #include <vector>
 
 #include "mppi/backend.hpp"
@@ -274,6 +276,41 @@ TEST(ThreadPool, EveryTaskRunsExactlyOnceOnValidWorkers) {
       for (int t = 0; t < 200; ++t) ASSERT_EQ(hits[static_cast<std::size_t>(t)].load(), t < tasks ? 1 : 0) << threads << " " << call;
     }
     EXPECT_EQ(bad_worker.load(), 0);
+  }
+}
+
+// parallel_for_background (run_experiment's use): the tasks on the background workers only, in
+// index order per claim, while the calling thread runs its own loop; an exception of that loop
+// comes back after every task has finished.
+TEST(ThreadPool, BackgroundTasksRunOnWorkersWhileTheCallerRunsItsLoop) {
+  const std::thread::id caller = std::this_thread::get_id();
+  for (int threads : {1, 2, 3}) {
+    ThreadPool pool(threads);
+    for (int call = 0; call < 50; ++call) {
+      const int tasks = call % 7;
+      std::vector<std::atomic<int>> hits(8);
+      std::atomic<int> bad_worker{0}, finished{0};
+      bool foreground_on_caller = false;
+      pool.parallel_for_background(
+          tasks,
+          [&](int task, int worker) {
+            hits[static_cast<std::size_t>(task)].fetch_add(1);
+            if (threads > 1 ? (worker < 1 || worker >= threads) : worker != 0) bad_worker.fetch_add(1);
+            finished.fetch_add(1);
+          },
+          [&] { foreground_on_caller = std::this_thread::get_id() == caller; });
+      EXPECT_TRUE(foreground_on_caller);
+      EXPECT_EQ(finished.load(), tasks);
+      for (int t = 0; t < 8; ++t) ASSERT_EQ(hits[static_cast<std::size_t>(t)].load(), t < tasks ? 1 : 0) << threads << " " << call;
+      EXPECT_EQ(bad_worker.load(), 0);
+    }
+    std::atomic<int> finished{0};
+    EXPECT_THROW(pool.parallel_for_background(
+                     20, [&](int, int) { finished.fetch_add(1); }, [] { throw std::runtime_error("foreground"); }),
+                 std::runtime_error);
+    EXPECT_EQ(finished.load(), 20) << threads;  // not abandoned: every task ran before the rethrow
+    pool.parallel_for(5, [&](int, int) { finished.fetch_add(1); });  // the pool still works
+    EXPECT_EQ(finished.load(), 25);
   }
 }
 

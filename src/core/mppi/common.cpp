@@ -10,7 +10,7 @@
 #include "common.hpp"
 #include "kernels.hpp"
 #include "uncertainty.hpp"
-#include "cuda/engine.hpp"
+#include "backend/cuda/engine.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/prediction.hpp"

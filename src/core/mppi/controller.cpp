@@ -13,7 +13,7 @@
 #include "sampling.hpp"
 #include "uncertainty.hpp"
 #include "weights.hpp"
-#include "cuda/engine.hpp"
+#include "backend/cuda/engine.hpp"
 #include "../thread_pool.hpp"
 
 namespace r2r {
@@ -72,7 +72,7 @@ struct MppiController::Impl {
 
   /// The step on the CUDA engine: the input checks, reference rows, start torque, diagnostics,
   /// collapse tracking and fault handling are the CPU path's own (below); sampling, rollouts,
-  /// temperature, weights, update, iterations and the shift run on the device (cuda/engine.cu).
+  /// temperature, weights, update, iterations and the shift run on the device (backend/cuda/engine.cu).
   const ControlOutput& device_step(const ControlInput& in, Clock::time_point t0) {
     if (ws.drive_clamp) start_torque(in);
     mppi_cuda::StepInput si;

@@ -18,7 +18,7 @@
 #include "r2r/error.hpp"
 #include "rollout.hpp"
 
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+namespace r2r::mppi_detail {
 
 namespace {
 

@@ -3,9 +3,10 @@
 
 #include <cstring>
 
+#include "backend.hpp"
 #include "kernels.hpp"
 
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+namespace r2r::mppi_detail {
 
 void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
   if (ws.unc) {  // the parameter uncertainty (off by default)
@@ -16,11 +17,7 @@ void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_s
     rollout_block_effects(ws, w, blk, part_sums);
     return;
   }
-#if defined(R2R_MPPI_AVX512)
-  rollout_block_fused(ws, w, blk, part_sums);
-#else
-  rollout_block_generic(ws, w, blk, part_sums);
-#endif
+  ws.backend->rollout_nominal(ws, w, blk, part_sums);  // avx512: the fused kernel; portable: the generic loops
 }
 
 void begin_block(const Workspace& ws, BlockScratch& w) {

@@ -2,23 +2,22 @@
 // Private to r2r_core: the rollout phase. S of each lane of a block (eqs. 10, 12, 13): every
 // sample starts at the measured state x_{1|t}, is driven by u_nom + du through the rollout
 // model, and sums its stage costs, the control part of q~ and phi at x_H.
-//  * fused (AVX-512 backend): the built-in terms (declared kinds kQuadratic / kL1Tension), the
-//    control part and the dynamics in one pass over the lanes with the states in registers;
-//    custom terms through the batched CostTerm interface;
-//  * generic (portable backend): one loop per term and per equation, every term through the
-//    batched interface.
-#include "isa.hpp"
+//  * fused (AVX-512 backend, backend/avx512/rollout_fused.cpp): the built-in terms (declared
+//    kinds kQuadratic / kL1Tension), the control part and the dynamics in one pass over the
+//    lanes with the states in registers; custom terms through the batched CostTerm interface;
+//  * generic (portable backend, rollout_generic.cpp): one loop per term and per equation, every
+//    term through the batched interface.
+// rollout_block picks the line effects' or the uncertainty's rollout where on, else the backend's
+// rollout_nominal (backend.hpp).
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
-R2R_MPPI_ISA_BEGIN
 
 /// Rolls out block blk (perturbations in w.perturbation) into ws.costs; adds the block's
 /// per-part cost sums (lanes < valid) into part_sums.
 void rollout_block(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
 
-/// The backend's rollouts (rollout_block picks one).
-void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
+/// The generic rollout: the portable backend's rollout_nominal (backend.hpp).
 void rollout_block_generic(const Workspace& ws, BlockScratch& w, int blk, double* part_sums);
 /// One explicit-Euler sub-step (ws.h_sub) of the rollout model at reference index ri, from the
 /// block's states xa into xb (both paths; the fused one after its first sub-step; the uncertainty
@@ -53,5 +52,4 @@ void set_stage(const Workspace& ws, CostBatch& batch, int i, const float* x, con
 /// The terminal-cost view at x_H (reference[H-1]).
 void set_terminal(const Workspace& ws, CostBatch& batch, const float* x);
 
-R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

@@ -5,7 +5,7 @@
 #include "lanes.hpp"
 #include "rollout.hpp"
 
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+namespace r2r::mppi_detail {
 
 /// Adds weight * term over the entries into S and the per-part sums.
 void add_terms(const Workspace& ws, BlockScratch& w, const std::vector<RolloutEntry>& entries, CostBatch& batch,

@@ -3,7 +3,7 @@
 // rolled out under each of this step's M parameter sets (ws.unc_roller, drawn by
 // prepare_uncertainty), the generic way (one loop per term and per equation); its path cost S is
 // the mean or the CVaR_alpha of the M path costs. The per-part sums are the mean over the sets.
-// Used by both ISA paths when on (the fused kernel holds one model and falls back here).
+// Used by both CPU backends when on (the fused kernel holds one model and falls back here).
 #include <algorithm>
 #include <cstring>
 #include <utility>
@@ -11,7 +11,7 @@
 #include "rollout.hpp"
 #include "uncertainty.hpp"
 
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+namespace r2r::mppi_detail {
 
 void rollout_block_uncertain(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
   const int b = ws.block, m_count = ws.unc_m;

@@ -4,11 +4,9 @@
 // du = clamp(u_nom + sigma eps) - u_nom, per flat row (i-1)N + r and lane.
 #include <cstdint>
 
-#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
-R2R_MPPI_ISA_BEGIN
 
 /// The block's clamped perturbations into w.perturbation (with ws.drive_clamp also clamped along
 /// each sequence to the rate limit from ws.u_start, the first control pinned under the delay). need (nullable): per 16-lane group,
@@ -17,6 +15,7 @@ R2R_MPPI_ISA_BEGIN
 void sample_block(const Workspace& ws, BlockScratch& w, int blk, std::uint32_t iteration,
                   const std::uint8_t* need = nullptr);
 
+// ---- the test hooks: the default backend's kernels (backend.hpp) ----
 /// The fast float normals: out[j * count + s] = normal of flat index 4 g + j (j < 4) of sample
 /// sample0 + s, s < count (the controller's kernels; for distribution tests).
 void mppi_normals_fast(std::uint64_t seed, std::uint32_t step, std::uint32_t iteration, std::uint32_t sample0,
@@ -30,5 +29,4 @@ void icdf16_words16(const std::uint32_t* w, bool high, float* z);
 /// as box_muller_lanes (for edge-case tests).
 void box_muller_words16(const std::uint32_t* a, const std::uint32_t* b, float* zc, float* zs);
 
-R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

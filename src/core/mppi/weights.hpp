@@ -5,16 +5,16 @@
 #include <cstdint>
 #include <span>
 
-#include "isa.hpp"
 #include "workspace.hpp"
 
 namespace r2r::mppi_detail {
-R2R_MPPI_ISA_BEGIN
 
 /// swe[j] = sum over lanes l in order, in double, of the float lane partials
 /// sum_s w[s + l] x_j[s + l] (s in steps of 16), x_j = rows + j stride, j < nrows; stride a
 /// multiple of 16 and 64-byte aligned rows. lanes: nrows x 16 floats of scratch (portable path).
 /// On AVX-512 16 rows at a time, bitwise the same as weighted_row_sums_reference (tested).
+/// weighted_row_sums: the default backend's kernel (the test hook; the phase calls its own
+/// workspace's backend); weighted_row_sums_reference: the portable backend's.
 void weighted_row_sums(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe, float* lanes);
 void weighted_row_sums_reference(const float* wt, const float* rows, std::size_t stride, int nrows, double* swe,
                                  float* lanes);
@@ -27,7 +27,8 @@ void accumulate_block(Workspace& ws, BlockScratch& w, int blk, double temperatur
 CostSummary summarize_costs(Workspace& ws);
 
 /// ESS (sum w)^2 / sum w^2 of all costs at temperature t, w = exp(-(S - m) / t) (one pass;
-/// float lanes, double per 1024 samples (AVX-512) or per block (portable); fixed order).
+/// float lanes, double per 1024 samples (AVX-512) or per block (portable); fixed order): the
+/// workspace's backend's kernel.
 double ess_at(const Workspace& ws, const float* costs, float m, double t, float* __restrict scratch);
 
 /// Temperature whose ESS is close to target (temperature_for_ess on the summary's spread).
@@ -47,5 +48,4 @@ void reweight_block(Workspace& ws, BlockScratch& w, int blk, std::uint32_t itera
 /// The records combined in block order (eq. 11; Combined, workspace.hpp).
 Combined combine_blocks(Workspace& ws, double temperature, std::span<double> part_sums);
 
-R2R_MPPI_ISA_END
 }  // namespace r2r::mppi_detail

@@ -169,8 +169,7 @@ Workspace::Workspace(const LineModel& m, double dt_, MppiSettings st, CostSpec c
   fill(update, nflat, 0.0);
 }
 
-// The line effects of the rollouts (issue 19; the rollout itself is effects_rollout.cpp, compiled per
-// ISA path; this set-up is shared).
+// The line effects of the rollouts (issue 19; the rollout itself is effects_rollout.cpp).
 void Workspace::setup_effects() {
   const LineEffects& e = settings.effects;
   fx = rollout_effects_any(e);

@@ -78,7 +78,7 @@ struct Combined {
   double ess() const { return ok ? sum_w * sum_w / sum_w2 : 0.0; }
 };
 
-struct CpuBackend;  // backend.hpp: one ISA path's phases
+struct CpuBackend;  // backend.hpp: one CPU backend's kernels
 
 /// Per-block results, combined in block order.
 struct BlockRecord {
@@ -124,7 +124,7 @@ struct Workspace {
   MppiSettings settings;
   CostSpec cost;
   MppiConstants constants;
-  const CpuBackend* backend;  ///< the ISA path of settings.isa (backend.hpp)
+  const CpuBackend* backend;  ///< the kernels of settings.isa's backend (backend.hpp)
   int n, h, k;       ///< rollers, horizon, samples
   int block;         ///< B, samples per block
   int nblocks;       ///< ceil(K / B)

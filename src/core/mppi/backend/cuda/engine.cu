@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "../icdf16_table.hpp"
+#include "../../icdf16_table.hpp"
 #include "engine.hpp"
 #include "r2r/error.hpp"
 

@@ -1,14 +1,14 @@
-// The fused rollout (AVX-512 backend): per time step one pass over the block's lanes computes the
-// built-in stage terms, the control part of q~ (eq. 13) and the dynamics (eq. 10), with the
-// states of one roller kept in registers for the next; custom terms go through the batched
+// The fused rollout (the AVX-512 backend's rollout_nominal, backend.hpp): per time step one pass
+// over the block's lanes computes the built-in stage terms, the control part of q~ (eq. 13) and
+// the dynamics (eq. 10), with the states of one roller kept in registers for the next; custom terms go through the batched
 // CostTerm interface. Which terms are fused comes from their declared kind (CostTerm::describe).
-#include "kernels.hpp"
-#include "rollout.hpp"
-
-#if defined(R2R_MPPI_AVX512)
 #include <utility>
 
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+#include "../../rollout.hpp"
+#include "avx512.hpp"
+#include "simd.hpp"
+
+namespace r2r::mppi_detail::avx512 {
 
 namespace {
 
@@ -229,14 +229,4 @@ void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* 
   }
 }
 
-}  // namespace r2r::mppi_detail
-
-#else  // portable backend: no fused rollout
-
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
-void rollout_block_fused(const Workspace& ws, BlockScratch& w, int blk, double* part_sums) {
-  rollout_block_generic(ws, w, blk, part_sums);
-}
-}  // namespace r2r::mppi_detail
-
-#endif
+}  // namespace r2r::mppi_detail::avx512

@@ -5,8 +5,8 @@
 #include <limits>
 #include <string>
 
-#include "../icdf16_table.hpp"
-#include "../workspace.hpp"
+#include "../../icdf16_table.hpp"
+#include "../../workspace.hpp"
 #include "engine.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"

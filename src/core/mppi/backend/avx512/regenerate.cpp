@@ -1,11 +1,10 @@
-// The ESS path's regeneration of the weighted sums from the nonzero-weight samples (AVX-512).
-#include "regenerate.hpp"
+// The ESS path's regeneration of the weighted sums from the nonzero-weight samples (the AVX-512
+// backend's regenerate_weighted_sums, backend.hpp; avx512.hpp says how).
+#include "../../lanes.hpp"
+#include "avx512.hpp"
+#include "simd.hpp"
 
-#include "kernels.hpp"
-#include "lanes.hpp"
-
-#if defined(R2R_MPPI_AVX512)
-namespace r2r::mppi_detail::inline R2R_MPPI_ISA {  // compiled once per ISA path (isa.hpp)
+namespace r2r::mppi_detail::avx512 {
 
 namespace {
 
@@ -101,5 +100,4 @@ void regenerate_weighted_sums(Workspace& ws, BlockScratch& w, int blk, std::uint
     regenerate_groups<4>(ws, idx, wc, padded, iteration, swe);
 }
 
-}  // namespace r2r::mppi_detail
-#endif
+}  // namespace r2r::mppi_detail::avx512
