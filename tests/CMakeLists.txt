@@ -50,6 +50,8 @@ if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
 endif()
 # The umbrella headers list every public header (tests/umbrella_headers.sh).
 add_test(NAME UmbrellaHeaders.ListEveryPublicHeader COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/umbrella_headers.sh)
+# The MPPI phase files have no #if on the ISA; each CPU backend folder fills its kernel table.
+add_test(NAME MppiBackendLayout.PhaseFilesHaveNoIsaIfs COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/mppi_backend_layout.sh)
 # issue 22 (fieldbus): the soak run (minutes) under its own label, excluded by the test presets.
 add_test(NAME FieldbusSoak.Labelled COMMAND r2r_tests --gtest_filter=FieldbusSoak.*)
 set_tests_properties(FieldbusSoak.Labelled PROPERTIES LABELS soak ENVIRONMENT R2R_SOAK=1 TIMEOUT 600)
