@@ -131,8 +131,10 @@ add_library(r2r_core ${R2R_CORE_SOURCES})
 # The fast MPPI's CPU backends (src/core/mppi/backend.hpp): the kernels of each folder
 # src/core/mppi/backend/<isa>/ in their own object library, linked into r2r_core. The phase files
 # (src/core/mppi/*.cpp) are compiled once, in r2r_core, and call the kernels of the backend that
-# MppiSettings::isa resolves to. A backend's target flags, if it ever needs its own, go on its
-# object library only (the installed package forces none on consumers).
+# MppiSettings::isa resolves to. Every object here is compiled with the same flags (r2r_flags),
+# so the inline kernels the backends share with the phase files (kernels.hpp, lanes.hpp, Eigen)
+# are one definition; a backend that ever gets its own -m flags (on its object library only, never
+# on the installed package's consumers) must keep those inline functions in its own namespace.
 foreach(isa ${R2R_MPPI_ISAS})
   file(GLOB r2r_backend_sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/core/mppi/backend/${isa}/*.cpp)
   add_library(r2r_mppi_${isa} OBJECT ${r2r_backend_sources})
