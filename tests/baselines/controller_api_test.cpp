@@ -118,9 +118,12 @@ TEST(ControllerApi, EveryKindReportsNAndItsDiagnosticsThroughTheBase) {
       EXPECT_EQ(*d.find("qp_status"), static_cast<double>(l->diagnostics().qp_status));
       EXPECT_EQ(*d.find("active_constraints"), l->diagnostics().active_constraints);
     }
-    if (const auto* p = dynamic_cast<const PiController*>(&core))
+    if (const auto* p = dynamic_cast<const PiController*>(&core)) {
       EXPECT_EQ(*d.find("integrator_max_abs"), p->integrators().cwiseAbs().maxCoeff());
-    if (parsed.startup) EXPECT_EQ(*d.find("tension_control"), dynamic_cast<const StartupSequence&>(*c).tension_control() ? 1.0 : 0.0);
+    }
+    if (parsed.startup) {
+      EXPECT_EQ(*d.find("tension_control"), dynamic_cast<const StartupSequence&>(*c).tension_control() ? 1.0 : 0.0);
+    }
   }
 }
 

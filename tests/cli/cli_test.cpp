@@ -699,7 +699,7 @@ TEST_F(Cli, SetFlagEqualsTheKeyInTheFile) {
   const auto without_timing = [](const Csv& csv) {
     std::vector<std::vector<std::string>> rows = csv.cells;
     const std::size_t ct = static_cast<std::size_t>(csv.col("compute_time_s"));
-    for (auto& r : rows) r.erase(r.begin() + static_cast<std::ptrdiff_t>(ct));
+    for (auto& row : rows) row.erase(row.begin() + static_cast<std::ptrdiff_t>(ct));
     return rows;
   };
   EXPECT_EQ(without_timing(read_csv(a)), without_timing(read_csv(b)));
