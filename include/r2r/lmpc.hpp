@@ -208,6 +208,11 @@ class LmpcController final : public Controller {
   void linearize(const ReferencePoint& ref0);
   void build_gradient_and_bounds(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref);
   void safe_control(std::span<const ReferencePoint> ref);
+  /// diag_.plan = u_eq + du per step, held to the torque limits (the plan both QP paths send).
+  void plan_from(const Eigen::VectorXd& du, std::span<const ReferencePoint> ref);
+  /// The output's last check on both paths: a non-finite torque becomes the safe control; the sent
+  /// torque is remembered (u_last_).
+  void hold_output(std::span<const ReferencePoint> ref);
   void step_sparse(const Eigen::VectorXd& x, std::span<const ReferencePoint> ref);
   /// Plan cost (the QP's objective plus its constant) of du (N H, k-major) by simulating the linear
   /// model, the L1 term with exact |e|: how the fallback ranks the capped iterate and the shifted plan.

@@ -9,6 +9,7 @@
 #include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
@@ -98,7 +99,7 @@ void PiController::reset() {
 }
 
 const ControlOutput& PiController::step(const ControlInput& in) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = util::Clock::now();
   const int n = n_;
   out_.iterations = 0;
   out_.cost = 0.0;
@@ -151,7 +152,7 @@ const ControlOutput& PiController::step(const ControlInput& in) {
   if (!out_.u.allFinite()) out_.u.setZero();
   u_last_ = out_.u;
   have_last_ = true;
-  out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out_.compute_time_s = util::seconds_since(t0);
   return out_;
 }
 

@@ -10,6 +10,7 @@
 #include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
@@ -50,14 +51,14 @@ void StartupSequence::reset() {
 
 const ControlOutput& StartupSequence::step(const ControlInput& in) {
   if (switched_) return inner_->step(in);
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = util::Clock::now();
   const int n = model_.n();
   const bool ok = in.x != nullptr && !in.reference.empty() && in.reference[0].T.size() == n &&
                   in.reference[0].v.size() == n && in.reference[0].T.allFinite() && in.reference[0].v.allFinite() &&
                   state_is_valid(model_, *in.x);
   if (!ok) {  // no take-up on a bad measurement: hold the last torque (zero before the first)
     out_.status = ControlStatus::kInvalidState;
-    out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out_.compute_time_s = util::seconds_since(t0);
     return out_;
   }
   const ReferencePoint& r = in.reference[0];
@@ -82,7 +83,7 @@ const ControlOutput& StartupSequence::step(const ControlInput& in) {
   out_.status = ControlStatus::kOk;
   out_.iterations = 0;
   out_.cost = 0.0;
-  out_.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out_.compute_time_s = util::seconds_since(t0);
   return out_;
 }
 

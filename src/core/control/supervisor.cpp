@@ -7,6 +7,7 @@
 
 #include "r2r/diagnostics.hpp"
 #include "r2r/error.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
@@ -239,9 +240,9 @@ const ControlOutput& SupervisedController::step(const ControlInput& in) {
     sup_.reset(in.reference.empty() ? Eigen::VectorXd() : in.reference[0].u_eq);
     first_ = false;
   }
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = util::Clock::now();
   const ControlOutput& o = inner_->step(in);
-  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double took = util::seconds_since(t0);
   const bool missed = budget_s_ > 0.0 && took > budget_s_;
   out_.status = o.status;
   out_.iterations = o.iterations;

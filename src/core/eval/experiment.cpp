@@ -14,6 +14,7 @@
 
 #include "r2r/error.hpp"
 #include "util/thread_pool.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
@@ -86,9 +87,9 @@ const JobResult* ExperimentResult::find(const std::string& scenario, const std::
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using util::Clock;
+using util::seconds_since;
 
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
 
 std::string job_label(const ExperimentJob& job, std::size_t index) {
   return "job " + std::to_string(index) + " (" + job.scenario.name + " / " + job.controller + " / seed " +

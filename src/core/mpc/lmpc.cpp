@@ -21,15 +21,14 @@
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
 #include "r2r/prediction.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using util::Clock;
+using util::seconds_since;
 
 }  // namespace
 
@@ -396,6 +395,24 @@ void LmpcController::safe_control(std::span<const ReferencePoint> ref) {
   if (!out_.u.allFinite()) out_.u.setZero();
 }
 
+void LmpcController::plan_from(const Eigen::VectorXd& du, std::span<const ReferencePoint> ref) {
+  const int n = n_;
+  for (int k = 0; k < h_; ++k) {
+    const ReferencePoint& rk = ref_at(ref, k);
+    diag_.plan.row(k) = (rk.u_eq + du.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
+  }
+}
+
+void LmpcController::hold_output(std::span<const ReferencePoint> ref) {
+  if (!out_.u.allFinite()) {
+    out_.status = ControlStatus::kSolverFailed;
+    have_prev_ = false;
+    safe_control(ref);
+  }
+  u_last_ = out_.u;
+  have_last_ = true;
+}
+
 const ControlOutput& LmpcController::step(const ControlInput& in) {
   const auto t0 = Clock::now();
   const int n = n_, H = h_, nu = n * H;
@@ -457,10 +474,7 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
   } else {
     du_cand_ = solver_->x().head(nu);
     if (capped) apply_fallback(*in.x, du_cand_, ref);
-    for (int k = 0; k < H; ++k) {
-      const ReferencePoint& rk = ref_at(ref, k);
-      diag_.plan.row(k) = (rk.u_eq + du_cand_.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
-    }
+    plan_from(du_cand_, ref);
     rate_clamp_plan(diag_.plan);
     out_.u = diag_.plan.row(settings_.input_delay ? 1 : 0).transpose();
     out_.status = capped ? ControlStatus::kMaxIterations : ControlStatus::kOk;
@@ -468,13 +482,7 @@ const ControlOutput& LmpcController::step(const ControlInput& in) {
     plan_prev_ = diag_.plan;
     have_prev_ = true;
   }
-  if (!out_.u.allFinite()) {
-    out_.status = ControlStatus::kSolverFailed;
-    have_prev_ = false;
-    safe_control(ref);
-  }
-  u_last_ = out_.u;
-  have_last_ = true;
+  hold_output(ref);
   if (observer_) observer_->commanded(out_.u);
   out_.compute_time_s = seconds_since(t0);
   return out_;

@@ -98,23 +98,14 @@ void LmpcController::step_sparse(const Eigen::VectorXd& x, std::span<const Refer
     safe_control(ref);
   } else {
     if (capped) apply_fallback(x, du_cand_, ref);
-    for (int k = 0; k < H; ++k) {
-      const ReferencePoint& rk = ref_at(ref, k);
-      diag_.plan.row(k) = (rk.u_eq + du_cand_.segment(k * n, n)).cwiseMax(u_min_).cwiseMin(u_max_).transpose();
-    }
+    plan_from(du_cand_, ref);
     out_.u = diag_.plan.row(0).transpose();
     out_.status = capped ? ControlStatus::kMaxIterations : ControlStatus::kOk;
     out_.cost = capped ? plan_cost(x, du_cand_, ref) : info.objective + sp.cost_constant();
     plan_prev_ = diag_.plan;
     have_prev_ = true;
   }
-  if (!out_.u.allFinite()) {
-    out_.status = ControlStatus::kSolverFailed;
-    have_prev_ = false;
-    safe_control(ref);
-  }
-  u_last_ = out_.u;
-  have_last_ = true;
+  hold_output(ref);
 }
 
 }  // namespace r2r

@@ -11,6 +11,7 @@
 #include "r2r/effects_model.hpp"
 #include "r2r/error.hpp"
 #include "r2r/mppi.hpp"
+#include "util/clock.hpp"
 
 namespace r2r {
 
@@ -124,7 +125,7 @@ struct MppiReferenceController::Impl {
   }
 
   const ControlOutput& step(const ControlInput& in) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = util::Clock::now();
     bool valid = in.x && in.x->size() == 2 * n && !in.reference.empty() && state_is_valid(model, *in.x) &&
                  (!observer || observer->usable(in));
     if (!valid) {
@@ -319,7 +320,7 @@ struct MppiReferenceController::Impl {
     diag.status = status;
     diag.iterations = out.iterations;
     if (observer) observer->commanded(out.u);
-    out.compute_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.compute_time_s = util::seconds_since(t0);
     diag.time_total_s = out.compute_time_s;
     return out;
   }

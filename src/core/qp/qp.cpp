@@ -14,15 +14,14 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "util/clock.hpp"
 
 namespace r2r::qp {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using util::Clock;
+using util::seconds_since;
 }  // namespace
 
 const char* to_string(QpStatus s) {
