@@ -130,8 +130,8 @@ TEST(SettingsSchema, OldEnumSpellingsAreReadWithAWarning) {
   EXPECT_EQ(read_pi_settings(f).anti_windup, AntiWindup::kBackCalculation);
   EXPECT_EQ(make_mppi_settings(g).fill, FillRule::kRepeatLast);
   EXPECT_EQ(read_pi_settings(g).anti_windup, AntiWindup::kClamping);
-  EXPECT_EQ(to_string(FillRule::kRepeatLast), "repeat_last");
-  EXPECT_EQ(to_string(AntiWindup::kBackCalculation), "back_calculation");
+  EXPECT_EQ(std::string(to_string(FillRule::kRepeatLast)), "repeat_last");
+  EXPECT_EQ(std::string(to_string(AntiWindup::kBackCalculation)), "back_calculation");
   expect_config_error([] { (void)scenario("[mppi]\nfill = \"repeated\"\n"); }, "mppi.fill", "\"repeat_last\"");
 }
 
