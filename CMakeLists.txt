@@ -84,6 +84,12 @@ message(STATUS "r2r: MPPI CPU paths ${R2R_MPPI_ISAS} (isa = auto: ${R2R_MPPI_BAC
 if(R2R_SANITIZE)
   target_compile_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   target_link_options(r2r_flags INTERFACE -fsanitize=${R2R_SANITIZE})
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    # The sanitizer preset's -O1 inlines the intrinsics' `__m512 __Y = __Y;` in contexts where GCC 12
+    # reports GCC bug 105593 (above) as -Wuninitialized instead of -Wmaybe-uninitialized: ~680
+    # warnings per build from Eigen's AVX-512 packets. The optimised build keeps -Wuninitialized.
+    target_compile_options(r2r_flags INTERFACE -Wno-uninitialized)
+  endif()
 endif()
 
 # ---- CUDA backend of MPPI (src/core/mppi/backend/cuda/, docs/mppi.md "CUDA backend") ----
