@@ -15,7 +15,7 @@ const std::vector<Key<LineParams>>& line_keys() {
   static const std::vector<Key<S>> k = {
       {.key = "n", .min = 1, .max = limits::kMaxSpans,
        .doc = "number of spans = number of actuated rollers (not in [plant.line]: the plant has the same N)",
-       .default_text = "6", .rule_text = "integer in [1, 10000]"},
+       .default_text = "6"},
       {.key = "E", .field = R2R_FIELD(S, E), .rule = Rule::kPositive, .unit = "Pa", .doc = "web modulus of span i"},
       {.key = "A", .field = R2R_FIELD(S, A), .rule = Rule::kPositive, .unit = "m^2", .doc = "web cross-section of span i"},
       {.key = "EA", .unit = "N",

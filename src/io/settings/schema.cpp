@@ -74,6 +74,8 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
           }
         },
         k.field.v);
+    if (type.empty() && k.max != INT32_MAX)  // a key read by hand with an integer range (line.n)
+      type = "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
     if (!k.rule_text.empty()) type = k.rule_text;
     if (!k.default_text.empty()) def = k.default_text;
     std::string doc(k.doc);
@@ -289,12 +291,8 @@ void warn_deprecated_value(const TableReader& r, std::string_view key, std::stri
 }
 
 void warn_deprecated(const TableReader& r, std::string_view old_key, std::string_view new_key) {
-  const std::string msg = r.location(old_key) + ": warning: " + r.field(old_key) + " is deprecated, use " + r.field(new_key) +
-                          " (the old spelling is read until the next release)";
-  std::lock_guard<std::mutex> lock(g_warn_mutex);
-  if (!g_warned.insert(msg).second) return;
-  if (g_sink) g_sink(msg);
-  else std::cerr << "r2r: " << msg << "\n";
+  warn_once(r.location(old_key) + ": warning: " + r.field(old_key) + " is deprecated, use " + r.field(new_key) +
+            " (the old spelling is read until the next release)");
 }
 
 }  // namespace r2r::io

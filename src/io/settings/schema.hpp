@@ -80,7 +80,7 @@ void warn_deprecated(const TableReader& r, std::string_view old_key, std::string
 /// "file:line: warning: section.key = \"old\" is deprecated, use \"new\" ..." (once per message).
 void warn_deprecated_value(const TableReader& r, std::string_view key, std::string_view old_value, std::string_view new_value);
 
-/// Reads a Choice entry: one of its options, or a deprecated spelling (warned, then mapped).
+/// Reads a Choice entry that is present: one of its options, or a deprecated spelling (warned, then mapped).
 template <class S>
 std::string read_choice(TableReader& r, std::string_view name, const Choice<S>& c, const S& s) {
   std::vector<std::string> accepted = split_options(c.options);
@@ -90,7 +90,6 @@ std::string read_choice(TableReader& r, std::string_view name, const Choice<S>& 
       const std::size_t gt = pair.find('>');
       old.emplace_back(pair.substr(0, gt), pair.substr(gt + 1));
     }
-  if (!r.has(name)) return c.get(s);
   for (const auto& [from, to] : old) accepted.push_back(from);
   std::string v = r.string(name, c.get(s), accepted);
   for (std::size_t i = 0; i < old.size(); ++i)
