@@ -64,17 +64,13 @@ void register_control(CLI::App& app) {
     o->s.supervisor = supervisor_settings(o->sup);
     io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
-    io::ControllerOverrides ov;
-    if (o->seed) {
-      f.scenario.plant.seed = *o->seed;
-      ov.seed = *o->seed;
-    }
+    if (o->seed) f = io::with_run_seed(std::move(f), *o->seed);
     o->s.supervisor.validate(f.scenario.line.n());
     if (io::parse_controller_kind(o->controller).oracle)
       throw ConfigError("--controller = '" + o->controller +
                         "': '+oracle' reads the simulated plant's true hidden states, which a line over the "
                         "fieldbus does not have (use it with r2r run, wins or study)");
-    auto ctrl = io::make_controller(o->controller, f, ov);
+    auto ctrl = io::make_controller(o->controller, f);
     install_stop_handlers();
     const fieldbus::ControlResult r = fieldbus::run_control(f.scenario, *ctrl, o->s, stop_flag());
     // The runs before a restart of the line go beside --out: <stem>.before-restart-<i><ext>.

@@ -3,8 +3,9 @@
 #include <iostream>
 #include <memory>
 #include <string>
-#include <type_traits>
-#include <variant>
+#include <map>
+#include <optional>
+#include <vector>
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
@@ -15,6 +16,7 @@
 #include "r2r/io/csv.hpp"
 #include "r2r/io/prediction_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/lmpc.hpp"
 #include "summary.hpp"
@@ -25,22 +27,18 @@
 namespace r2r::app {
 
 namespace {
-/// The flags of the settings schema (io::run_flags: each a key of [mppi] / [lmpc] / [cost]).
-void add_settings_flags(CLI::App* sub, io::ControllerOverrides& ov) {
+/// The flags of the settings schema (io::run_flags: keys of [mppi] / [lmpc] / [cost] / [controller]
+/// with a flag), each kept as text (CLI11 checks it with the flag's rule) and applied as a section
+/// value (io::flag_section_value).
+void add_settings_flags(CLI::App* sub, std::map<std::string, std::optional<std::string>>& given) {
   for (const io::RunFlag& f : io::run_flags()) {
-    std::visit(
-        [&](auto m) {
-          using M = decltype(m);
-          if constexpr (std::is_same_v<M, std::optional<long> io::ControllerOverrides::*>)
-            sub->add_option(f.flag, ov.*m, f.doc)->check(cli::integer_in(f.min, f.max));
-          else if constexpr (std::is_same_v<M, std::optional<double> io::ControllerOverrides::*>)
-            sub->add_option(f.flag, ov.*m, f.doc)->check(cli::finite_number(f.positive));
-          else if constexpr (std::is_same_v<M, std::optional<bool> io::ControllerOverrides::*>)
-            sub->add_flag_callback(f.flag, [&ov, m] { ov.*m = true; }, f.doc);
-          else
-            sub->add_option(f.flag, ov.*m, f.doc)->check(CLI::IsMember(f.choices));
-        },
-        f.member);
+    std::optional<std::string>& text = given[f.name];  // std::map: the reference stays valid
+    switch (f.type) {
+      case io::RunFlag::Type::kInteger: sub->add_option(f.flag, text, f.doc)->check(cli::integer_in(f.min, f.max)); break;
+      case io::RunFlag::Type::kNumber: sub->add_option(f.flag, text, f.doc)->check(cli::finite_number(f.positive)); break;
+      case io::RunFlag::Type::kBool: sub->add_flag_callback(f.flag, [&text] { text = "true"; }, f.doc); break;
+      case io::RunFlag::Type::kChoice: sub->add_option(f.flag, text, f.doc)->check(CLI::IsMember(f.choices)); break;
+    }
   }
 }
 
@@ -59,7 +57,7 @@ void register_run(CLI::App& app) {
     std::string scenario, controller = "mppi", out;
     std::optional<std::uint64_t> seed;
     std::string noise = "on";
-    io::ControllerOverrides ov;
+    std::map<std::string, std::optional<std::string>> flags;  // --samples, --horizon, ...: as given
     std::string band;           // --band: replaces the scenario's [quality] band
     std::vector<std::string> set;  // --set [section.]key=value: any controller-section key
     bool supervise = false;     // issue 22: the safety supervisor after the controller
@@ -85,7 +83,7 @@ void register_run(CLI::App& app) {
                   "the value is TOML, read with the file's rules; repeatable")
       ->take_all();
   sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
-  add_settings_flags(sub, o->ov);
+  add_settings_flags(sub, o->flags);
   // --- issue 22 (fieldbus): the safety supervisor (docs/fieldbus.md, "Safety supervisor") ---
   CLI::Option* sup_flag = sub->add_flag("--supervise", o->supervise,
                                         "Put the safety supervisor after the controller (limits, trips, PI fallback); adds a supervisor column");
@@ -100,20 +98,30 @@ void register_run(CLI::App& app) {
   sub->callback([o] {
     if (!o->out.empty()) io::check_output_path(o->out, {o->scenario}, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
-    if (!o->set.empty()) f = io::with_section_values(f, parse_set_flags(o->set, o->controller), "--set");
-    if (!o->band.empty()) set_band(f, o->band);
-    if (o->seed) {
-      f.scenario.plant.seed = *o->seed;
-      o->ov.seed = *o->seed;
+    // --set, then the flags: section values of the kind's sections, read and validated by the
+    // sections' readers (a later value of the same key wins: a flag over --set).
+    std::vector<io::SectionValue> values;
+    std::string where;
+    if (!o->set.empty()) {
+      values = parse_set_flags(o->set, o->controller);
+      where = "--set";
     }
+    for (const io::RunFlag& flag : io::run_flags())
+      if (const std::optional<std::string>& text = o->flags[flag.name]) {
+        where += (where.empty() ? "" : "/") + flag.flag;
+        if (auto v = io::flag_section_value(flag, *text, o->controller, flag.flag)) values.push_back(std::move(*v));
+      }
+    if (!values.empty()) f = io::with_section_values(f, values, where);
+    if (!o->band.empty()) set_band(f, o->band);
+    if (o->seed) f = io::with_run_seed(std::move(f), *o->seed);
     if (o->noise == "off") f.scenario.plant.noise = false;
-    auto ctrl = io::make_controller(o->controller, f, o->ov);
+    auto ctrl = io::make_controller(o->controller, f);
     if (const std::string note = lmpc_note(*ctrl); !note.empty()) std::cerr << "r2r: note: " << note << "\n";
     if (const io::ControllerKind kind = io::parse_controller_kind(o->controller); kind.kf || (kind.base != "pi" && kind.base != "ff")) {
-      const std::string note = io::prediction_model_note(io::prediction_model(f, o->ov), f.scenario.dt);
+      const std::string note = io::prediction_model_note(io::prediction_model(f), f.scenario.dt);
       if (!note.empty()) std::cerr << "r2r: note: " << note << "\n";
     }
-    for (const std::string& w : io::reference_torque_warnings(o->controller, f, o->ov))
+    for (const std::string& w : io::reference_torque_warnings(o->controller, f))
       std::cerr << "r2r: warning: " << w << "\n";
     // issue 22: --supervise wraps the controller in the safety supervisor.
     SupervisedController* supervised = nullptr;

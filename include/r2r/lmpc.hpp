@@ -58,8 +58,12 @@ enum class LmpcVariant {
 };
 
 struct LmpcSettings {
+  /// The horizon's lower limit, shared by validate() and the key tables of [lmpc], [lmpc_l1] and
+  /// [mppi] (a file's horizon, every controller's: >= 2 control moves).
+  static constexpr int kMinHorizon = 2;
+
   LmpcVariant variant = LmpcVariant::kQuadratic;
-  int horizon = 9;  ///< H: control moves and predicted steps (>= 2); the paper's 9
+  int horizon = 9;  ///< H: control moves and predicted steps (>= kMinHorizon); the paper's 9
   /// Diagonal of Q (2N entries: tensions [1/N^2], then speeds [s^2/m^2]); empty = default_q(N).
   std::vector<double> q;
   double terminal_weight = 1.0;  ///< w_H: Q (and the L1 weight) at x_H is w_H times the stage one

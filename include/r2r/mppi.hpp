@@ -89,6 +89,11 @@ const char* to_string(FillRule v);
 const char* to_string(CollapseRemedy v);
 
 struct MppiSettings {
+  // The limits that validate() and the [mppi] key table share (src/io/settings/settings_keys.cpp;
+  // tests/io/settings_rules_test.cpp checks that the two agree at every boundary).
+  static constexpr int kMaxThreads = 256;           ///< threads in [1, kMaxThreads]
+  static constexpr int kMaxParameterSamples = 64;   ///< parameter_samples in [1, kMaxParameterSamples]
+
   int samples = 30000;   ///< K rollouts
   /// Control moves (>= 1), as a scenario's `horizon` key, `--horizon` and LmpcSettings count them.
   /// Algorithm 1's H = horizon + 1 (states x_1..x_H, controls u_1..u_{H-1}) is mppi_steps().
@@ -101,7 +106,7 @@ struct MppiSettings {
   /// half the Philox calls; 65536 equally likely values within 1.5e-6 of the exact quantiles,
   /// |eps| <= 4.33). A different stream: results differ from the default's.
   NormalTransform normals = NormalTransform::kBoxMuller;
-  int threads = 1;       ///< worker threads (results do not depend on it)
+  int threads = 1;       ///< worker threads, 1..kMaxThreads (results do not depend on it)
   CostIntegration cost_integration = CostIntegration::kDt;
   ControlCostReference control_cost = ControlCostReference::kDeviation;
   FillRule fill = FillRule::kRepeatLast;
@@ -153,7 +158,7 @@ struct MppiSettings {
   /// perturbation is rolled out under all M and its path cost is their mean or CVaR (risk).
   std::vector<double> uncertainty_ea, uncertainty_f, uncertainty_j;
   UncertaintyDistribution uncertainty_distribution = UncertaintyDistribution::kNormal;
-  int parameter_samples = 1;  ///< M parameter sets per step (1..64)
+  int parameter_samples = 1;  ///< M parameter sets per step (1..kMaxParameterSamples)
   UncertaintyRisk risk = UncertaintyRisk::kMean;
   double cvar_alpha = 0.75;   ///< CVaR level in (0, 1) (risk = cvar)
   /// Whether the uncertainty sampling is on (any uncertainty_* entry > 0).

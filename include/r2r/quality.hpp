@@ -29,7 +29,8 @@ struct QualitySettings {
   ToleranceBand band;                    ///< the tolerance band (band, band_unit; include/r2r/band.hpp)
   double t_min = 0.0;                    ///< [N] wrinkle/slack threshold
   double t_max = 1e300;                  ///< [N] tear threshold (> t_min)
-  int p = 8;                             ///< exponent of the max surrogate (2..32)
+  static constexpr int kMinP = 2, kMaxP = 32;  ///< p's limits (validate() and the [quality] key table)
+  int p = 8;                             ///< exponent of the max surrogate (kMinP..kMaxP)
   double scale = 1.0;                    ///< [N] deviation scale of the max surrogate (> 0)
   double weight = 0.0;                   ///< MPPI weight of the criterion's term (0 = not added)
   /// band criterion: give lmpc-l1 the dead-zone L1 (the convex envelope of the band count) instead

@@ -260,9 +260,11 @@ HeldController::~HeldController() {
 
 std::vector<std::string> kinds() { return io::controller_kinds(); }
 
-// The keywords are the overrides of the settings schema (io::run_flags, as `r2r run`'s flags) and seed.
-io::ControllerOverrides overrides_from(const py::dict& kw) {
-  io::ControllerOverrides o;
+// The keywords that are flags (io::run_flags, as `r2r run`'s, with its rules) as section values of
+// the kind's sections (io::flag_section_value), and seed (the run seed: ScenarioFile::run_seed).
+std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const std::string& kind,
+                                               std::optional<std::uint64_t>& seed) {
+  std::vector<io::SectionValue> out;
   for (auto item : kw) {
     std::string key = item.first.cast<std::string>();
     const py::handle v = item.second;
@@ -270,16 +272,15 @@ io::ControllerOverrides overrides_from(const py::dict& kw) {
     if (key == "seed") {
       if (py::isinstance<py::bool_>(v) || !py::isinstance<py::int_>(v) || v.cast<py::int_>() < py::int_(0))
         raise(config_error, "seed = " + py::repr(v).cast<std::string>() + ": must be a non-negative integer");
-      o.seed = v.cast<std::uint64_t>();
+      seed = v.cast<std::uint64_t>();
       continue;
     }
-    const io::RunFlag* flag = nullptr;
-    std::string names;
-    for (const io::RunFlag& f : io::run_flags()) {
-      if (f.name == key) flag = &f;
-      names += f.name + ", ";
+    const io::RunFlag* flag = io::find_run_flag(key);
+    if (!flag) {
+      std::string names;
+      for (const io::RunFlag& f : io::run_flags()) names += f.name + ", ";
+      raise(config_error, "unknown override '" + key + "' (one of " + names + "seed)");
     }
-    if (!flag) raise(config_error, "unknown override '" + key + "' (one of " + names + "seed)");
     // Python values as the flag's text, checked by the same rules as `r2r run`.
     std::string text;
     const bool is_bool = py::isinstance<py::bool_>(v);
@@ -303,12 +304,13 @@ io::ControllerOverrides overrides_from(const py::dict& kw) {
         break;
     }
     try {
-      io::set_override(o, *flag, text, key + " = " + py::repr(v).cast<std::string>());
+      if (auto sv = io::flag_section_value(*flag, text, kind, key + " = " + py::repr(v).cast<std::string>()))
+        out.push_back(std::move(*sv));
     } catch (const ConfigError& e) {
       raise(config_error, e.what());
     }
   }
-  return o;
+  return out;
 }
 
 namespace {
@@ -345,11 +347,10 @@ std::string toml_literal(const py::handle& v, const std::string& where) {
 Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw) {
   Settings out;
   py::dict flags;
-  std::vector<io::SectionValue> values;
+  std::vector<io::SectionValue> values;  // the other keys, then the flags (a later one wins, as before)
   for (auto item : kw) {
     const std::string key = item.first.cast<std::string>();
-    bool is_flag = key == "seed" || key == "lambda_";
-    for (const io::RunFlag& f : io::run_flags()) is_flag = is_flag || f.name == key;
+    const bool is_flag = key == "seed" || key == "lambda_" || io::find_run_flag(key) != nullptr;
     if (is_flag) {
       flags[item.first] = item.second;
     } else if (key == "sections") {
@@ -373,12 +374,14 @@ Settings settings_from(const io::ScenarioFile& file, const std::string& kind, co
       }
     }
   }
-  out.overrides = overrides_from(flags);
+  std::optional<std::uint64_t> seed;
+  for (io::SectionValue& v : flag_values_from(flags, kind, seed)) values.push_back(std::move(v));
   try {
     out.file = io::with_section_values(file, values, "make_controller");
   } catch (const ConfigError& e) {
     raise(config_error, e.what());
   }
+  if (seed) out.file = io::with_run_seed(std::move(out.file), *seed);
   return out;
 }
 
@@ -531,7 +534,7 @@ void bind_controllers(py::module_& m) {
       "_make_controller",
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
         const Settings st = settings_from(s.file, kind, kw);
-        std::unique_ptr<Controller> c = io::make_controller(kind, st.file, st.overrides);
+        std::unique_ptr<Controller> c = io::make_controller(kind, st.file);
         return py::cast(std::move(c));
       },
       py::arg("scenario"), py::arg("kind"), py::arg("overrides"));

@@ -60,10 +60,10 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec, const 
     const Settings st = settings_from(s.file, kind, spec[py::int_(1)].cast<py::dict>());
     // The kind parsed once; validated once here (clear error before any thread starts), like the CLI.
     const io::ControllerKind k = io::parse_controller_kind(kind);
-    (void)io::make_controller(k, st.file, st.overrides);
+    (void)io::make_controller(k, st.file);
     // The seeded factory of r2r study / wins (io::seeded_controller_factory): the run seed keys the
     // controller's sampling, as `r2r run --seed` does.
-    return io::seeded_controller_factory(k, std::make_shared<const io::ScenarioFile>(st.file), st.overrides);
+    return io::seeded_controller_factory(k, std::make_shared<const io::ScenarioFile>(st.file));
   }
   if (!PyCallable_Check(spec.ptr()))
     throw py::type_error("controller spec: must be (kind, overrides) or a callable seed -> r2r.Controller");

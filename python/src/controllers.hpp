@@ -3,8 +3,11 @@
 // that lets a Python object run where C++ owns a controller (the experiment runner), and the
 // factory shared by make_controller and the runner (io::make_controller plus the CLI's nmpc).
 #include <chrono>
+#include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "common.hpp"
 #include "r2r/controller.hpp"
@@ -47,15 +50,15 @@ class HeldController final : public Controller {
   Controller* c_;
 };
 
-/// Overrides from Python keyword arguments (samples=, iterations=, target_ess=, cost=, ...): the
-/// settings schema's overrides (io::run_flags) with the CLI's flag rules. Raises ConfigError for unknown names or values breaking a rule.
-io::ControllerOverrides overrides_from(const py::dict& kw);
-/// The keywords of make_controller: the overrides (run flags, seed), and every other key of a
+/// The keywords that are flags (samples=, iterations=, target_ess=, cost=, ...: io::run_flags, with
+/// the CLI's rules) as section values of kind's sections; seed= into `seed`. Raises ConfigError for
+/// unknown names or values breaking a rule.
+std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const std::string& kind, std::optional<std::uint64_t>& seed);
+/// The keywords of make_controller: the flags, seed (the file's run seed), and every other key of a
 /// controller section, bare (kp=0.3: the section that has it, io::section_of_key) or as
 /// sections={"pi": {"kp": 0.3}}, set in a copy of the scenario's sections and validated with them.
 struct Settings {
   io::ScenarioFile file;
-  io::ControllerOverrides overrides;
 };
 Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw);
 std::vector<std::string> kinds();

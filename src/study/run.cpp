@@ -18,6 +18,7 @@
 #include "r2r/experiment.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/io/settings_keys.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/memory_estimate.hpp"
 #include "r2r/study.hpp"
@@ -102,10 +103,13 @@ struct Plan {
   ControllerFactory factory(std::size_t sc, std::size_t row, std::optional<double> r_scale) const {
     std::shared_ptr<const io::ScenarioFile> f = files[sc];
     const io::SuiteRow& r = suite->rows[row];
-    io::ControllerOverrides ov = r.ov;
-    if (r_scale) ov.r_scale = *r_scale;
-    if (r.sections) f = std::make_shared<const io::ScenarioFile>(io::scenario_for_row(*f, r));
-    return io::seeded_controller_factory(r.parsed, std::move(f), ov);
+    std::vector<io::SectionValue> extra;
+    if (r_scale)
+      if (auto v = io::flag_section_value(*io::find_run_flag("r_scale"), check::fmt(*r_scale), r.kind, "r_scale"))
+        extra.push_back(std::move(*v));
+    if (r.sections || !r.values.empty() || !extra.empty())
+      f = std::make_shared<const io::ScenarioFile>(io::scenario_for_row(*f, r, extra));
+    return io::seeded_controller_factory(r.parsed, std::move(f));
   }
 };
 
@@ -247,19 +251,36 @@ void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::s
 
 }  // namespace
 
+namespace {
+/// The value (TOML text) a row's flag key sets, or none.
+std::optional<std::string> flag_text(const io::SuiteRow& row, std::string_view flag) {
+  for (const auto& [section, key] : io::flag_keys_of(flag))
+    for (const io::SectionValue& v : row.values)
+      if (v.section == section && v.key == key) return v.toml_value;
+  return std::nullopt;
+}
+/// Sets (or replaces) a row's flag key, as the suite file's key would.
+void set_flag(io::SuiteRow& row, std::string_view flag, const std::string& text) {
+  auto v = io::flag_section_value(*io::find_run_flag(flag), text, row.kind, std::string(flag));
+  if (!v) return;
+  std::erase_if(row.values, [&](const io::SectionValue& o) { return o.section == v->section && o.key == v->key; });
+  row.values.push_back(std::move(*v));
+}
+}  // namespace
+
 std::string adjust_rows(io::Suite& suite, const PaperAdjustments& adj) {
   std::string note;
   for (auto& row : suite.rows) {
     // Every MPPI row, with or without suffixes (mppi+kf, mppi+drive): by the parsed base kind.
-    if (adj.samples && row.parsed.base == "mppi") row.ov.samples = adj.samples;
-    if (adj.backend && row.parsed.base == "mppi") row.ov.backend = adj.backend;
-    if (row.ov.target_ess) {
-      if (adj.ess_iterations) row.ov.iterations = adj.ess_iterations;
-      if (adj.target_ess) row.ov.target_ess = adj.target_ess;
+    if (adj.samples && row.parsed.base == "mppi") set_flag(row, "samples", std::to_string(*adj.samples));
+    if (adj.backend && row.parsed.base == "mppi") set_flag(row, "backend", *adj.backend);
+    if (flag_text(row, "target_ess")) {
+      if (adj.ess_iterations) set_flag(row, "iterations", std::to_string(*adj.ess_iterations));
+      if (adj.target_ess) set_flag(row, "target_ess", check::fmt(*adj.target_ess));
     }
-    if (row.ov.iterations) replace_all(row.description, "{iterations}", std::to_string(*row.ov.iterations));
-    if (row.ov.target_ess) replace_all(row.description, "{target_ess}", fmt("%.0f", *row.ov.target_ess));
-    if (row.ov.samples) replace_all(row.description, "{samples}", std::to_string(*row.ov.samples));
+    if (const auto v = flag_text(row, "iterations")) replace_all(row.description, "{iterations}", *v);
+    if (const auto v = flag_text(row, "target_ess")) replace_all(row.description, "{target_ess}", fmt("%.0f", std::stod(*v)));
+    if (const auto v = flag_text(row, "samples")) replace_all(row.description, "{samples}", *v);
   }
   if (adj.samples) note += " samples=" + std::to_string(*adj.samples);
   if (adj.ess_iterations) note += " ess_iterations=" + std::to_string(*adj.ess_iterations);

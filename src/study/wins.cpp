@@ -72,7 +72,7 @@ WinsResult run_wins(const WinsOptions& opt) {
     quality.push_back(io::read_quality_settings(files.back()));
     quality.back().band = files.back().scenario.band;
     // Fail early on a kind the factory does not know (or bad controller sections).
-    for (const auto& k : kinds) (void)io::make_controller(k, files.back(), {});
+    for (const auto& k : kinds) (void)io::make_controller(k, files.back());
   }
   std::vector<ExperimentJob> jobs;
   const std::vector<std::uint64_t> seeds = seed_range(opt.seeds);

@@ -138,31 +138,29 @@ TEST(LmpcEffects, SparsePathRefusesNamingTheOption) {
 // With no effect the LMPC models (no lag, no rewind roll), +effects is lmpc (paper) or lmpc+drive
 // (rate limit and delay only) bit for bit.
 TEST(LmpcEffects, NoModelEffectIsLmpcBitForBit) {
-  io::ControllerOverrides ov;
   const io::ScenarioFile paper = short_file("paper-tension-step.toml", 80);
   for (const char* base : {"lmpc", "lmpc-l1"}) {
-    const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller(base, paper, ov));
-    const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller(std::string(base) + "+effects", paper, ov));
+    const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller(base, paper));
+    const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller(std::string(base) + "+effects", paper));
     EXPECT_EQ(a.u, b.u) << base;
     EXPECT_EQ(a.x, b.x) << base;
   }
   const io::ScenarioFile drive = short_file("real-drive-rate-delay.toml", 80);
-  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("lmpc+drive", drive, ov));
-  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("lmpc+effects", drive, ov));
+  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("lmpc+drive", drive));
+  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("lmpc+effects", drive));
   EXPECT_EQ(c.u, d.u);
   EXPECT_EQ(c.x, d.x);
 }
 
 TEST(LmpcEffects, SettingsItBuilds) {
-  io::ControllerOverrides ov;
   const io::ScenarioFile f = short_file("real-drive-limits.toml", 5);
-  auto c = io::make_controller("lmpc+effects", f, ov);
+  auto c = io::make_controller("lmpc+effects", f);
   const auto* l = dynamic_cast<const LmpcController*>(c.get());
   ASSERT_NE(l, nullptr);
   EXPECT_TRUE(l->settings().effects_model_any());
   EXPECT_TRUE(l->settings().input_delay);
   EXPECT_FALSE(l->settings().rate_limit.empty());
-  auto p = io::make_controller("lmpc", f, ov);
+  auto p = io::make_controller("lmpc", f);
   EXPECT_FALSE(dynamic_cast<const LmpcController*>(p.get())->settings().effects_model_any());
 }
 
@@ -183,12 +181,11 @@ void expect_clean(const Trajectory& tr, const Controller& c, const std::string& 
 
 // The whole real-drive-limits run (3 s) and 5 s of real-rewind, both variants.
 TEST(LmpcEffects, ClosedLoopsFiniteInLimitsEveryQpSolved) {
-  io::ControllerOverrides ov;
   const io::ScenarioFile drive = load("real-drive-limits.toml");
   const io::ScenarioFile rewind = short_file("real-rewind.toml", 500);
   for (const char* kind : {"lmpc+effects", "lmpc-l1+effects"})
     for (const io::ScenarioFile* f : {&drive, &rewind}) {
-      auto c = io::make_controller(kind, *f, ov);
+      auto c = io::make_controller(kind, *f);
       const Trajectory tr = run_closed_loop(f->scenario, *c);
       expect_clean(tr, *c, std::string(kind) + " on " + f->scenario.name);
     }
@@ -197,12 +194,11 @@ TEST(LmpcEffects, ClosedLoopsFiniteInLimitsEveryQpSolved) {
 // On real-drive-limits the lag state must pay: lower mean IAE than the plain LMPC (which plans
 // with none of the drive) and than lmpc+drive (rate limit and delay, no lag).
 TEST(LmpcEffects, LagPaysOnRealDriveLimits) {
-  io::ControllerOverrides ov;
   const io::ScenarioFile drive = load("real-drive-limits.toml");
   double iae[3] = {};
   const char* kinds[3] = {"lmpc", "lmpc+drive", "lmpc+effects"};
   for (int j = 0; j < 3; ++j) {
-    auto c = io::make_controller(kinds[j], drive, ov);
+    auto c = io::make_controller(kinds[j], drive);
     iae[j] = compute_metrics(run_closed_loop(drive.scenario, *c), drive.scenario).mean_iae;
   }
   std::printf("real-drive-limits mean IAE [N s]: lmpc %.4g, lmpc+drive %.4g, lmpc+effects %.4g\n", iae[0], iae[1], iae[2]);
@@ -217,18 +213,17 @@ TEST(LmpcEffects, LagPaysOnRealDriveLimits) {
 // equilibrium torque follows R (f v/R + R T_N): on 20 s of winding the IAE is below the plain
 // LMPC's, which keeps the core radius.
 TEST(LmpcEffects, RewindModelFollowsTheRadius) {
-  io::ControllerOverrides ov;
   const io::ScenarioFile f = short_file("real-rewind.toml", 2000);
   double iae[2] = {};
   const char* kinds[2] = {"lmpc", "lmpc+effects"};
   for (int j = 0; j < 2; ++j) {
-    auto c = io::make_controller(kinds[j], f, ov);
+    auto c = io::make_controller(kinds[j], f);
     iae[j] = compute_metrics(run_closed_loop(f.scenario, *c), f.scenario).mean_iae;
   }
   std::printf("real-rewind (20 s) mean IAE [N s]: lmpc %.4g, lmpc+effects %.4g\n", iae[0], iae[1]);
   EXPECT_LT(iae[1], iae[0]);
   // One step at a grown radius: the model's last roller has R and J(R).
-  auto c = io::make_controller("lmpc+effects", f, ov);
+  auto c = io::make_controller("lmpc+effects", f);
   auto* l = dynamic_cast<LmpcController*>(c.get());
   ASSERT_NE(l, nullptr);
   const Reference ref = f.scenario.reference();

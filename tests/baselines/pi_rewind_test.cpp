@@ -86,7 +86,7 @@ TEST(PiRewind, StepUsesAdaptedGainsAndTheHoldingTorqueAtTheMeasuredRadius) {
 TEST(PiRewind, FactoryAdaptsOnTheRewindLineAndTheLoopStaysInLimits) {
   r2r::io::ScenarioFile f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/real-rewind.toml");
   f.scenario.duration = 3.0;  // a short slice of the 4-minute wind
-  auto c = r2r::io::make_controller("pi", f, {});
+  auto c = r2r::io::make_controller("pi", f);
   auto* pi = dynamic_cast<PiController*>(c.get());
   ASSERT_NE(pi, nullptr);
   EXPECT_TRUE(pi->rewind_adapted());
@@ -96,7 +96,7 @@ TEST(PiRewind, FactoryAdaptsOnTheRewindLineAndTheLoopStaysInLimits) {
   EXPECT_GE(tr.u.minCoeff(), -50.0);
   // On the paper line (no rewind) the PI keeps its fixed gains.
   r2r::io::ScenarioFile g = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml");
-  auto p = r2r::io::make_controller("pi", g, {});
+  auto p = r2r::io::make_controller("pi", g);
   EXPECT_FALSE(dynamic_cast<PiController*>(p.get())->rewind_adapted());
 }
 

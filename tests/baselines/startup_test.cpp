@@ -106,7 +106,7 @@ TEST(Startup, SuffixForEveryFamilyOnTheSlackStartUp) {
   EXPECT_EQ(k.canonical(), "lmpc+kf+startup");
   EXPECT_NE(r2r::io::controller_kind_rule("pi+startup+startup").find("at most once"), std::string::npos);
   for (const char* kind : {"pi+startup", "lmpc+startup", "lmpc-l1+startup"}) {
-    auto c = r2r::io::make_controller(kind, f, {});
+    auto c = r2r::io::make_controller(kind, f);
     auto* st = dynamic_cast<r2r::StartupSequence*>(c.get());
     ASSERT_NE(st, nullptr) << kind;
     const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);

@@ -2,6 +2,8 @@
 // the file, line and key.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -366,20 +368,17 @@ TEST(BaselineConfig, FactoryBuildsTheBaselines) {
     ASSERT_NE(c, nullptr) << kind;
     EXPECT_EQ(c->name(), kind);
   }
-  r2r::io::ControllerOverrides o;
-  o.r_scale = 2.0;
-  o.horizon = 5;
-  const auto c = r2r::io::make_controller("lmpc", f, o);
+  const auto c = r2r::io::make_controller("lmpc", r2r_test::with_flags(f, {{"r_scale", "2"}, {"horizon", "5"}}, "lmpc"));
   auto* l = dynamic_cast<r2r::LmpcController*>(c.get());
   ASSERT_NE(l, nullptr);
   EXPECT_EQ(l->settings().horizon, 5);
   EXPECT_EQ(l->settings().r_scale, 2.0);
-  o = {};
-  o.r_scale = -1.0;
-  EXPECT_THROW(r2r::io::make_controller("lmpc", f, o), r2r::ConfigError);
-  o = {};
-  o.horizon = 1;
-  EXPECT_THROW(r2r::io::make_controller("lmpc-l1", f, o), r2r::ConfigError);
+  // The flags' rules refuse what the sections' readers would: r_scale > 0, horizon >= 2.
+  EXPECT_THROW(r2r_test::with_flags(f, {{"r_scale", "-1"}}, "lmpc"), r2r::ConfigError);
+  EXPECT_THROW(r2r_test::with_flags(f, {{"horizon", "1"}}, "lmpc-l1"), r2r::ConfigError);
+  // lmpc-l1's horizon flag lands in [lmpc_l1].
+  const auto l1 = r2r::io::make_controller("lmpc-l1", r2r_test::with_flags(f, {{"horizon", "6"}}, "lmpc-l1"));
+  EXPECT_EQ(dynamic_cast<r2r::LmpcController&>(*l1).settings().horizon, 6);
 }
 
 }  // namespace

@@ -2,6 +2,8 @@
 // file:line, key and rule, and every new scenario running with every controller kind.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <cmath>
 #include <filesystem>
 #include <string>
@@ -104,9 +106,7 @@ TEST(EffectsConfig, DriveKindsAndExactCriterionReachTheControllers) {
     EXPECT_GT(l->settings().limit_weight, 0.0);
     EXPECT_DOUBLE_EQ(l->settings().t_max, 45.0);
   }
-  r2r::io::ControllerOverrides ov;
-  ov.samples = 64;
-  auto m = r2r::io::make_controller("mppi+drive", f, ov);
+  auto m = r2r::io::make_controller("mppi+drive", r2r_test::with_flags(f, {{"samples", "64"}}));
   const auto* mp = dynamic_cast<const r2r::MppiController*>(m.get());
   ASSERT_NE(mp, nullptr);
   EXPECT_TRUE(mp->settings().input_delay);
@@ -115,7 +115,7 @@ TEST(EffectsConfig, DriveKindsAndExactCriterionReachTheControllers) {
   EXPECT_TRUE(dynamic_cast<const r2r::LmpcController*>(plain.get())->settings().rate_limit.empty());
   auto err = [&](const std::string& kind, const r2r::io::ScenarioFile& file) -> std::string {
     try {
-      (void)r2r::io::make_controller(kind, file, ov);
+      (void)r2r::io::make_controller(kind, file);
     } catch (const r2r::ConfigError& e) {
       return e.what();
     }
@@ -137,13 +137,12 @@ TEST(EffectsConfig, EveryNewScenarioRunsWithEveryController) {
     r2r::io::ScenarioFile f = r2r::io::load_scenario(e.path().string());
     f.scenario.duration = 5 * f.scenario.dt;
     f.scenario.event_time = 0.0;
-    r2r::io::ControllerOverrides ov;
-    ov.samples = 64;
+    f = r2r_test::with_flags(f, {{"samples", "64"}});
     std::vector<std::string> kinds = {"pi", "ff", "lmpc", "lmpc-l1", "mppi", "lmpc+kf", "lmpc-l1+kf", "mppi+kf", "pi+kf"};
     if (f.scenario.plant.effects.drive.enabled())
       for (const char* k : {"lmpc+drive", "lmpc-l1+drive", "mppi+drive", "lmpc+drive+kf"}) kinds.push_back(k);
     for (const std::string& kind : kinds) {
-      auto c = r2r::io::make_controller(kind, f, ov);
+      auto c = r2r::io::make_controller(kind, f);
       const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
       ASSERT_EQ(tr.steps(), 5) << name << " " << kind;
       EXPECT_TRUE(tr.u.allFinite()) << name << " " << kind;

@@ -3,6 +3,8 @@
 // in-limit torques.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <cmath>
 #include <string>
 
@@ -48,43 +50,40 @@ io::ScenarioFile short_file(const std::string& name, int steps) {
 // No rollout effect in the scenario (the paper's, and one with only a rate limit and a delay,
 // which +effects plans with as +drive does): the same trajectory bit for bit.
 TEST(EffectsKind, NoEffectIsMppiBitForBit) {
-  io::ControllerOverrides ov;
-  ov.samples = 256;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "256"}}); };
   const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
-  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", paper, ov));
-  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects", paper, ov));
+  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", ov(paper)));
+  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects", ov(paper)));
   EXPECT_EQ(a.u, b.u);
   EXPECT_EQ(a.x, b.x);
   const io::ScenarioFile drive = short_file("real-drive-rate-delay.toml", 60);
-  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("mppi+drive", drive, ov));
-  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("mppi+effects", drive, ov));
+  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("mppi+drive", ov(drive)));
+  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("mppi+effects", ov(drive)));
   EXPECT_EQ(c.u, d.u);
   EXPECT_EQ(c.x, d.x);
 }
 
 TEST(EffectsKind, SettingsItBuilds) {
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   const io::ScenarioFile f = short_file("real-backlash.toml", 5);
-  auto c = io::make_controller("mppi+effects", f, ov);
+  auto c = io::make_controller("mppi+effects", ov(f));
   const auto* m = dynamic_cast<const MppiController*>(c.get());
   ASSERT_NE(m, nullptr);
   EXPECT_EQ(m->settings().effects.backlash.rollers, (std::vector<int>{3, 4}));
   EXPECT_GE(m->settings().model_substeps, 4);  // h <= c / (2 k) = 2.5 ms
-  auto plain = io::make_controller("mppi", f, ov);
+  auto plain = io::make_controller("mppi", ov(f));
   EXPECT_FALSE(rollout_effects_any(dynamic_cast<const MppiController*>(plain.get())->settings().effects));
 }
 
 // Closed loops with the effects in the rollouts (few samples, short): finite torques within the
 // [mppi] limits, on two real-* scenarios and with +kf.
 TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
-  io::ControllerOverrides ov;
-  ov.samples = 128;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "128"}}); };
   for (const char* name : {"real-backlash.toml", "real-slack-startup.toml", "real-rewind.toml"}) {
     io::ScenarioFile f = short_file(name, 80);
     f.scenario.event_time = std::min(f.scenario.event_time, 0.2);
     for (const char* kind : {"mppi+effects", "mppi+effects+kf"}) {
-      auto c = io::make_controller(kind, f, ov);
+      auto c = io::make_controller(kind, ov(f));
       const Trajectory tr = run_closed_loop(f.scenario, *c);
       ASSERT_TRUE(tr.u.allFinite()) << name << " " << kind;
       EXPECT_LE(tr.u.cwiseAbs().maxCoeff(), 50.0) << name << " " << kind;
@@ -97,11 +96,10 @@ TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
 // start-up from slack (the whole 5 s run) mppi+kf emitted 75 N m against [mppi] u_max = 50 before
 // EstimatingController clamped it.
 TEST(EffectsKind, KalmanOffsetCorrectionStaysInLimits) {
-  io::ControllerOverrides ov;
-  ov.samples = 128;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "128"}}); };
   const io::ScenarioFile f = short_file("real-slack-startup.toml", 500);
   for (const char* kind : {"mppi+kf", "lmpc+kf", "mppi+effects+kf"}) {
-    auto c = io::make_controller(kind, f, ov);
+    auto c = io::make_controller(kind, ov(f));
     const TorqueBounds lim = c->torque_limits();
     ASSERT_FALSE(lim.hi.empty()) << kind;
     const Trajectory tr = run_closed_loop(f.scenario, *c);

@@ -5,6 +5,8 @@
 // drive's rate limit of the output).
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -75,26 +77,24 @@ TEST(OracleKind, Grammar) {
   EXPECT_NE(io::controller_kind_rule("mppi+kf+oracle").find("needs '+effects'"), std::string::npos);
   EXPECT_NE(io::controller_kind_rule("mppi+effects+oracle+oracle").find("repeats '+oracle'"), std::string::npos);
   EXPECT_NE(io::controller_kind_rule("mppi+effects+orcale").find("+oracle"), std::string::npos);  // the suggestion
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   const io::ScenarioFile f = short_file("real-backlash.toml", 5);
-  EXPECT_THROW((void)io::make_controller("mppi+oracle", f, ov), ConfigError);
-  auto c = io::make_controller("mppi+effects+oracle", f, ov);
+  EXPECT_THROW((void)io::make_controller("mppi+oracle", ov(f)), ConfigError);
+  auto c = io::make_controller("mppi+effects+oracle", ov(f));
   EXPECT_TRUE(dynamic_cast<const MppiController*>(c.get())->settings().effects_oracle);
-  EXPECT_FALSE(dynamic_cast<const MppiController*>(io::make_controller("mppi+effects", f, ov).get())->settings().effects_oracle);
+  EXPECT_FALSE(dynamic_cast<const MppiController*>(io::make_controller("mppi+effects", ov(f)).get())->settings().effects_oracle);
 }
 
 // On every real-* scenario, the hidden states a +oracle controller plans from are the plant's, to
 // the bit (the slack virtual tension while slack; a taut span keeps the load cell's reading), and
 // the torques stay finite and within the limits.
 TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   for (const char* name : {"real-backlash.toml", "real-drive-limits.toml", "real-drive-rate-delay.toml",
                            "real-measurement.toml", "real-mismatch.toml", "real-rewind.toml", "real-slack-startup.toml"}) {
     const io::ScenarioFile f = short_file(name, 40);
     for (const char* kind : {"mppi+effects+oracle", "mppi+effects+oracle+kf", "lmpc+effects+oracle", "lmpc-l1+effects+oracle"}) {
-      auto c = io::make_controller(kind, f, ov);
+      auto c = io::make_controller(kind, ov(f));
       const TorqueBounds lim = c->torque_limits();
       int compared = 0;
       Probe probe(*c, [&](const ControlInput& in, const ControlOutput& out) {
@@ -137,23 +137,21 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
 
 // Without an effect in the rollouts the oracle has nothing to read: mppi+effects+oracle = mppi.
 TEST(OracleKind, EffectFreeIsMppiBitForBit) {
-  io::ControllerOverrides ov;
-  ov.samples = 256;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "256"}}); };
   const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
-  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", paper, ov));
-  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects+oracle", paper, ov));
+  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", ov(paper)));
+  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects+oracle", ov(paper)));
   EXPECT_EQ(a.u, b.u);
   EXPECT_EQ(a.x, b.x);
 }
 
 // A +oracle controller outside the simulation (no plant_effects): the safe torque, kInvalidState.
 TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   const io::ScenarioFile f = short_file("real-drive-limits.toml", 5);
   const Reference ref = f.scenario.reference();
   for (const char* kind : {"mppi+effects+oracle", "lmpc+effects+oracle"}) {
-    auto c = io::make_controller(kind, f, ov);
+    auto c = io::make_controller(kind, ov(f));
     c->reset();
     std::vector<ReferencePoint> window(static_cast<std::size_t>(c->horizon()), ref.at(0.0));
     const Eigen::VectorXd x = f.scenario.initial_state();
@@ -173,11 +171,10 @@ TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
 // is the plant's: delay, rate limit, lag exact over the period) once the start (the holding torque
 // from the controller's line) has decayed.
 TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
   for (const char* kind : {"lmpc+effects+kf", "mppi+effects+kf"}) {
-    auto c = io::make_controller(kind, f, ov);
+    auto c = io::make_controller(kind, ov(f));
     double worst = 0.0;
     int k = 0;
     Probe probe(*c, [&](const ControlInput& in, const ControlOutput&) {
@@ -195,12 +192,11 @@ TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
 // controller plans with (lmpc+effects+kf changed 0.28 N m per period against 0.10 on
 // real-drive-limits). Its output now changes by at most rate_limit dt per period.
 TEST(OracleKind, KalmanWrapperHoldsTheRateLimit) {
-  io::ControllerOverrides ov;
-  ov.samples = 64;
+  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
   const double step = 10.0 * f.scenario.dt;  // [effects.drive] rate_limit = 10 N m/s
   for (const char* kind : {"lmpc+effects+kf", "lmpc+drive+kf", "mppi+effects+kf"}) {
-    auto c = io::make_controller(kind, f, ov);
+    auto c = io::make_controller(kind, ov(f));
     ASSERT_FALSE(c->rate_limits().empty()) << kind;
     const Trajectory tr = run_closed_loop(f.scenario, *c);
     const Reference ref = f.scenario.reference();

@@ -1,6 +1,8 @@
 // The controller factory: one Q for every controller, overrides, unknown kinds.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <fstream>
 #include <sstream>
 
@@ -30,9 +32,7 @@ TEST(ControllerFactory, LmpcTakesTheStateWeightsOfCost) {
   EXPECT_NEAR(lmpc->q_diag()[6], 1e4, 1e-6);
   // The exact-L1 LMPC gets q_L1 = q_l1_factor (100) * Q_11 from [cost]; its R matches MPPI's eq. (8).
   auto c1 = make_controller("lmpc-l1", f);
-  ControllerOverrides small;
-  small.samples = 64;
-  auto m = make_controller("mppi", f, small);
+  auto m = make_controller("mppi", r2r_test::with_flags(f, {{"samples", "64"}}));
   const auto* lmpc_l1 = dynamic_cast<const LmpcController*>(c1.get());
   const auto* mppi = dynamic_cast<const MppiController*>(m.get());
   ASSERT_NE(lmpc_l1, nullptr);
@@ -53,12 +53,7 @@ TEST(ControllerFactory, LmpcOwnWeightsWin) {
 
 TEST(ControllerFactory, OverridesAndUnknownKind) {
   const ScenarioFile f = parse_scenario(shipped("paper-speed-up.toml"), "su.toml");
-  ControllerOverrides o;
-  o.samples = 128;
-  o.horizon = 5;
-  o.iterations = 2;
-  o.target_ess = 40;
-  auto c = make_controller("mppi", f, o);
+  auto c = make_controller("mppi", r2r_test::with_flags(f, {{"samples", "128"}, {"horizon", "5"}, {"iterations", "2"}, {"target_ess", "40"}}));
   const auto* mppi = dynamic_cast<const MppiController*>(c.get());
   ASSERT_NE(mppi, nullptr);
   EXPECT_EQ(mppi->settings().samples, 128);

@@ -3,6 +3,8 @@
 // [cost], [controller], [mppi], [lmpc], [lmpc_l1], [pi] and the one controller factory.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -146,9 +148,8 @@ TEST(SettingsSchema, OneRuleForQ) {
 // Q read once from [cost] and shared by MPPI and the LMPCs (no MPPI cost cast back into Q).
 TEST(SettingsSchema, TrackingWeightsAreSharedFromCost) {
   const ScenarioFile f = scenario("[cost]\nq_tension = [7, 8, 9]\nq_velocity = 11\nq_l1 = 13\n");
-  ControllerOverrides l1;
-  l1.cost = "quadratic+l1";
-  const auto mppi = make_controller("mppi", f, l1);
+  const ScenarioFile l1 = r2r_test::with_flags(f, {{"cost", "quadratic+l1"}});
+  const auto mppi = make_controller("mppi", l1);
   const auto lmpc = make_controller("lmpc", f);
   const auto lmpc_l1 = make_controller("lmpc-l1", f);
   EXPECT_EQ(mppi->name(), "mppi");
@@ -160,7 +161,7 @@ TEST(SettingsSchema, TrackingWeightsAreSharedFromCost) {
   EXPECT_EQ(as<LmpcController>(lmpc_l1).settings().q_l1, 13.0);
   MppiSettings ms;
   CostSpec cost;
-  read_mppi_config(f, ms, cost, l1);
+  read_mppi_config(l1, ms, cost);
   const auto* qt = dynamic_cast<const QuadraticTracking*>(cost.stage[0].term.get());
   ASSERT_NE(qt, nullptr);
   EXPECT_EQ(qt->q(), q);
@@ -172,11 +173,9 @@ TEST(SettingsSchema, TrackingWeightsAreSharedFromCost) {
 TEST(SettingsSchema, OneDefaultForQL1) {
   for (const std::string& extra : {std::string(), std::string("[cost]\nq_l1_factor = 3\n")}) {
     const ScenarioFile f = scenario(extra);
-    ControllerOverrides l1;
-    l1.cost = "quadratic+l1";
     MppiSettings ms;
     CostSpec cost;
-    read_mppi_config(f, ms, cost, l1);
+    read_mppi_config(r2r_test::with_flags(f, {{"cost", "quadratic+l1"}}), ms, cost);
     const auto lmpc_l1 = make_controller("lmpc-l1", f);
     const double q11 = as<LmpcController>(lmpc_l1).q_diag()[0];
     const double factor = extra.empty() ? 100.0 : 3.0;
@@ -215,11 +214,11 @@ TEST(SettingsSchema, OneHorizonMeaning) {
     EXPECT_EQ(as<MppiController>(mppi).settings().horizon, mppi_moves) << extra;
     EXPECT_EQ(as<LmpcController>(lmpc).settings().horizon, lmpc_moves) << extra;
   }
-  ControllerOverrides o;
-  o.horizon = 4;
+  // --horizon 4: [mppi] horizon for mppi, [lmpc] for lmpc, [lmpc_l1] for lmpc-l1; 4 moves each.
   const ScenarioFile f = scenario("");
-  EXPECT_EQ(as<MppiController>(make_controller("mppi", f, o)).nominal().rows(), 4);
-  EXPECT_EQ(as<LmpcController>(make_controller("lmpc", f, o)).settings().horizon, 4);
+  EXPECT_EQ(as<MppiController>(make_controller("mppi", r2r_test::with_flags(f, {{"horizon", "4"}}, "mppi"))).nominal().rows(), 4);
+  EXPECT_EQ(as<LmpcController>(make_controller("lmpc", r2r_test::with_flags(f, {{"horizon", "4"}}, "lmpc"))).settings().horizon, 4);
+  EXPECT_EQ(as<LmpcController>(make_controller("lmpc-l1", r2r_test::with_flags(f, {{"horizon", "4"}}, "lmpc-l1"))).settings().horizon, 4);
 }
 
 // Trap: lmpc-l1 / [lmpc_l1] / lmpc_l1 and the paper's lmpc vs lmpc_same_q: the wrong name says the right one.
@@ -234,11 +233,9 @@ TEST(SettingsSchema, ControllerNamesPointToTheRightOne) {
 TEST(SettingsSchema, NmpcFromTheOneFactory) {
   const auto kinds = controller_kinds();
   if (std::find(kinds.begin(), kinds.end(), "nmpc") == kinds.end()) GTEST_SKIP() << "built without Ipopt";
-  ControllerOverrides o;
-  o.horizon = 4;
-  const auto c = make_controller("nmpc", scenario(""), o);
+  const auto c = make_controller("nmpc", r2r_test::with_flags(scenario(""), {{"horizon", "4"}}, "nmpc"));
   EXPECT_EQ(c->name(), "nmpc");
-  EXPECT_EQ(c->horizon(), make_controller("lmpc", scenario(""), o)->horizon());
+  EXPECT_EQ(c->horizon(), make_controller("lmpc", r2r_test::with_flags(scenario(""), {{"horizon", "4"}}, "lmpc"))->horizon());
 }
 
 // The overrides come from the schema: a flag per key with one, checked by the key's rule.
@@ -248,20 +245,26 @@ TEST(SettingsSchema, OverridesFollowTheKeyRules) {
   for (const char* n : {"samples", "horizon", "lambda", "nu", "iterations", "threads", "target_ess", "r_scale",
                         "r_follows_temperature", "on_collapse", "cost"})
     EXPECT_NE(std::find(names.begin(), names.end(), n), names.end()) << n;
-  ControllerOverrides o;
+  auto text = [](const std::optional<SectionValue>& v) { return v ? v->section + "." + v->key + " = " + v->toml_value : "none"; };
   for (const RunFlag& f : run_flags()) {
     if (f.name == "lambda") {
-      EXPECT_THROW(set_override(o, f, "0", "--lambda"), ConfigError);
-      set_override(o, f, "2.5", "--lambda");
-      EXPECT_EQ(o.lambda, 2.5);
+      expect_config_error([&] { (void)flag_section_value(f, "0", "mppi", "--lambda"); }, "--lambda: must be > 0", "lambda 0");
+      expect_config_error([&] { (void)flag_section_value(f, "nan", "pi", "--lambda"); }, "finite", "lambda nan");
+      EXPECT_EQ(text(flag_section_value(f, "2.5", "mppi", "--lambda")), "mppi.lambda = 2.5");
     }
     if (f.name == "horizon") {
-      EXPECT_THROW(set_override(o, f, "1", "--horizon"), ConfigError);
-      set_override(o, f, "7", "--horizon");
-      EXPECT_EQ(o.horizon, 7L);
+      expect_config_error([&] { (void)flag_section_value(f, "1", "lmpc", "--horizon"); }, "integer in [2, 10000]", "horizon 1");
+      // One rule (section_for_kind) says where it lands for each kind.
+      EXPECT_EQ(text(flag_section_value(f, "7", "mppi+kf", "--horizon")), "mppi.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", "lmpc", "--horizon")), "lmpc.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", "lmpc-l1+drive", "--horizon")), "lmpc_l1.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", "nmpc", "--horizon")), "lmpc.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", "pi", "--horizon")), "none");  // pi has no horizon: not applied
     }
     if (f.name == "cost") {
-      EXPECT_THROW(set_override(o, f, "l1", "--cost"), ConfigError);
+      expect_config_error([&] { (void)flag_section_value(f, "l1", "mppi", "--cost"); }, "must be one of", "cost l1");
+      EXPECT_EQ(text(flag_section_value(f, "quadratic+l1", "mppi", "--cost")), "cost.l1 = true");
+      EXPECT_EQ(text(flag_section_value(f, "quadratic", "mppi", "--cost")), "cost.l1 = false");
     }
   }
 }
@@ -308,18 +311,16 @@ Values enum_value(E e) {
 Values flag(bool b) { return {b ? 1.0 : 0.0}; }
 Values repeat(double v, int times) { return Values(static_cast<std::size_t>(times), v); }
 
-MppiSettings mppi_of(const ScenarioFile& f, const ControllerOverrides& o = {}) {
+MppiSettings mppi_of(const ScenarioFile& f) {
   MppiSettings s;
   CostSpec c;
-  read_mppi_config(f, s, c, o);
+  read_mppi_config(f, s, c);
   return s;
 }
 CostSpec cost_of(const ScenarioFile& f, bool l1 = false) {
   MppiSettings s;
   CostSpec c;
-  ControllerOverrides o;
-  if (l1) o.cost = "quadratic+l1";
-  read_mppi_config(f, s, c, o);
+  read_mppi_config(l1 ? r2r_test::with_flags(f, {{"cost", "quadratic+l1"}}) : f, s, c);
   return c;
 }
 LmpcSettings lmpc_of(const ScenarioFile& f) { return read_lmpc_settings(f); }
@@ -407,9 +408,9 @@ std::map<std::string, KeyCase> key_cases() {
   // The prediction model's sub-steps reach every model-based controller the factory builds.
   t["controller.model_substeps"] = {"2",
                                     [](const ScenarioFile& f) {
-                                      return Values{double(as<MppiController>(make_controller("mppi", f, {})).settings().model_substeps),
-                                                    double(as<LmpcController>(make_controller("lmpc", f, {})).settings().model_substeps),
-                                                    double(as<LmpcController>(make_controller("lmpc-l1", f, {})).settings().model_substeps)};
+                                      return Values{double(as<MppiController>(make_controller("mppi", f)).settings().model_substeps),
+                                                    double(as<LmpcController>(make_controller("lmpc", f)).settings().model_substeps),
+                                                    double(as<LmpcController>(make_controller("lmpc-l1", f)).settings().model_substeps)};
                                     },
                                     {2, 2, 2}};
   // [cost]: Q = weight / max^2 (Bryson), shared by MPPI and both LMPCs; the MPPI terms.
@@ -675,9 +676,25 @@ std::vector<std::string> table_keys(const std::string& section) {
   return keys;
 }
 
+// The flag's text for a key's TOML value: the flag word whose value it is (--cost quadratic+l1 for
+// [cost] l1 = true), a choice without its quotes, else the text itself.
+std::string flag_text_of(const RunFlag& rf, const std::string& kind, const std::string& toml_value) {
+  if (rf.type != RunFlag::Type::kChoice) return toml_value;
+  for (const std::string& word : rf.choices) {
+    const std::optional<SectionValue> v = flag_section_value(rf, word, kind, rf.flag);
+    if (v && v->toml_value == toml_value) return word;
+  }
+  ADD_FAILURE() << rf.flag << ": no word of the flag gives " << toml_value;
+  return toml_value;
+}
+// A kind that reads the section (the flag of a key several sections have lands in the kind's own).
+std::string kind_reading(const std::string& section) {
+  return section == "lmpc" ? "lmpc" : section == "lmpc_l1" ? "lmpc-l1" : section == "pi" ? "pi" : "mppi";
+}
+
 TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
   const std::map<std::string, KeyCase> cases = key_cases();
-  std::set<std::string> documented;
+  std::set<std::string> documented, as_flag;
   int set_outside = 0;
   for (const std::string& section : settings_sections())
     for (const std::string& key : table_keys(section)) {
@@ -693,8 +710,15 @@ TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
       const std::string with = head + key + " = " + c.value + "\n";
       const std::string without = c.section_in_base ? head : "";
       SCOPED_TRACE(with);
+      // The flag of this key, if it is one (its `flag` column): `r2r run --<flag>`, a suite row's key,
+      // a Python keyword.
+      const RunFlag* key_flag = nullptr;
+      for (const RunFlag& rf : run_flags())
+        for (const auto& [fs, fk] : flag_keys_of(rf.name))
+          if (fs == section && fk == key) key_flag = &rf;
       if (!c.refused.empty()) {
         EXPECT_NE(reading(c, with).find(c.refused), std::string::npos) << name << ": " << reading(c, with);
+        if (key_flag) as_flag.insert(name);  // refused as a key (a missing backend): its flag too (EveryRunFlagReachesItsSettings)
         continue;
       }
       EXPECT_EQ(reading(c, with), text_of(c.want)) << name << " does not reach its setting";
@@ -711,6 +735,22 @@ TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
           ADD_FAILURE() << name << " set from outside the file: " << e.what();
         }
       }
+      // A key that is a flag is reachable as that flag, for a kind that reads its section, and
+      // lands in the same setting.
+      if (key_flag) {
+        as_flag.insert(name);
+        try {
+          const std::string kind = kind_reading(section);
+          const std::optional<SectionValue> v =
+              flag_section_value(*key_flag, flag_text_of(*key_flag, kind, c.value), kind, key_flag->flag);
+          ASSERT_TRUE(v.has_value()) << name << ": " << key_flag->flag << " does not apply to " << kind;
+          EXPECT_EQ(v->section + "." + v->key, name) << key_flag->flag << " for " << kind;
+          const ScenarioFile set = with_section_values(file_of(c, without), {*v}, key_flag->flag);
+          EXPECT_TRUE(same_values(c.probe(set), c.want)) << name << " set by " << key_flag->flag << ": " << text_of(c.probe(set));
+        } catch (const std::exception& e) {
+          ADD_FAILURE() << name << " set by its flag " << key_flag->flag << ": " << e.what();
+        }
+      }
       try {
         EXPECT_TRUE(same_values(c.probe(file_of(c, with)), c.want)) << name;
       } catch (const std::exception& e) {
@@ -720,31 +760,43 @@ TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
   for (const auto& [name, c] : cases) EXPECT_TRUE(documented.count(name)) << name << " has a case but is not in the key tables";
   EXPECT_GT(documented.size(), 100u);
   EXPECT_GT(set_outside, 60);
+  // Every key with a flag was walked as a flag too (none is missing from the tables' walk).
+  std::size_t flag_keys = 0;
+  for (const RunFlag& rf : run_flags())
+    for (const auto& [fs, fk] : flag_keys_of(rf.name)) {
+      ++flag_keys;
+      EXPECT_TRUE(as_flag.count(fs + "." + fk)) << rf.flag << " sets " << fs << "." << fk << ", which the walk did not reach";
+    }
+  EXPECT_EQ(as_flag.size(), flag_keys);
+  EXPECT_GE(flag_keys, 17u);  // 11 of [mppi], 2 each of [lmpc] and [lmpc_l1], [controller] model_substeps, [cost] l1
 }
 
 // Every `r2r run` flag (also a suite row key and a Python keyword) reaches the settings of the
-// controllers it names, through set_override and the readers (MPPI) or the factory (LMPCs).
+// controllers it names: a section value of the kind's section (flag_section_value), read by the
+// readers (MPPI) or the factory (LMPCs).
 TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
+  using FileFor = std::function<ScenarioFile(const std::string& kind)>;  // the file a kind sees
   struct FlagCase {
     std::string text;
-    std::function<Values(const ScenarioFile&, const ControllerOverrides&)> probe;
+    std::function<Values(const FileFor&)> probe;
     Values want;
     std::string file = {};  // sections the scenario needs for this flag
   };
-  auto m = [](auto get) { return [get](const ScenarioFile& f, const ControllerOverrides& o) { return get(mppi_of(f, o)); }; };
+  auto m = [](auto get) { return [get](const FileFor& f) { return get(mppi_of(f("mppi"))); }; };
   auto lmpcs = [](auto get) {
-    return [get](const ScenarioFile& f, const ControllerOverrides& o) {
-      return cat({get(as<LmpcController>(make_controller("lmpc", f, o)).settings()),
-                  get(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings())});
+    return [get](const FileFor& f) {
+      return cat({get(as<LmpcController>(make_controller("lmpc", f("lmpc"))).settings()),
+                  get(as<LmpcController>(make_controller("lmpc-l1", f("lmpc-l1"))).settings())});
     };
   };
   const std::map<std::string, FlagCase> cases = {
       {"samples", {"1234", m([](const MppiSettings& s) { return Values{double(s.samples)}; }), {1234}}},
       {"horizon",
        {"5",
-        [](const ScenarioFile& f, const ControllerOverrides& o) {
-          return cat({{double(mppi_of(f, o).horizon)}, {double(as<LmpcController>(make_controller("lmpc", f, o)).settings().horizon)},
-                      {double(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings().horizon)}});
+        [](const FileFor& f) {
+          return cat({{double(mppi_of(f("mppi")).horizon)},
+                      {double(as<LmpcController>(make_controller("lmpc", f("lmpc"))).settings().horizon)},
+                      {double(as<LmpcController>(make_controller("lmpc-l1", f("lmpc-l1"))).settings().horizon)}});
         },
         {5, 5, 5}}},
       {"lambda", {"2.5", m([](const MppiSettings& s) { return Values{s.lambda}; }), {2.5}}},
@@ -754,9 +806,9 @@ TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
       {"normals", {"icdf16", m([](const MppiSettings& s) { return enum_value(s.normals); }), enum_value(NormalTransform::kIcdf16)}},
       {"backend",
        {"cuda",
-        [](const ScenarioFile& f, const ControllerOverrides& o) {
+        [](const FileFor& f) {
           try {
-            return enum_value(mppi_of(f, o).backend);
+            return enum_value(mppi_of(f("mppi")).backend);
           } catch (const ConfigError& e) {  // a build without the CUDA backend refuses it
             return Values{std::string(e.what()).find("no CUDA backend") != std::string::npos ? -1.0 : -2.0};
           }
@@ -770,18 +822,18 @@ TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
       {"r_scale", {"4", lmpcs([](const LmpcSettings& s) { return Values{s.r_scale}; }), {4, 4}}},
       {"model_substeps",
        {"3",
-        [](const ScenarioFile& f, const ControllerOverrides& o) {
-          return Values{double(as<MppiController>(make_controller("mppi", f, o)).settings().model_substeps),
-                        double(as<LmpcController>(make_controller("lmpc", f, o)).settings().model_substeps),
-                        double(as<LmpcController>(make_controller("lmpc-l1", f, o)).settings().model_substeps)};
+        [](const FileFor& f) {
+          return Values{double(as<MppiController>(make_controller("mppi", f("mppi"))).settings().model_substeps),
+                        double(as<LmpcController>(make_controller("lmpc", f("lmpc"))).settings().model_substeps),
+                        double(as<LmpcController>(make_controller("lmpc-l1", f("lmpc-l1"))).settings().model_substeps)};
         },
         {3, 3, 3}}},
       {"cost",
        {"quadratic+l1",
-        [](const ScenarioFile& f, const ControllerOverrides& o) {
+        [](const FileFor& f) {
           MppiSettings s;
           CostSpec c;
-          read_mppi_config(f, s, c, o);
+          read_mppi_config(f("mppi"), s, c);
           return flag(term_named(c, "l1_tension") != nullptr);
         },
         {1}}},
@@ -795,11 +847,15 @@ TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
       continue;
     }
     SCOPED_TRACE(rf.flag + " " + it->second.text);
-    const ScenarioFile f = scenario(it->second.file);
-    ControllerOverrides o;
-    set_override(o, rf, it->second.text, rf.flag);
-    EXPECT_EQ(text_of(it->second.probe(f, o)), text_of(it->second.want)) << rf.flag << " does not reach its setting";
-    EXPECT_NE(text_of(it->second.probe(f, {})), text_of(it->second.want)) << rf.flag << ": the value is the default";
+    const ScenarioFile base = scenario(it->second.file);
+    const FileFor with = [&](const std::string& kind) {
+      const std::optional<SectionValue> v = flag_section_value(rf, it->second.text, kind, rf.flag);
+      EXPECT_TRUE(v.has_value()) << rf.flag << " does not apply to " << kind;
+      return v ? with_section_values(base, {*v}, rf.flag) : base;
+    };
+    const FileFor without = [&](const std::string&) { return base; };
+    EXPECT_EQ(text_of(it->second.probe(with)), text_of(it->second.want)) << rf.flag << " does not reach its setting";
+    EXPECT_NE(text_of(it->second.probe(without)), text_of(it->second.want)) << rf.flag << ": the value is the default";
   }
   for (const auto& [name, c] : cases) EXPECT_TRUE(flags.count(name)) << name << " has a case but is no flag";
 }

@@ -3,6 +3,8 @@
 // bit for bit, and every controller on each layout scenario with finite, in-limit torques.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -136,7 +138,7 @@ TEST(LineLayout, DancerEndStopsAndRest) {
   // The scenario: the arm settles where 2 T_3 = F - k x (any controller; here the PI).
   r2r::io::ScenarioFile f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/real-dancer.toml");
   f.scenario.duration = 4.0;
-  auto c = r2r::io::make_controller("pi", f, {});
+  auto c = r2r::io::make_controller("pi", f);
   const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
   const int last = tr.steps() - 1;
   ASSERT_EQ(tr.layout_names, std::vector<std::string>{"dancer_x"});
@@ -407,10 +409,9 @@ TEST(LineLayout, EveryControllerRunsOnEachLayoutScenario) {
   for (const char* name : {"real-dancer.toml", "real-unwind.toml", "real-rewind-tension.toml", "real-lead-roll.toml"}) {
     r2r::io::ScenarioFile f = r2r::io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
     f.scenario.duration = 1.5;
-    r2r::io::ControllerOverrides ov;
-    ov.samples = 128;
+    const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "128"}}); };
     for (const char* kind : {"pi", "lmpc", "lmpc-l1", "mppi", "mppi+kf"}) {
-      const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *r2r::io::make_controller(kind, f, ov));
+      const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *r2r::io::make_controller(kind, ov(f)));
       const std::string what = std::string(name) + " " + kind;
       EXPECT_TRUE(tr.u.allFinite()) << what;
       EXPECT_LE(tr.u.cwiseAbs().maxCoeff(), 50.0 + 1e-9) << what;

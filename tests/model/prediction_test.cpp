@@ -3,6 +3,8 @@
 // that every shipped scenario keeps the paper's one Euler step per period.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <complex>
@@ -221,30 +223,29 @@ TEST(Prediction, ScenarioKeyFlagAndRefusal) {
     return std::string();
   };
   const r2r::io::ScenarioFile one = r2r::io::load_scenario(write("one.toml", "[controller]\nmodel_substeps = 1\n"));
-  const std::string msg = error_of([&] { (void)r2r::io::make_controller("lmpc", one, {}); });
+  const std::string msg = error_of([&] { (void)r2r::io::make_controller("lmpc", one); });
   EXPECT_NE(msg.find("one.toml"), std::string::npos) << msg;
   EXPECT_NE(msg.find("controller.model_substeps = 1"), std::string::npos) << msg;
   EXPECT_NE(msg.find("unstable"), std::string::npos) << msg;
   EXPECT_NE(msg.find("(auto) would take"), std::string::npos) << msg;
   // PI has no model: the key does not concern it.
-  EXPECT_EQ(error_of([&] { (void)r2r::io::make_controller("pi", one, {}); }), "");
+  EXPECT_EQ(error_of([&] { (void)r2r::io::make_controller("pi", one); }), "");
   // The flag wins over the file.
-  r2r::io::ControllerOverrides o;
-  o.model_substeps = 40;
-  const r2r::io::PredictionModelChoice c = r2r::io::prediction_model(one, o);
+  const r2r::io::ScenarioFile o = r2r_test::with_flags(one, {{"model_substeps", "40"}});
+  const r2r::io::PredictionModelChoice c = r2r::io::prediction_model(o);
   EXPECT_EQ(c.substeps, 40);
   EXPECT_FALSE(c.automatic);
   for (const std::string kind : {"lmpc", "mppi", "lmpc+kf", "pi+kf"})
-    EXPECT_EQ(error_of([&] { (void)r2r::io::make_controller(kind, one, o); }), "") << kind;
+    EXPECT_EQ(error_of([&] { (void)r2r::io::make_controller(kind, o); }), "") << kind;
   // Auto on the same line: a count > 1, and the controllers get it.
   const r2r::io::ScenarioFile autof = r2r::io::load_scenario(write("auto.toml", ""));
   EXPECT_GT(r2r::io::prediction_model(autof).substeps, 1);
-  const auto lmpc = r2r::io::make_controller("lmpc", autof, {});
+  const auto lmpc = r2r::io::make_controller("lmpc", autof);
   EXPECT_EQ(dynamic_cast<const r2r::LmpcController&>(*lmpc).settings().model_substeps,
             r2r::io::prediction_model(autof).substeps);
   for (const std::string bad : {"-1", "1001", "\"x\"", "2.5"}) {
     const std::string p = write("bad.toml", "[controller]\nmodel_substeps = " + bad + "\n");
-    const std::string m = error_of([&] { (void)r2r::io::make_controller("lmpc", r2r::io::load_scenario(p), {}); });
+    const std::string m = error_of([&] { (void)r2r::io::make_controller("lmpc", r2r::io::load_scenario(p)); });
     EXPECT_NE(m.find("controller.model_substeps"), std::string::npos) << bad << ": " << m;
   }
   fs::remove_all(dir);

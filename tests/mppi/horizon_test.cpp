@@ -2,6 +2,8 @@
 // LmpcSettings, Python); Algorithm 1's H = moves + 1 comes from mppi_steps() only. These tests fail
 // when the + 1 is missing or added twice anywhere on the way from a file or a flag to the plan.
 #include <gtest/gtest.h>
+
+#include "with_flags.hpp"
 #include <sys/wait.h>
 
 #include <cstdio>
@@ -85,9 +87,8 @@ TEST(Horizon, FileKeyOverrideAndStructAgree) {
 
   const io::ScenarioFile keyed = scenario("[mppi]\nsamples = 64\nhorizon = 6\n");
   EXPECT_EQ(io::make_mppi_settings(keyed).horizon, 6);
-  io::ControllerOverrides o;
-  o.horizon = 6;
-  const MppiSettings by_flag = dynamic_cast<const MppiController&>(*io::make_controller("mppi", scenario(""), o)).settings();
+  const MppiSettings by_flag =
+      dynamic_cast<const MppiController&>(*io::make_controller("mppi", r2r_test::with_flags(scenario(""), {{"horizon", "6"}}))).settings();
   EXPECT_EQ(by_flag.horizon, 6);
   EXPECT_EQ(io::make_controller("mppi", keyed)->horizon(), 7);
   EXPECT_EQ(io::make_controller("mppi", keyed)->horizon(), io::make_controller("lmpc", scenario("[lmpc]\nhorizon = 6\n"))->horizon());

@@ -224,9 +224,7 @@ R2R_PROPERTY(PropertyControllers, TorqueStaysWithinLimitsAndFiniteForAnyMeasured
   std::vector<r2r::ReferencePoint> window(10, ref.at(0.0));
   const Eigen::VectorXd x_eq = ref.at(0.0).x();
   for (const std::string kind : {"mppi", "lmpc", "lmpc-l1", "pi"}) {
-    r2r::io::ControllerOverrides o;
-    o.seed = static_cast<std::uint64_t>(int_in(1, 1000));
-    auto c = r2r::io::make_controller(kind, file, o);
+    auto c = r2r::io::make_controller(kind, r2r::io::with_run_seed(file, static_cast<std::uint64_t>(int_in(1, 1000))));
     c->reset();
     for (int step = 0; step < 3; ++step) {
       Eigen::VectorXd x = x_eq;

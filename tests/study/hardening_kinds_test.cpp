@@ -2,6 +2,8 @@
 // controller instance shared by parallel jobs, and the controller-kind grammar.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -48,15 +50,10 @@ bool same_trajectory(const Trajectory& a, const Trajectory& b) {
 }
 
 std::vector<ExperimentJob> kind_jobs(const std::vector<std::string>& kinds, int seeds) {
-  const auto f = std::make_shared<const io::ScenarioFile>(short_file());
+  const auto f = std::make_shared<const io::ScenarioFile>(r2r_test::with_flags(short_file(), {{"samples", "64"}}));
   std::vector<ControllerSpec> specs;
   for (const std::string& k : kinds)
-    specs.push_back({k, [f, k](std::uint64_t seed) {
-                       io::ControllerOverrides o;
-                       o.seed = seed;
-                       o.samples = 64;
-                       return io::make_controller(k, *f, o);
-                     }});
+    specs.push_back({k, [f, k](std::uint64_t seed) { return io::make_controller(k, io::with_run_seed(*f, seed)); }});
   return make_jobs({f->scenario}, specs, seed_range(seeds));
 }
 
@@ -153,9 +150,7 @@ TEST(HardeningKinds, SuiteRowKindsUseTheGrammar) {
 TEST(HardeningKinds, ThreadSafetyFollowsTheControllerNotItsSpelling) {
   const io::ScenarioFile f = short_file();
   for (const char* k : {"pi", "lmpc", "lmpc+kf", "mppi+drive+kf", "ff"}) {
-    io::ControllerOverrides o;
-    o.samples = 64;
-    EXPECT_TRUE(io::make_controller(k, f, o)->thread_safe()) << k;
+    EXPECT_TRUE(io::make_controller(k, r2r_test::with_flags(f, {{"samples", "64"}}))->thread_safe()) << k;
   }
   const auto kinds = io::controller_kinds();
   if (std::find(kinds.begin(), kinds.end(), "nmpc") == kinds.end()) GTEST_SKIP() << "built without Ipopt";

@@ -74,6 +74,13 @@ class SuiteFile : public r2r_test::TempDirTest {
 const std::string kHead = "[suite]\nname = \"t\"\nseeds = 2\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n\n";
 const std::string kRow = "[[controller]]\nlabel = \"pi\"\nkind = \"pi\"\n";
 
+/// The TOML text a row's flag key set in section.key ("" when none).
+std::string row_value(const r2r::io::SuiteRow& row, const std::string& section, const std::string& key) {
+  for (const r2r::io::SectionValue& v : row.values)
+    if (v.section == section && v.key == key) return v.toml_value;
+  return "";
+}
+
 TEST_F(SuiteFile, ReadsTheTinySuite) {
   const auto s = r2r::io::load_suite(kData + "/tiny.toml");
   EXPECT_EQ(s.name, "tiny");
@@ -82,8 +89,8 @@ TEST_F(SuiteFile, ReadsTheTinySuite) {
   EXPECT_EQ(s.scenarios[1].file.scenario.name, "tiny-speed-up");
   ASSERT_EQ(s.rows.size(), 4u);
   EXPECT_EQ(s.rows[0].match_amplitude, "mppi");
-  EXPECT_EQ(s.rows[1].ov.samples.value_or(0), 300);
-  EXPECT_EQ(s.rows[2].ov.cost.value_or(""), "quadratic+l1");
+  EXPECT_EQ(row_value(s.rows[1], "mppi", "samples"), "300");
+  EXPECT_EQ(row_value(s.rows[2], "cost", "l1"), "true");  // cost = "quadratic+l1"
   EXPECT_TRUE(s.rows[2].sections != nullptr);
 }
 
@@ -95,8 +102,8 @@ TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
   // Issue 19 item 5: the tuned-λ MPPI-L1 (eq. 8 kept) and the LMPC-L1 matched to its amplitude, last.
   ASSERT_GE(s.rows.size(), 11u);
   EXPECT_EQ(s.rows[9].label, "mppi_l1_lambda10");
-  EXPECT_DOUBLE_EQ(s.rows[9].ov.lambda.value_or(0.0), 10.0);
-  EXPECT_EQ(s.rows[9].ov.iterations.value_or(0), 3);
+  EXPECT_EQ(row_value(s.rows[9], "mppi", "lambda"), "10");
+  EXPECT_EQ(row_value(s.rows[9], "mppi", "iterations"), "3");
   EXPECT_EQ(s.rows[10].label, "lmpc_l1_matched");
   EXPECT_EQ(s.rows[10].match_amplitude, "mppi_l1_lambda10");
   // The eq.-8-consistent row (R follows the ESS temperature) sits beside the weights-only one.
@@ -120,7 +127,8 @@ TEST_F(SuiteFile, ShippedScalingSuitesLoad) {
     const auto mppi = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi"; });
     ASSERT_NE(mppi, s.rows.end());
     // The period's budget: rollouts per control step over all iterations (tuned per N).
-    const long k = mppi->ov.samples.value_or(0) * mppi->ov.iterations.value_or(1);
+    const std::string iterations = row_value(*mppi, "mppi", "iterations");
+    const long k = std::stol("0" + row_value(*mppi, "mppi", "samples")) * (iterations.empty() ? 1 : std::stol(iterations));
     EXPECT_GT(k, 0) << n;
     EXPECT_LT(k, previous_k) << n;
     previous_k = k;

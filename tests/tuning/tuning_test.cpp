@@ -6,6 +6,8 @@
 // the paper line.
 #include <gtest/gtest.h>
 
+#include "with_flags.hpp"
+
 #include <cmath>
 #include <complex>
 #include <fstream>
@@ -65,9 +67,8 @@ std::string tuned_text(const std::string& text, const std::string& name, int sam
 r2r::RunMetrics run(const std::string& tuned, const std::string& kind) {
   r2r::io::ScenarioFile f = r2r::io::parse_scenario(tuned, "tuned");
   f.scenario.plant.noise = false;
-  r2r::io::ControllerOverrides ov;
-  if (kind == "mppi") ov.threads = 2;
-  auto c = r2r::io::make_controller(kind, f, ov);
+  if (kind == "mppi") f = r2r_test::with_flags(f, {{"threads", "2"}});
+  auto c = r2r::io::make_controller(kind, f);
   const r2r::Trajectory tr = r2r::run_closed_loop(f.scenario, *c);
   return r2r::compute_metrics(tr, f.scenario);
 }

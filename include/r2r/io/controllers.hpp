@@ -1,9 +1,10 @@
 #pragma once
-// Builds controllers by name from a scenario file's sections ([mppi], [cost], [lmpc], [pi]) with
-// command-line overrides. Documented in docs/scenarios.md.
+// Builds controllers by name from a scenario file's sections ([mppi], [cost], [lmpc], [pi]); the
+// flags (`r2r run --samples`, a suite row's keys, Python keywords) are section values of the file
+// (io::with_section_values, io::flag_section_value), the run seed is the file's (with_run_seed).
+// Documented in docs/scenarios.md.
 #include <cstdint>
 #include <memory>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -13,20 +14,6 @@
 #include "r2r/mppi.hpp"
 
 namespace r2r::io {
-
-struct ControllerOverrides {
-  std::optional<long> samples, horizon, threads, iterations;
-  std::optional<double> lambda, nu;
-  std::optional<double> target_ess;    ///< MPPI: temperature per step for this effective sample size (0 = off)
-  std::optional<std::uint64_t> seed;   ///< controller seed (MPPI sampling)
-  std::optional<std::string> cost;     ///< MPPI cost: "quadratic" | "quadratic+l1"
-  std::optional<double> r_scale;       ///< LMPC control-penalty multiplier
-  std::optional<bool> r_follows_temperature;  ///< MPPI: R follows the ESS temperature (eq. 8)
-  std::optional<std::string> on_collapse;     ///< MPPI: "none" | "ess_temperature"
-  std::optional<std::string> normals;         ///< MPPI: "box_muller" | "icdf16"
-  std::optional<long> model_substeps;         ///< [controller] model_substeps (0 = auto)
-  std::optional<std::string> backend;         ///< MPPI: "cpu" | "cuda"
-};
 
 /// Base names accepted by make_controller (without suffixes).
 std::vector<std::string> controller_kinds();
@@ -63,15 +50,14 @@ ControllerKind parse_controller_kind(const std::string& kind, const std::string&
 /// section fails every command. Throws ConfigError "file:line: section.key: rule".
 void validate_controller_sections(const ScenarioFile& file);
 
-/// Refuses (ConfigError, stating the figure) a controller whose settings with the overrides
-/// imply more than io::limits::kMaxMemoryBytes. make_controller calls it first.
-void check_controller_memory(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& overrides = {});
+/// Refuses (ConfigError, stating the figure) a controller whose settings imply more than
+/// io::limits::kMaxMemoryBytes. make_controller calls it first.
+void check_controller_memory(const std::string& kind, const ScenarioFile& file);
 
 /// One line per roller (at most 3, then a note) whose equilibrium torque at some set-point of the
 /// run lies outside the torque limits of controller `kind` (such a set-point cannot be held); empty
 /// when all fit or the controller has no limits. `r2r run` prints them as warnings.
-std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file,
-                                                   const ControllerOverrides& overrides = {});
+std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file);
 
 /// Upper bound of the memory an MPPI controller with these settings allocates for N rollers [bytes]
 /// (compared with io::limits::kMaxMemoryBytes; r2r bench uses it too).
@@ -82,17 +68,15 @@ MppiSettings make_mppi_settings(const ScenarioFile& file);
 
 /// Throws ConfigError (naming file, section and key) for unknown kinds or bad settings. The kind
 /// text is parsed by parse_controller_kind (the same grammar and refusals as suite rows and Python).
-std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
-                                            const ControllerOverrides& overrides = {});
+std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file);
 /// The same from a kind already parsed (a suite row's SuiteRow::parsed).
-std::unique_ptr<Controller> make_controller(const ControllerKind& kind, const ScenarioFile& file,
-                                            const ControllerOverrides& overrides = {});
+std::unique_ptr<Controller> make_controller(const ControllerKind& kind, const ScenarioFile& file);
 
 /// The seeded controller factory of every multi-run tool (r2r study / paper / wins, Python's
-/// run_experiment): seed -> make_controller(kind, *file, overrides with seed = the run seed), the
-/// rule `r2r run --seed S` follows (the run seed keys the controller's sampling and the plant
-/// noise). The file is shared, not copied, by the factory's calls.
-ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file,
-                                            const ControllerOverrides& overrides = {});
+/// run_experiment): seed -> make_controller(kind, with_run_seed(*file, seed)), the rule `r2r run
+/// --seed S` follows (the run seed keys the controller's sampling and the plant noise). The file's
+/// section values (flags, a row's keys) are applied once, before: with_section_values. The document
+/// is shared, not copied or re-read, by the factory's calls.
+ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file);
 
 }  // namespace r2r::io

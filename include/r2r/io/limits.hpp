@@ -5,6 +5,8 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "r2r/mppi.hpp"
+
 namespace r2r::io::limits {
 
 inline constexpr std::int64_t kMaxSpans = 10'000;          ///< line.n
@@ -15,7 +17,7 @@ inline constexpr double kMaxPlantWork = 1e10;
 inline constexpr std::int64_t kMaxHorizon = 10'000;        ///< mppi.horizon, lmpc.horizon, --horizon
 inline constexpr std::int64_t kMaxSamples = 10'000'000;    ///< mppi.samples, --samples
 inline constexpr std::int64_t kMaxIterations = 1'000;      ///< mppi.iterations
-inline constexpr std::int64_t kMaxThreads = 256;           ///< mppi.threads, --threads
+inline constexpr std::int64_t kMaxThreads = MppiSettings::kMaxThreads;  ///< mppi.threads, --threads (core's)
 inline constexpr std::int64_t kMaxQpIterations = 1'000'000;  ///< lmpc.qp_max_iter
 inline constexpr std::int64_t kMaxSeed = INT64_MAX;        ///< TOML integers are signed 64-bit
 /// Memory a run may imply (trajectory and CSV text, controller workspaces) [bytes]: 4 GiB.

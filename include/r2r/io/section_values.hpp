@@ -1,7 +1,8 @@
 #pragma once
-// Settings given by key outside a scenario file (Python's make_controller(sc, "pi", kp=0.3), a
-// suite row's `sections`): the scenario's controller sections with some keys replaced, read and
-// validated by the same readers as the file's own keys.
+// Settings given by key outside a scenario file (`r2r run --set pi.kp=0.3` and its flags
+// --samples, --horizon, ...; Python's make_controller(sc, "pi", kp=0.3); a suite row's keys): the
+// scenario's controller sections with some keys replaced, read and validated by the same readers as
+// the file's own keys.
 #include <string>
 #include <string_view>
 #include <vector>
@@ -22,6 +23,11 @@ struct SectionValue {
 const std::vector<std::string>& controller_sections();
 /// The controller sections whose key table has `key`, in table order.
 std::vector<std::string> controller_sections_with_key(std::string_view key);
+/// Where a key that several controller sections have (`found`, e.g. [mppi], [lmpc], [lmpc_l1] for
+/// horizon) lands for controller kind `kind`: the only section, else the kind's own among them
+/// ([lmpc_l1] then [lmpc] for lmpc-l1, [lmpc] for nmpc); "" when none is the kind's. The one rule of
+/// bare keys (section_of_key) and of flags (io::flag_section_value).
+std::string section_for_kind(const std::vector<std::string>& found, const std::string& kind);
 /// The section a bare key of controller kind `kind` ("pi", "lmpc+kf", ...) belongs to: the only
 /// controller section with it, else the kind's own section among several ([pi] for pi, [lmpc_l1]
 /// then [lmpc] for lmpc-l1, ...). ConfigError naming `where`, the key and the candidates when none or

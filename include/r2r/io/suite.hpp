@@ -9,6 +9,7 @@
 
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/section_values.hpp"
 
 namespace r2r::io {
 
@@ -33,7 +34,9 @@ struct SuiteRow {
   std::string kind;         ///< make_controller kind, as written
   ControllerKind parsed;    ///< the kind, parsed (io::parse_controller_kind) when the suite is read
   std::string description;  ///< may hold {iterations}, {target_ess}, {samples} placeholders
-  ControllerOverrides ov;
+  /// The row's flag keys (samples = 300, cost = "quadratic+l1", ...: io::run_flags, the `r2r run`
+  /// flags) as section values of its kind's sections (io::flag_section_value), applied after `sections`.
+  std::vector<SectionValue> values;
   /// Calibrate LMPC's r_scale per scenario so that this row's mean maximum torque amplitude equals
   /// that of the row with this label (the paper's rule, section 5.1); "" = off.
   std::string match_amplitude;
@@ -62,8 +65,10 @@ struct Suite {
 /// ConfigError "file:line: key: rule".
 Suite load_suite(const std::string& path);
 
-/// The scenario file as this row sees it: the row's section keys replace the scenario's.
-ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row);
+/// The scenario file as this row sees it: the row's `sections` keys replace the scenario's, then its
+/// flag keys (values) and `extra` (the calibrated r_scale) are set (io::with_section_values: read and
+/// validated like the file's keys; ConfigError "<row.where>: section.key: rule").
+ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row, const std::vector<SectionValue>& extra = {});
 
 /// The scenario of a `generate = {...}` entry. Throws ConfigError (where: "file:line") while the
 /// line generator is not part of this build.

@@ -24,7 +24,7 @@ void QualitySettings::validate() const {
   check::finite("quality.t_min", t_min);
   if (std::isnan(t_max)) check::fail("quality.t_max", t_max, "must be a number");
   if (!(t_min < t_max)) check::fail("quality.t_max", t_max, "must be > quality.t_min = " + check::fmt(t_min));
-  check::in_range("quality.p", static_cast<double>(p), 2.0, 32.0);
+  check::in_range("quality.p", static_cast<double>(p), static_cast<double>(kMinP), static_cast<double>(kMaxP));
   check::positive("quality.scale", scale);
   check::non_negative("quality.weight", weight);
 }

@@ -60,7 +60,7 @@ std::vector<double> LmpcSettings::default_q(int n, double w_t, double w_v) {
 }
 
 void LmpcSettings::validate(int n) const {
-  check::at_least("lmpc.horizon", static_cast<long>(horizon), 2L);
+  check::at_least("lmpc.horizon", static_cast<long>(horizon), static_cast<long>(kMinHorizon));
   if (!q.empty() && static_cast<int>(q.size()) != 2 * n)
     check::fail("lmpc.q size", static_cast<double>(q.size()), "must have 2N = " + std::to_string(2 * n) + " entries");
   for (std::size_t i = 0; i < q.size(); ++i)

@@ -51,7 +51,7 @@ void MppiSettings::validate(int n) const {
   check::positive("mppi.lambda", lambda);
   check::positive("mppi.nu", nu);
   check::at_least("mppi.iterations", static_cast<long>(iterations), 1L);
-  check::in_range("mppi.threads", static_cast<double>(threads), 1.0, 256.0);
+  check::in_range("mppi.threads", static_cast<double>(threads), 1.0, static_cast<double>(kMaxThreads));
   check::non_negative("mppi.target_ess", target_ess);
   if (target_ess > static_cast<double>(samples))
     check::fail("mppi.target_ess", target_ess, "must be <= samples = " + std::to_string(samples));

@@ -8,7 +8,7 @@
 
 namespace r2r::mppi_detail {
 
-inline constexpr int kMaxParameterSamples = 64;
+inline constexpr int kMaxParameterSamples = MppiSettings::kMaxParameterSamples;
 
 struct Workspace;
 

@@ -106,7 +106,7 @@ void validate_sections(const ScenarioFile& file) {
   const int n = file.scenario.line.n();
   MppiSettings ms;
   CostSpec cost;
-  read_mppi_config(file, ms, cost, {});
+  read_mppi_config(file, ms, cost);
   check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                                             std::to_string(mppi_steps(ms)) + ", N = " + std::to_string(n),
                mppi_workspace_bytes(ms, n));
@@ -124,25 +124,24 @@ void validate_sections(const ScenarioFile& file) {
 }
 }  // namespace
 
-void check_controller_memory(const std::string& full_kind, const ScenarioFile& file, const ControllerOverrides& o) {
+void check_controller_memory(const std::string& full_kind, const ScenarioFile& file) {
   const std::string kind = parse_controller_kind(full_kind).base;  // the suffixes add no workspace to speak of
   const int n = file.scenario.line.n();
   if (kind == "mppi") {
     MppiSettings ms;
     CostSpec cost;
-    read_mppi_config(file, ms, cost, o);
+    read_mppi_config(file, ms, cost);
     const double bytes = mppi_workspace_bytes(ms, n);
     if (bytes > limits::kMaxMemoryBytes)
-      throw ConfigError("--samples/--horizon/--threads: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
+      throw ConfigError(file.path + ": mppi.samples: MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                         std::to_string(mppi_steps(ms)) + ", N = " + std::to_string(n) + " needs about " + mb(bytes) +
                         ", must be <= " + mb(limits::kMaxMemoryBytes));
   }
   if (kind == "lmpc" || kind == "lmpc-l1" || kind == "nmpc") {
     LmpcSettings ls = read_lmpc_settings(file, kind == "lmpc-l1" ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
-    if (o.horizon) ls.horizon = static_cast<int>(*o.horizon);
     const double bytes = lmpc_bytes(ls, n);
     if (bytes > limits::kMaxMemoryBytes)
-      throw ConfigError("--horizon: " + kind + " with H = " + std::to_string(ls.horizon) + ", N = " +
+      throw ConfigError(file.path + ": " + (kind == "lmpc-l1" ? "lmpc_l1" : "lmpc") + ".horizon: " + kind + " with H = " + std::to_string(ls.horizon) + ", N = " +
                         std::to_string(n) + " needs about " + mb(bytes) + ", must be <= " + mb(limits::kMaxMemoryBytes));
   }
 }
@@ -150,7 +149,7 @@ void check_controller_memory(const std::string& full_kind, const ScenarioFile& f
 MppiSettings make_mppi_settings(const ScenarioFile& file) {
   MppiSettings s;
   CostSpec cost;
-  read_mppi_config(file, s, cost, {});
+  read_mppi_config(file, s, cost);
   return s;
 }
 
@@ -227,40 +226,36 @@ ControllerKind parse_controller_kind(const std::string& kind, const std::string&
 }
 
 namespace {
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps, bool knows_effects = false, bool oracle = false);
-std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file,
-                                          const ControllerOverrides& o, bool knows_drive, int substeps,
-                                          bool knows_effects = false, bool oracle = false);
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, bool knows_drive, int substeps,
+                                  bool knows_effects = false, bool oracle = false);
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, bool knows_drive,
+                                          int substeps, bool knows_effects = false, bool oracle = false);
 }  // namespace
 
-std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file,
-                                            const ControllerOverrides& o) {
-  return make_controller(parse_controller_kind(kind), file, o);
+std::unique_ptr<Controller> make_controller(const std::string& kind, const ScenarioFile& file) {
+  return make_controller(parse_controller_kind(kind), file);
 }
 
-ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file,
-                                            const ControllerOverrides& overrides) {
-  return [kind, file = std::move(file), overrides](std::uint64_t seed) {
-    ControllerOverrides o = overrides;
-    o.seed = seed;  // as `r2r run --seed`: the run seed keys the controller's sampling
-    return make_controller(kind, *file, o);
+ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file) {
+  return [kind, file = std::move(file)](std::uint64_t seed) {
+    // As `r2r run --seed`: the run seed keys the controller's sampling. A copy of the ScenarioFile
+    // shares the parsed document (nothing is re-read).
+    return make_controller(kind, with_run_seed(*file, seed));
   };
 }
 
-std::unique_ptr<Controller> make_controller(const ControllerKind& k, const ScenarioFile& file,
-                                            const ControllerOverrides& o) {
+std::unique_ptr<Controller> make_controller(const ControllerKind& k, const ScenarioFile& file) {
   // Parsed once (controller_kind_rule): "+drive": lmpc, lmpc-l1 or mppi planning with the
   // scenario's [effects.drive] rate limits and delay (drive_limits.hpp, docs/where-mppi-wins.md);
   // "+kf": that controller acting on a Kalman estimate (estimator_config.hpp).
   // The prediction model of every model-based part (controller, Kalman filter): resolved once.
   const bool model_based = k.kf || k.base == "mppi" || k.base == "lmpc" || k.base == "lmpc-l1" || k.base == "nmpc";
-  const int substeps = model_based ? prediction_model(file, o).substeps : 1;
+  const int substeps = model_based ? prediction_model(file).substeps : 1;
   // "+effects" implies what "+drive" plans with, where the scenario has a rate limit or delay.
   const DriveSettings& dr = file.scenario.plant.effects.drive;
   const bool has_drive = dr.delay || std::any_of(dr.rate_limit.begin(), dr.rate_limit.end(), [](double v) { return v > 0.0; });
   std::unique_ptr<Controller> c =
-      build_located(k.base, file, o, k.drive || (k.effects && has_drive), substeps, k.effects, k.oracle);
+      build_located(k.base, file, k.drive || (k.effects && has_drive), substeps, k.effects, k.oracle);
   if (k.kf) c = with_estimator(std::move(c), file, substeps);
   // "+startup": the start-up-from-slack sequence around it (startup.hpp, docs/baselines.md).
   if (k.startup) c = std::make_unique<StartupSequence>(std::move(c), LineModel(file.scenario.line));
@@ -268,10 +263,10 @@ std::unique_ptr<Controller> make_controller(const ControllerKind& k, const Scena
 }
 
 namespace {
-std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                          bool knows_drive, int substeps, bool knows_effects, bool oracle) {
+std::unique_ptr<Controller> build_located(const std::string& kind, const ScenarioFile& file, bool knows_drive,
+                                          int substeps, bool knows_effects, bool oracle) {
   try {
-    return build(kind, file, o, knows_drive, substeps, knows_effects, oracle);
+    return build(kind, file, knows_drive, substeps, knows_effects, oracle);
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
@@ -289,9 +284,9 @@ void plan_lmpc_with_effects(const ScenarioFile& file, LmpcSettings& s) {
   if (probe.effects_model_any()) s.effects = file.scenario.plant.effects;
 }
 
-std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, const ControllerOverrides& o,
-                                  bool knows_drive, int substeps, bool knows_effects, bool oracle) {
-  check_controller_memory(kind, file, o);
+std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& file, bool knows_drive, int substeps,
+                                  bool knows_effects, bool oracle) {
+  check_controller_memory(kind, file);
   const DriveLimits drive = knows_drive ? drive_limits_for(kind, file) : DriveLimits{};
   const LineModel model(file.scenario.line);
   const double dt = file.scenario.dt;
@@ -299,7 +294,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
   if (kind == "mppi") {
     MppiSettings s;
     CostSpec cost;
-    read_mppi_config(file, s, cost, o);
+    read_mppi_config(file, s, cost);
     add_quality_cost(file, cost);  // [quality]: the criterion's term (quality_config.hpp)
     s.rate_limit = drive.rate_limit;
     s.input_delay = drive.delay;
@@ -317,7 +312,6 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     // Q and q_L1 come from [cost] (the same as MPPI's) unless [lmpc] / [lmpc_l1] set their own.
     const bool l1 = kind == "lmpc-l1";
     LmpcSettings s = read_lmpc_settings(file, l1 ? LmpcVariant::kL1 : LmpcVariant::kQuadratic);
-    apply_overrides(lmpc_keys(), o, s);
     const QualitySettings qs = read_quality_settings(file);
     // [quality] criterion = "band" with lmpc_dead_zone = true: lmpc-l1 gets the dead-zone L1.
     if (l1 && qs.criterion == Criterion::kBand && qs.lmpc_dead_zone) {

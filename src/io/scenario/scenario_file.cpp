@@ -222,6 +222,12 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
   return f;
 }
 
+ScenarioFile with_run_seed(ScenarioFile file, std::uint64_t seed) {
+  file.scenario.plant.seed = seed;
+  file.run_seed = seed;
+  return file;
+}
+
 ScenarioFile load_scenario(const std::string& path) {
   return parse_scenario(read_input_file(path, kMaxScenarioBytes, "scenario file"), check::printable(path));
 }

@@ -8,8 +8,6 @@
 #include <fstream>
 #include <set>
 #include <sstream>
-#include <type_traits>
-#include <variant>
 
 #include "r2r/error.hpp"
 #include "r2r/io/input_file.hpp"
@@ -115,22 +113,23 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
     r.fail("kind", check::quote(row.kind, 40) + ": " + rule);
   const ControllerKind& parsed = row.parsed;
   row.description = r.string("description", "", {});
-  // The controller overrides: the settings schema's (the `r2r run` flags, io::run_flags), same rules.
+  // The flag keys: the settings schema's (the `r2r run` flags, io::run_flags), read with their rules,
+  // kept as section values of the row's kind (io::flag_section_value).
   for (const RunFlag& f : run_flags()) {
     if (!r.has(f.name)) continue;
-    std::visit(
-        [&](auto m) {
-          using M = decltype(m);
-          if constexpr (std::is_same_v<M, std::optional<long> ControllerOverrides::*>)
-            row.ov.*m = static_cast<long>(r.integer(f.name, 0, f.min, f.max));
-          else if constexpr (std::is_same_v<M, std::optional<double> ControllerOverrides::*>)
-            row.ov.*m = r.number(f.name, f.positive ? Rule::kPositive : Rule::kNonNegative);
-          else if constexpr (std::is_same_v<M, std::optional<bool> ControllerOverrides::*>)
-            row.ov.*m = r.boolean(f.name, false);
-          else
-            row.ov.*m = r.string(f.name, "", f.choices);
-        },
-        f.member);
+    std::string text;
+    switch (f.type) {
+      case RunFlag::Type::kInteger: text = std::to_string(r.integer(f.name, 0, f.min, f.max)); break;
+      case RunFlag::Type::kNumber: text = check::fmt(r.number(f.name, f.positive ? Rule::kPositive : Rule::kNonNegative)); break;
+      case RunFlag::Type::kBool: text = r.boolean(f.name, false) ? "true" : "false"; break;
+      case RunFlag::Type::kChoice: text = r.string(f.name, "", f.choices); break;
+    }
+    try {
+      if (auto v = flag_section_value(f, text, row.kind, f.name)) row.values.push_back(std::move(*v));
+    } catch (const ConfigError& e) {
+      const std::string m = e.what();  // "name: rule (got ...)": located at the key
+      r.fail(f.name, m.substr(f.name.size() + 2));
+    }
   }
   row.match_amplitude = r.string("match_amplitude", "", {});
   row.calibration_seeds = static_cast<int>(bounded(r, "calibration_seeds", 3, 1, kMaxSeeds));
@@ -138,7 +137,7 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
   if (!row.match_amplitude.empty() && parsed.base != "lmpc" && parsed.base != "lmpc-l1")
     r.fail("match_amplitude", "calibrates the LMPC's r_scale: needs kind = \"lmpc\" or \"lmpc-l1\" (got \"" +
                                   row.kind + "\")");
-  if (!row.match_amplitude.empty() && row.ov.r_scale) r.fail("r_scale", "cannot be combined with match_amplitude");
+  if (!row.match_amplitude.empty() && r.has("r_scale")) r.fail("r_scale", "cannot be combined with match_amplitude");
   auto sections = std::make_shared<toml::table>();
   if (std::optional<TableReader> st = r.table("sections")) {
     for (const auto& [key, node] : *t.get("sections")->as_table()) {
@@ -196,22 +195,26 @@ ScenarioFile generated_scenario(const GeneratedLineSpec& spec, const std::string
   }
 }
 
-ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row) {
-  if (!row.sections) return file;
-  const auto& doc = *static_cast<const toml::table*>(file.document.get());
-  const auto& over = *static_cast<const toml::table*>(row.sections.get());
-  auto merged = std::make_shared<toml::table>(doc);
-  for (const auto& [sec, node] : over) {
-    toml::table* target = (*merged)[sec].as_table();
-    if (target == nullptr) {
-      merged->insert_or_assign(sec, toml::table{});
-      target = (*merged)[sec].as_table();
-    }
-    for (const auto& [key, value] : *node.as_table()) target->insert_or_assign(key, value);
-  }
+ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row, const std::vector<SectionValue>& extra) {
   ScenarioFile out = file;
-  out.document = merged;
-  return out;
+  if (row.sections) {
+    const auto& doc = *static_cast<const toml::table*>(file.document.get());
+    const auto& over = *static_cast<const toml::table*>(row.sections.get());
+    auto merged = std::make_shared<toml::table>(doc);
+    for (const auto& [sec, node] : over) {
+      toml::table* target = (*merged)[sec].as_table();
+      if (target == nullptr) {
+        merged->insert_or_assign(sec, toml::table{});
+        target = (*merged)[sec].as_table();
+      }
+      for (const auto& [key, value] : *node.as_table()) target->insert_or_assign(key, value);
+    }
+    out.document = merged;
+  }
+  if (row.values.empty() && extra.empty()) return out;
+  std::vector<SectionValue> values = row.values;
+  values.insert(values.end(), extra.begin(), extra.end());
+  return with_section_values(out, values, row.where + ": controller \"" + row.label + "\"");
 }
 
 Shard parse_shard(const std::string& text) {

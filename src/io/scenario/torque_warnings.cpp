@@ -12,8 +12,7 @@
 
 namespace r2r::io {
 
-std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file,
-                                                   const ControllerOverrides& o) {
+std::vector<std::string> reference_torque_warnings(const std::string& kind, const ScenarioFile& file) {
   const Scenario& sc = file.scenario;
   const int n = sc.line.n();
   std::vector<double> lo, hi;
@@ -27,8 +26,6 @@ std::vector<std::string> reference_torque_warnings(const std::string& kind, cons
     lo = s.u_min;
     hi = s.u_max;
   } else if (base == "mppi") {
-    // The limits come from [mppi] only (the flags do not set them).
-    (void)o;
     const MppiSettings s = make_mppi_settings(file);
     lo = s.u_min;
     hi = s.u_max;

@@ -14,7 +14,7 @@ CostSpec default_mppi_cost(int n, bool l1) {
   return l1 ? CostSpec::quadratic_l1(w.q, w.q_l1) : CostSpec::quadratic(w.q);
 }
 
-void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, const ControllerOverrides& o) {
+void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost) {
   const toml::table& doc = document_of(f);
   const int n = f.scenario.line.n();
   const LineModel model(f.scenario.line);
@@ -26,9 +26,8 @@ void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, co
     read_torque_limits(*m, n, s.u_min, s.u_max);
     m->finish();
   }
-  apply_overrides(mppi_keys(), o, s);
   // The run seed keys the controller's sampling unless [mppi] fixes its own seed.
-  if (o.seed && !(m && m->has("seed"))) s.seed = *o.seed * 0x9E3779B97F4A7C15ull + 1;
+  if (f.run_seed && !(m && m->has("seed"))) s.seed = *f.run_seed * 0x9E3779B97F4A7C15ull + 1;
   try {
     s.validate(n);
   } catch (const ConfigError& e) {
@@ -36,7 +35,7 @@ void read_mppi_config(const ScenarioFile& f, MppiSettings& s, CostSpec& cost, co
   }
   const CostSettings c = read_cost_settings(doc, f.path, n);
   try {
-    cost = mppi_cost(c, model, o.cost ? *o.cost == "quadratic+l1" : c.l1);
+    cost = mppi_cost(c, model, c.l1);
   } catch (const ConfigError& e) {
     throw_located(doc, f.path, e.what());
   }

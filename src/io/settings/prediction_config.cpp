@@ -19,12 +19,12 @@ std::string numbers(const PredictionCheck& c, double dt) {
 
 }  // namespace
 
-PredictionModelChoice prediction_model(const ScenarioFile& file, const ControllerOverrides& o) {
+PredictionModelChoice prediction_model(const ScenarioFile& file) {
   const Scenario& sc = file.scenario;
   const LineModel model(sc.line);
   const SharedSettings shared = read_shared_settings(document_of(file), file.path, model.n());
-  const long asked = o.model_substeps ? *o.model_substeps : shared.model_substeps;
-  const std::string where = o.model_substeps ? std::string("--model-substeps") : file.path + ": controller.model_substeps";
+  const long asked = shared.model_substeps;
+  const std::string where = file.path + ": controller.model_substeps";
   const Reference ref = sc.reference();
   const double t_end = (sc.steps() - 1) * sc.dt;
   PredictionModelChoice c;

@@ -1,8 +1,12 @@
 // The settings schema's machinery (schema.hpp): the markdown tables (`r2r keys`), the overrides
 // (`r2r run` flags, suite rows, Python keywords) and the deprecation warnings. The tables
 // themselves are in settings_keys.cpp.
+#include <algorithm>
+#include <charconv>
 #include <cmath>
+#include <stdexcept>
 #include <iostream>
+#include <map>
 #include <mutex>
 #include <set>
 #include <string>
@@ -10,12 +14,11 @@
 #include "settings/cost_config.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "settings/schema.hpp"
 
 namespace r2r::io {
-
-using O = ControllerOverrides;
 
 std::vector<std::string> split_options(std::string_view options) {
   std::vector<std::string> out;
@@ -81,7 +84,7 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
     std::string doc(k.doc);
     if (!k.old_key.empty()) doc += " (`" + std::string(k.old_key) + "`: deprecated spelling, read with a warning)";
     doc += old_values;
-    const std::string flag = std::holds_alternative<std::monostate>(k.flag.v) ? "" : "`" + flag_of(k.key) + "`";
+    const std::string flag = !k.flag.on ? "" : "`" + flag_of(k.flag.name.empty() ? k.key : k.flag.name) + "`";
     out += "| `" + std::string(k.key) + "` | " + type + " | " + def + " | " + std::string(k.unit) + " | " + flag + " | " + doc + " |\n";
   }
   return out;
@@ -90,10 +93,18 @@ std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
 namespace {
 // Every settings section with its key table's markdown: the one list settings_sections() and
 // settings_keys_markdown() read (a section cannot be in one and missing from the other).
+// A key that is a flag: the flag, its section and key, and the key's value for each of the flag's
+// own words (none: the flag's text is the value).
+struct FlagKey {
+  RunFlag flag;
+  std::string section, key;
+  std::vector<std::string> words;
+};
 struct SectionTable {
   const char* name;
   std::string (*markdown)();
   std::vector<std::string> (*keys)();
+  std::vector<FlagKey> (*flags)();  ///< the keys that are flags
 };
 template <class S>
 S defaults_of() {
@@ -113,7 +124,10 @@ std::vector<std::string> names_of(const std::vector<Key<S>>& (*keys)()) {
   for (const Key<S>& k : keys()) out.emplace_back(k.key);
   return out;
 }
-#define R2R_SECTION(name, table) {name, [] { return rows_of(table); }, [] { return names_of(table); }}
+template <class S>
+std::vector<FlagKey> flags_of(const std::vector<Key<S>>& (*keys)(), const char* section);
+#define R2R_SECTION(name, table) \
+  {name, [] { return rows_of(table); }, [] { return names_of(table); }, [] { return flags_of(table, name); }}
 const SectionTable kSectionTables[] = {
     R2R_SECTION("line", line_keys),
     R2R_SECTION("simulation", simulation_keys),
@@ -161,105 +175,255 @@ std::string settings_keys_markdown(const std::string& section) {
   throw ConfigError("section = " + check::quote(section, 40) + ": has no key table (one of " + list + ")");
 }
 
-// ---- overrides ----------------------------------------------------------------------------------
+// ---- flags ------------------------------------------------------------------------------------
 
 namespace {
+std::string flag_name(std::string_view key, const Flag& f) { return std::string(f.name.empty() ? key : f.name); }
+
 template <class S>
-void add_flags(std::vector<RunFlag>& out, const std::vector<Key<S>>& keys, const char* section) {
-  for (const Key<S>& k : keys) {
-    if (std::holds_alternative<std::monostate>(k.flag.v)) continue;
-    const std::string name(k.key);
-    bool seen = false;
-    for (RunFlag& f : out)
-      if (f.name == name) {
-        f.doc += std::string(", [") + section + "]";
-        seen = true;
-      }
-    if (seen) continue;
-    RunFlag f;
-    f.name = name;
-    f.flag = flag_of(k.key);
-    f.doc = std::string(k.doc) + " (overrides " + name + " of [" + section + "]";
+std::vector<FlagKey> flags_of(const std::vector<Key<S>>& (*keys)(), const char* section) {
+  std::vector<FlagKey> out;
+  for (const Key<S>& k : keys()) {
+    if (!k.flag.on) continue;
+    FlagKey fk;
+    RunFlag& f = fk.flag;
+    f.name = flag_name(k.key, k.flag);
+    f.flag = flag_of(f.name);
+    f.doc = std::string(k.flag.doc.empty() ? k.doc : k.flag.doc);
+    fk.section = section;
+    fk.key = std::string(k.key);
     f.min = k.min;
     f.max = k.max;
     f.positive = k.rule == Rule::kPositive;
+    bool scalar = true;
     std::visit(
-        [&](auto&& m) {
-          using M = std::decay_t<decltype(m)>;
-          if constexpr (!std::is_same_v<M, std::monostate>) f.member = m;
-          if constexpr (std::is_same_v<M, std::optional<long> O::*>) f.type = RunFlag::Type::kInteger;
-          if constexpr (std::is_same_v<M, std::optional<bool> O::*>) f.type = RunFlag::Type::kBool;
-          if constexpr (std::is_same_v<M, std::optional<std::string> O::*>) f.type = RunFlag::Type::kChoice;
+        [&](auto&& field) {
+          using F = std::decay_t<decltype(field)>;
+          if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) f.type = RunFlag::Type::kInteger;
+          else if constexpr (std::is_same_v<F, bool& (*)(S&)>) f.type = RunFlag::Type::kBool;
+          else if constexpr (std::is_same_v<F, double& (*)(S&)>) f.type = RunFlag::Type::kNumber;
+          else if constexpr (std::is_same_v<F, Choice<S>>) {
+            f.type = RunFlag::Type::kChoice;
+            f.choices = split_options(field.options);
+          } else scalar = false;  // monostate (read by hand) or per-roller numbers
         },
-        k.flag.v);
-    if (const auto* c = std::get_if<Choice<S>>(&k.field.v)) f.choices = split_options(c->options);
-    out.push_back(std::move(f));
+        k.field.v);
+    if (!scalar)
+      throw std::logic_error("settings table [" + std::string(section) + "] " + std::string(k.key) + ": a flag needs a scalar field");
+    if (!k.flag.words.empty()) {  // the flag's own words, each one value of the key (--cost quadratic+l1: l1 = true)
+      f.type = RunFlag::Type::kChoice;
+      f.choices.clear();
+      for (const std::string& w : split_options(k.flag.words)) {
+        f.choices.push_back(w.substr(0, w.find('=')));
+        fk.words.push_back(w.substr(w.find('=') + 1));
+      }
+    }
+    out.push_back(std::move(fk));
   }
+  return out;
+}
+
+/// Every key that is a flag, per controller section: MPPI's and the LMPCs' first (the order of
+/// `r2r run --help`), then the other controller sections.
+const std::vector<FlagKey>& flag_keys() {
+  static const std::vector<FlagKey> all = [] {
+    std::vector<std::string> order = {"mppi", "lmpc", "lmpc_l1"};
+    for (const std::string& s : controller_sections())
+      if (std::find(order.begin(), order.end(), s) == order.end()) order.push_back(s);
+    std::vector<FlagKey> out;
+    for (const std::string& s : order)
+      for (const SectionTable& t : kSectionTables)
+        if (s == t.name)
+          for (FlagKey& f : t.flags()) out.push_back(std::move(f));
+    return out;
+  }();
+  return all;
+}
+
+// The flag's text checked with its rule, as a TOML literal of its key.
+std::string flag_toml_value(const FlagKey& fk, const std::string& text, const std::string& where) {
+  const RunFlag& f = fk.flag;
+  auto bad = [&](const std::string& rule) -> std::string {
+    throw ConfigError(where + ": " + rule + " (got " + check::quote(text, 40) + ")");
+  };
+  switch (f.type) {
+    case RunFlag::Type::kInteger: {
+      std::int64_t v = 0;
+      const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (r.ec != std::errc() || r.ptr != text.data() + text.size() || v < f.min || v > f.max)
+        return bad("must be an integer in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]");
+      return std::to_string(v);
+    }
+    case RunFlag::Type::kNumber: {
+      double v = 0;
+      const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+      if (r.ec != std::errc() || r.ptr != text.data() + text.size() || !std::isfinite(v)) return bad("must be a finite number");
+      if (f.positive ? !(v > 0) : !(v >= 0)) return bad(f.positive ? "must be > 0" : "must be >= 0");
+      return check::fmt(v);  // the shortest text that reads back exactly; valid TOML
+    }
+    case RunFlag::Type::kBool:
+      if (text != "true" && text != "false") return bad("must be true or false");
+      return text;
+    case RunFlag::Type::kChoice: break;
+  }
+  std::string list;
+  for (std::size_t i = 0; i < f.choices.size(); ++i) {
+    if (f.choices[i] == text) return fk.words.empty() ? "\"" + text + "\"" : fk.words[i];
+    list += (list.empty() ? "\"" : ", \"") + f.choices[i] + "\"";
+  }
+  return bad("must be one of " + list);
 }
 }  // namespace
 
 const std::vector<RunFlag>& run_flags() {
   static const std::vector<RunFlag> flags = [] {
     std::vector<RunFlag> out;
-    add_flags(out, mppi_keys(), "mppi");
-    add_flags(out, lmpc_keys(), "lmpc");
-    add_flags(out, shared_keys(), "controller");
-    RunFlag cost;
-    cost.name = "cost";
-    cost.flag = "--cost";
-    cost.doc = "MPPI cost: \"quadratic\" (14.A) or \"quadratic+l1\" (14.B) (overrides l1 of [cost]";
-    cost.type = RunFlag::Type::kChoice;
-    cost.choices = {"quadratic", "quadratic+l1"};
-    cost.member = &O::cost;
-    out.push_back(cost);
+    for (const FlagKey& k : flag_keys()) {
+      auto same = std::find_if(out.begin(), out.end(), [&](const RunFlag& f) { return f.name == k.flag.name; });
+      if (same != out.end()) {
+        same->doc += ", [" + k.section + "]";
+        continue;
+      }
+      out.push_back(k.flag);
+      out.back().doc += " (overrides " + k.key + " of [" + k.section + "]";
+    }
     for (RunFlag& f : out) f.doc += ")";
     return out;
   }();
   return flags;
 }
 
-void set_override(ControllerOverrides& o, const RunFlag& f, const std::string& text, const std::string& where) {
-  auto bad = [&](const std::string& rule) { throw ConfigError(where + ": " + rule + " (got " + check::quote(text, 40) + ")"); };
-  std::visit(
-      [&](auto&& m) {
-        using M = std::decay_t<decltype(m)>;
-        if constexpr (std::is_same_v<M, std::optional<long> O::*>) {
-          std::size_t used = 0;
-          long long v = 0;
-          try {
-            v = std::stoll(text, &used);
-          } catch (const std::exception&) {
-            used = 0;
+std::vector<std::pair<std::string, std::string>> flag_keys_of(std::string_view name) {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const FlagKey& k : flag_keys())
+    if (k.flag.name == name) out.emplace_back(k.section, k.key);
+  return out;
+}
+
+const RunFlag* find_run_flag(std::string_view name) {
+  for (const RunFlag& f : run_flags())
+    if (f.name == name) return &f;
+  return nullptr;
+}
+
+std::optional<SectionValue> flag_section_value(const RunFlag& f, const std::string& text, const std::string& kind,
+                                               const std::string& where) {
+  std::vector<std::string> found;
+  for (const FlagKey& k : flag_keys())
+    if (k.flag.name == f.name) found.push_back(k.section);
+  if (found.empty()) throw std::logic_error("flag_section_value: " + f.name + " is not a flag of the key tables");
+  const std::string section = section_for_kind(found, kind);
+  for (const FlagKey& k : flag_keys())
+    if (k.flag.name == f.name && (k.section == section || (section.empty() && k.section == found[0]))) {
+      std::string value = flag_toml_value(k, text, where);  // the rule applies whatever the kind
+      if (section.empty()) return std::nullopt;  // a kind that reads none of its sections (`-c pi --horizon 9`)
+      return SectionValue{section, k.key, std::move(value)};
+    }
+  return std::nullopt;
+}
+
+// ---- the tables' numeric rules against the core validate()s --------------------------------------
+
+namespace {
+template <class S>
+void boundaries_of(const std::vector<Key<S>>& keys, const std::string& section, int n,
+                   const std::map<std::string, std::string>& context, S defaults, void (*validate)(const S&, int),
+                   std::vector<KeyBoundary>& out) {
+  // The struct as the section's reader makes it from `lines` (the table's rules applied).
+  auto read = [&](const std::string& lines, S& s) {
+    const toml::table t = toml::parse(lines, section);
+    TableReader r(t, section, section);
+    read_keys(r, keys, n, s);
+  };
+  for (const Key<S>& k : keys) {
+    struct Try {
+      std::string text;
+      double value;
+      bool inside;
+    };
+    std::vector<Try> tries;
+    bool integer = false;
+    std::visit(
+        [&](auto&& f) {
+          using F = std::decay_t<decltype(f)>;
+          if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
+            integer = true;
+            if (!(std::is_same_v<F, std::uint64_t& (*)(S&)> && k.min == 0))
+              tries.push_back({std::to_string(k.min - 1), static_cast<double>(k.min - 1), false});
+            tries.push_back({std::to_string(k.min), static_cast<double>(k.min), true});
+            if (k.max != INT32_MAX) {
+              tries.push_back({std::to_string(k.max), static_cast<double>(k.max), true});
+              tries.push_back({k.max == INT64_MAX ? std::string("9223372036854775808") : std::to_string(k.max + 1),
+                               static_cast<double>(k.max) + 1.0, false});
+            }
+          } else if constexpr (std::is_same_v<F, double& (*)(S&)> || std::is_same_v<F, std::vector<double>& (*)(S&)>) {
+            if (k.rule == Rule::kPositive) tries = {{"0", 0.0, false}, {"1e-300", 1e-300, true}};
+            if (k.rule == Rule::kNonNegative) tries = {{"-1e-300", -1e-300, false}, {"0", 0.0, true}};
           }
-          if (used == 0 || used != text.size() || v < f.min || v > f.max)
-            bad("must be an integer in [" + std::to_string(f.min) + ", " + std::to_string(f.max) + "]");
-          o.*m = static_cast<long>(v);
-        } else if constexpr (std::is_same_v<M, std::optional<double> O::*>) {
-          std::size_t used = 0;
-          double v = 0;
-          try {
-            v = std::stod(text, &used);
-          } catch (const std::exception&) {
-            used = 0;
-          }
-          if (used == 0 || used != text.size() || !std::isfinite(v)) bad("must be a finite number");
-          if (f.positive ? !(v > 0) : !(v >= 0)) bad(f.positive ? "must be > 0" : "must be >= 0");
-          o.*m = v;
-        } else if constexpr (std::is_same_v<M, std::optional<bool> O::*>) {
-          if (text != "true" && text != "false") bad("must be true or false");
-          o.*m = text == "true";
-        } else {
-          std::string list;
-          bool ok = false;
-          for (const auto& c : f.choices) {
-            ok = ok || c == text;
-            list += (list.empty() ? "\"" : ", \"") + c + "\"";
-          }
-          if (!ok) bad("must be one of " + list);
-          o.*m = text;
-        }
-      },
-      f.member);
+        },
+        k.field.v);
+    if (tries.empty()) continue;  // no numeric rule in the table
+    const auto ctx = context.find(std::string(k.key));
+    const std::string lines = ctx == context.end() ? std::string() : ctx->second + "\n";
+    S base = defaults;
+    read(lines, base);
+    for (const Try& t : tries) {
+      KeyBoundary b;
+      b.section = section;
+      b.key = std::string(k.key);
+      b.value = t.text;
+      b.inside = t.inside;
+      try {
+        S s = defaults;
+        read(lines + std::string(k.key) + " = " + t.text + "\n", s);
+      } catch (const ConfigError& e) {
+        b.reader = e.what();
+      } catch (const toml::parse_error& e) {
+        b.reader = std::string("not a TOML value: ") + std::string(e.description());
+      }
+      S s = base;
+      std::visit(
+          [&](auto&& f) {
+            using F = std::decay_t<decltype(f)>;
+            if constexpr (std::is_same_v<F, int& (*)(S&)>) f(s) = static_cast<int>(t.value);
+            else if constexpr (std::is_same_v<F, std::uint64_t& (*)(S&)>) f(s) = static_cast<std::uint64_t>(t.value);
+            else if constexpr (std::is_same_v<F, double& (*)(S&)>) f(s) = t.value;
+            else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) f(s) = {t.value};
+          },
+          k.field.v);
+      try {
+        validate(s, n);
+      } catch (const std::exception& e) {
+        b.core = e.what();
+        if (b.core.empty()) b.core = "refused";
+      }
+      (void)integer;
+      out.push_back(std::move(b));
+    }
+  }
+}
+}  // namespace
+
+std::vector<KeyBoundary> key_boundaries(const std::string& section, int n, const std::map<std::string, std::string>& context) {
+  std::vector<KeyBoundary> out;
+  if (section == "mppi")
+    boundaries_of<MppiSettings>(mppi_keys(), section, n, context, {}, [](const MppiSettings& s, int m) { s.validate(m); }, out);
+  else if (section == "lmpc" || section == "lmpc_l1") {
+    LmpcSettings d;
+    if (section == "lmpc_l1") d.variant = LmpcVariant::kL1;
+    boundaries_of<LmpcSettings>(section == "lmpc" ? lmpc_keys() : lmpc_l1_keys(), section, n, context, d,
+                                [](const LmpcSettings& s, int m) { s.validate(m); }, out);
+  } else if (section == "pi")
+    boundaries_of<PiSettings>(pi_keys(), section, n, context, {}, [](const PiSettings& s, int m) { s.validate(m); }, out);
+  else if (section == "quality")
+    boundaries_of<QualitySettings>(quality_keys(), section, n, context, {}, [](const QualitySettings& s, int) { s.validate(); }, out);
+  else if (section == "estimator")
+    boundaries_of<EstimatorSettings>(estimator_keys(), section, n, context, {},
+                                     [](const EstimatorSettings& s, int m) { s.validate(m); }, out);
+  else
+    throw ConfigError("section = " + check::quote(section, 40) +
+                      ": has no core validate() (one of mppi, lmpc, lmpc_l1, pi, quality, estimator)");
+  return out;
 }
 
 // ---- warnings -----------------------------------------------------------------------------------

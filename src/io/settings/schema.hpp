@@ -40,10 +40,16 @@ template <class S>
 using Field = std::variant<std::monostate, double& (*)(S&), int& (*)(S&), std::uint64_t& (*)(S&), bool& (*)(S&),
                            std::vector<double>& (*)(S&), Choice<S>>;
 
-/// The ControllerOverrides member a command-line flag (and a suite row, and a Python keyword) sets.
-using Override = std::variant<std::monostate, std::optional<long> ControllerOverrides::*,
-                              std::optional<double> ControllerOverrides::*, std::optional<bool> ControllerOverrides::*,
-                              std::optional<std::string> ControllerOverrides::*>;
+/// Whether (and how) a key is also a controller flag: `r2r run --<key>` (with '-' for '_'), a suite
+/// row's key and a Python keyword, all named after the key unless `name` says otherwise. A flag is
+/// applied as a section value of this key (io::flag_section_value), read by the section's reader.
+struct Flag {
+  bool on = false;
+  std::string_view name = {};   ///< the flag's name where it is not the key's ("cost" for [cost] l1)
+  std::string_view words = {};  ///< "word=toml|...": the flag's own values, each a value of the key
+  std::string_view doc = {};    ///< the flag's help where it is not the key's doc
+};
+inline constexpr Flag kFlag{true};
 
 /// A variant member with a default (a plain `Field<S> field{}` trips GCC 12-14, PR "nothrow_spec_p").
 template <class V>
@@ -61,7 +67,7 @@ struct Key {
   Rule rule = Rule::kAny;                        ///< numbers and per-roller entries
   std::int64_t min = 0, max = INT32_MAX;         ///< integers
   std::string_view unit = {}, doc = {};
-  Slot<Override> flag = {};                           ///< the `r2r run` flag (--key with '-' for '_'); none if monostate
+  Flag flag = {};                                ///< the key as a flag (kFlag), or not (default)
   std::string_view old_key = {};                 ///< deprecated spelling, still read (with a warning)
   std::string_view default_text = {};            ///< the default in words, where the struct's value needs them
   std::string_view rule_text = {};               ///< the rule in words (monostate fields, joint rules)
@@ -127,29 +133,6 @@ void read_keys(TableReader& r, const std::vector<Key<S>>& keys, int n, S& s) {
           else if constexpr (std::is_same_v<F, bool& (*)(S&)>) f(s) = r.boolean(name, f(s));
           else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) f(s) = r.numbers(name, n, 0.0, k.rule);
           else if constexpr (std::is_same_v<F, Choice<S>>) f.set(s, read_choice(r, name, f, s));
-        },
-        k.field.v);
-  }
-}
-
-/// Applies the command-line overrides of the entries that have a field and a flag.
-template <class S>
-void apply_overrides(const std::vector<Key<S>>& keys, const ControllerOverrides& o, S& s) {
-  for (const Key<S>& k : keys) {
-    std::visit(
-        [&](auto&& f) {
-          using F = std::decay_t<decltype(f)>;
-          if constexpr (std::is_same_v<F, double& (*)(S&)>) {
-            if (const auto* m = std::get_if<std::optional<double> ControllerOverrides::*>(&k.flag.v); m && (o.**m)) f(s) = *(o.**m);
-          } else if constexpr (std::is_same_v<F, int& (*)(S&)>) {
-            if (const auto* m = std::get_if<std::optional<long> ControllerOverrides::*>(&k.flag.v); m && (o.**m))
-              f(s) = static_cast<int>(*(o.**m));
-          } else if constexpr (std::is_same_v<F, bool& (*)(S&)>) {
-            if (const auto* m = std::get_if<std::optional<bool> ControllerOverrides::*>(&k.flag.v); m && (o.**m)) f(s) = *(o.**m);
-          } else if constexpr (std::is_same_v<F, Choice<S>>) {
-            if (const auto* m = std::get_if<std::optional<std::string> ControllerOverrides::*>(&k.flag.v); m && (o.**m))
-              f.set(s, *(o.**m));
-          }
         },
         k.field.v);
   }

@@ -36,9 +36,20 @@ std::vector<std::string> controller_sections_with_key(std::string_view key) {
   return out;
 }
 
+std::string section_for_kind(const std::vector<std::string>& found, const std::string& kind) {
+  if (found.size() == 1) return found[0];
+  // Several sections have it: the kind's own section decides ([lmpc_l1] before [lmpc] for lmpc-l1).
+  std::string base = kind.substr(0, kind.find('+'));
+  std::replace(base.begin(), base.end(), '-', '_');
+  std::vector<std::string> own = {base};
+  if (base == "lmpc_l1" || base == "nmpc") own.push_back("lmpc");
+  for (const std::string& s : own)
+    if (std::find(found.begin(), found.end(), s) != found.end()) return s;
+  return "";
+}
+
 std::string section_of_key(std::string_view key, const std::string& kind, const std::string& where) {
   const std::vector<std::string> found = controller_sections_with_key(key);
-  if (found.size() == 1) return found[0];
   if (found.empty()) {
     std::vector<std::string> all;
     for (const std::string& s : controller_sections())
@@ -47,13 +58,7 @@ std::string section_of_key(std::string_view key, const std::string& kind, const 
                       "' (no flag and no controller section has it; `r2r keys` lists them)" +
                       did_you_mean(std::string(key), all));
   }
-  // Several sections have it: the kind's own section decides ([lmpc_l1] before [lmpc] for lmpc-l1).
-  std::string base = kind.substr(0, kind.find('+'));
-  std::replace(base.begin(), base.end(), '-', '_');
-  std::vector<std::string> own = {base};
-  if (base == "lmpc_l1" || base == "nmpc") own.push_back("lmpc");
-  for (const std::string& s : own)
-    if (std::find(found.begin(), found.end(), s) != found.end()) return s;
+  if (std::string s = section_for_kind(found, kind); !s.empty()) return s;
   throw ConfigError(where + ": '" + std::string(key) + "' is a key of several sections (" + join(found) +
                     "); give it with its section, e.g. sections={'" + found[0] + "': {'" + std::string(key) + "': ...}}");
 }

@@ -12,8 +12,6 @@
 
 namespace r2r::io {
 
-using O = ControllerOverrides;
-
 namespace {
 template <class S>
 Choice<S> choice(std::string (*get)(const S&), void (*set)(S&, const std::string&), std::string_view options,
@@ -25,7 +23,6 @@ constexpr std::string_view kLimitsDoc = "torque limit (absolute torque); overrid
 constexpr std::string_view kLimitsOffDoc = "false: no torque limits for this controller";
 constexpr std::string_view kHorizonDoc =
     "control moves = predicted steps after the measured state (the same meaning for every controller)";
-constexpr std::string_view kHorizonRule = "integer in [2, 10000]";
 }  // namespace
 
 const std::vector<Key<SharedSettings>>& shared_keys() {
@@ -38,7 +35,7 @@ const std::vector<Key<SharedSettings>>& shared_keys() {
       {.key = "model_substeps", .field = R2R_FIELD(S, model_substeps), .min = 0, .max = kMaxModelSubsteps,
        .doc = "explicit-Euler sub-steps per period of every model-based controller's prediction model (MPPI "
               "rollouts, LMPC, NMPC, Kalman filter); 0 = auto, from the line's fastest mode (docs/model.md)",
-       .flag = &O::model_substeps, .default_text = "0 (auto)"},
+       .flag = kFlag, .default_text = "0 (auto)"},
   };
   return k;
 }
@@ -56,7 +53,8 @@ const std::vector<Key<CostSettings>>& cost_keys() {
        .doc = "Q of the tensions given directly (replaces Bryson's); every controller's", .default_text = "Bryson (333.3)"},
       {.key = "q_velocity", .field = R2R_FIELD(S, q_velocity), .rule = Rule::kPositive, .unit = "s^2/m^2",
        .doc = "Q of the roller speeds given directly (replaces Bryson's); every controller's", .default_text = "Bryson (10^4)"},
-      {.key = "l1", .field = R2R_FIELD(S, l1), .doc = "MPPI adds the L1 tension term (cost 14.B); `r2r run --cost quadratic|quadratic+l1` overrides"},
+      {.key = "l1", .field = R2R_FIELD(S, l1), .doc = "MPPI adds the L1 tension term (cost 14.B); `r2r run --cost quadratic|quadratic+l1` overrides",
+       .flag = {.on = true, .name = "cost", .words = "quadratic=false|quadratic+l1=true"}},
       {.key = "q_l1", .rule = Rule::kPositive, .unit = "N^-1",
        .doc = "q_L1, the L1 tension weight of MPPI (with l1) and of lmpc-l1", .default_text = "q_l1_factor * Q_11",
        .rule_text = "number > 0"},
@@ -80,30 +78,30 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
   using S = MppiSettings;
   static const std::vector<Key<S>> k = {
       {.key = "samples", .field = R2R_FIELD(S, samples), .min = 1, .max = limits::kMaxSamples, .doc = "K rollouts",
-       .flag = &O::samples},
-      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = 2, .max = limits::kMaxHorizon, .unit = "steps",
-       .doc = kHorizonDoc, .flag = &O::horizon, .rule_text = kHorizonRule},
+       .flag = kFlag},
+      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = LmpcSettings::kMinHorizon, .max = limits::kMaxHorizon, .unit = "steps",
+       .doc = kHorizonDoc, .flag = kFlag},
       {.key = "lambda", .field = R2R_FIELD(S, lambda), .rule = Rule::kPositive, .doc = "temperature; also scales R (eq. 8)",
-       .flag = &O::lambda},
-      {.key = "nu", .field = R2R_FIELD(S, nu), .rule = Rule::kPositive, .doc = "exploration variance scale (eq. 10)", .flag = &O::nu},
+       .flag = kFlag},
+      {.key = "nu", .field = R2R_FIELD(S, nu), .rule = Rule::kPositive, .doc = "exploration variance scale (eq. 10)", .flag = kFlag},
       {.key = "iterations", .field = R2R_FIELD(S, iterations), .min = 1, .max = limits::kMaxIterations,
-       .doc = "MPPI iterations per control step (new noise per iteration)", .flag = &O::iterations},
+       .doc = "MPPI iterations per control step (new noise per iteration)", .flag = kFlag},
       {.key = "seed", .field = R2R_FIELD(S, seed), .min = 0, .max = limits::kMaxSeed,
        .doc = "Philox key of the sampling; absent: derived from the run seed (`--seed`)"},
-      {.key = "threads", .field = R2R_FIELD(S, threads), .min = 1, .max = limits::kMaxThreads,
-       .doc = "worker threads (results do not depend on it)", .flag = &O::threads},
+      {.key = "threads", .field = R2R_FIELD(S, threads), .min = 1, .max = MppiSettings::kMaxThreads,
+       .doc = "worker threads (results do not depend on it)", .flag = kFlag},
       {.key = "normals",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.normals); },
                           [](S& s, const std::string& v) { s.normals = v == "icdf16" ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller; },
                           "box_muller|icdf16"),
        .doc = "normals from the Philox words: Box-Muller, or the cheaper 16-bit inverse CDF (docs/mppi.md, Noise)",
-       .flag = &O::normals},
+       .flag = kFlag},
       {.key = "backend",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.backend); },
                           [](S& s, const std::string& v) { s.backend = v == "cuda" ? MppiBackend::kCuda : MppiBackend::kCpu; },
                           "cpu|cuda"),
        .doc = "where the step runs: the CPU, or a CUDA device (builds with R2R_CUDA; built-in cost terms; docs/mppi.md, CUDA backend)",
-       .flag = &O::backend},
+       .flag = kFlag},
       {.key = "isa",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.isa); },
                           [](S& s, const std::string& v) {
@@ -135,11 +133,11 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
       {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
       {.key = "torque_limits", .doc = kLimitsOffDoc, .default_text = "true", .rule_text = "true or false"},
       {.key = "target_ess", .field = R2R_FIELD(S, target_ess), .rule = Rule::kNonNegative,
-       .doc = "> 0: temperature per step for this effective sample size (0 = off)", .flag = &O::target_ess},
+       .doc = "> 0: temperature per step for this effective sample size (0 = off)", .flag = kFlag},
       {.key = "exploration_std", .field = R2R_FIELD(S, exploration_std), .rule = Rule::kPositive, .unit = "N m",
        .doc = "std of the applied perturbation per step, replacing sqrt(nu) D / sqrt(dt)"},
       {.key = "r_follows_temperature", .field = R2R_FIELD(S, r_follows_temperature),
-       .doc = "R of the path cost follows the ESS temperature (eq. 8; needs target_ess)", .flag = &O::r_follows_temperature},
+       .doc = "R of the path cost follows the ESS temperature (eq. 8; needs target_ess)", .flag = kFlag},
       {.key = "collapse_ess", .field = R2R_FIELD(S, collapse_ess), .rule = Rule::kPositive,
        .doc = "a step with ESS below this (>= 1) is a low-ESS step"},
       {.key = "collapse_steps", .field = R2R_FIELD(S, collapse_steps), .min = 1,
@@ -150,7 +148,7 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
                             s.on_collapse = v == "none" ? CollapseRemedy::kNone : CollapseRemedy::kEssTemperature;
                           },
                           "none|ess_temperature"),
-       .doc = "remedy while collapsed", .flag = &O::on_collapse},
+       .doc = "remedy while collapsed", .flag = kFlag},
       {.key = "collapse_target_ess", .field = R2R_FIELD(S, collapse_target_ess), .rule = Rule::kPositive,
        .doc = "ESS target of the ess_temperature remedy (<= samples)"},
       // The line's parameter uncertainty in the rollouts (docs/mppi.md, "Sampling the parameter uncertainty").
@@ -170,7 +168,7 @@ const std::vector<Key<MppiSettings>>& mppi_keys() {
                           },
                           "normal|uniform"),
        .doc = "the parameter factors: 1 + sigma z, z normal truncated at +-3, or 1 + h u, u uniform on [-1, 1]"},
-      {.key = "parameter_samples", .field = R2R_FIELD(S, parameter_samples), .min = 1, .max = 64,
+      {.key = "parameter_samples", .field = R2R_FIELD(S, parameter_samples), .min = 1, .max = MppiSettings::kMaxParameterSamples,
        .doc = "M parameter sets per step, each perturbation rolled out under all M (M x the rollout cost); > 1 needs an uncertainty_* > 0"},
       {.key = "risk",
        .field = choice<S>([](const S& s) -> std::string { return to_string(s.risk); },
@@ -187,8 +185,8 @@ namespace {
 std::vector<Key<LmpcSettings>> lmpc_table(bool l1) {
   using S = LmpcSettings;
   std::vector<Key<S>> k = {
-      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = 2, .max = limits::kMaxHorizon, .unit = "steps",
-       .doc = kHorizonDoc, .flag = &O::horizon},
+      {.key = "horizon", .field = R2R_FIELD(S, horizon), .min = LmpcSettings::kMinHorizon, .max = limits::kMaxHorizon, .unit = "steps",
+       .doc = kHorizonDoc, .flag = kFlag},
       {.key = "q_tension", .rule = Rule::kPositive, .unit = "N^-2", .doc = "this controller's Q of the tensions (overrides [cost]'s)",
        .default_text = "[cost]'s", .rule_text = "number or N numbers, > 0"},
       {.key = "q_velocity", .rule = Rule::kPositive, .unit = "s^2/m^2", .doc = "this controller's Q of the speeds (overrides [cost]'s)",
@@ -200,7 +198,7 @@ std::vector<Key<LmpcSettings>> lmpc_table(bool l1) {
       {.key = "r_weight", .field = R2R_FIELD(S, r_weight), .rule = Rule::kPositive, .doc = "Bryson weight of R"},
       {.key = "r_scale", .field = R2R_FIELD(S, r_scale), .rule = Rule::kPositive,
        .doc = "calibration multiplier of R (1: the paper tables' lmpc_same_q; their lmpc row scales it to MPPI's amplitude)",
-       .flag = &O::r_scale},
+       .flag = kFlag},
       {.key = "u_min", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (-50)", .rule_text = "number or N numbers"},
       {.key = "u_max", .unit = "N m", .doc = kLimitsDoc, .default_text = "[controller]'s (50)", .rule_text = "number or N numbers, > u_min"},
       {.key = "torque_limits", .doc = kLimitsOffDoc, .default_text = "true", .rule_text = "true or false"},
@@ -284,7 +282,7 @@ const std::vector<Key<QualitySettings>>& quality_keys() {
        .doc = "band in newtons, or in % of each span's set-point at each instant"},
       {.key = "t_min", .field = R2R_FIELD(S, t_min), .unit = "N", .doc = "wrinkle/slack threshold"},
       {.key = "t_max", .unit = "N", .doc = "tear threshold", .default_text = "none", .rule_text = "number > t_min"},
-      {.key = "p", .field = R2R_FIELD(S, p), .min = 2, .max = 32, .doc = "exponent of the max surrogate"},
+      {.key = "p", .field = R2R_FIELD(S, p), .min = QualitySettings::kMinP, .max = QualitySettings::kMaxP, .doc = "exponent of the max surrogate"},
       {.key = "scale", .field = R2R_FIELD(S, scale), .rule = Rule::kPositive, .unit = "N", .doc = "deviation scale of the max surrogate"},
       {.key = "weight", .field = R2R_FIELD(S, weight), .rule = Rule::kNonNegative,
        .doc = "MPPI weight of the criterion's cost term (0: not added)"},
