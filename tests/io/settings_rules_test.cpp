@@ -32,17 +32,19 @@ const std::set<std::string> kCoreHasNoSuchRule = {
     "lmpc_l1.sparse_qp_max_iter = 1000001",
     "lmpc.qp_max_iter = 1000001",
     "lmpc_l1.qp_max_iter = 1000001",
+    "lmpc_l1.q_l1 = 0",  // the struct's 0 means "[cost]'s q_L1 (100 Q_11)"; a file gives a value > 0 or none
 };
 
 // Where validate() is stricter than the table can say (Rule has > 0 and >= 0 only): the inside value
 // it refuses, with the rule's words in its docs row. Each must still refuse the outside value.
 const std::set<std::string> kCoreStricterInside = {
-    "mppi.collapse_ess = 1e-300",  // ">= 1" (docs: "(>= 1)")
+    "mppi.collapse_ess = 1e-300",         // ">= 1" (docs: "(>= 1)")
+    "mppi.collapse_target_ess = 1e-300",  // "in [1, samples]" with a remedy
 };
 
 // The lines a key's joint rules need (parameter_samples > 1 needs an uncertainty).
 const std::map<std::string, std::map<std::string, std::string>> kContext = {
-    {"mppi", {{"parameter_samples", "uncertainty_ea = 0.1"}}},
+    {"mppi", {{"parameter_samples", "uncertainty_ea = 0.1"}, {"collapse_target_ess", "on_collapse = \"ess_temperature\""}}},
 };
 
 TEST(SettingsRules, TableRulesAndCoreValidateAgreeAtEveryBoundary) {

@@ -395,8 +395,8 @@ TEST(LineLayout, OffIsBitForBit) {
   const auto a = r2r::io::parse_scenario(base, "a.toml");
   const auto b = r2r::io::parse_scenario(base + "[layout.unwind]\nenabled = false\n[layout.rewind]\nenabled = false\n", "b.toml");
   EXPECT_FALSE(b.scenario.plant.layout.any());
-  const r2r::Trajectory ta = r2r::run_closed_loop(a.scenario, *r2r::io::make_controller("pi", a, {}));
-  const r2r::Trajectory tb = r2r::run_closed_loop(b.scenario, *r2r::io::make_controller("pi", b, {}));
+  const r2r::Trajectory ta = r2r::run_closed_loop(a.scenario, *r2r::io::make_controller("pi", a));
+  const r2r::Trajectory tb = r2r::run_closed_loop(b.scenario, *r2r::io::make_controller("pi", b));
   EXPECT_EQ(ta.x, tb.x);
   EXPECT_EQ(ta.u, tb.u);
   EXPECT_TRUE(tb.layout_names.empty());

@@ -67,7 +67,7 @@ Suite load_suite(const std::string& path);
 
 /// The scenario file as this row sees it: the row's `sections` keys replace the scenario's, then its
 /// flag keys (values) and `extra` (the calibrated r_scale) are set (io::with_section_values: read and
-/// validated like the file's keys; ConfigError "<row.where>: section.key: rule").
+/// validated like the file's keys; ConfigError "the row's keys: file: section.key: rule").
 ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row, const std::vector<SectionValue>& extra = {});
 
 /// The scenario of a `generate = {...}` entry. Throws ConfigError (where: "file:line") while the

@@ -214,7 +214,7 @@ ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row, con
   if (row.values.empty() && extra.empty()) return out;
   std::vector<SectionValue> values = row.values;
   values.insert(values.end(), extra.begin(), extra.end());
-  return with_section_values(out, values, row.where + ": controller \"" + row.label + "\"");
+  return with_section_values(out, values, "the row's keys");
 }
 
 Shard parse_shard(const std::string& text) {
