@@ -112,6 +112,10 @@ void validate_sections(const ScenarioFile& file) {
                mppi_workspace_bytes(ms, n));
   for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
     const LmpcSettings ls = read_lmpc_settings(file, v);
+    // LMPC-L1's memory at load only where the file has [lmpc_l1]: [lmpc]'s horizon alone (or
+    // `-c lmpc --horizon`, a section value of [lmpc]) must not refuse an LMPC-L1 that is not built;
+    // make_controller checks the one it builds (check_controller_memory).
+    if (v == LmpcVariant::kL1 && !document_of(file)["lmpc_l1"].as_table()) continue;
     check_memory(file, v == LmpcVariant::kL1 && section_has(file, "lmpc_l1", "horizon") ? "lmpc_l1" : "lmpc",
                  "horizon",
                  std::string(v == LmpcVariant::kL1 ? "LMPC-L1" : "LMPC") + " with H = " + std::to_string(ls.horizon) +
