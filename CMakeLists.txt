@@ -13,6 +13,12 @@ option(R2R_BUILD_TESTS "Build the unit tests" ON)
 option(R2R_BUILD_BENCH "Build the benchmarks" ON)
 option(R2R_BUILD_EXAMPLES "Build the C++ examples (examples/*.cpp)" ON)
 option(R2R_NATIVE "Compile the project's own targets for the host CPU (-march=native)" ON)
+# Unity builds of the r2r tool (batches of its command files) and of r2r_tests (one translation unit
+# per test folder, tests/CMakeLists.txt): their files share one parse and one template instantiation
+# of the headers (GoogleTest, Eigen, the project's), most of their compile time. The libraries are
+# compiled file by file (the objects users link and the paper's results come from), except in the
+# asan preset (CMAKE_UNITY_BUILD). docs/testing.md, "Build time".
+option(R2R_UNITY "Unity builds of the r2r tool and the test binary" ON)
 set(R2R_SANITIZE "" CACHE STRING "Sanitizers for the project's targets, e.g. address,undefined")
 set(R2R_MPPI_BACKEND "auto" CACHE STRING "CPU ISA paths of the fast MPPI built: auto (portable, plus avx512 when the compiler flags enable AVX-512F/DQ), avx512 (both; an error without AVX-512) or portable (only)")
 set_property(CACHE R2R_MPPI_BACKEND PROPERTY STRINGS auto avx512 portable)
@@ -208,6 +214,7 @@ file(GLOB R2R_FIELDBUS_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/field
 add_library(r2r_fieldbus ${R2R_FIELDBUS_SOURCES})
 add_library(r2r::fieldbus ALIAS r2r_fieldbus)
 target_link_libraries(r2r_fieldbus PUBLIC r2r_io PRIVATE PkgConfig::MODBUS $<BUILD_INTERFACE:r2r_flags>)
+target_include_directories(r2r_fieldbus PRIVATE ${PROJECT_SOURCE_DIR}/src/core)  # util/clock.hpp
 # --- end issue 22 ---
 
 # Study engine (src/study, include/r2r/study.hpp; docs/study.md): suites, shards, manifests, merge,
@@ -220,6 +227,7 @@ target_link_libraries(r2r_study PUBLIC r2r_io PRIVATE $<BUILD_INTERFACE:r2r_flag
 # Command-line tool.
 file(GLOB R2R_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/app/*.cpp)
 add_executable(r2r ${R2R_APP_SOURCES})
+set_target_properties(r2r PROPERTIES UNITY_BUILD ${R2R_UNITY})
 target_link_libraries(r2r PRIVATE r2r_study r2r_io r2r_fieldbus CLI11::CLI11 $<BUILD_INTERFACE:r2r_flags>)
 if(TARGET r2r_nmpc)
   target_link_libraries(r2r PRIVATE r2r_nmpc)

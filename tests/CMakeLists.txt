@@ -20,6 +20,25 @@ endif()
 target_compile_definitions(r2r_tests PRIVATE
   R2R_SOURCE_DIR="${PROJECT_SOURCE_DIR}" R2R_CLI_PATH="$<TARGET_FILE:r2r>")
 add_dependencies(r2r_tests r2r)
+# Unity build, one translation unit per test folder (tests/mppi/, tests/io/, ...): the folder's files
+# share one parse of GoogleTest, Eigen and the project's headers and one instantiation of their
+# templates, which is most of a test file's compile time (about 3x less under the sanitizers; the
+# cold build of scripts/test.sh). A helper in a test file's anonymous namespace must therefore have a
+# name no other file of its folder uses (or live in a shared header). R2R_UNITY=OFF compiles each
+# file alone.
+if(R2R_UNITY)
+  set_target_properties(r2r_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # A test fixture in a file's anonymous namespace, seen from the folder's unity file: GCC takes the
+    # included test file for a header and warns that the TEST_F class (global) derives from it.
+    target_compile_options(r2r_tests PRIVATE -Wno-subobject-linkage)
+  endif()
+  foreach(src IN LISTS R2R_TEST_SOURCES)
+    get_filename_component(folder ${src} DIRECTORY)
+    get_filename_component(folder ${folder} NAME)
+    set_source_files_properties(${src} TARGET_DIRECTORY r2r_tests PROPERTIES UNITY_GROUP ${folder})
+  endforeach()
+endif()
 # A precompiled header of what every test includes (GoogleTest, Eigen): each test TU skips parsing
 # them (the cold build of scripts/test.sh). Off by default under a compiler launcher: ccache does not
 # cache compilations that use a PCH unless its sloppiness settings allow it, and cached objects are

@@ -24,10 +24,12 @@
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
+#include "util/clock.hpp"
 
 namespace r2r::fieldbus {
 
-using Clock = std::chrono::steady_clock;
+using util::Clock;
+using util::seconds;
 
 void ControlSettings::validate() const {
   if (port < 1 || port > 65535) check::fail("--connect port", port, "must be in 1..65535");
@@ -43,7 +45,6 @@ void ControlSettings::validate() const {
 
 namespace {
 
-double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 Clock::duration dur(double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); }
 
 /// The controller's plan (absolute torques, rows = periods from the step it was computed at) and

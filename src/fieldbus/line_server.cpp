@@ -23,10 +23,12 @@
 #include "r2r/error.hpp"
 #include "r2r/fieldbus/register_map.hpp"
 #include "r2r/plant.hpp"
+#include "util/clock.hpp"
 
 namespace r2r::fieldbus {
 
-using Clock = std::chrono::steady_clock;
+using util::Clock;
+using util::seconds;
 
 void ServerSettings::validate() const {
   if (host.empty()) throw ConfigError("--listen: the host is empty");
@@ -44,7 +46,6 @@ void ServerSettings::validate() const {
 }
 
 namespace {
-double seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
 void append_num(std::string& s, double v) {
   char buf[64];
   auto r = std::to_chars(buf, buf + sizeof buf, v);

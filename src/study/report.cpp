@@ -3,6 +3,7 @@
 #include <map>
 #include <sstream>
 
+#include "format.hpp"
 #include "paper_values.hpp"
 #include "r2r/error.hpp"
 #include "r2r/study.hpp"
@@ -11,11 +12,6 @@ namespace r2r::study {
 
 namespace {
 
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 std::string pm(const Stat& s, const char* f = "%.2f") { return fmt(f, s.mean) + " ± " + fmt(f, s.std); }
 
 struct Group {

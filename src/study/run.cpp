@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "format.hpp"
 #include "paper_values.hpp"
 #include "r2r/error.hpp"
 #include "r2r/experiment.hpp"
@@ -28,11 +29,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string fmt(const char* f, double v) {
-  char buf[64];
-  std::snprintf(buf, sizeof buf, f, v);
-  return buf;
-}
 
 void replace_all(std::string& s, const std::string& from, const std::string& to) {
   for (std::size_t p = s.find(from); p != std::string::npos; p = s.find(from, p + to.size())) s.replace(p, from.size(), to);

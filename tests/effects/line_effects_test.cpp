@@ -19,7 +19,7 @@ using r2r::LineModel;
 using r2r::LineParams;
 using r2r::detail::EffectsPlant;
 
-Eigen::VectorXd eq_state(const LineModel& m, double T, double v0) {
+Eigen::VectorXd equilibrium_state(const LineModel& m, double T, double v0) {
   return m.equilibrium(Eigen::VectorXd::Constant(m.n(), T), v0).x();
 }
 
@@ -142,7 +142,7 @@ TEST(LineEffects, SlackOnButTautEqualsThePaperDrift) {
   LineEffects fx;
   fx.slack.enabled = true;
   EffectsPlant ep(m, fx, false, 1, false, 1);
-  Eigen::VectorXd x = eq_state(m, 25.0, 0.02);
+  Eigen::VectorXd x = equilibrium_state(m, 25.0, 0.02);
   x[1] += 3.0;
   x[m.n() + 2] += 0.004;
   const Eigen::VectorXd u = Eigen::VectorXd::Constant(m.n(), 1.7);
@@ -215,7 +215,7 @@ TEST(LineEffects, SlackIsTakenUpBeforeTensionBuilds) {
 
 TEST(LineEffects, DriveRateLimitLagAndDelayByHand) {
   const LineModel m(LineParams::paper(2));
-  const Eigen::VectorXd x0 = eq_state(m, 30.0, 0.01);
+  const Eigen::VectorXd x0 = equilibrium_state(m, 30.0, 0.01);
   const Eigen::VectorXd ueq = m.equilibrium_torque(x0.head(2), x0.tail(2));
   const Eigen::VectorXd cmd = ueq + Eigen::VectorXd::Constant(2, 10.0);
   {
@@ -312,7 +312,7 @@ TEST(LineEffects, RewindRadiusFollowsTheWoundLength) {
   fx.rewind.radius = 0.05;
   fx.rewind.core_radius = 0.04;
   EffectsPlant ep(m, fx, true, 2, false, 1);
-  const Eigen::VectorXd x0 = eq_state(m, 30.0, 0.05);
+  const Eigen::VectorXd x0 = equilibrium_state(m, 30.0, 0.05);
   ep.reset(x0);
   const double J = 0.95 + 0.5 * std::numbers::pi * 1400.0 * 0.12 * (std::pow(0.05, 4) - std::pow(0.04, 4));
   EXPECT_NEAR(ep.rewind_inertia(), J, 1e-12);

@@ -25,7 +25,7 @@
 namespace r2r {
 namespace {
 
-io::ScenarioFile short_file(const std::string& name, int steps) {
+io::ScenarioFile short_oracle_file(const std::string& name, int steps) {
   io::ScenarioFile f = io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
   f.scenario.duration = steps * f.scenario.dt;
   f.scenario.event_time = std::min(f.scenario.event_time, 0.5 * f.scenario.duration);
@@ -77,7 +77,7 @@ TEST(OracleKind, Grammar) {
   EXPECT_NE(io::controller_kind_rule("mppi+effects+orcale").find("+oracle"), std::string::npos);  // the suggestion
   io::ControllerOverrides ov;
   ov.samples = 64;
-  const io::ScenarioFile f = short_file("real-backlash.toml", 5);
+  const io::ScenarioFile f = short_oracle_file("real-backlash.toml", 5);
   EXPECT_THROW((void)io::make_controller("mppi+oracle", f, ov), ConfigError);
   auto c = io::make_controller("mppi+effects+oracle", f, ov);
   EXPECT_TRUE(dynamic_cast<const MppiController*>(c.get())->settings().effects_oracle);
@@ -92,7 +92,7 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
   ov.samples = 64;
   for (const char* name : {"real-backlash.toml", "real-drive-limits.toml", "real-drive-rate-delay.toml",
                            "real-measurement.toml", "real-mismatch.toml", "real-rewind.toml", "real-slack-startup.toml"}) {
-    const io::ScenarioFile f = short_file(name, 40);
+    const io::ScenarioFile f = short_oracle_file(name, 40);
     for (const char* kind : {"mppi+effects+oracle", "mppi+effects+oracle+kf", "lmpc+effects+oracle", "lmpc-l1+effects+oracle"}) {
       auto c = io::make_controller(kind, f, ov);
       const TorqueBounds lim = c->torque_limits();
@@ -139,7 +139,7 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
 TEST(OracleKind, EffectFreeIsMppiBitForBit) {
   io::ControllerOverrides ov;
   ov.samples = 256;
-  const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
+  const io::ScenarioFile paper = short_oracle_file("paper-tension-step.toml", 60);
   const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", paper, ov));
   const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects+oracle", paper, ov));
   EXPECT_EQ(a.u, b.u);
@@ -150,7 +150,7 @@ TEST(OracleKind, EffectFreeIsMppiBitForBit) {
 TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
   io::ControllerOverrides ov;
   ov.samples = 64;
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 5);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 5);
   const Reference ref = f.scenario.reference();
   for (const char* kind : {"mppi+effects+oracle", "lmpc+effects+oracle"}) {
     auto c = io::make_controller(kind, f, ov);
@@ -175,7 +175,7 @@ TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
 TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
   io::ControllerOverrides ov;
   ov.samples = 64;
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 150);
   for (const char* kind : {"lmpc+effects+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, f, ov);
     double worst = 0.0;
@@ -197,7 +197,7 @@ TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
 TEST(OracleKind, KalmanWrapperHoldsTheRateLimit) {
   io::ControllerOverrides ov;
   ov.samples = 64;
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 150);
   const double step = 10.0 * f.scenario.dt;  // [effects.drive] rate_limit = 10 N m/s
   for (const char* kind : {"lmpc+effects+kf", "lmpc+drive+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, f, ov);

@@ -15,17 +15,17 @@ namespace {
 using r2r::ident::identify;
 using r2r::ident::IdentifySettings;
 
-struct Case {
+struct OptionsCase {
   r2r::Scenario sc;
   r2r::LineParams truth;
   r2r::Trajectory tr;
 };
 
-Case make(double duration, bool noise, r2r::Integrator integrator = r2r::Integrator::kEuler, int substeps = 1) {
+OptionsCase make(double duration, bool noise, r2r::Integrator integrator = r2r::Integrator::kEuler, int substeps = 1) {
   r2r::LineGeneratorSettings g;
   g.spans = 4;
   g.seed = 21;
-  Case c;
+  OptionsCase c;
   c.sc = r2r::generate_line(g);
   c.truth = c.sc.line;
   for (std::size_t i = 0; i < 4; ++i) {
@@ -61,7 +61,7 @@ double worst_rel_error(const r2r::ident::IdentifyResult& r, const r2r::LineParam
 }
 
 TEST(IdentOptions, RobustLossResistsSpeedOutliers) {
-  Case c = make(20.0, true);
+  OptionsCase c = make(20.0, true);
   // A glitching encoder: every 200th speed sample of roller 2 off by 0.05 m/s (50x the noise). A
   // glitch is also the next segment's initial state (a leverage point): the redescending Cauchy
   // loss rejects it (Huber's bounded influence does not: 10 % off here).
@@ -84,7 +84,7 @@ TEST(IdentOptions, RobustLossResistsSpeedOutliers) {
 TEST(IdentOptions, LongerSegmentsAndRk4Plant) {
   // Noiseless RK4 plant with 4 sub-steps: the fit integrates the same way (the prior's [plant]);
   // the neighbours are interpolated linearly within a period, so the match is close, not exact.
-  const Case c = make(10.0, false, r2r::Integrator::kRk4, 4);
+  const OptionsCase c = make(10.0, false, r2r::Integrator::kRk4, 4);
   const auto log = r2r::ident::parse_log_csv(r2r::io::trajectory_csv(c.tr), "rk4.csv", 4);
   for (const int h : {1, 5}) {
     IdentifySettings s;
@@ -98,7 +98,7 @@ TEST(IdentOptions, LongerSegmentsAndRk4Plant) {
 }
 
 TEST(IdentOptions, GapsCutTheRecord) {
-  Case c = make(10.0, false);
+  OptionsCase c = make(10.0, false);
   // Drop rows 300..399: a 1 s gap; the segments never cross it.
   std::string csv = r2r::io::trajectory_csv(c.tr), out;
   std::size_t pos = 0;
@@ -125,7 +125,7 @@ namespace {
 TEST(IdentOptions, EveryKeyFreeOnNoiselessData) {
   // R and L free too (the prior's R and L 10 % off): on a noiseless Euler record every parameter
   // is recovered (eq. 2 depends on R^2/J, f/J, R/J; eq. 1 on E A / L and 1 / L).
-  Case c = make(10.0, false);
+  OptionsCase c = make(10.0, false);
   for (std::size_t i = 0; i < 4; ++i) {
     c.sc.line.R[i] *= 1.1;
     c.sc.line.L[i] *= 0.9;

@@ -6,14 +6,12 @@
 
 #include "r2r/error.hpp"
 #include "r2r/metrics.hpp"
+#include "metrics/metrics_fixture.hpp"
 
 namespace r2r {
 namespace {
 
-constexpr double kDt = 0.1;     // [s] coarse sampling keeps the hand arithmetic short
-constexpr int kSteps = 20;      // t_k = 0.0 .. 1.9 s
-constexpr double kEvent = 0.5;  // [s] event row k_e = 5; window k = 5..19 (15 rows)
-constexpr double kV = 0.01;     // [m/s] reference speed of every roller
+using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2()
 
 // Paper Table 2 line (f = 10, R = 0.04): u_eq_i = f v_i / R + R (T_i - T_{i+1}), T_{N+1} = 0.
 double u_eq_by_hand(const std::vector<double>& T, int i) {
@@ -41,17 +39,6 @@ Trajectory flat(const std::vector<double>& T_ref) {
   tr.compute_time_s.assign(kSteps, 0.0);
   tr.status.assign(kSteps, ControlStatus::kOk);
   return tr;
-}
-
-MetricOptions opts() {
-  MetricOptions o;
-  o.event_time = kEvent;
-  return o;
-}
-
-const LineModel& model2() {
-  static const LineModel m(LineParams::paper(2));
-  return m;
 }
 
 TEST(Metrics, NeverLeavesBandGivesZeroConvergence) {

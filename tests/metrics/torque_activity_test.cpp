@@ -14,14 +14,12 @@
 #include "r2r/experiment.hpp"
 #include "r2r/metrics.hpp"
 #include "r2r/quality.hpp"
+#include "metrics/metrics_fixture.hpp"
 
 namespace r2r {
 namespace {
 
-constexpr double kDt = 0.1;     // [s]
-constexpr int kSteps = 20;      // t_k = 0.0 .. 1.9 s
-constexpr double kEvent = 0.5;  // [s] event row k_e = 5; window k = 5..19 (15 rows)
-constexpr double kV = 0.01;     // [m/s]
+using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2()
 
 // Two spans of the paper line at T_ref = 30 N: u_eq = f v / R + R (T_i - T_{i+1}) = 2.5 and 3.7 N m.
 Trajectory flat2() {
@@ -44,17 +42,6 @@ Trajectory flat2() {
   tr.compute_time_s.assign(kSteps, 0.0);
   tr.status.assign(kSteps, ControlStatus::kOk);
   return tr;
-}
-
-const LineModel& model2() {
-  static const LineModel m(LineParams::paper(2));
-  return m;
-}
-
-MetricOptions opts() {
-  MetricOptions o;
-  o.event_time = kEvent;
-  return o;
 }
 
 // Roller 1: 10 N m at rows 2-3 (before the event: ignored), then 4.5, 3.5 at rows 5, 6 and back to

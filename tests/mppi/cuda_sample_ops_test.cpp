@@ -117,12 +117,12 @@ TEST(CudaSampleOps, GroupNormalsAreTheDocumentedStream) {
 
 // ---- a small line and its workspace: the rollouts ----
 
-struct Case {
+struct OpsCase {
   LineModel model{LineParams::paper(6)};
   double dt = 0.01;
   std::vector<ReferencePoint> refs;
   Eigen::VectorXd x;
-  explicit Case(int h) {
+  explicit OpsCase(int h) {
     for (int i = 0; i < h; ++i) {
       Eigen::VectorXd t = test::paper_tensions();
       if (i >= 2) t[2] = 26.0;  // the set-point moves inside the horizon
@@ -165,7 +165,7 @@ struct HostStep {
   }
 };
 
-HostStep host_step(const md::Workspace& ws, const Case& c, std::vector<double> nominal, const std::vector<double>& u_start) {
+HostStep host_step(const md::Workspace& ws, const OpsCase& c, std::vector<double> nominal, const std::vector<double>& u_start) {
   const int n = ws.n, h = ws.h;
   HostStep hs;
   for (int ch = 0; ch < 2 * n; ++ch) hs.xm.push_back(static_cast<float>(c.x[ch]));
@@ -209,7 +209,7 @@ class CudaRollout : public ::testing::TestWithParam<RolloutVariant> {};
 TEST_P(CudaRollout, CostsMatchTheCpuControllersOnTheSameNoise) {
   const RolloutVariant v = GetParam();
   const int h = 6;
-  Case c(h);
+  OpsCase c(h);
   MppiSettings s;
   s.samples = 256;
   s.horizon = h - 1;  // h = Algorithm 1's H
@@ -323,7 +323,7 @@ INSTANTIATE_TEST_SUITE_P(Variants, CudaRollout,
 
 // A diverged rollout (a non-finite measured state reaches the dynamics) costs +inf, i.e. no weight.
 TEST(CudaSampleOps, NonFiniteRolloutCostsInfinity) {
-  Case c(4);
+  OpsCase c(4);
   MppiSettings s;
   s.samples = 16;
   s.horizon = 3;  // H = 4
@@ -355,7 +355,7 @@ struct SerialDeviceStep {
     std::vector<double> controls;
     double ess = 0.0, temperature = 0.0, min = 0.0;
   };
-  Out step(const Case& c, std::vector<double> nominal, const std::vector<double>& u_start, std::uint32_t step_index,
+  Out step(const OpsCase& c, std::vector<double> nominal, const std::vector<double>& u_start, std::uint32_t step_index,
            bool search, double target) const {
     const int n = ws.n, h = ws.h, K = ws.k;
     std::vector<double> u_eq;
@@ -445,7 +445,7 @@ class CudaSerialStep : public ::testing::TestWithParam<RolloutVariant> {};
 TEST_P(CudaSerialStep, ComposesIntoTheCpuStep) {
   const RolloutVariant v = GetParam();
   const int h = 6;
-  Case c(h);
+  OpsCase c(h);
   MppiSettings s;
   s.samples = 1500;
   s.horizon = h - 1;  // h = Algorithm 1's H
@@ -601,7 +601,7 @@ std::string message_of(const std::function<void()>& f) {
 }
 
 TEST(CudaSampleOps, EngineConfigRefusesWhatTheDeviceCannotEvaluate) {
-  Case c(4);
+  OpsCase c(4);
   MppiSettings s;
   s.samples = 32;
   s.horizon = 3;  // H = 4
@@ -626,7 +626,7 @@ TEST(CudaSampleOps, EngineConfigRefusesWhatTheDeviceCannotEvaluate) {
 // backend = "cuda": refused at validation in a build without the backend; in a build with it and
 // no usable device, refused at construction (ConfigError with the driver's reason), never a crash.
 TEST(CudaSampleOps, CudaBackendIsRefusedClearlyWhereItCannotRun) {
-  Case c(4);
+  OpsCase c(4);
   MppiSettings s;
   s.samples = 64;
   s.horizon = 3;  // H = 4

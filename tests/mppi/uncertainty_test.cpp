@@ -23,13 +23,13 @@ namespace {
 using test::constant_reference;
 using test::eq_point;
 
-struct Problem {
+struct UncertaintyProblem {
   LineModel model{LineParams::paper(6)};
   ReferencePoint ref = eq_point(model, test::paper_tensions(), 0.01);
   Eigen::VectorXd x;
   Eigen::VectorXd q = bryson_q(6, 30.0, 3e5, 0.01, 1.0);
   std::vector<ReferencePoint> refs;
-  Problem(int h) {
+  UncertaintyProblem(int h) {
     x.resize(12);
     x.head(6) = ref.T;
     x.tail(6) = ref.v;
@@ -56,7 +56,7 @@ MppiSettings base_settings() {
 // Off (every spread 0) the risk keys change nothing: the costs and torques are bit for bit the
 // default MPPI's, over several steps.
 TEST(MppiUncertainty, OffIsBitForBit) {
-  const Problem p(6);
+  const UncertaintyProblem p(6);
   MppiSettings a = base_settings();
   MppiSettings b = a;
   b.risk = UncertaintyRisk::kCvar;
@@ -91,7 +91,7 @@ class MppiUncertaintyFastVsOracle : public ::testing::TestWithParam<UncVariant> 
 // oracle's nominal.
 TEST_P(MppiUncertaintyFastVsOracle, SameNoiseSameDrawsSameResult) {
   const UncVariant v = GetParam();
-  const Problem p(6);
+  const UncertaintyProblem p(6);
   MppiSettings s = base_settings();
   s.uncertainty_distribution = v.dist;
   s.uncertainty_ea = {0.2, 0.1, 0.25, 0.05, 0.15, 0.2};
@@ -129,7 +129,7 @@ INSTANTIATE_TEST_SUITE_P(Uncertainty, MppiUncertaintyFastVsOracle,
 // it), the risk measure orders them (CVaR >= mean for the same draws), and M = 1 is one drawn
 // model, not the nominal.
 TEST(MppiUncertainty, ChangesTheCostsAndCvarIsAtLeastTheMean) {
-  const Problem p(6);
+  const UncertaintyProblem p(6);
   MppiSettings plain = base_settings();
   MppiSettings mean = plain;
   mean.uncertainty_ea = {0.2};
@@ -159,7 +159,7 @@ TEST(MppiUncertainty, ChangesTheCostsAndCvarIsAtLeastTheMean) {
 
 // A run is determined by config + seed: any thread count gives the same bits.
 TEST(MppiUncertainty, ThreadCountDoesNotMatter) {
-  const Problem p(6);
+  const UncertaintyProblem p(6);
   MppiSettings s = base_settings();
   s.samples = 1000;
   s.uncertainty_ea = {0.1};
@@ -290,7 +290,7 @@ TEST(MppiUncertainty, ImpossibleValuesAreRefused) {
                  "mppi.parameter_samples");
   expect_refused(with([](MppiSettings& s) { s.uncertainty_ea.clear(); }), "mppi.parameter_samples");  // M > 1, nothing drawn
   // The line effects in the rollouts do not compose with it: refused at construction.
-  const Problem p(6);
+  const UncertaintyProblem p(6);
   MppiSettings fx = ok;
   fx.effects.drive.lag = {0.02};
   try {

@@ -17,6 +17,7 @@
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
+#include "util/infinity.hpp"
 
 namespace {
 
@@ -24,7 +25,7 @@ using r2r::prop::coin;
 using r2r::prop::int_in;
 using r2r::prop::log_uniform;
 using r2r::prop::uniform;
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using r2r::util::kInf;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 /// K costs: finite (spread over a random scale), with some +inf / NaN entries when `hostile`.

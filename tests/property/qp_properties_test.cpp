@@ -11,6 +11,7 @@
 #include "property/property_util.hpp"
 #include "r2r/qp.hpp"
 #include "r2r/sparse_qp.hpp"
+#include "util/infinity.hpp"
 
 namespace {
 
@@ -19,7 +20,7 @@ using r2r::prop::int_in;
 using r2r::prop::uniform;
 using r2r::qp::QpProblem;
 using r2r::qp::QpStatus;
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using r2r::util::kInf;
 
 /// Bounds around a value: [z - a, z + b] with a, b >= 0, each side possibly absent, or an equality.
 void bounds_around(double z, double& lo, double& hi) {

@@ -15,13 +15,14 @@
 #include "r2r/simulation.hpp"
 
 #include "qp/splitmix_rng.hpp"
+#include "util/infinity.hpp"
 
 namespace {
 
 using r2r::qp::DenseQpSolver;
 using r2r::qp::QpProblem;
 using r2r::qp::QpStatus;
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using r2r::util::kInf;
 
 using r2r_test::Rng;  // splitmix64: the same problems on every platform
 

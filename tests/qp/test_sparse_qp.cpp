@@ -13,13 +13,14 @@
 #include "r2r/sparse_qp.hpp"
 
 #include "qp/splitmix_rng.hpp"
+#include "util/infinity.hpp"
 
 namespace {
 
 using r2r::qp::QpProblem;
 using r2r::qp::QpStatus;
 using r2r::qp::SparseQpSolver;
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using r2r::util::kInf;
 
 using r2r_test::Rng;
 

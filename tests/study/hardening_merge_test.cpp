@@ -12,6 +12,7 @@
 
 #include "hardening_cli_util.hpp"
 #include "temp_dir_test.hpp"
+#include "study/study_data.hpp"
 
 namespace {
 
@@ -21,7 +22,7 @@ using r2r_test::run_r2r;
 using r2r_test::slurp;
 using r2r_test::text_lines;
 
-const std::string kTiny = std::string(R2R_SOURCE_DIR) + "/tests/study/data/tiny.toml";
+using study_data::kTiny;
 
 #if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
 constexpr bool kUnderSanitizer = true;

@@ -14,6 +14,7 @@
 
 #include "hardening_cli_util.hpp"
 #include "temp_dir_test.hpp"
+#include "study/study_data.hpp"
 
 namespace {
 
@@ -23,10 +24,10 @@ using r2r_test::run_r2r;
 using r2r_test::slurp;
 using r2r_test::text_lines;
 
-const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
+using study_data::kData;
 const std::string kStep = kData + "/tiny-step.toml";
 const std::string kBlowup = kData + "/blowup.toml";
-const std::string kTiny = kData + "/tiny.toml";
+using study_data::kTiny;
 
 class HardeningWins : public r2r_test::TempDirTest {
  protected:

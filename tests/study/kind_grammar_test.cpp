@@ -16,13 +16,14 @@
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/study.hpp"
+#include "study/study_data.hpp"
 
 namespace r2r {
 namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
+using study_data::kData;
 
 class KindGrammar : public ::testing::Test {
  protected:

@@ -25,14 +25,15 @@
 #include "r2r/mppi.hpp"
 
 #include "shell_util.hpp"
+#include "study/study_data.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
 const std::string kCli = R2R_CLI_PATH;
-const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
-const std::string kTiny = kData + "/tiny.toml";
+using study_data::kData;
+using study_data::kTiny;
 
 using r2r_test::quote;
 

@@ -16,15 +16,16 @@
 #include "r2r/io/suite.hpp"
 #include "r2r/line_generator.hpp"
 #include "temp_dir_test.hpp"
+#include "study/study_data.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using r2r::ConfigError;
 
-const std::string kData = std::string(R2R_SOURCE_DIR) + "/tests/study/data";
+using study_data::kData;
 
-const auto& error_of = r2r_test::config_error_of;
+using r2r_test::config_error_of;
 
 TEST(Shard, ParsesAndDealsJobsRoundRobin) {
   const auto s = r2r::io::parse_shard("2/3");
@@ -43,7 +44,7 @@ TEST(Shard, ParsesAndDealsJobsRoundRobin) {
 
 TEST(Shard, RejectsMalformedSpecs) {
   for (const char* bad : {"", "1", "/2", "1/", "0/2", "3/2", "1/0", "-1/2", "1/2/3", "a/b", "1 /2", "1/1000001"}) {
-    const std::string msg = error_of([&] { r2r::io::parse_shard(bad); });
+    const std::string msg = config_error_of([&] { r2r::io::parse_shard(bad); });
     EXPECT_NE(msg.find("--shard"), std::string::npos) << "accepted \"" << bad << "\"";
   }
 }
@@ -175,7 +176,7 @@ TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {
       {kHead + kRow + "[extra]\n", "extra: unknown key"},
   };
   for (const auto& c : cases) {
-    const std::string msg = error_of([&] { r2r::io::load_suite(write(c.text)); });
+    const std::string msg = config_error_of([&] { r2r::io::load_suite(write(c.text)); });
     EXPECT_NE(msg.find(c.piece), std::string::npos) << "got \"" << msg << "\" for\n" << c.text;
   }
 }
@@ -202,7 +203,7 @@ TEST_F(SuiteFile, ScenarioNameMustBeAFileComponent) {
   std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   text.replace(text.find("name = \"tiny-step\""), 18, "name = \"../escape\"");
   std::ofstream(dir_ / "bad.toml") << text;
-  const std::string msg = error_of([&] {
+  const std::string msg = config_error_of([&] {
     r2r::io::load_suite(write("[suite]\nname = \"t\"\n[[scenario]]\nfile = \"bad.toml\"\n" + kRow));
   });
   EXPECT_NE(msg.find("bad.toml:2: name: may hold only"), std::string::npos) << msg;
@@ -223,7 +224,7 @@ TEST_F(SuiteFile, ScenarioDriveRateLimitAndName) {
   EXPECT_EQ(s.scenarios[1].file.scenario.plant.effects.drive.rate_limit, std::vector<double>({500.0}));
   EXPECT_TRUE(s.scenarios[1].file.scenario.plant.effects.drive.enabled());
   const auto suite_error = [&](const std::string& scen) {
-    return error_of([&] {
+    return config_error_of([&] {
       (void)r2r::io::load_suite(write("[suite]\nname = \"t\"\n\n[[scenario]]\nfile = \"tiny-step.toml\"\n" + scen + "\n" + kRow));
     });
   };

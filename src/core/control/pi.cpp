@@ -10,11 +10,12 @@
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
 #include "util/clock.hpp"
+#include "util/infinity.hpp"
 
 namespace r2r {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using util::kInf;
 
 
 const PiSettings& validated(const PiSettings& s, int n, double dt) {

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include "eval/limit_of.hpp"
 
 namespace r2r {
 namespace {
@@ -14,10 +15,7 @@ std::string fmt(const char* f, double a, double b = 0.0, double c = 0.0) {
   return buf;
 }
 
-double limit_of(const std::vector<double>& v, int i) {
-  if (v.empty()) return std::nan("");
-  return v.size() == 1 ? v[0] : (static_cast<std::size_t>(i) < v.size() ? v[static_cast<std::size_t>(i)] : std::nan(""));
-}
+using eval_detail::limit_of;  // eval/limit_of.hpp
 
 bool at(double u, double lim) { return std::isfinite(lim) && std::abs(u - lim) <= 1e-9 * std::max(1.0, std::abs(lim)); }
 

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "eval/limit_of.hpp"
 
 namespace r2r {
 
@@ -50,11 +51,7 @@ void validate_trajectory(const Trajectory& tr, const LineModel& model) {
                   "must be > t[" + std::to_string(k - 1) + "] (increasing)");
 }
 
-// Limit entry of roller i (1 entry: every roller); NaN when the side has none.
-double limit_of(const std::vector<double>& v, int i) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  return v.size() == 1 ? v[0] : v[static_cast<std::size_t>(i)];
-}
+using eval_detail::limit_of;  // eval/limit_of.hpp
 // At or beyond a limit, with the relative tolerance of run_findings' saturation count (1e-9).
 bool at_or_below(double u, double lo) { return std::isfinite(lo) && u <= lo + 1e-9 * std::max(1.0, std::abs(lo)); }
 bool at_or_above(double u, double hi) { return std::isfinite(hi) && u >= hi - 1e-9 * std::max(1.0, std::abs(hi)); }

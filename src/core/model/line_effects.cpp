@@ -7,6 +7,7 @@
 
 #include "r2r/error.hpp"
 #include "r2r/per_roller.hpp"
+#include "model/derived_check.hpp"
 
 namespace r2r {
 
@@ -25,11 +26,7 @@ void check_list(const std::string& field, const std::vector<double>& v, int n, d
   }
 }
 // A quantity an effect derives from its settings: finite and > 0, like the line's derived ones.
-void derived(const std::string& field, double value, const std::string& what, double d) {
-  if (!std::isfinite(d) || !(d > 0.0))
-    check::fail(field, value, "gives " + what + " = " + check::fmt(d) +
-                                  ", must be finite and > 0 (the settings overflow or underflow it)");
-}
+using model_detail::check_derived;
 }  // namespace
 
 bool DriveSettings::enabled() const { return delay || any_positive(rate_limit) || any_positive(lag); }
@@ -73,15 +70,15 @@ void LineEffects::validate(int n) const {
     constexpr double kMaxRadius = 10.0;
     const double rc4 = std::pow(w.core_radius, 4);
     const double j_max = w.core_inertia + 0.5 * std::numbers::pi * w.density * w.width * (std::pow(kMaxRadius, 4) - rc4);
-    derived("effects.rewind.density", w.density, "J(R) at R = 10 m (the radius bound)", j_max);
-    derived("effects.rewind.width", w.width, "R^2 / J(R) at R = 10 m", kMaxRadius * kMaxRadius / j_max);
-    derived("effects.rewind.core_inertia", w.core_inertia, "R_core / J_core", w.core_radius / w.core_inertia);
-    derived("effects.rewind.core_inertia", w.core_inertia, "R_core^2 / J_core",
+    check_derived("effects.rewind.density", w.density, "J(R) at R = 10 m (the radius bound)", j_max);
+    check_derived("effects.rewind.width", w.width, "R^2 / J(R) at R = 10 m", kMaxRadius * kMaxRadius / j_max);
+    check_derived("effects.rewind.core_inertia", w.core_inertia, "R_core / J_core", w.core_radius / w.core_inertia);
+    check_derived("effects.rewind.core_inertia", w.core_inertia, "R_core^2 / J_core",
             w.core_radius * w.core_radius / w.core_inertia);
     const double rdot_max = w.thickness * kMaxSpeed / (2.0 * std::numbers::pi * w.core_radius);
-    derived("effects.rewind.thickness", w.thickness, "dR/dt = h v / (2 pi R) at |v| = 1e3 m/s, R = core_radius",
+    check_derived("effects.rewind.thickness", w.thickness, "dR/dt = h v / (2 pi R) at |v| = 1e3 m/s, R = core_radius",
             rdot_max);
-    derived("effects.rewind.density", w.density, "J'(R) v = 2 pi rho w R^3 (dR/dt) v at R = 10 m, |v| = 1e3 m/s",
+    check_derived("effects.rewind.density", w.density, "J'(R) v = 2 pi rho w R^3 (dR/dt) v at R = 10 m, |v| = 1e3 m/s",
             2.0 * std::numbers::pi * w.density * w.width * std::pow(kMaxRadius, 3) * rdot_max * kMaxSpeed);
   }
   if (backlash.enabled()) {
@@ -137,16 +134,16 @@ void LineEffects::validate(const LineParams& p, double dt) const {
     const BacklashSettings& b = backlash;
     const double jm = b.motor_fraction * p.J[k], jl = p.J[k] - jm;
     const std::string at = " of roller " + std::to_string(r);
-    derived("effects.backlash.motor_fraction", b.motor_fraction, "the motor inertia J_m = motor_fraction J" + at, jm);
-    derived("effects.backlash.motor_fraction", b.motor_fraction, "the roller inertia J_l = J - J_m" + at, jl);
-    derived("effects.backlash.stiffness", b.stiffness, "k / J_m" + at, b.stiffness / jm);
-    derived("effects.backlash.stiffness", b.stiffness, "k / J_l" + at, b.stiffness / jl);
+    check_derived("effects.backlash.motor_fraction", b.motor_fraction, "the motor inertia J_m = motor_fraction J" + at, jm);
+    check_derived("effects.backlash.motor_fraction", b.motor_fraction, "the roller inertia J_l = J - J_m" + at, jl);
+    check_derived("effects.backlash.stiffness", b.stiffness, "k / J_m" + at, b.stiffness / jm);
+    check_derived("effects.backlash.stiffness", b.stiffness, "k / J_l" + at, b.stiffness / jl);
     if (b.damping > 0.0) {
-      derived("effects.backlash.damping", b.damping, "c / J_m" + at, b.damping / jm);
-      derived("effects.backlash.damping", b.damping, "c / J_l" + at, b.damping / jl);
+      check_derived("effects.backlash.damping", b.damping, "c / J_m" + at, b.damping / jm);
+      check_derived("effects.backlash.damping", b.damping, "c / J_l" + at, b.damping / jl);
     }
-    derived("effects.backlash.motor_fraction", b.motor_fraction, "R / J_l" + at, p.R[k] / jl);
-    derived("effects.backlash.motor_fraction", b.motor_fraction, "R^2 / J_l" + at, p.R[k] * p.R[k] / jl);
+    check_derived("effects.backlash.motor_fraction", b.motor_fraction, "R / J_l" + at, p.R[k] / jl);
+    check_derived("effects.backlash.motor_fraction", b.motor_fraction, "R^2 / J_l" + at, p.R[k] * p.R[k] / jl);
   }
 }
 

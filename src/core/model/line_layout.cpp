@@ -7,6 +7,7 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "model/derived_check.hpp"
 
 namespace r2r {
 
@@ -19,11 +20,7 @@ double layout_tension_loop(double sign, double R, double J, double ea_over_l, do
 }
 
 namespace {
-void derived(const std::string& field, double value, const std::string& what, double d) {
-  if (!std::isfinite(d) || !(d > 0.0))
-    check::fail(field, value, "gives " + what + " = " + check::fmt(d) +
-                                  ", must be finite and > 0 (the settings overflow or underflow it)");
-}
+using model_detail::check_derived;
 
 /// The settings of a local tension loop (unwind and rewind alike): all > 0.
 template <class S>
@@ -53,7 +50,7 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
     check::finite(d + "position", dancer.position);
     if (std::abs(dancer.position) > dancer.travel)
       check::fail(d + "position", dancer.position, "must be within +-travel = " + check::fmt(dancer.travel) + " m");
-    derived(d + "load", dancer.load, "F / m", dancer.load / dancer.mass);
+    check_derived(d + "load", dancer.load, "F / m", dancer.load / dancer.mass);
   }
   if (unwind.enabled) {
     const std::string u = "layout.unwind.";
@@ -70,8 +67,8 @@ void LineLayout::validate(const LineParams& p, const LineEffects& fx) const {
     if (unwind.radius > 10.0) check::fail(u + "radius", unwind.radius, "must be <= 10 m");
     const double j = unwind.core_inertia + 0.5 * std::numbers::pi * unwind.density * unwind.width *
                                                (std::pow(unwind.radius, 4) - std::pow(unwind.core_radius, 4));
-    derived(u + "radius", unwind.radius, "J(R) / R^2", j / (unwind.radius * unwind.radius));
-    derived(u + "core_inertia", unwind.core_inertia, "R_core^2 / J_core",
+    check_derived(u + "radius", unwind.radius, "J(R) / R^2", j / (unwind.radius * unwind.radius));
+    check_derived(u + "core_inertia", unwind.core_inertia, "R_core^2 / J_core",
             unwind.core_radius * unwind.core_radius / unwind.core_inertia);
   }
   if (rewind.enabled) {

@@ -22,11 +22,12 @@
 #include "r2r/per_roller.hpp"
 #include "r2r/prediction.hpp"
 #include "util/clock.hpp"
+#include "util/infinity.hpp"
 
 namespace r2r {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using util::kInf;
 using util::Clock;
 using util::seconds_since;
 

@@ -11,11 +11,12 @@
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/per_roller.hpp"
+#include "util/infinity.hpp"
 
 namespace r2r {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using util::kInf;
 }  // namespace
 
 void LmpcSettings::validate_drive_and_exact(int n) const {

@@ -5,11 +5,12 @@
 #include <limits>
 #include <stdexcept>
 #include <vector>
+#include "util/infinity.hpp"
 
 namespace r2r::detail {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using util::kInf;
 
 std::vector<qp::SparseQpSolver::Pair> make_pairs(int n, int h, bool l1) {
   std::vector<qp::SparseQpSolver::Pair> p;

@@ -15,11 +15,12 @@
 
 #include "r2r/error.hpp"
 #include "util/clock.hpp"
+#include "util/infinity.hpp"
 
 namespace r2r::qp {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
+using util::kInf;
 using util::Clock;
 using util::seconds_since;
 }  // namespace

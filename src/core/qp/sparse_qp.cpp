@@ -17,13 +17,15 @@
 #include <cstdlib>
 
 #include "r2r/error.hpp"
+#include "util/infinity.hpp"
+#include "util/clock.hpp"
 
 namespace r2r::qp {
 
 namespace {
-constexpr double kInf = std::numeric_limits<double>::infinity();
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+using util::kInf;
+using util::Clock;
+using util::seconds_since;
 double inf_norm(const Eigen::VectorXd& v) { return v.size() ? v.cwiseAbs().maxCoeff() : 0.0; }
 // Short dot product (band rows: length <= bandwidth): four accumulators so that it vectorises
 // without reassociation flags, and no call overhead per row.

@@ -20,7 +20,7 @@ const toml::table& doc_of(const ScenarioFile& f) {
   return *static_cast<const toml::table*>(f.document.get());
 }
 
-std::string num(double v) { return toml_text::number(v, true); }
+std::string float_text(double v) { return toml_text::number(v, true); }  // a float stays a float
 using toml_text::quoted;
 
 std::string value(const toml::node& v);
@@ -36,7 +36,7 @@ std::string inline_table(const toml::table& t) {
 }
 
 std::string value(const toml::node& v) {
-  if (const auto* x = v.as_floating_point()) return num(x->get());
+  if (const auto* x = v.as_floating_point()) return float_text(x->get());
   if (const auto* x = v.as_integer()) return std::to_string(x->get());
   if (const auto* x = v.as_boolean()) return x->get() ? "true" : "false";
   if (const auto* x = v.as_string()) return quoted(x->get());
@@ -105,18 +105,18 @@ std::string tuned_scenario_toml(const ScenarioFile& file, const TunedSettings& t
   }
   const auto* cost = doc["cost"].as_table();
   section(os, "cost", cost,
-          {{"tension_max", num(t.tension_max)},
-           {"tension_weight", num(t.tension_weight)},
-           {"velocity_max", num(t.velocity_max)},
-           {"velocity_weight", num(t.velocity_weight)}},
+          {{"tension_max", float_text(t.tension_max)},
+           {"tension_weight", float_text(t.tension_weight)},
+           {"velocity_max", float_text(t.velocity_max)},
+           {"velocity_weight", float_text(t.velocity_weight)}},
           {"q_tension", "q_velocity"});
-  section(os, "lmpc", doc["lmpc"].as_table(), {{"du_max", numbers(t.du_max)}, {"r_weight", num(t.r_weight)}},
+  section(os, "lmpc", doc["lmpc"].as_table(), {{"du_max", numbers(t.du_max)}, {"r_weight", float_text(t.r_weight)}},
           {"q_tension", "q_velocity", "q_speed"});
   if (const auto* l1 = doc["lmpc_l1"].as_table())
     section(os, "lmpc_l1", l1, {}, {"q_tension", "q_velocity", "q_speed", "du_max", "r_weight"});
   Keys mppi;
-  if (t.lambda) mppi.push_back({"lambda", num(*t.lambda)});
-  else mppi.push_back({"target_ess", num(t.target_ess)});
+  if (t.lambda) mppi.push_back({"lambda", float_text(*t.lambda)});
+  else mppi.push_back({"target_ess", float_text(t.target_ess)});
   if (!t.exploration_std.empty()) mppi.push_back({"exploration_std", numbers(t.exploration_std)});
   section(os, "mppi", doc["mppi"].as_table(), mppi, t.lambda ? std::set<std::string>{} : std::set<std::string>{"on_collapse"});
   section(os, "pi", doc["pi"].as_table(), {{"kp", numbers(t.kp)}, {"ki", numbers(t.ki)}, {"kv", numbers(t.kv)}}, {});
