@@ -27,7 +27,7 @@
 namespace r2r {
 namespace {
 
-io::ScenarioFile short_file(const std::string& name, int steps) {
+io::ScenarioFile short_oracle_file(const std::string& name, int steps) {
   io::ScenarioFile f = io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
   f.scenario.duration = steps * f.scenario.dt;
   f.scenario.event_time = std::min(f.scenario.event_time, 0.5 * f.scenario.duration);
@@ -78,7 +78,7 @@ TEST(OracleKind, Grammar) {
   EXPECT_NE(io::controller_kind_rule("mppi+effects+oracle+oracle").find("repeats '+oracle'"), std::string::npos);
   EXPECT_NE(io::controller_kind_rule("mppi+effects+orcale").find("+oracle"), std::string::npos);  // the suggestion
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
-  const io::ScenarioFile f = short_file("real-backlash.toml", 5);
+  const io::ScenarioFile f = short_oracle_file("real-backlash.toml", 5);
   EXPECT_THROW((void)io::make_controller("mppi+oracle", ov(f)), ConfigError);
   auto c = io::make_controller("mppi+effects+oracle", ov(f));
   EXPECT_TRUE(dynamic_cast<const MppiController*>(c.get())->settings().effects_oracle);
@@ -92,7 +92,7 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
   for (const char* name : {"real-backlash.toml", "real-drive-limits.toml", "real-drive-rate-delay.toml",
                            "real-measurement.toml", "real-mismatch.toml", "real-rewind.toml", "real-slack-startup.toml"}) {
-    const io::ScenarioFile f = short_file(name, 40);
+    const io::ScenarioFile f = short_oracle_file(name, 40);
     for (const char* kind : {"mppi+effects+oracle", "mppi+effects+oracle+kf", "lmpc+effects+oracle", "lmpc-l1+effects+oracle"}) {
       auto c = io::make_controller(kind, ov(f));
       const TorqueBounds lim = c->torque_limits();
@@ -138,7 +138,7 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
 // Without an effect in the rollouts the oracle has nothing to read: mppi+effects+oracle = mppi.
 TEST(OracleKind, EffectFreeIsMppiBitForBit) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "256"}}); };
-  const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
+  const io::ScenarioFile paper = short_oracle_file("paper-tension-step.toml", 60);
   const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", ov(paper)));
   const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects+oracle", ov(paper)));
   EXPECT_EQ(a.u, b.u);
@@ -148,7 +148,7 @@ TEST(OracleKind, EffectFreeIsMppiBitForBit) {
 // A +oracle controller outside the simulation (no plant_effects): the safe torque, kInvalidState.
 TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 5);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 5);
   const Reference ref = f.scenario.reference();
   for (const char* kind : {"mppi+effects+oracle", "lmpc+effects+oracle"}) {
     auto c = io::make_controller(kind, ov(f));
@@ -172,7 +172,7 @@ TEST(OracleKind, WithoutThePlantsStateTheSafeTorque) {
 // from the controller's line) has decayed.
 TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 150);
   for (const char* kind : {"lmpc+effects+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, ov(f));
     double worst = 0.0;
@@ -193,7 +193,7 @@ TEST(OracleKind, KalmanWrapperRecordsTheCommandSent) {
 // real-drive-limits). Its output now changes by at most rate_limit dt per period.
 TEST(OracleKind, KalmanWrapperHoldsTheRateLimit) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
-  const io::ScenarioFile f = short_file("real-drive-limits.toml", 150);
+  const io::ScenarioFile f = short_oracle_file("real-drive-limits.toml", 150);
   const double step = 10.0 * f.scenario.dt;  // [effects.drive] rate_limit = 10 N m/s
   for (const char* kind : {"lmpc+effects+kf", "lmpc+drive+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, ov(f));
