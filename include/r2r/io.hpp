@@ -15,6 +15,7 @@
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/scenario_writer.hpp"
 #include "r2r/io/section_values.hpp"
+#include "r2r/io/settings_fields.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/io/suggest.hpp"
 #include "r2r/io/suite.hpp"

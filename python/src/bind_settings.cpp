@@ -1,7 +1,12 @@
-// Bindings of the controllers' settings structs (every field, keyword construction, repr).
+// Bindings of the controllers' settings structs: attributes from the key tables (settings.hpp,
+// table_properties), the fields without a key bound by hand, keyword construction, repr.
 #include "settings.hpp"
 
 #include <algorithm>
+#include <map>
+#include <optional>
+#include <type_traits>
+#include <variant>
 
 #include "r2r/controller.hpp"
 #include "r2r/lmpc.hpp"
@@ -29,10 +34,112 @@ std::string settings_repr(const py::object& self, const char* type, const std::v
   return s + ")";
 }
 
+namespace {
+// Python enum types by their sorted member names ("dt|literal"). Borrowed handles: the types live in
+// the module as long as the interpreter does.
+std::map<std::string, py::handle>& choice_enums() {
+  static std::map<std::string, py::handle> m;
+  return m;
+}
+std::string choices_key(std::vector<std::string> names) {
+  std::sort(names.begin(), names.end());
+  std::string k;
+  for (const auto& n : names) k += (k.empty() ? "" : "|") + n;
+  return k;
+}
+}  // namespace
+
+void register_choice_enum(const py::handle& type, std::vector<std::string> names) {
+  choice_enums()[choices_key(std::move(names))] = type;
+}
+
+py::object enum_of_choices(const std::vector<std::string>& choices) {
+  const auto it = choice_enums().find(choices_key(choices));
+  return it == choice_enums().end() ? py::none() : py::reinterpret_borrow<py::object>(it->second);
+}
+
+std::optional<io::FieldValue> field_value_of(const py::handle& v) {
+  if (PyBool_Check(v.ptr())) return io::FieldValue{v.cast<bool>()};
+  if (py::isinstance<py::str>(v)) return io::FieldValue{v.cast<std::string>()};
+  if (py::hasattr(py::type::of(v), "__members__") && py::hasattr(v, "name")) {  // an enum member: its name
+    py::object name = v.attr("name");
+    if (py::isinstance<py::str>(name)) return io::FieldValue{name.cast<std::string>()};
+  }
+  if (PyLong_Check(v.ptr()) || (PyIndex_Check(v.ptr()) && !PyFloat_Check(v.ptr()) && !py::isinstance<py::array>(v))) {
+    try {
+      return io::FieldValue{static_cast<std::int64_t>(py::int_(py::reinterpret_borrow<py::object>(v)).cast<long long>())};
+    } catch (const py::cast_error&) {
+      return io::FieldValue{py::float_(py::reinterpret_borrow<py::object>(v)).cast<double>()};  // beyond 64 bits
+    } catch (const py::error_already_set&) {
+      return std::nullopt;
+    }
+  }
+  if (PyFloat_Check(v.ptr())) return io::FieldValue{v.cast<double>()};
+  if (py::isinstance<py::sequence>(v) || py::isinstance<py::array>(v)) {
+    std::vector<double> out;
+    for (const py::handle& e : py::iter(v)) {
+      if (PyBool_Check(e.ptr()) || py::isinstance<py::str>(e)) return std::nullopt;
+      if (!PyFloat_Check(e.ptr()) && !PyLong_Check(e.ptr()) && !PyIndex_Check(e.ptr()) &&
+          !py::hasattr(e, "__float__"))
+        return std::nullopt;
+      try {
+        out.push_back(py::float_(py::reinterpret_borrow<py::object>(e)).cast<double>());
+      } catch (const py::error_already_set&) {
+        return std::nullopt;
+      }
+    }
+    return io::FieldValue{std::move(out)};
+  }
+  if (py::hasattr(v, "__float__")) {  // numpy floating scalars other than float64
+    try {
+      return io::FieldValue{py::float_(py::reinterpret_borrow<py::object>(v)).cast<double>()};
+    } catch (const py::error_already_set&) {
+      return std::nullopt;
+    }
+  }
+  return std::nullopt;
+}
+
+py::object field_value_to_py(const io::FieldValue& v, const std::vector<std::string>& choices) {
+  return std::visit(
+      [&](auto&& x) -> py::object {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, std::string>) {
+          py::object e = enum_of_choices(choices);
+          return e.is_none() ? py::object(py::str(x)) : e(x);
+        } else {
+          return py::cast(x);
+        }
+      },
+      v);
+}
+
+std::string attribute_of_key(const std::string& key) {
+  return py::module_::import("keyword").attr("iskeyword")(key).cast<bool>() ? key + "_" : key;
+}
+
+py::dict table_entry(const std::string& key, const std::string& section, io::FieldType type, const std::string& unit,
+                     const std::string& doc, const std::string& rule, const std::vector<std::string>& choices) {
+  static const char* const kTypes[] = {"number", "integer", "bool", "numbers", "choice"};
+  py::dict d;
+  d["key"] = key;
+  d["section"] = section;
+  d["type"] = kTypes[static_cast<int>(type)];
+  d["unit"] = unit;
+  d["doc"] = doc;
+  d["rule"] = rule;
+  d["choices"] = py::tuple(py::cast(choices));
+  return d;
+}
+
 void settings_apply(const py::object& self, const char* type, const std::vector<std::string>& fields,
                     const py::kwargs& kw) {
+  const py::dict table = py::type::of(self).attr("_table");
   for (auto item : kw) {
-    const auto key = item.first.cast<std::string>();
+    auto key = item.first.cast<std::string>();
+    if (std::find(fields.begin(), fields.end(), key) == fields.end())
+      for (auto entry : table)  // the TOML spelling of an attribute (lambda for lambda_)
+        if (entry.second.cast<py::dict>()["key"].cast<std::string>() == key) key = entry.first.cast<std::string>();
     if (std::find(fields.begin(), fields.end(), key) == fields.end()) {
       std::string list;
       for (const auto& f : fields) list += (list.empty() ? "" : ", ") + f;
@@ -40,9 +147,10 @@ void settings_apply(const py::object& self, const char* type, const std::vector<
     }
     py::object current = self.attr(key.c_str());
     py::object value = py::reinterpret_borrow<py::object>(item.second);
-    if (py::isinstance<py::str>(value) && py::hasattr(current, "__members__")) {
+    // A hand-bound enum given by name (the table's attributes take names themselves).
+    if (!table.contains(key) && py::isinstance<py::str>(value) && py::hasattr(current, "__members__")) {
       try {
-        value = py::type::of(current)(value);  // an enum given by name
+        value = py::type::of(current)(value);
       } catch (py::error_already_set& e) {
         if (!e.matches(config_error)) throw;
         raise(config_error, std::string(type) + "." + key + " = " + py::str(e.value()).cast<std::string>());
@@ -85,90 +193,95 @@ void bind_settings(py::module_& m) {
   aw.value("clamping", AntiWindup::kClamping).value("back_calculation", AntiWindup::kBackCalculation);
   enum_by_name(aw, {{"clamping", AntiWindup::kClamping}, {"back_calculation", AntiWindup::kBackCalculation}});
 
+  py::enum_<MppiBackend> mb(m, "MppiBackend", "Where MppiController runs its step (docs/mppi.md, CUDA backend).");
+  mb.value("cpu", MppiBackend::kCpu).value("cuda", MppiBackend::kCuda);
+  enum_by_name(mb, {{"cpu", MppiBackend::kCpu}, {"cuda", MppiBackend::kCuda}});
+  py::enum_<CollapseRemedy> cr(m, "CollapseRemedy", "What MPPI does while its weights are collapsed (MppiSettings.on_collapse).");
+  cr.value("none", CollapseRemedy::kNone).value("ess_temperature", CollapseRemedy::kEssTemperature);
+  enum_by_name(cr, {{"none", CollapseRemedy::kNone}, {"ess_temperature", CollapseRemedy::kEssTemperature}});
+  py::enum_<UncertaintyDistribution> ud(m, "UncertaintyDistribution", "How MPPI draws the line's parameter factors.");
+  ud.value("normal", UncertaintyDistribution::kNormal).value("uniform", UncertaintyDistribution::kUniform);
+  enum_by_name(ud, {{"normal", UncertaintyDistribution::kNormal}, {"uniform", UncertaintyDistribution::kUniform}});
+  py::enum_<UncertaintyRisk> ur(m, "UncertaintyRisk", "A perturbation's path cost over the parameter sets: mean or CVaR.");
+  ur.value("mean", UncertaintyRisk::kMean).value("cvar", UncertaintyRisk::kCvar);
+  enum_by_name(ur, {{"mean", UncertaintyRisk::kMean}, {"cvar", UncertaintyRisk::kCvar}});
+  py::enum_<LmpcSolver> lsv(m, "LmpcSolver", "The LMPC's QP path: auto, dense or sparse.");
+  lsv.value("auto", LmpcSolver::kAuto).value("dense", LmpcSolver::kDense).value("sparse", LmpcSolver::kSparse);
+  enum_by_name(lsv, {{"auto", LmpcSolver::kAuto}, {"dense", LmpcSolver::kDense}, {"sparse", LmpcSolver::kSparse}});
+
+  // The settings classes: one attribute per key of their tables (table_properties; `r2r keys
+  // SECTION`, docs/python.md "Settings classes"), then the fields that have no key of their own.
+  std::vector<std::string> f;
+  py::dict t;
   py::class_<MppiSettings> ms(m, "MppiSettings",
-                              "MPPI settings (docs/mppi.md): samples K, horizon (control moves; H = horizon + 1), lambda, nu, iterations, seed, threads,\n"
-                              "cost_integration, control_cost, fill, u_min/u_max [N m] (1 or N entries), target_ess (0 = off),\n"
-                              "exploration_std [N m] (1 or N; empty = eq. 10), normals. MppiSettings(**settings).");
-  ms.def_readwrite("samples", &MppiSettings::samples, "K rollouts")
-      .def_readwrite("horizon", &MppiSettings::horizon, "control moves (>= 1), as make_controller(horizon=); Algorithm 1's H = horizon + 1")
-      .def_readwrite("lambda_", &MppiSettings::lambda, "temperature lambda (also scales R)")
-      .def_readwrite("nu", &MppiSettings::nu, "exploration variance scale")
-      .def_readwrite("iterations", &MppiSettings::iterations, "MPPI iterations per control step")
-      .def_readwrite("seed", &MppiSettings::seed, "noise seed")
-      .def_readwrite("threads", &MppiSettings::threads, "worker threads (results do not depend on it)")
-      .def_readwrite("cost_integration", &MppiSettings::cost_integration)
-      .def_readwrite("control_cost", &MppiSettings::control_cost)
-      .def_readwrite("fill", &MppiSettings::fill)
-      .def_readwrite("u_min", &MppiSettings::u_min, "[N m]")
-      .def_readwrite("u_max", &MppiSettings::u_max, "[N m]")
-      .def_readwrite("target_ess", &MppiSettings::target_ess, "effective sample size target (0 = off)")
-      .def_readwrite("exploration_std", &MppiSettings::exploration_std, "[N m] per-step perturbation std")
-      .def_readwrite("normals", &MppiSettings::normals, "box_muller (default) or icdf16 (cheaper; another stream)")
-      .def_readwrite("isa", &MppiSettings::isa, "CPU ISA path: auto (default), avx512 or portable")
-      .def("validate", &MppiSettings::validate, py::arg("n"));
-  settings_class(ms, "MppiSettings",
-                 {"samples", "horizon", "lambda_", "nu", "iterations", "seed", "threads", "cost_integration",
-                  "control_cost", "fill", "u_min", "u_max", "target_ess", "exploration_std", "normals", "isa"});
+                              "MPPI settings (docs/mppi.md): one attribute per key of [mppi] (MppiSettings._table, `r2r keys "
+                              "mppi`),\nchecked with the key's rule on assignment; u_min/u_max [N m] (1 or N entries), "
+                              "rate_limit, input_delay\nand model_substeps have no [mppi] key. MppiSettings(**settings).");
+  table_properties(ms, "MppiSettings", f, t);
+  hand_field(ms, f, "u_min", &MppiSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
+  hand_field(ms, f, "u_max", &MppiSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+  hand_field(ms, f, "rate_limit", &MppiSettings::rate_limit, "[N m/s] planned torque rate limit (1 or N; empty = none; +drive)");
+  hand_field(ms, f, "input_delay", &MppiSettings::input_delay, "plan with a one-period actuation delay (+drive)");
+  hand_field(ms, f, "model_substeps", &MppiSettings::model_substeps, "rollout model sub-steps per period ([controller])");
+  ms.def("validate", &MppiSettings::validate, py::arg("n"));
+  settings_class(ms, "MppiSettings", f, t);
 
-  py::class_<qp::QpSettings> qs(m, "QpSettings", "Dense QP solver settings (docs/baselines.md).");
-  qs.def_readwrite("max_iter", &qp::QpSettings::max_iter)
-      .def_readwrite("feasibility_tol", &qp::QpSettings::feasibility_tol)
-      .def_readwrite("dependency_tol", &qp::QpSettings::dependency_tol)
-      .def_readwrite("warm_start", &qp::QpSettings::warm_start);
-  settings_class(qs, "QpSettings", {"max_iter", "feasibility_tol", "dependency_tol", "warm_start"});
+  f.clear();
+  t = py::dict();
+  py::class_<qp::QpSettings> qs(m, "QpSettings", "Dense QP solver settings (docs/baselines.md; [lmpc] qp_max_iter, qp_feasibility_tol).");
+  hand_field(qs, f, "max_iter", &qp::QpSettings::max_iter);
+  hand_field(qs, f, "feasibility_tol", &qp::QpSettings::feasibility_tol);
+  hand_field(qs, f, "dependency_tol", &qp::QpSettings::dependency_tol);
+  hand_field(qs, f, "warm_start", &qp::QpSettings::warm_start);
+  settings_class(qs, "QpSettings", f);
 
+  f.clear();
   py::class_<LmpcSettings> ls(m, "LmpcSettings",
-                              "Linear MPC settings (docs/baselines.md): variant, horizon, q (2N; empty = default), "
-                              "terminal_weight,\ndu_max [N m], r_weight, r_scale, u_min/u_max [N m], q_l1 [1/N], "
-                              "l1_regularization, warm_start, qp.");
-  ls.def_readwrite("variant", &LmpcSettings::variant)
-      .def_readwrite("horizon", &LmpcSettings::horizon)
-      .def_readwrite("q", &LmpcSettings::q)
-      .def_readwrite("terminal_weight", &LmpcSettings::terminal_weight)
-      .def_readwrite("du_max", &LmpcSettings::du_max)
-      .def_readwrite("r_weight", &LmpcSettings::r_weight)
-      .def_readwrite("r_scale", &LmpcSettings::r_scale)
-      .def_readwrite("u_min", &LmpcSettings::u_min)
-      .def_readwrite("u_max", &LmpcSettings::u_max)
-      .def_readwrite("q_l1", &LmpcSettings::q_l1)
-      .def_readwrite("l1_regularization", &LmpcSettings::l1_regularization)
-      .def_readwrite("warm_start", &LmpcSettings::warm_start)
-      .def_readwrite("qp", &LmpcSettings::qp)
-      .def("validate", &LmpcSettings::validate, py::arg("n"));
-  settings_class(ls, "LmpcSettings",
-                 {"variant", "horizon", "q", "terminal_weight", "du_max", "r_weight", "r_scale", "u_min", "u_max",
-                  "q_l1", "l1_regularization", "warm_start", "qp"});
+                              "Linear MPC settings (docs/baselines.md): one attribute per key of [lmpc] and [lmpc_l1] "
+                              "(LmpcSettings._table),\nchecked with the key's rule on assignment; variant, q (2N; empty = "
+                              "default), u_min/u_max [N m], qp,\nrate_limit, input_delay and model_substeps have no key of "
+                              "their own.");
+  table_properties(ls, "LmpcSettings", f, t);
+  hand_field(ls, f, "variant", &LmpcSettings::variant, "quadratic (lmpc) or l1 (lmpc-l1)");
+  hand_field(ls, f, "q", &LmpcSettings::q, "diagonal of Q (2N: tensions, then speeds; empty = default_q)");
+  hand_field(ls, f, "u_min", &LmpcSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
+  hand_field(ls, f, "u_max", &LmpcSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+  hand_field(ls, f, "qp", &LmpcSettings::qp, "the dense QP's settings (qp_max_iter, qp_feasibility_tol are two of them)");
+  hand_field(ls, f, "rate_limit", &LmpcSettings::rate_limit, "[N m/s] planned torque rate limit (1 or N; empty = none; +drive)");
+  hand_field(ls, f, "input_delay", &LmpcSettings::input_delay, "plan with a one-period actuation delay (+drive)");
+  hand_field(ls, f, "model_substeps", &LmpcSettings::model_substeps, "prediction model sub-steps per period ([controller])");
+  ls.def("validate", &LmpcSettings::validate, py::arg("n"));
+  settings_class(ls, "LmpcSettings", f, t);
 
+  f.clear();
+  t = py::dict();
   py::class_<PiSettings> ps(m, "PiSettings",
-                            "Decentralised PI settings (docs/baselines.md): kp [N m/N], ki [N m/(N s)], kv [N m s/m] "
-                            "(1 or N entries),\nu_min/u_max [N m], anti_windup, tracking_time [s], feed_forward.");
-  ps.def_readwrite("kp", &PiSettings::kp)
-      .def_readwrite("ki", &PiSettings::ki)
-      .def_readwrite("kv", &PiSettings::kv)
-      .def_readwrite("u_min", &PiSettings::u_min)
-      .def_readwrite("u_max", &PiSettings::u_max)
-      .def_readwrite("anti_windup", &PiSettings::anti_windup)
-      .def_readwrite("tracking_time", &PiSettings::tracking_time)
-      .def_readwrite("feed_forward", &PiSettings::feed_forward)
-      .def("validate", &PiSettings::validate, py::arg("n"));
-  settings_class(ps, "PiSettings",
-                 {"kp", "ki", "kv", "u_min", "u_max", "anti_windup", "tracking_time", "feed_forward"});
+                            "Decentralised PI settings (docs/baselines.md): one attribute per key of [pi] (PiSettings._table), "
+                            "checked\nwith the key's rule on assignment; u_min/u_max [N m] have no [pi] key of their own.");
+  table_properties(ps, "PiSettings", f, t);
+  hand_field(ps, f, "u_min", &PiSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
+  hand_field(ps, f, "u_max", &PiSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+  ps.def("validate", &PiSettings::validate, py::arg("n"));
+  settings_class(ps, "PiSettings", f, t);
 
 #ifdef R2R_HAVE_NMPC
+  // No key table of its own: `r2r run -c nmpc` builds it from [lmpc] (nmpc_settings_like).
+  f.clear();
   py::class_<NmpcSettings> ns(m, "NmpcSettings", "Ipopt NMPC settings (docs/baselines.md).");
-  ns.def_readwrite("horizon", &NmpcSettings::horizon)
-      .def_readwrite("q", &NmpcSettings::q)
-      .def_readwrite("terminal_weight", &NmpcSettings::terminal_weight)
-      .def_readwrite("du_max", &NmpcSettings::du_max)
-      .def_readwrite("r_weight", &NmpcSettings::r_weight)
-      .def_readwrite("r_scale", &NmpcSettings::r_scale)
-      .def_readwrite("u_min", &NmpcSettings::u_min)
-      .def_readwrite("u_max", &NmpcSettings::u_max)
-      .def_readwrite("max_iter", &NmpcSettings::max_iter)
-      .def_readwrite("tol", &NmpcSettings::tol)
-      .def("validate", &NmpcSettings::validate, py::arg("n"));
-  settings_class(ns, "NmpcSettings",
-                 {"horizon", "q", "terminal_weight", "du_max", "r_weight", "r_scale", "u_min", "u_max", "max_iter", "tol"});
+  hand_field(ns, f, "horizon", &NmpcSettings::horizon);
+  hand_field(ns, f, "q", &NmpcSettings::q);
+  hand_field(ns, f, "terminal_weight", &NmpcSettings::terminal_weight);
+  hand_field(ns, f, "du_max", &NmpcSettings::du_max);
+  hand_field(ns, f, "r_weight", &NmpcSettings::r_weight);
+  hand_field(ns, f, "r_scale", &NmpcSettings::r_scale);
+  hand_field(ns, f, "u_min", &NmpcSettings::u_min);
+  hand_field(ns, f, "u_max", &NmpcSettings::u_max);
+  hand_field(ns, f, "max_iter", &NmpcSettings::max_iter);
+  hand_field(ns, f, "tol", &NmpcSettings::tol);
+  hand_field(ns, f, "time_limit_s", &NmpcSettings::time_limit_s, "[s] Ipopt max_cpu_time per step; 0 = off");
+  hand_field(ns, f, "model_substeps", &NmpcSettings::model_substeps);
+  ns.def("validate", &NmpcSettings::validate, py::arg("n"));
+  settings_class(ns, "NmpcSettings", f);
 #endif
 }
 

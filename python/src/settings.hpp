@@ -1,11 +1,14 @@
 #pragma once
-// Helpers to bind plain settings structs: keyword-argument construction that rejects unknown
-// names, __repr__ listing every setting, and enums that also accept their names as strings.
+// Helpers to bind plain settings structs: attributes generated from the key tables
+// (io::settings_fields), keyword-argument construction that rejects unknown names, __repr__
+// listing every setting, and enums that also accept their names as strings.
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "common.hpp"
+#include "r2r/io/settings_fields.hpp"
 
 namespace r2r::python {
 
@@ -13,9 +16,60 @@ std::string settings_repr(const py::object& self, const char* type, const std::v
 void settings_apply(const py::object& self, const char* type, const std::vector<std::string>& fields,
                     const py::kwargs& kw);
 
-/// Adds __init__(**settings), __repr__, _fields and copy support to a settings class.
+/// The Python enum registered (enum_by_name) for a choice's spellings, or None.
+py::object enum_of_choices(const std::vector<std::string>& choices);
+/// Registers an enum's member names for enum_of_choices.
+void register_choice_enum(const py::handle& type, std::vector<std::string> names);
+/// A Python value as a field value: bool, int (also numpy's), float, str, an enum member (its name)
+/// or a sequence of numbers; nullopt for anything else.
+std::optional<io::FieldValue> field_value_of(const py::handle& v);
+/// A field value as Python sees it: float, int, bool, list, or the choice's enum member (str when no
+/// enum has its spellings).
+py::object field_value_to_py(const io::FieldValue& v, const std::vector<std::string>& choices);
+/// The attribute name of a TOML key: the key, with a trailing '_' if it is a Python keyword (lambda_).
+std::string attribute_of_key(const std::string& key);
+/// One entry of a class's _table: {key, section, type, unit, doc, rule, choices}.
+py::dict table_entry(const std::string& key, const std::string& section, io::FieldType type, const std::string& unit,
+                     const std::string& doc, const std::string& rule, const std::vector<std::string>& choices);
+
+/// Defines a property per entry of io::settings_fields<S>() (so a key added to a table appears in
+/// Python with no edit here): the getter and setter go through the table's get/set, so an assignment
+/// keeps the table's rule or raises ConfigError "Type.attr = value: must be <rule> (the rule of
+/// section.key)". Appends the attribute names to `fields` and their entries to `table`.
+template <class S>
+void table_properties(py::class_<S>& c, const char* type, std::vector<std::string>& fields, py::dict& table) {
+  for (const io::SettingsField<S>& f : io::settings_fields<S>()) {
+    const io::SettingsField<S>* field = &f;  // the tables' views live as long as the program
+    const std::string attr = attribute_of_key(f.key), where = std::string(type) + "." + attr;
+    const std::string doc = f.doc + (f.unit.empty() ? "" : " [" + f.unit + "]") + "; " + f.rule + " ([" + f.section + "] " +
+                            f.key + ")";
+    c.def_property(
+        attr.c_str(), [field](const S& s) { return field_value_to_py(field->get(s), field->choices); },
+        [field, where](S& s, const py::handle& v) {
+          const std::optional<io::FieldValue> value = field_value_of(v);
+          if (!value)
+            raise(config_error, where + " = " + py::repr(v).cast<std::string>() + ": wrong type, must be " + field->rule +
+                                    " (the rule of " + field->section + "." + field->key + ")");
+          field->set(s, *value, where);
+        },
+        doc.c_str());
+    fields.push_back(attr);
+    table[py::str(attr)] = table_entry(f.key, f.section, f.type, f.unit, f.doc, f.rule, f.choices);
+  }
+}
+
+/// A hand-bound field (no key of its own in a table): def_readwrite, and its name in `fields`.
+template <class S, class T>
+void hand_field(py::class_<S>& c, std::vector<std::string>& fields, const char* name, T S::*member, const char* doc = "") {
+  c.def_readwrite(name, member, doc);
+  fields.emplace_back(name);
+}
+
+/// Adds __init__(**settings), __repr__, _fields (every attribute, table order then the hand-bound
+/// ones), _table (the table's attributes: {attr: {key, section, type, unit, doc, rule, choices}})
+/// and copy support to a settings class. A keyword may also be spelled as the TOML key (lambda).
 template <class T>
-void settings_class(py::class_<T>& c, const char* type, std::vector<std::string> fields) {
+void settings_class(py::class_<T>& c, const char* type, std::vector<std::string> fields, py::dict table = py::dict()) {
   c.def(py::init([type, fields](const py::kwargs& kw) {
      py::object o = py::cast(T{});
      settings_apply(o, type, fields, kw);
@@ -36,11 +90,15 @@ void settings_class(py::class_<T>& c, const char* type, std::vector<std::string>
             return o.cast<T>();
           }));
   c.attr("_fields") = py::tuple(py::cast(fields));
+  c.attr("_table") = table;
 }
 
 /// An enum whose values can also be given by name ("dt", "literal", ...).
 template <class E>
 void enum_by_name(py::enum_<E>& e, std::vector<std::pair<std::string, E>> names) {
+  std::vector<std::string> spellings;
+  for (const auto& nv : names) spellings.push_back(nv.first);
+  register_choice_enum(e, spellings);
   e.def(py::init([names](const std::string& s) {
     std::string list;
     for (const auto& [n, v] : names) {

@@ -48,36 +48,45 @@ std::string numbers_text(const std::vector<double>& v) {
 }  // namespace
 
 template <class S>
+std::string type_and_rule(const Key<S>& k, S d, std::string* default_words, std::string* old_values) {
+  std::string type, def, old;
+  std::visit(
+      [&](auto&& f) {
+        using F = std::decay_t<decltype(f)>;
+        if constexpr (std::is_same_v<F, double& (*)(S&)>) type = "number" + rule_words(k.rule), def = check::fmt(f(d));
+        else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
+          type = k.max == INT32_MAX ? "integer >= " + std::to_string(k.min)
+                                    : "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
+          def = std::to_string(f(d));
+        } else if constexpr (std::is_same_v<F, bool& (*)(S&)>) type = "true or false", def = f(d) ? "true" : "false";
+        else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) {
+          type = "number or N numbers" + (k.rule == Rule::kAny ? std::string() : "," + rule_words(k.rule));
+          def = numbers_text(f(d));
+        } else if constexpr (std::is_same_v<F, Choice<S>>) {
+          for (const auto& o : split_options(f.options)) type += (type.empty() ? "" : ", ") + ("`\"" + o + "\"`");
+          def = "`\"" + f.get(d) + "\"`";
+          if (!f.deprecated.empty())
+            for (const auto& pair : split_options(f.deprecated))
+              old += " (`\"" + pair.substr(0, pair.find('>')) + "\"`: deprecated spelling of `\"" +
+                     pair.substr(pair.find('>') + 1) + "\"`, read with a warning)";
+        }
+      },
+      k.field.v);
+  if (type.empty() && k.max != INT32_MAX)  // a key read by hand with an integer range (line.n)
+    type = "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
+  if (!k.rule_text.empty()) type = k.rule_text;
+  if (!k.default_text.empty()) def = k.default_text;
+  if (default_words) *default_words = def;
+  if (old_values) *old_values = old;
+  return type;
+}
+
+template <class S>
 std::string markdown_rows(const std::vector<Key<S>>& keys, S d) {
   std::string out = "| key | type and rule | default | unit | flag | meaning |\n|---|---|---|---|---|---|\n";
   for (const Key<S>& k : keys) {
-    std::string type, def, old_values;
-    std::visit(
-        [&](auto&& f) {
-          using F = std::decay_t<decltype(f)>;
-          if constexpr (std::is_same_v<F, double& (*)(S&)>) type = "number" + rule_words(k.rule), def = check::fmt(f(d));
-          else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
-            type = k.max == INT32_MAX ? "integer >= " + std::to_string(k.min)
-                                      : "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
-            def = std::to_string(f(d));
-          } else if constexpr (std::is_same_v<F, bool& (*)(S&)>) type = "true or false", def = f(d) ? "true" : "false";
-          else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) {
-            type = "number or N numbers" + (k.rule == Rule::kAny ? std::string() : "," + rule_words(k.rule));
-            def = numbers_text(f(d));
-          } else if constexpr (std::is_same_v<F, Choice<S>>) {
-            for (const auto& o : split_options(f.options)) type += (type.empty() ? "" : ", ") + ("`\"" + o + "\"`");
-            def = "`\"" + f.get(d) + "\"`";
-            if (!f.deprecated.empty())
-              for (const auto& pair : split_options(f.deprecated))
-                old_values += " (`\"" + pair.substr(0, pair.find('>')) + "\"`: deprecated spelling of `\"" +
-                              pair.substr(pair.find('>') + 1) + "\"`, read with a warning)";
-          }
-        },
-        k.field.v);
-    if (type.empty() && k.max != INT32_MAX)  // a key read by hand with an integer range (line.n)
-      type = "integer in [" + std::to_string(k.min) + ", " + std::to_string(k.max) + "]";
-    if (!k.rule_text.empty()) type = k.rule_text;
-    if (!k.default_text.empty()) def = k.default_text;
+    std::string def, old_values;
+    const std::string type = type_and_rule(k, d, &def, &old_values);
     std::string doc(k.doc);
     if (!k.old_key.empty()) doc += " (`" + std::string(k.old_key) + "`: deprecated spelling, read with a warning)";
     doc += old_values;
@@ -294,5 +303,12 @@ void warn_deprecated(const TableReader& r, std::string_view old_key, std::string
   warn_once(r.location(old_key) + ": warning: " + r.field(old_key) + " is deprecated, use " + r.field(new_key) +
             " (the old spelling is read until the next release)");
 }
+
+// type_and_rule for the structs with a public field view (settings_fields.cpp).
+template std::string type_and_rule(const Key<MppiSettings>&, MppiSettings, std::string*, std::string*);
+template std::string type_and_rule(const Key<LmpcSettings>&, LmpcSettings, std::string*, std::string*);
+template std::string type_and_rule(const Key<PiSettings>&, PiSettings, std::string*, std::string*);
+template std::string type_and_rule(const Key<LineParams>&, LineParams, std::string*, std::string*);
+template std::string type_and_rule(const Key<PlantOptions>&, PlantOptions, std::string*, std::string*);
 
 }  // namespace r2r::io

@@ -155,6 +155,13 @@ void apply_overrides(const std::vector<Key<S>>& keys, const ControllerOverrides&
   }
 }
 
+/// The "type and rule" words of entry k, as in the docs' table (its rule_text, else from its field
+/// and rule); *default_words and *old_values, when given, get its default in words (from
+/// `defaults`, a default-constructed struct) and the note on its deprecated spellings.
+template <class S>
+std::string type_and_rule(const Key<S>& k, S defaults, std::string* default_words = nullptr,
+                          std::string* old_values = nullptr);
+
 /// The markdown rows of a table (key, rule, default, unit, flag, meaning); `defaults` is a
 /// default-constructed struct.
 template <class S>

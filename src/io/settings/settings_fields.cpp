@@ -1,0 +1,186 @@
+// The public view of the key tables (include/r2r/io/settings_fields.hpp): for each settings struct
+// with one, the entries of its tables that have a field, with their rule in the docs' words and a
+// typed get/set that keeps the table's rule. Built once from the tables (settings_keys.cpp,
+// scenario_keys.cpp); nothing here names a key.
+#include "r2r/io/settings_fields.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <optional>
+#include <string>
+#include <type_traits>
+
+#include "r2r/error.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
+#include "r2r/pi.hpp"
+#include "r2r/plant.hpp"
+#include "settings/schema.hpp"
+
+namespace r2r::io {
+
+std::string field_value_text(const FieldValue& v) {
+  return std::visit(
+      [](auto&& x) -> std::string {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, double>) return check::fmt(x);
+        else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(x);
+        else if constexpr (std::is_same_v<T, bool>) return x ? "true" : "false";
+        else if constexpr (std::is_same_v<T, std::string>) return check::quote(x, 60);
+        else {
+          std::string s;
+          for (std::size_t i = 0; i < x.size() && i < 8; ++i) s += (i ? ", " : "") + check::fmt(x[i]);
+          return "[" + s + (x.size() > 8 ? ", ...]" : "]");
+        }
+      },
+      v);
+}
+
+namespace {
+
+bool keeps(double x, Rule r) {
+  return std::isfinite(x) && (r != Rule::kPositive || x > 0) && (r != Rule::kNonNegative || x >= 0);
+}
+
+/// A number given as a FieldValue: a double, or an integer (exactly representable or not, as a
+/// TOML reader would take `3` for a number key); nullopt for any other type.
+std::optional<double> number_of(const FieldValue& v) {
+  if (const auto* d = std::get_if<double>(&v)) return *d;
+  if (const auto* i = std::get_if<std::int64_t>(&v)) return static_cast<double>(*i);
+  return std::nullopt;
+}
+
+template <class S>
+SettingsField<S> view_of(const Key<S>& k, const std::string& section, const S& defaults) {
+  using Type = FieldType;
+  SettingsField<S> f;
+  f.key = std::string(k.key);
+  f.section = section;
+  f.doc = std::string(k.doc);
+  f.unit = std::string(k.unit);
+  f.rule = type_and_rule(k, defaults);
+  f.rule.erase(std::remove(f.rule.begin(), f.rule.end(), '`'), f.rule.end());  // markdown code marks
+  std::visit(
+      [&](auto&& m) {
+        using F = std::decay_t<decltype(m)>;
+        if constexpr (std::is_same_v<F, double& (*)(S&)>) f.type = Type::kNumber;
+        else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) f.type = Type::kInteger;
+        else if constexpr (std::is_same_v<F, bool& (*)(S&)>) f.type = Type::kBool;
+        else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) f.type = Type::kNumbers;
+        else if constexpr (std::is_same_v<F, Choice<S>>) {
+          f.type = Type::kChoice;
+          f.choices = split_options(m.options);
+          if (k.rule_text.empty()) f.rule = "one of " + f.rule;
+        }
+      },
+      k.field.v);
+  const Slot<Field<S>> field = k.field;
+  // The accessors take S& (the readers write through them); get only reads.
+  f.get = [field](const S& s) -> FieldValue {
+    S& m = const_cast<S&>(s);
+    return std::visit(
+        [&](auto&& a) -> FieldValue {
+          using F = std::decay_t<decltype(a)>;
+          if constexpr (std::is_same_v<F, std::monostate>) return FieldValue{};
+          else if constexpr (std::is_same_v<F, Choice<S>>) return a.get(s);
+          else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>)
+            return static_cast<std::int64_t>(a(m));
+          else return a(m);
+        },
+        field.v);
+  };
+  const std::string rule = f.rule, name = section + "." + f.key;
+  const std::int64_t lo = k.min, hi = k.max;
+  const Rule number_rule = k.rule;
+  f.set = [field, rule, name, lo, hi, number_rule, defaults](S& s, const FieldValue& v, const std::string& where) {
+    auto bad = [&](bool type) {
+      throw ConfigError(where + " = " + field_value_text(v) + ": " + (type ? "wrong type, " : "") + "must be " + rule +
+                        " (the rule of " + name + ")");
+    };
+    S d = defaults;
+    std::visit(
+        [&](auto&& a) {
+          using F = std::decay_t<decltype(a)>;
+          if constexpr (std::is_same_v<F, double& (*)(S&)>) {
+            const auto x = number_of(v);
+            if (!x) bad(true);
+            if (!(*x == a(d)) && !keeps(*x, number_rule)) bad(false);
+            a(s) = *x;
+          } else if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
+            const auto* i = std::get_if<std::int64_t>(&v);
+            if (!i) bad(true);
+            if (*i != static_cast<std::int64_t>(a(d)) && (*i < lo || *i > hi)) bad(false);
+            a(s) = static_cast<std::remove_reference_t<decltype(a(s))>>(*i);
+          } else if constexpr (std::is_same_v<F, bool& (*)(S&)>) {
+            const auto* b = std::get_if<bool>(&v);
+            if (!b) bad(true);
+            a(s) = *b;
+          } else if constexpr (std::is_same_v<F, std::vector<double>& (*)(S&)>) {
+            std::vector<double> x;
+            if (const auto* list = std::get_if<std::vector<double>>(&v)) x = *list;
+            else if (const auto one = number_of(v)) x = {*one};
+            else bad(true);
+            if (x != a(d))
+              for (double e : x)
+                if (!keeps(e, number_rule)) bad(false);
+            a(s) = std::move(x);
+          } else if constexpr (std::is_same_v<F, Choice<S>>) {
+            const auto* text = std::get_if<std::string>(&v);
+            if (!text) bad(true);
+            const auto options = split_options(a.options);
+            if (std::find(options.begin(), options.end(), *text) == options.end()) bad(false);
+            a.set(s, *text);
+          }
+        },
+        field.v);
+  };
+  return f;
+}
+
+template <class S>
+std::vector<SettingsField<S>> views(const std::vector<Key<S>>& keys, const S& defaults,
+                                    const std::function<std::string(std::string_view)>& section_of) {
+  std::vector<SettingsField<S>> out;
+  for (const Key<S>& k : keys)
+    if (!std::holds_alternative<std::monostate>(k.field.v)) out.push_back(view_of(k, section_of(k.key), defaults));
+  return out;
+}
+
+// The tables of each struct with a view, and the section each key is documented in.
+std::vector<SettingsField<MppiSettings>> build(const MppiSettings* /*tag*/) {
+  return views(mppi_keys(), MppiSettings{}, [](std::string_view) { return std::string("mppi"); });
+}
+std::vector<SettingsField<LmpcSettings>> build(const LmpcSettings* /*tag*/) {
+  // [lmpc_l1]'s table is [lmpc]'s and its own keys; each key is named by the first table that has it.
+  return views(lmpc_l1_keys(), LmpcSettings{}, [](std::string_view key) {
+    for (const auto& k : lmpc_keys())
+      if (k.key == key) return std::string("lmpc");
+    return std::string("lmpc_l1");
+  });
+}
+std::vector<SettingsField<PiSettings>> build(const PiSettings* /*tag*/) {
+  return views(pi_keys(), PiSettings{}, [](std::string_view) { return std::string("pi"); });
+}
+std::vector<SettingsField<LineParams>> build(const LineParams* /*tag*/) {
+  return views(line_keys(), LineParams{}, [](std::string_view) { return std::string("line"); });
+}
+std::vector<SettingsField<PlantOptions>> build(const PlantOptions* /*tag*/) {
+  return views(plant_keys(), PlantOptions{}, [](std::string_view) { return std::string("plant"); });
+}
+
+}  // namespace
+
+template <class S>
+const std::vector<SettingsField<S>>& settings_fields() {
+  static const std::vector<SettingsField<S>> fields = build(static_cast<const S*>(nullptr));
+  return fields;
+}
+
+template const std::vector<SettingsField<MppiSettings>>& settings_fields<MppiSettings>();
+template const std::vector<SettingsField<LmpcSettings>>& settings_fields<LmpcSettings>();
+template const std::vector<SettingsField<PiSettings>>& settings_fields<PiSettings>();
+template const std::vector<SettingsField<LineParams>>& settings_fields<LineParams>();
+template const std::vector<SettingsField<PlantOptions>>& settings_fields<PlantOptions>();
+
+}  // namespace r2r::io
