@@ -101,7 +101,7 @@ def test_settings_objects_and_direct_construction(sc):
     assert s.cost_integration == r2r.CostIntegration.literal and "horizon=6" in repr(s)
     with pytest.raises(r2r.ConfigError, match="unknown setting 'sample'"):
         r2r.MppiSettings(sample=3)
-    with pytest.raises(r2r.ConfigError, match="unknown value"):
+    with pytest.raises(r2r.ConfigError, match=r"MppiSettings\.fill = \"sideways\": must be one of"):  # the [mppi] fill rule
         r2r.MppiSettings(fill="sideways")
     with pytest.raises(r2r.ConfigError, match="wrong type"):
         r2r.PiSettings(kp="high")

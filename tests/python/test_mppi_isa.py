@@ -20,7 +20,7 @@ def test_isa_paths_are_reported_and_selectable(sc):
     assert r2r.MppiSettings().isa == r2r.MppiIsa.auto
     s = r2r.MppiSettings(samples=300, horizon=5, isa="portable")
     assert s.isa == r2r.MppiIsa.portable and "isa=" in repr(s)
-    with pytest.raises(r2r.ConfigError, match="unknown value"):
+    with pytest.raises(r2r.ConfigError, match="MppiSettings.isa = .*must be one of"):  # the [mppi] isa rule
         r2r.MppiSettings(isa="sse9")
     model = sc.model()
     q = r2r.bryson_q(6, 30.0, 3e5, 0.01, 1.0)

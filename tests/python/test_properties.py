@@ -36,7 +36,7 @@ def _non_negative(v):
 # field -> (strategy of values, predicate of validity, name in the message)
 MPPI_FIELDS = {
     "samples": (st.integers(-5, 50), lambda v: v >= 1, "mppi.samples"),
-    "horizon": (st.integers(-3, 12), lambda v: v >= 1, "mppi.horizon"),  # control moves
+    "horizon": (st.integers(-3, 12), lambda v: v >= 2, "mppi.horizon"),  # control moves; the [mppi] key's rule
     "lambda_": (any_float, _positive, "mppi.lambda"),
     "nu": (any_float, _positive, "mppi.nu"),
     "iterations": (st.integers(-3, 5), lambda v: v >= 1, "mppi.iterations"),
@@ -82,12 +82,13 @@ def test_settings_accept_exactly_the_valid_range_and_name_the_field(case, n):
     cls, _, base = SETTINGS[cls_name]
     kw = dict(base)
     kw[field] = value
-    s = cls(**kw)
+    # A value that breaks its key's rule is refused on assignment (naming Class.attr and the key),
+    # one that breaks only validate()'s (the entry count, joint rules) by validate.
     if valid(value):
-        s.validate(n)
+        cls(**kw).validate(n)
     else:
-        with pytest.raises(r2r.ConfigError, match=re.escape(name)):
-            s.validate(n)
+        with pytest.raises(r2r.ConfigError, match=re.escape(name) + "|" + re.escape(cls_name + "." + field)):
+            cls(**kw).validate(n)
 
 
 @FAST

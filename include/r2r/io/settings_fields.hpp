@@ -44,7 +44,8 @@ struct SettingsField {
   /// Sets the field to `v` if `v` has the field's type (an integer is also a number; a number is
   /// also one entry of numbers) and keeps the table's rule (entry by entry for numbers; their count,
   /// 1 or N, and the rules that join fields are validate()'s). The struct's own default is always
-  /// accepted. Else ConfigError "<where> = <v>: must be <rule> (the rule of <section>.<key>)".
+  /// accepted. Else ConfigError "<where> = <v>: must be <rule> (the rule of <section>.<key>)"
+  /// ("<where>[i] = ..." for entry i, 1-based; "wrong type, must be ..." for another type).
   std::function<void(S&, const FieldValue& v, const std::string& where)> set;
 };
 

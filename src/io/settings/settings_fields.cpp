@@ -122,8 +122,10 @@ SettingsField<S> view_of(const Key<S>& k, const std::string& section, const S& d
             else if (const auto one = number_of(v)) x = {*one};
             else bad(true);
             if (x != a(d))
-              for (double e : x)
-                if (!keeps(e, number_rule)) bad(false);
+              for (std::size_t i = 0; i < x.size(); ++i)
+                if (!keeps(x[i], number_rule))  // the entry, 1-based as in the files' messages
+                  throw ConfigError(where + "[" + std::to_string(i + 1) + "] = " + check::fmt(x[i]) + ": must be " + rule +
+                                    " (the rule of " + name + ")");
             a(s) = std::move(x);
           } else if constexpr (std::is_same_v<F, Choice<S>>) {
             const auto* text = std::get_if<std::string>(&v);

@@ -1,0 +1,183 @@
+// The public view of the key tables (include/r2r/io/settings_fields.hpp), which the Python settings
+// classes walk: every key of a table is in its struct's view unless its reader reads it by hand
+// (a short, named list), each view entry is a documented key (`r2r keys`, the docs' tables), and its
+// set keeps the table's rule and type. That each attribute's value reaches the struct the way the
+// file's key does is tests/python/test_settings_classes.py's (through make_controller).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <optional>
+#include <set>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "r2r/error.hpp"
+#include "r2r/io/settings_fields.hpp"
+#include "r2r/io/settings_keys.hpp"
+#include "r2r/lmpc.hpp"
+#include "r2r/mppi.hpp"
+#include "r2r/pi.hpp"
+#include "r2r/plant.hpp"
+
+namespace r2r::io {
+namespace {
+
+// Keys their section's reader reads by hand (no field in the struct: a [controller] fallback, two
+// keys filling one field, a count or a table). Python binds the struct fields behind them by hand.
+const std::map<std::string, std::set<std::string>> kHandRead = {
+    {"mppi", {"u_min", "u_max", "torque_limits"}},
+    {"lmpc", {"q_tension", "q_velocity", "u_min", "u_max", "torque_limits"}},
+    {"lmpc_l1", {"q_tension", "q_velocity", "u_min", "u_max", "torque_limits"}},
+    {"pi", {"u_min", "u_max", "torque_limits"}},
+    {"line", {"n", "EA"}},
+    {"plant", {"line"}},
+};
+
+template <class S>
+std::set<std::string> view_keys(const std::string& section) {
+  std::set<std::string> keys;
+  for (const SettingsField<S>& f : settings_fields<S>())
+    if (f.section == section) keys.insert(f.key);
+  return keys;
+}
+
+// The table's keys of `section` = the view's (of that section) plus the hand-read ones, and every
+// view entry is a row of the section's documented table.
+template <class S>
+void expect_view_is_the_table(const std::vector<std::string>& sections) {
+  std::set<std::string> documented_sections;
+  for (const std::string& section : sections) {
+    SCOPED_TRACE(section);
+    const std::vector<std::string> table = settings_section_keys(section);
+    std::set<std::string> expected;
+    for (const std::string& k : table)
+      if (!kHandRead.at(section).count(k)) expected.insert(k);
+    std::set<std::string> got = view_keys<S>(section);
+    if (section == "lmpc_l1")  // [lmpc_l1]'s table repeats [lmpc]'s keys; the view names them by [lmpc]
+      for (const std::string& k : view_keys<S>("lmpc")) got.insert(k);
+    EXPECT_EQ(got, expected) << "a key without a field must be bound by hand in Python and listed in kHandRead";
+    for (const std::string& k : kHandRead.at(section))
+      EXPECT_NE(std::find(table.begin(), table.end(), k), table.end()) << section << "." << k << " is no longer in the table";
+    documented_sections.insert(section);
+  }
+  for (const SettingsField<S>& f : settings_fields<S>()) {
+    EXPECT_TRUE(documented_sections.count(f.section)) << f.section << "." << f.key;
+    EXPECT_FALSE(f.rule.empty()) << f.key;
+    EXPECT_EQ(f.rule.find('`'), std::string::npos) << f.key << ": " << f.rule;
+    EXPECT_TRUE(f.get && f.set) << f.key;
+  }
+}
+
+TEST(SettingsFields, EveryKeyOfTheTablesIsInTheView) {
+  expect_view_is_the_table<MppiSettings>({"mppi"});
+  expect_view_is_the_table<LmpcSettings>({"lmpc", "lmpc_l1"});
+  expect_view_is_the_table<PiSettings>({"pi"});
+  expect_view_is_the_table<LineParams>({"line"});
+  expect_view_is_the_table<PlantOptions>({"plant"});
+  EXPECT_GT(settings_fields<MppiSettings>().size(), 25u);
+}
+
+// The message of a refused set: where, the value, the rule and the table's key.
+template <class S>
+std::string refusal(const SettingsField<S>& f, const FieldValue& v) {
+  S s;
+  try {
+    f.set(s, v, "Probe." + f.key);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+// A value of the field's type that breaks its rule (none for bools; none for numbers with no sign rule).
+template <class S>
+std::optional<FieldValue> rule_breaker(const SettingsField<S>& f) {
+  switch (f.type) {
+    case FieldType::kNumber: return FieldValue{std::nan("")};
+    case FieldType::kNumbers: return FieldValue{std::vector<double>{1.0, INFINITY}};
+    case FieldType::kInteger: return FieldValue{std::int64_t{-1} - (std::int64_t{1} << 40)};
+    case FieldType::kChoice: return FieldValue{std::string("no-such-spelling")};
+    case FieldType::kBool: return std::nullopt;
+  }
+  return std::nullopt;
+}
+
+// A value of another type than the field's.
+template <class S>
+FieldValue wrong_type(const SettingsField<S>& f) {
+  switch (f.type) {
+    case FieldType::kNumber:
+    case FieldType::kNumbers:
+    case FieldType::kInteger: return FieldValue{std::string("fast")};
+    case FieldType::kBool: return FieldValue{1.0};
+    case FieldType::kChoice: return FieldValue{2.0};
+  }
+  return FieldValue{};
+}
+
+template <class S>
+void expect_sets_keep_the_rules() {
+  for (const SettingsField<S>& f : settings_fields<S>()) {
+    SCOPED_TRACE(f.section + "." + f.key);
+    const std::string name = f.section + "." + f.key;
+    // Its own value, read back, is accepted and changes nothing.
+    S s, t;
+    f.set(t, f.get(s), "Probe." + f.key);
+    EXPECT_EQ(field_value_text(f.get(t)), field_value_text(f.get(s)));
+    const std::string typed = refusal(f, wrong_type(f));
+    EXPECT_NE(typed.find("Probe." + f.key + " = "), std::string::npos) << typed;
+    EXPECT_NE(typed.find("wrong type, must be " + f.rule), std::string::npos) << typed;
+    EXPECT_NE(typed.find("(the rule of " + name + ")"), std::string::npos) << typed;
+    if (const auto bad = rule_breaker(f)) {
+      const std::string ruled = refusal(f, *bad);
+      EXPECT_NE(ruled.find(": must be " + f.rule + " (the rule of " + name + ")"), std::string::npos) << ruled;
+    }
+  }
+}
+
+TEST(SettingsFields, SetKeepsTheTablesRuleAndType) {
+  expect_sets_keep_the_rules<MppiSettings>();
+  expect_sets_keep_the_rules<LmpcSettings>();
+  expect_sets_keep_the_rules<PiSettings>();
+  expect_sets_keep_the_rules<LineParams>();
+  expect_sets_keep_the_rules<PlantOptions>();
+}
+
+template <class S>
+const SettingsField<S>& field(const std::string& key) {
+  for (const SettingsField<S>& f : settings_fields<S>())
+    if (f.key == key) return f;
+  throw std::runtime_error("no field " + key);
+}
+
+TEST(SettingsFields, SetWritesTheFieldOfItsKey) {
+  MppiSettings m;
+  field<MppiSettings>("samples").set(m, FieldValue{std::int64_t{4096}}, "w");
+  field<MppiSettings>("lambda").set(m, FieldValue{std::int64_t{3}}, "w");  // an integer is a number too
+  field<MppiSettings>("exploration_std").set(m, FieldValue{0.25}, "w");     // one number is one entry
+  field<MppiSettings>("on_collapse").set(m, FieldValue{std::string("ess_temperature")}, "w");
+  field<MppiSettings>("r_follows_temperature").set(m, FieldValue{true}, "w");
+  EXPECT_EQ(m.samples, 4096);
+  EXPECT_EQ(m.lambda, 3.0);
+  EXPECT_EQ(m.exploration_std, std::vector<double>{0.25});
+  EXPECT_EQ(m.on_collapse, CollapseRemedy::kEssTemperature);
+  EXPECT_TRUE(m.r_follows_temperature);
+  LmpcSettings l;
+  field<LmpcSettings>("qp_max_iter").set(l, FieldValue{std::int64_t{77}}, "w");
+  field<LmpcSettings>("solver").set(l, FieldValue{std::string("sparse")}, "w");
+  field<LmpcSettings>("q_l1").set(l, FieldValue{0.0}, "w");  // the struct's default (0 = [cost]'s) is accepted
+  EXPECT_EQ(l.qp.max_iter, 77);
+  EXPECT_EQ(l.solver, LmpcSolver::kSparse);
+  EXPECT_EQ(field<LmpcSettings>("q_l1").section, "lmpc_l1");
+  EXPECT_EQ(field<LmpcSettings>("horizon").section, "lmpc");
+  EXPECT_THROW(field<LmpcSettings>("q_l1").set(l, FieldValue{-1.0}, "w"), ConfigError);
+  EXPECT_THROW(field<MppiSettings>("samples").set(m, FieldValue{2.5}, "w"), ConfigError);  // not an integer
+  EXPECT_THROW(field<MppiSettings>("samples").set(m, FieldValue{std::int64_t{0}}, "w"), ConfigError);
+  EXPECT_EQ(m.samples, 4096);  // a refused set changes nothing
+}
+
+}  // namespace
+}  // namespace r2r::io
