@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "common.hpp"
+#include "settings.hpp"
 #include "r2r/error.hpp"
 #include "r2r/line.hpp"
 #include "r2r/plant.hpp"
@@ -39,18 +40,17 @@ void scalar_arg(double v, const char* what, bool positive = false) {
 }  // namespace
 
 void bind_model(py::module_& m) {
-  py::class_<LineParams>(m, "LineParams",
-                         "Physical parameters of a line, one entry per span (E [Pa], A [m^2], L [m]) or per roller\n"
-                         "(R [m], J [kg m^2], f [N m s/rad], b [m s^-1.5]). LineParams.paper(n) gives Table 2.")
-      .def(py::init<>())
+  // The [line] and [plant] keys' attributes come from their tables (settings.hpp, table_properties).
+  std::vector<std::string> fields;
+  py::dict table;
+  py::class_<LineParams> line(m, "LineParams",
+                              "Physical parameters of a line: one attribute per key of [line] (LineParams._table), one\n"
+                              "entry per span (E [Pa], A [m^2], L [m]) or per roller (R [m], J [kg m^2], f [N m s/rad],\n"
+                              "b [m s^-1.5]), checked with the key's rule on assignment. LineParams.paper(n) gives Table 2.");
+  table_properties(line, "LineParams", fields, table);
+  line.attr("_table") = table;
+  line.def(py::init<>())
       .def_static("paper", &LineParams::paper, py::arg("n") = 6, "paper(n=6) -> LineParams: Table 2 for n identical spans.")
-      .def_readwrite("E", &LineParams::E, "[Pa] web modulus per span")
-      .def_readwrite("A", &LineParams::A, "[m^2] web cross-section per span")
-      .def_readwrite("L", &LineParams::L, "[m] span length")
-      .def_readwrite("R", &LineParams::R, "[m] roller radius")
-      .def_readwrite("J", &LineParams::J, "[kg m^2] roller inertia")
-      .def_readwrite("f", &LineParams::f, "[N m s/rad] viscous friction")
-      .def_readwrite("b", &LineParams::b, "[m s^-1.5] disturbance coefficient (velocity channel)")
       .def_property_readonly("n", &LineParams::n, "number of spans / rollers N")
       .def("validate", &LineParams::validate, "Raises ConfigError naming the field (line.J[2], ...) and rule.")
       .def("__repr__", [](const LineParams& p) {
@@ -147,17 +147,22 @@ void bind_model(py::module_& m) {
       .def(py::pickle([](const LineModel& l) { return py::make_tuple(l.params()); },
                       [](const py::tuple& t) { return LineModel(t[0].cast<LineParams>()); }));
 
-  py::enum_<Integrator>(m, "Integrator", "Plant integrator.")
-      .value("euler", Integrator::kEuler, "Euler-Maruyama (substeps = 1: exactly eqs. 3-5)")
+  py::enum_<Integrator> integrator(m, "Integrator", "Plant integrator.");
+  integrator.value("euler", Integrator::kEuler, "Euler-Maruyama (substeps = 1: exactly eqs. 3-5)")
       .value("rk4", Integrator::kRk4, "RK4 drift per sub-step plus the noise increment");
+  enum_by_name(integrator, {{"euler", Integrator::kEuler}, {"rk4", Integrator::kRk4}});
 
-  py::class_<PlantOptions>(m, "PlantOptions", "Plant options: integrator, substeps, noise, seed, params.")
-      .def(py::init<>())
-      .def_readwrite("integrator", &PlantOptions::integrator)
-      .def_readwrite("substeps", &PlantOptions::substeps, "sub-steps per control period (>= 1)")
-      .def_readwrite("noise", &PlantOptions::noise, "the b_i dw_i term of eq. (2)")
-      .def_readwrite("seed", &PlantOptions::seed, "noise seed (Philox key)")
-      .def_readwrite("params", &PlantOptions::params, "plant parameters when they differ from the model's (None)")
+  fields.clear();
+  table = py::dict();
+  py::class_<PlantOptions> plant(m, "PlantOptions",
+                                 "Plant options: one attribute per key of [plant] with a field (PlantOptions._table: "
+                                 "integrator,\nsubsteps, noise), checked with the key's rule on assignment; seed ([simulation] "
+                                 "seed) and params ([plant.line]).");
+  table_properties(plant, "PlantOptions", fields, table);
+  plant.attr("_table") = table;
+  plant.def(py::init<>())
+      .def_readwrite("seed", &PlantOptions::seed, "noise seed (Philox key; [simulation] seed)")
+      .def_readwrite("params", &PlantOptions::params, "plant parameters when they differ from the model's (None; [plant.line])")
       .def("validate", &PlantOptions::validate)
       .def("__repr__", [](const PlantOptions& o) {
         return std::string("PlantOptions(integrator=") + (o.integrator == Integrator::kEuler ? "euler" : "rk4") +

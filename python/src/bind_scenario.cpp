@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common.hpp"
+#include "settings.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
@@ -75,11 +76,11 @@ py::tuple getstate(const PyScenario& s) {
   const Scenario& sc = s.file.scenario;
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
                         sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
-                        sc.plant.params ? line_state(*sc.plant.params) : py::none());
+                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt);
 }
 
 PyScenario setstate(const py::tuple& t) {
-  if (t.size() != 13) throw py::value_error("Scenario: bad pickle state");
+  if (t.size() != 13 && t.size() != 14) throw py::value_error("Scenario: bad pickle state");  // 13: before dt was settable
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
   Scenario& sc = s.file.scenario;
@@ -95,6 +96,7 @@ PyScenario setstate(const py::tuple& t) {
   sc.plant.substeps = t[11].cast<int>();
   if (t[12].is_none()) sc.plant.params.reset();
   else sc.plant.params = line_from_state(t[12]);
+  if (t.size() > 13) sc.dt = t[13].cast<double>();
   return s;
 }
 
@@ -263,24 +265,42 @@ void edit_scenario(PyScenario& s, Edit&& edit) {
   s.file.scenario = std::move(sc);
 }
 
-void bind_views(py::module_& m) {
-  using Field = std::vector<double> LineParams::*;
-  const std::pair<const char*, Field> fields[] = {{"E", &LineParams::E}, {"A", &LineParams::A}, {"L", &LineParams::L},
-                                                  {"R", &LineParams::R}, {"J", &LineParams::J}, {"f", &LineParams::f},
-                                                  {"b", &LineParams::b}};
-  py::class_<LineView> lv(m, "ScenarioLine",
-                          "A scenario's line parameters (sc.line, sc.plant.params): assignments write through to the\n"
-                          "scenario and are validated as a whole scenario (ConfigError naming the field); arrays are\n"
-                          "read-only copies. copy() gives a detached LineParams.");
-  for (const auto& [name, field] : fields) {
-    const Field f = field;
-    lv.def_property(
-        name, [f](const LineView& v) { return read_only(v.get().*f); },
-        [f](LineView& v, const std::vector<double>& x) {
-          edit_scenario(*v.s, [&](Scenario& sc) { (v.plant ? *sc.plant.params : sc.line).*f = x; });
+/// One property per entry of io::settings_fields<S>() on a view class V of the scenario (the key
+/// tables of [line], [plant], [simulation]): the getter reads `target(view)` (per-roller numbers as
+/// read-only arrays), the setter checks the key's rule and then edits the scenario through
+/// `edit(view, change)`, validated as a whole. Messages name "<prefix(view)><attr>".
+template <class S, class V, class Target, class Edit, class Prefix>
+void view_table_properties(py::class_<V>& c, Target target, Edit edit, Prefix prefix) {
+  for (const io::SettingsField<S>& f : io::settings_fields<S>()) {
+    const io::SettingsField<S>* field = &f;  // the tables' views live as long as the program
+    const std::string attr = attribute_of_key(f.key);
+    c.def_property(
+        attr.c_str(),
+        [field, target](const V& v) -> py::object {
+          const io::FieldValue x = field->get(target(v));
+          if (const auto* list = std::get_if<std::vector<double>>(&x)) return read_only(*list);
+          return field_value_to_py(x, field->choices);
         },
-        (std::string("per-span/roller values (settable: replaces the whole array, validated)")).c_str());
+        [field, edit, prefix, attr](V& v, const py::handle& value) {
+          const std::string where = prefix(v) + attr;
+          const io::FieldValue x = field_value_or_raise(value, where, field->rule, field->section + "." + field->key);
+          edit(v, [&](S& s) { field->set(s, x, where); });
+        },
+        (field_doc(f) + "; settable: validated as a whole scenario").c_str());
   }
+}
+
+void bind_views(py::module_& m) {
+  py::class_<LineView> lv(m, "ScenarioLine",
+                          "A scenario's line parameters (sc.line, sc.plant.params): one attribute per key of [line];\n"
+                          "assignments write through to the scenario and are validated as a whole scenario (ConfigError\n"
+                          "naming the field); arrays are read-only copies. copy() gives a detached LineParams.");
+  view_table_properties<LineParams>(
+      lv, [](const LineView& v) -> const LineParams& { return v.get(); },
+      [](LineView& v, const auto& change) {
+        edit_scenario(*v.s, [&](Scenario& sc) { change(v.plant ? *sc.plant.params : sc.line); });
+      },
+      [](const LineView& v) { return std::string(v.plant ? "Scenario.plant.params." : "Scenario.line."); });
   lv.def_property_readonly("n", [](const LineView& v) { return v.get().n(); }, "number of spans / rollers N")
       .def("copy", [](const LineView& v) { return v.get(); }, "copy() -> LineParams (detached)")
       .def("validate", [](const LineView& v) { v.get().validate(); })
@@ -293,20 +313,15 @@ void bind_views(py::module_& m) {
   lp.def(py::init([](const LineView& v) { return v.get(); }), py::arg("view"), "LineParams(sc.line): a copy");
   py::implicitly_convertible<LineView, LineParams>();
 
-  py::class_<PlantView>(m, "ScenarioPlant",
-                        "A scenario's plant options (sc.plant): assignments write through and are validated as a\n"
-                        "whole scenario; params is a ScenarioLine view, or None when the plant uses [line].")
-      .def_property(
-          "integrator", [](const PlantView& v) { return v.s->file.scenario.plant.integrator; },
-          [](PlantView& v, Integrator i) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.integrator = i; }); })
-      .def_property(
-          "substeps", [](const PlantView& v) { return v.s->file.scenario.plant.substeps; },
-          [](PlantView& v, int k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.substeps = k; }); },
-          "sub-steps per control period (>= 1)")
-      .def_property(
-          "noise", [](const PlantView& v) { return v.s->file.scenario.plant.noise; },
-          [](PlantView& v, bool b) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.noise = b; }); })
-      .def_property(
+  py::class_<PlantView> pv(m, "ScenarioPlant",
+                           "A scenario's plant options (sc.plant): one attribute per key of [plant] with a field;\n"
+                           "assignments write through and are validated as a whole scenario; params is a ScenarioLine\n"
+                           "view, or None when the plant uses [line].");
+  view_table_properties<PlantOptions>(
+      pv, [](const PlantView& v) -> const PlantOptions& { return v.s->file.scenario.plant; },
+      [](PlantView& v, const auto& change) { edit_scenario(*v.s, [&](Scenario& sc) { change(sc.plant); }); },
+      [](const PlantView&) { return std::string("Scenario.plant."); });
+  pv.def_property(
           "seed", [](const PlantView& v) { return v.s->file.scenario.plant.seed; },
           [](PlantView& v, std::uint64_t k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.seed = k; }); })
       .def_property(
@@ -333,13 +348,18 @@ void bind_scenario(py::module_& m) {
   bind_trajectory(m);
   bind_views(m);
 
-  py::class_<PyScenario>(m, "Scenario",
+  py::class_<PyScenario> scenario(m, "Scenario",
                          "A scenario: the line, set-point schedules, plant options, and the controller sections "
                          "([mppi], [cost],\n[lmpc], [lmpc_l1], [pi]) that make_controller reads. Build it with "
                          "Scenario.load(path),\nScenario.from_toml(text) or r2r.paper_tension_step() / "
                          "r2r.paper_speed_up(). Errors raise ScenarioError\nwith the CLI's message "
-                         "'file:line: key: rule'.")
-      .def_static("load", &load, py::arg("path"), "load(path) -> Scenario: parse and validate a scenario file (TOML).")
+                         "'file:line: key: rule'.\n[simulation]'s keys (dt, duration, event_time, seed, preview) are "
+                         "attributes, settable and\nvalidated as a whole scenario (with the memory a run needs).");
+  // [simulation]'s keys from its table (dt, duration, event_time, seed, preview).
+  view_table_properties<Scenario>(
+      scenario, [](const PyScenario& s) -> const Scenario& { return s.file.scenario; },
+      [](PyScenario& s, const auto& change) { edit_scenario(s, change); }, [](const PyScenario&) { return std::string("Scenario."); });
+  scenario.def_static("load", &load, py::arg("path"), "load(path) -> Scenario: parse and validate a scenario file (TOML).")
       .def_static("from_toml", &parse, py::arg("text"), py::arg("name") = "<string>",
                   "from_toml(text, name='<string>') -> Scenario: the same from TOML text (name used in messages).")
       .def_static("_paper", &paper)
@@ -349,34 +369,9 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly("path", [](const PyScenario& s) { return s.file.path; }, "file (or name) it came from")
       .def_property_readonly("toml", [](const PyScenario& s) { return s.text; }, "the TOML text it was parsed from")
       .def_property_readonly("n", [](const PyScenario& s) { return s.file.scenario.line.n(); }, "spans N")
-      .def_property_readonly("dt", [](const PyScenario& s) { return s.file.scenario.dt; }, "[s] control period")
-      .def_property(
-          "duration", [](const PyScenario& s) { return s.file.scenario.duration; },
-          [](PyScenario& s, double v) {
-            Scenario sc = s.file.scenario;
-            sc.duration = v;
-            validate_edit(sc);
-            s.file.scenario.duration = v;
-          },
-          "[s] run length (settable; validated, with the memory the run needs)")
-      .def_property(
-          "event_time", [](const PyScenario& s) { return s.file.scenario.event_time; },
-          [](PyScenario& s, double v) {
-            Scenario sc = s.file.scenario;
-            sc.event_time = v;
-            validate_edit(sc);  // finite, and inside the run: the metrics window must hold a sample
-            s.file.scenario.event_time = v;
-          },
-          "[s] start of the metrics window (settable; validated: 0 <= event_time <= (steps - 1) dt)")
-      .def_property(
-          "seed", [](const PyScenario& s) { return s.file.scenario.plant.seed; },
-          [](PyScenario& s, std::uint64_t v) { s.file.scenario.plant.seed = v; }, "plant noise seed")
       .def_property(
           "noise", [](const PyScenario& s) { return s.file.scenario.plant.noise; },
-          [](PyScenario& s, bool v) { s.file.scenario.plant.noise = v; }, "plant noise on/off")
-      .def_property(
-          "preview", [](const PyScenario& s) { return s.file.scenario.preview; },
-          [](PyScenario& s, bool v) { s.file.scenario.preview = v; }, "controllers see future set-points")
+          [](PyScenario& s, bool v) { s.file.scenario.plant.noise = v; }, "plant noise on/off (sc.plant.noise)")
       .def_property_readonly("steps", [](const PyScenario& s) { return s.file.scenario.steps(); }, "control periods")
       .def_property(
           "line", [](PyScenario& s) { return LineView{&s, false}; },

@@ -100,6 +100,15 @@ std::optional<io::FieldValue> field_value_of(const py::handle& v) {
   return std::nullopt;
 }
 
+io::FieldValue field_value_or_raise(const py::handle& v, const std::string& where, const std::string& rule,
+                                    const std::string& name) {
+  std::optional<io::FieldValue> value = field_value_of(v);
+  if (!value)
+    raise(config_error, where + " = " + py::repr(v).cast<std::string>() + ": wrong type, must be " + rule + " (the rule of " +
+                            name + ")");
+  return std::move(*value);
+}
+
 py::object field_value_to_py(const io::FieldValue& v, const std::vector<std::string>& choices) {
   return std::visit(
       [&](auto&& x) -> py::object {

@@ -36,23 +36,27 @@ py::dict table_entry(const std::string& key, const std::string& section, io::Fie
 /// Python with no edit here): the getter and setter go through the table's get/set, so an assignment
 /// keeps the table's rule or raises ConfigError "Type.attr = value: must be <rule> (the rule of
 /// section.key)". Appends the attribute names to `fields` and their entries to `table`.
+/// field_value_of(v), or ConfigError "<where> = <repr>: wrong type, must be <rule> (the rule of <name>)".
+io::FieldValue field_value_or_raise(const py::handle& v, const std::string& where, const std::string& rule,
+                                    const std::string& name);
+
+/// An attribute's docstring: the key's doc, unit, rule and "[section] key".
+template <class S>
+std::string field_doc(const io::SettingsField<S>& f) {
+  return f.doc + (f.unit.empty() ? "" : " [" + f.unit + "]") + "; " + f.rule + " ([" + f.section + "] " + f.key + ")";
+}
+
 template <class S>
 void table_properties(py::class_<S>& c, const char* type, std::vector<std::string>& fields, py::dict& table) {
   for (const io::SettingsField<S>& f : io::settings_fields<S>()) {
     const io::SettingsField<S>* field = &f;  // the tables' views live as long as the program
     const std::string attr = attribute_of_key(f.key), where = std::string(type) + "." + attr;
-    const std::string doc = f.doc + (f.unit.empty() ? "" : " [" + f.unit + "]") + "; " + f.rule + " ([" + f.section + "] " +
-                            f.key + ")";
     c.def_property(
         attr.c_str(), [field](const S& s) { return field_value_to_py(field->get(s), field->choices); },
         [field, where](S& s, const py::handle& v) {
-          const std::optional<io::FieldValue> value = field_value_of(v);
-          if (!value)
-            raise(config_error, where + " = " + py::repr(v).cast<std::string>() + ": wrong type, must be " + field->rule +
-                                    " (the rule of " + field->section + "." + field->key + ")");
-          field->set(s, *value, where);
+          field->set(s, field_value_or_raise(v, where, field->rule, field->section + "." + field->key), where);
         },
-        doc.c_str());
+        field_doc(f).c_str());
     fields.push_back(attr);
     table[py::str(attr)] = table_entry(f.key, f.section, f.type, f.unit, f.doc, f.rule, f.choices);
   }

@@ -21,6 +21,7 @@
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/plant.hpp"
+#include "r2r/simulation.hpp"
 
 namespace r2r::io {
 namespace {
@@ -34,6 +35,7 @@ const std::map<std::string, std::set<std::string>> kHandRead = {
     {"pi", {"u_min", "u_max", "torque_limits"}},
     {"line", {"n", "EA"}},
     {"plant", {"line"}},
+    {"simulation", {}},
 };
 
 template <class S>
@@ -77,6 +79,7 @@ TEST(SettingsFields, EveryKeyOfTheTablesIsInTheView) {
   expect_view_is_the_table<PiSettings>({"pi"});
   expect_view_is_the_table<LineParams>({"line"});
   expect_view_is_the_table<PlantOptions>({"plant"});
+  expect_view_is_the_table<Scenario>({"simulation"});
   EXPECT_GT(settings_fields<MppiSettings>().size(), 25u);
 }
 
@@ -144,6 +147,7 @@ TEST(SettingsFields, SetKeepsTheTablesRuleAndType) {
   expect_sets_keep_the_rules<PiSettings>();
   expect_sets_keep_the_rules<LineParams>();
   expect_sets_keep_the_rules<PlantOptions>();
+  expect_sets_keep_the_rules<Scenario>();
 }
 
 template <class S>

@@ -67,8 +67,10 @@ def test_wrong_types_raise_type_error(model):
 
 def test_bad_params():
     p = r2r.LineParams.paper(3)
-    p.J = [1.0, -1.0, 1.0]
-    with pytest.raises(r2r.ConfigError, match=r"line.J\[2\]"):
+    with pytest.raises(r2r.ConfigError, match=r"LineParams.J\[2\] = -1"):  # refused on assignment: [line] J's rule
+        p.J = [1.0, -1.0, 1.0]
+    p.J = [1.0, 1.0]  # each entry keeps the rule; the count (N) is the model's check
+    with pytest.raises(r2r.ConfigError, match=r"line.J: has 2 entries"):
         r2r.LineModel(p)
     assert "n=3" in repr(r2r.LineParams.paper(3))
 

@@ -2,6 +2,8 @@
 sc.line, sc.plant and sc.plant.params (found by introspection, so a new one is covered) takes effect
 on the scenario when assigned, and an element assignment into an array it returns raises instead of
 editing a copy."""
+import pickle
+
 import numpy as np
 import pytest
 
@@ -35,6 +37,10 @@ def changed(v, sc):
         return not v
     if isinstance(v, int):
         return v + 1
+    if isinstance(v, float):
+        return v * 1.25 if v else 0.05
+    if isinstance(v, str):
+        return v + "-renamed"
     if type(v).__name__ == "ScenarioLine" or v is None:
         p = sc.line.copy()
         p.J = [x * 1.3 for x in p.J]
@@ -50,17 +56,19 @@ def value(v):
     return v
 
 
-@pytest.mark.parametrize("view", ["line", "plant", "plant.params"])
+@pytest.mark.parametrize("view", ["line", "plant", "plant.params", "scenario"])
 def test_every_nested_attribute_takes_effect_or_raises(view):
     sc = r2r.Scenario.from_toml(TEXT, "views.toml")
-    get = {"line": lambda: sc.line, "plant": lambda: sc.plant, "plant.params": lambda: sc.plant.params}[view]
+    get = {"line": lambda: sc.line, "plant": lambda: sc.plant, "plant.params": lambda: sc.plant.params,
+           "scenario": lambda: sc}[view]
+    detached = (lambda: pickle.loads(pickle.dumps(sc))) if view == "scenario" else (lambda: get().copy())
     names = settable(get())
     assert names, view
     for name in names:
         new = changed(getattr(get(), name), sc)
         setattr(get(), name, new)
         # The scenario itself changed: a detached C++ copy and a fresh view read the new value.
-        assert value(getattr(get().copy(), name)) == value(new), (view, name)
+        assert value(getattr(detached(), name)) == value(new), (view, name)
         assert value(getattr(get(), name)) == value(new), (view, name)
         back = getattr(get(), name)
         if isinstance(back, np.ndarray):  # arrays are read-only copies: no silent edit
@@ -68,14 +76,36 @@ def test_every_nested_attribute_takes_effect_or_raises(view):
                 back[0] = 0.5
     if view == "line":
         assert sc.model().params.J == pytest.approx(sc.line.J)  # what the controllers are built from
-    name, bad = ("substeps", 0) if view == "plant" else ("J", [-1.0] * 3)
+    name, bad = {"plant": ("substeps", 0), "scenario": ("duration", -1.0)}.get(view, ("J", [-1.0] * 3))
     before = value(getattr(get(), name))
     with pytest.raises(r2r.ConfigError):  # a bad value raises and changes nothing
         setattr(get(), name, bad)
     assert value(getattr(get(), name)) == before
 
 
-def test_views_cover_every_line_and_plant_field():
+def test_views_have_an_attribute_per_key_of_their_tables():
     sc = r2r.Scenario.from_toml(TEXT, "views.toml")
-    assert set(settable(sc.line)) == {"E", "A", "L", "R", "J", "f", "b"}
+    hand_read = {"line": {"n", "EA"}, "plant": {"line"}, "simulation": set()}  # no field of their own
+    for obj, section in ((sc.line, "line"), (sc.plant.params, "line"), (r2r.LineParams(), "line"),
+                         (sc.plant, "plant"), (r2r.PlantOptions(), "plant"), (sc, "simulation")):
+        keys = set(r2r.settings_keys(section)) - hand_read[section]
+        assert keys <= set(dir(obj)), (section, keys - set(dir(obj)))
+        for key in keys:
+            assert "[%s] %s" % (section, key) in getattr(type(obj), key).__doc__
     assert {"integrator", "substeps", "noise", "seed", "params"} <= set(settable(sc.plant))
+
+
+def test_struct_classes_keep_the_rules_too():
+    p = r2r.LineParams.paper(3)
+    with pytest.raises(r2r.ConfigError, match=r"LineParams\.J\[2\] = -1: must be number or N numbers, > 0 \(the rule of line\.J\)"):
+        p.J = [1.0, -1.0, 1.0]
+    o = r2r.PlantOptions()
+    o.integrator = "rk4"
+    assert o.integrator == r2r.Integrator.rk4
+    with pytest.raises(r2r.ConfigError, match=r"PlantOptions\.substeps = 0: must be integer in \[1, "):
+        o.substeps = 0
+    sc = r2r.Scenario.from_toml(TEXT, "views.toml")
+    sc.dt = 0.02  # [simulation] dt is settable, validated, and travels with the pickle
+    assert sc.steps == 10 and pickle.loads(pickle.dumps(sc)).dt == 0.02
+    with pytest.raises(r2r.ConfigError, match=r"Scenario\.dt = 0: must be number > 0"):
+        sc.dt = 0.0

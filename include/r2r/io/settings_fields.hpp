@@ -20,6 +20,7 @@ struct LmpcSettings;
 struct PiSettings;
 struct LineParams;
 struct PlantOptions;
+struct Scenario;
 }  // namespace r2r
 
 namespace r2r::io {
@@ -50,7 +51,8 @@ struct SettingsField {
 };
 
 /// The fields of a settings struct, in table order: MppiSettings ([mppi]), LmpcSettings ([lmpc],
-/// then [lmpc_l1]'s own keys), PiSettings ([pi]), LineParams ([line]), PlantOptions ([plant]).
+/// then [lmpc_l1]'s own keys), PiSettings ([pi]), LineParams ([line]), PlantOptions ([plant]),
+/// Scenario ([simulation]; [reference] and [initial] are read by hand: no fields).
 template <class S>
 const std::vector<SettingsField<S>>& settings_fields();
 

@@ -310,5 +310,6 @@ template std::string type_and_rule(const Key<LmpcSettings>&, LmpcSettings, std::
 template std::string type_and_rule(const Key<PiSettings>&, PiSettings, std::string*, std::string*);
 template std::string type_and_rule(const Key<LineParams>&, LineParams, std::string*, std::string*);
 template std::string type_and_rule(const Key<PlantOptions>&, PlantOptions, std::string*, std::string*);
+template std::string type_and_rule(const Key<Scenario>&, Scenario, std::string*, std::string*);
 
 }  // namespace r2r::io

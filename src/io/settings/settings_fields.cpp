@@ -16,6 +16,7 @@
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/plant.hpp"
+#include "r2r/simulation.hpp"
 #include "settings/schema.hpp"
 
 namespace r2r::io {
@@ -171,6 +172,10 @@ std::vector<SettingsField<PlantOptions>> build(const PlantOptions* /*tag*/) {
   return views(plant_keys(), PlantOptions{}, [](std::string_view) { return std::string("plant"); });
 }
 
+std::vector<SettingsField<Scenario>> build(const Scenario* /*tag*/) {
+  return views(simulation_keys(), Scenario{}, [](std::string_view) { return std::string("simulation"); });
+}
+
 }  // namespace
 
 template <class S>
@@ -184,5 +189,6 @@ template const std::vector<SettingsField<LmpcSettings>>& settings_fields<LmpcSet
 template const std::vector<SettingsField<PiSettings>>& settings_fields<PiSettings>();
 template const std::vector<SettingsField<LineParams>>& settings_fields<LineParams>();
 template const std::vector<SettingsField<PlantOptions>>& settings_fields<PlantOptions>();
+template const std::vector<SettingsField<Scenario>>& settings_fields<Scenario>();
 
 }  // namespace r2r::io
