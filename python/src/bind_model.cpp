@@ -41,14 +41,11 @@ void scalar_arg(double v, const char* what, bool positive = false) {
 
 void bind_model(py::module_& m) {
   // The [line] and [plant] keys' attributes come from their tables (settings.hpp, table_properties).
-  std::vector<std::string> fields;
-  py::dict table;
   py::class_<LineParams> line(m, "LineParams",
                               "Physical parameters of a line: one attribute per key of [line] (LineParams._table), one\n"
                               "entry per span (E [Pa], A [m^2], L [m]) or per roller (R [m], J [kg m^2], f [N m s/rad],\n"
                               "b [m s^-1.5]), checked with the key's rule on assignment. LineParams.paper(n) gives Table 2.");
-  table_properties(line, "LineParams", fields, table);
-  line.attr("_table") = table;
+  table_properties(line, "LineParams");
   line.def(py::init<>())
       .def_static("paper", &LineParams::paper, py::arg("n") = 6, "paper(n=6) -> LineParams: Table 2 for n identical spans.")
       .def_property_readonly("n", &LineParams::n, "number of spans / rollers N")
@@ -152,14 +149,11 @@ void bind_model(py::module_& m) {
       .value("rk4", Integrator::kRk4, "RK4 drift per sub-step plus the noise increment");
   enum_by_name(integrator, {{"euler", Integrator::kEuler}, {"rk4", Integrator::kRk4}});
 
-  fields.clear();
-  table = py::dict();
   py::class_<PlantOptions> plant(m, "PlantOptions",
                                  "Plant options: one attribute per key of [plant] with a field (PlantOptions._table: "
                                  "integrator,\nsubsteps, noise), checked with the key's rule on assignment; seed ([simulation] "
                                  "seed) and params ([plant.line]).");
-  table_properties(plant, "PlantOptions", fields, table);
-  plant.attr("_table") = table;
+  table_properties(plant, "PlantOptions");
   plant.def(py::init<>())
       .def_readwrite("seed", &PlantOptions::seed, "noise seed (Philox key; [simulation] seed)")
       .def_readwrite("params", &PlantOptions::params, "plant parameters when they differ from the model's (None; [plant.line])")

@@ -176,21 +176,13 @@ void settings_apply(const py::object& self, const char* type, const std::vector<
 }
 
 void bind_settings(py::module_& m) {
-  py::enum_<CostIntegration> ci(m, "CostIntegration", "How the path cost sums stage costs (docs/mppi.md).");
-  ci.value("dt", CostIntegration::kDt).value("literal", CostIntegration::kLiteral);
-  enum_by_name(ci, {{"dt", CostIntegration::kDt}, {"literal", CostIntegration::kLiteral}});
-  py::enum_<ControlCostReference> cc(m, "ControlCostReference", "What 1/2 u'R u penalises.");
-  cc.value("deviation", ControlCostReference::kDeviation).value("absolute", ControlCostReference::kAbsolute);
-  enum_by_name(cc, {{"deviation", ControlCostReference::kDeviation}, {"absolute", ControlCostReference::kAbsolute}});
-  py::enum_<FillRule> fr(m, "FillRule", "How the last control is filled after the shift.");
-  fr.value("repeat_last", FillRule::kRepeatLast).value("equilibrium", FillRule::kEquilibrium).value("zero", FillRule::kZero);
-  enum_by_name(fr, {{"repeat_last", FillRule::kRepeatLast}, {"equilibrium", FillRule::kEquilibrium}, {"zero", FillRule::kZero}});
-  py::enum_<NormalTransform> nt(m, "NormalTransform", "How MPPI turns Philox words into normals (docs/mppi.md, Noise).");
-  nt.value("box_muller", NormalTransform::kBoxMuller).value("icdf16", NormalTransform::kIcdf16);
-  enum_by_name(nt, {{"box_muller", NormalTransform::kBoxMuller}, {"icdf16", NormalTransform::kIcdf16}});
-  py::enum_<MppiIsa> mi(m, "MppiIsa", "CPU ISA path of the fast MPPI (docs/mppi.md, Backend).");
-  mi.value("auto", MppiIsa::kAuto).value("avx512", MppiIsa::kAvx512).value("portable", MppiIsa::kPortable);
-  enum_by_name(mi, {{"auto", MppiIsa::kAuto}, {"avx512", MppiIsa::kAvx512}, {"portable", MppiIsa::kPortable}});
+  named_enum(m, "CostIntegration", "How the path cost sums stage costs (docs/mppi.md).", {CostIntegration::kDt, CostIntegration::kLiteral});
+  named_enum(m, "ControlCostReference", "What 1/2 u'R u penalises.", {ControlCostReference::kDeviation, ControlCostReference::kAbsolute});
+  named_enum(m, "FillRule", "How the last control is filled after the shift.",
+             {FillRule::kRepeatLast, FillRule::kEquilibrium, FillRule::kZero});
+  named_enum(m, "NormalTransform", "How MPPI turns Philox words into normals (docs/mppi.md, Noise).",
+             {NormalTransform::kBoxMuller, NormalTransform::kIcdf16});
+  named_enum(m, "MppiIsa", "CPU ISA path of the fast MPPI (docs/mppi.md, Backend).", {MppiIsa::kAuto, MppiIsa::kAvx512, MppiIsa::kPortable});
   m.def("mppi_isas_built", &mppi_isas_built, "the CPU ISA paths built into the library, e.g. 'avx512 portable'");
   m.def("mppi_backend", &mppi_backend, "the CPU ISA path MppiSettings.isa = auto runs here");
   m.def("mppi_cuda_compiled", &mppi_cuda_compiled, "whether the library has the CUDA backend (R2R_CUDA)");
@@ -198,45 +190,29 @@ void bind_settings(py::module_& m) {
   py::enum_<LmpcVariant> lv(m, "LmpcVariant", "lmpc (14.A) or lmpc-l1 (14.B, exact L1 via slacks).");
   lv.value("quadratic", LmpcVariant::kQuadratic).value("l1", LmpcVariant::kL1);
   enum_by_name(lv, {{"quadratic", LmpcVariant::kQuadratic}, {"l1", LmpcVariant::kL1}});
-  py::enum_<AntiWindup> aw(m, "AntiWindup", "PI anti-windup.");
-  aw.value("clamping", AntiWindup::kClamping).value("back_calculation", AntiWindup::kBackCalculation);
-  enum_by_name(aw, {{"clamping", AntiWindup::kClamping}, {"back_calculation", AntiWindup::kBackCalculation}});
-
-  py::enum_<MppiBackend> mb(m, "MppiBackend", "Where MppiController runs its step (docs/mppi.md, CUDA backend).");
-  mb.value("cpu", MppiBackend::kCpu).value("cuda", MppiBackend::kCuda);
-  enum_by_name(mb, {{"cpu", MppiBackend::kCpu}, {"cuda", MppiBackend::kCuda}});
-  py::enum_<CollapseRemedy> cr(m, "CollapseRemedy", "What MPPI does while its weights are collapsed (MppiSettings.on_collapse).");
-  cr.value("none", CollapseRemedy::kNone).value("ess_temperature", CollapseRemedy::kEssTemperature);
-  enum_by_name(cr, {{"none", CollapseRemedy::kNone}, {"ess_temperature", CollapseRemedy::kEssTemperature}});
-  py::enum_<UncertaintyDistribution> ud(m, "UncertaintyDistribution", "How MPPI draws the line's parameter factors.");
-  ud.value("normal", UncertaintyDistribution::kNormal).value("uniform", UncertaintyDistribution::kUniform);
-  enum_by_name(ud, {{"normal", UncertaintyDistribution::kNormal}, {"uniform", UncertaintyDistribution::kUniform}});
-  py::enum_<UncertaintyRisk> ur(m, "UncertaintyRisk", "A perturbation's path cost over the parameter sets: mean or CVaR.");
-  ur.value("mean", UncertaintyRisk::kMean).value("cvar", UncertaintyRisk::kCvar);
-  enum_by_name(ur, {{"mean", UncertaintyRisk::kMean}, {"cvar", UncertaintyRisk::kCvar}});
-  py::enum_<LmpcSolver> lsv(m, "LmpcSolver", "The LMPC's QP path: auto, dense or sparse.");
-  lsv.value("auto", LmpcSolver::kAuto).value("dense", LmpcSolver::kDense).value("sparse", LmpcSolver::kSparse);
-  enum_by_name(lsv, {{"auto", LmpcSolver::kAuto}, {"dense", LmpcSolver::kDense}, {"sparse", LmpcSolver::kSparse}});
+  named_enum(m, "AntiWindup", "PI anti-windup.", {AntiWindup::kClamping, AntiWindup::kBackCalculation});
+  named_enum(m, "MppiBackend", "Where MppiController runs its step (docs/mppi.md, CUDA backend).", {MppiBackend::kCpu, MppiBackend::kCuda});
+  named_enum(m, "CollapseRemedy", "What MPPI does while its weights are collapsed (MppiSettings.on_collapse).",
+             {CollapseRemedy::kNone, CollapseRemedy::kEssTemperature});
+  named_enum(m, "UncertaintyDistribution", "How MPPI draws the line's parameter factors.",
+             {UncertaintyDistribution::kNormal, UncertaintyDistribution::kUniform});
+  named_enum(m, "UncertaintyRisk", "A perturbation's path cost over the parameter sets: mean or CVaR.",
+             {UncertaintyRisk::kMean, UncertaintyRisk::kCvar});
+  named_enum(m, "LmpcSolver", "The LMPC's QP path: auto, dense or sparse.", {LmpcSolver::kAuto, LmpcSolver::kDense, LmpcSolver::kSparse});
 
   // The settings classes: one attribute per key of their tables (table_properties; `r2r keys
   // SECTION`, docs/python.md "Settings classes"), then the fields that have no key of their own.
-  std::vector<std::string> f;
-  py::dict t;
   py::class_<MppiSettings> ms(m, "MppiSettings",
                               "MPPI settings (docs/mppi.md): one attribute per key of [mppi] (MppiSettings._table, `r2r keys "
                               "mppi`),\nchecked with the key's rule on assignment; u_min/u_max [N m] (1 or N entries), "
                               "rate_limit, input_delay\nand model_substeps have no [mppi] key. MppiSettings(**settings).");
-  table_properties(ms, "MppiSettings", f, t);
-  hand_field(ms, f, "u_min", &MppiSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
-  hand_field(ms, f, "u_max", &MppiSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
-  hand_field(ms, f, "rate_limit", &MppiSettings::rate_limit, "[N m/s] planned torque rate limit (1 or N; empty = none; +drive)");
-  hand_field(ms, f, "input_delay", &MppiSettings::input_delay, "plan with a one-period actuation delay (+drive)");
-  hand_field(ms, f, "model_substeps", &MppiSettings::model_substeps, "rollout model sub-steps per period ([controller])");
+  std::vector<std::string> f = table_properties(ms, "MppiSettings");
+  limit_fields(ms, f);
+  drive_fields(ms, f);
   ms.def("validate", &MppiSettings::validate, py::arg("n"));
-  settings_class(ms, "MppiSettings", f, t);
+  settings_class(ms, "MppiSettings", f);
 
   f.clear();
-  t = py::dict();
   py::class_<qp::QpSettings> qs(m, "QpSettings", "Dense QP solver settings (docs/baselines.md; [lmpc] qp_max_iter, qp_feasibility_tol).");
   hand_field(qs, f, "max_iter", &qp::QpSettings::max_iter);
   hand_field(qs, f, "feasibility_tol", &qp::QpSettings::feasibility_tol);
@@ -244,34 +220,27 @@ void bind_settings(py::module_& m) {
   hand_field(qs, f, "warm_start", &qp::QpSettings::warm_start);
   settings_class(qs, "QpSettings", f);
 
-  f.clear();
   py::class_<LmpcSettings> ls(m, "LmpcSettings",
                               "Linear MPC settings (docs/baselines.md): one attribute per key of [lmpc] and [lmpc_l1] "
                               "(LmpcSettings._table),\nchecked with the key's rule on assignment; variant, q (2N; empty = "
                               "default), u_min/u_max [N m], qp,\nrate_limit, input_delay and model_substeps have no key of "
                               "their own.");
-  table_properties(ls, "LmpcSettings", f, t);
+  f = table_properties(ls, "LmpcSettings");
   hand_field(ls, f, "variant", &LmpcSettings::variant, "quadratic (lmpc) or l1 (lmpc-l1)");
   hand_field(ls, f, "q", &LmpcSettings::q, "diagonal of Q (2N: tensions, then speeds; empty = default_q)");
-  hand_field(ls, f, "u_min", &LmpcSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
-  hand_field(ls, f, "u_max", &LmpcSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+  limit_fields(ls, f);
   hand_field(ls, f, "qp", &LmpcSettings::qp, "the dense QP's settings (qp_max_iter, qp_feasibility_tol are two of them)");
-  hand_field(ls, f, "rate_limit", &LmpcSettings::rate_limit, "[N m/s] planned torque rate limit (1 or N; empty = none; +drive)");
-  hand_field(ls, f, "input_delay", &LmpcSettings::input_delay, "plan with a one-period actuation delay (+drive)");
-  hand_field(ls, f, "model_substeps", &LmpcSettings::model_substeps, "prediction model sub-steps per period ([controller])");
+  drive_fields(ls, f);
   ls.def("validate", &LmpcSettings::validate, py::arg("n"));
-  settings_class(ls, "LmpcSettings", f, t);
+  settings_class(ls, "LmpcSettings", f);
 
-  f.clear();
-  t = py::dict();
   py::class_<PiSettings> ps(m, "PiSettings",
                             "Decentralised PI settings (docs/baselines.md): one attribute per key of [pi] (PiSettings._table), "
                             "checked\nwith the key's rule on assignment; u_min/u_max [N m] have no [pi] key of their own.");
-  table_properties(ps, "PiSettings", f, t);
-  hand_field(ps, f, "u_min", &PiSettings::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
-  hand_field(ps, f, "u_max", &PiSettings::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+  f = table_properties(ps, "PiSettings");
+  limit_fields(ps, f);
   ps.def("validate", &PiSettings::validate, py::arg("n"));
-  settings_class(ps, "PiSettings", f, t);
+  settings_class(ps, "PiSettings", f);
 
 #ifdef R2R_HAVE_NMPC
   // No key table of its own: `r2r run -c nmpc` builds it from [lmpc] (nmpc_settings_like).

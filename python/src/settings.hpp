@@ -2,6 +2,7 @@
 // Helpers to bind plain settings structs: attributes generated from the key tables
 // (io::settings_fields), keyword-argument construction that rejects unknown names, __repr__
 // listing every setting, and enums that also accept their names as strings.
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <utility>
@@ -32,10 +33,6 @@ std::string attribute_of_key(const std::string& key);
 py::dict table_entry(const std::string& key, const std::string& section, io::FieldType type, const std::string& unit,
                      const std::string& doc, const std::string& rule, const std::vector<std::string>& choices);
 
-/// Defines a property per entry of io::settings_fields<S>() (so a key added to a table appears in
-/// Python with no edit here): the getter and setter go through the table's get/set, so an assignment
-/// keeps the table's rule or raises ConfigError "Type.attr = value: must be <rule> (the rule of
-/// section.key)". Appends the attribute names to `fields` and their entries to `table`.
 /// field_value_of(v), or ConfigError "<where> = <repr>: wrong type, must be <rule> (the rule of <name>)".
 io::FieldValue field_value_or_raise(const py::handle& v, const std::string& where, const std::string& rule,
                                     const std::string& name);
@@ -46,8 +43,15 @@ std::string field_doc(const io::SettingsField<S>& f) {
   return f.doc + (f.unit.empty() ? "" : " [" + f.unit + "]") + "; " + f.rule + " ([" + f.section + "] " + f.key + ")";
 }
 
+/// Defines a property per entry of io::settings_fields<S>() (so a key added to a table appears in
+/// Python with no edit here): the getter and setter go through the table's get/set, so an assignment
+/// keeps the table's rule or raises ConfigError "Type.attr = value: must be <rule> (the rule of
+/// section.key)". Sets the class's _table ({attr: {key, section, type, unit, doc, rule, choices}})
+/// and returns the attribute names in table order.
 template <class S>
-void table_properties(py::class_<S>& c, const char* type, std::vector<std::string>& fields, py::dict& table) {
+std::vector<std::string> table_properties(py::class_<S>& c, const char* type) {
+  std::vector<std::string> fields;
+  py::dict table;
   for (const io::SettingsField<S>& f : io::settings_fields<S>()) {
     const io::SettingsField<S>* field = &f;  // the tables' views live as long as the program
     const std::string attr = attribute_of_key(f.key), where = std::string(type) + "." + attr;
@@ -60,6 +64,8 @@ void table_properties(py::class_<S>& c, const char* type, std::vector<std::strin
     fields.push_back(attr);
     table[py::str(attr)] = table_entry(f.key, f.section, f.type, f.unit, f.doc, f.rule, f.choices);
   }
+  c.attr("_table") = table;
+  return fields;
 }
 
 /// A hand-bound field (no key of its own in a table): def_readwrite, and its name in `fields`.
@@ -69,11 +75,26 @@ void hand_field(py::class_<S>& c, std::vector<std::string>& fields, const char* 
   fields.emplace_back(name);
 }
 
-/// Adds __init__(**settings), __repr__, _fields (every attribute, table order then the hand-bound
-/// ones), _table (the table's attributes: {attr: {key, section, type, unit, doc, rule, choices}})
-/// and copy support to a settings class. A keyword may also be spelled as the TOML key (lambda).
+/// The torque limits every controller's settings have, with no key of their own in its section
+/// (the keys fall back to [controller]'s): bound by hand.
+template <class S>
+void limit_fields(py::class_<S>& c, std::vector<std::string>& fields) {
+  hand_field(c, fields, "u_min", &S::u_min, "[N m] lower torque limit (1 or N entries; empty = none)");
+  hand_field(c, fields, "u_max", &S::u_max, "[N m] upper torque limit (1 or N entries; empty = none)");
+}
+/// The model-based controllers' fields set by +drive and [controller], bound by hand.
+template <class S>
+void drive_fields(py::class_<S>& c, std::vector<std::string>& fields) {
+  hand_field(c, fields, "rate_limit", &S::rate_limit, "[N m/s] planned torque rate limit (1 or N; empty = none; +drive)");
+  hand_field(c, fields, "input_delay", &S::input_delay, "plan with a one-period actuation delay (+drive)");
+  hand_field(c, fields, "model_substeps", &S::model_substeps, "prediction model sub-steps per period ([controller])");
+}
+
+/// Adds __init__(**settings), __repr__, _fields (every attribute: the table's, then the hand-bound
+/// ones), an empty _table where table_properties set none, and copy support to a settings class. A
+/// keyword may also be spelled as the TOML key (lambda for lambda_).
 template <class T>
-void settings_class(py::class_<T>& c, const char* type, std::vector<std::string> fields, py::dict table = py::dict()) {
+void settings_class(py::class_<T>& c, const char* type, std::vector<std::string> fields) {
   c.def(py::init([type, fields](const py::kwargs& kw) {
      py::object o = py::cast(T{});
      settings_apply(o, type, fields, kw);
@@ -94,7 +115,7 @@ void settings_class(py::class_<T>& c, const char* type, std::vector<std::string>
             return o.cast<T>();
           }));
   c.attr("_fields") = py::tuple(py::cast(fields));
-  c.attr("_table") = table;
+  if (!py::hasattr(c, "_table")) c.attr("_table") = py::dict();
 }
 
 /// An enum whose values can also be given by name ("dt", "literal", ...).
@@ -112,6 +133,20 @@ void enum_by_name(py::enum_<E>& e, std::vector<std::pair<std::string, E>> names)
     raise(config_error, "'" + s + "': unknown value (one of " + list + ")");
   }));
   py::implicitly_convertible<py::str, E>();
+}
+
+/// A Python enum of `values`, each named by to_string (the spelling of the files and the key
+/// tables), that also takes those names (enum_by_name).
+template <class E>
+py::enum_<E> named_enum(py::module_& m, const char* name, const char* doc, std::initializer_list<E> values) {
+  py::enum_<E> e(m, name, doc);
+  std::vector<std::pair<std::string, E>> names;
+  for (E v : values) {
+    e.value(to_string(v), v);
+    names.emplace_back(to_string(v), v);
+  }
+  enum_by_name(e, std::move(names));
+  return e;
 }
 
 }  // namespace r2r::python
