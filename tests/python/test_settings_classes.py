@@ -185,3 +185,5 @@ def test_aliases_keywords_and_scalars():
         lm.q_l1 = -1.0
     lm.qp_max_iter = 77  # a key reaching a nested field: the same field as lm.qp.max_iter
     assert lm.qp.max_iter == 77
+    lm.qp.max_iter = 78  # and the nested object writes through (no copy)
+    assert lm.qp_max_iter == 78
