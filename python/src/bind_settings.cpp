@@ -77,16 +77,15 @@ std::optional<io::FieldValue> field_value_of(const py::handle& v) {
   if (PyFloat_Check(v.ptr())) return io::FieldValue{v.cast<double>()};
   if (py::isinstance<py::sequence>(v) || py::isinstance<py::array>(v)) {
     std::vector<double> out;
-    for (const py::handle& e : py::iter(v)) {
-      if (PyBool_Check(e.ptr()) || py::isinstance<py::str>(e)) return std::nullopt;
-      if (!PyFloat_Check(e.ptr()) && !PyLong_Check(e.ptr()) && !PyIndex_Check(e.ptr()) &&
-          !py::hasattr(e, "__float__"))
-        return std::nullopt;
-      try {
+    try {
+      for (const py::handle& e : py::iter(v)) {
+        if (PyBool_Check(e.ptr()) || py::isinstance<py::str>(e)) return std::nullopt;
+        if (!PyFloat_Check(e.ptr()) && !PyLong_Check(e.ptr()) && !PyIndex_Check(e.ptr()) && !py::hasattr(e, "__float__"))
+          return std::nullopt;
         out.push_back(py::float_(py::reinterpret_borrow<py::object>(e)).cast<double>());
-      } catch (const py::error_already_set&) {
-        return std::nullopt;
       }
+    } catch (const py::error_already_set&) {  // a 0-d or 2-d array, an entry float() refuses
+      return std::nullopt;
     }
     return io::FieldValue{std::move(out)};
   }
