@@ -180,6 +180,7 @@ TEST(SettingsFields, SetWritesTheFieldOfItsKey) {
   EXPECT_THROW(field<LmpcSettings>("q_l1").set(l, FieldValue{-1.0}, "w"), ConfigError);
   EXPECT_THROW(field<MppiSettings>("samples").set(m, FieldValue{2.5}, "w"), ConfigError);  // not an integer
   EXPECT_THROW(field<MppiSettings>("samples").set(m, FieldValue{std::int64_t{0}}, "w"), ConfigError);
+  EXPECT_THROW(field<MppiSettings>("threads").set(m, FieldValue{std::int64_t{257}}, "w"), ConfigError);  // above its max
   EXPECT_EQ(m.samples, 4096);  // a refused set changes nothing
 }
 
