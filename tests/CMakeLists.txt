@@ -63,7 +63,9 @@ gtest_discover_tests(r2r_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 # resolves to R2R_TEST_MPPI_ISA in the test binary (tests/mppi/isa_environment.cpp); the tests that
 # pin the avx512 golden values skip there.
 if(R2R_MPPI_BACKEND_RESOLVED STREQUAL "avx512")
-  set(R2R_MPPI_TEST_FILTER "*Mppi*:DriveAware.*:LimitsBothSides.*:CostTerms.*:ThreadPool.*:EffectsConfig.*:EffectsKind.*")
+  # Not FieldbusLockstep.* (its MPPI run over Modbus tests the transport, which has no ISA path; the
+# slowest test under the sanitizers).
+set(R2R_MPPI_TEST_FILTER "*Mppi*:DriveAware.*:LimitsBothSides.*:CostTerms.*:ThreadPool.*:EffectsConfig.*:EffectsKind.*-FieldbusLockstep.*")
   gtest_discover_tests(r2r_tests TEST_PREFIX "portable:" TEST_FILTER "${R2R_MPPI_TEST_FILTER}" DISCOVERY_TIMEOUT 60
                        PROPERTIES TIMEOUT 600 LABELS mppi_portable ENVIRONMENT R2R_TEST_MPPI_ISA=portable)
 endif()
