@@ -24,6 +24,7 @@
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
+#include "append_number.hpp"
 #include "util/clock.hpp"
 
 namespace r2r::fieldbus {
@@ -541,14 +542,6 @@ ControlResult run_control(const Scenario& sc, Controller& controller, const Cont
   return res;
 }
 
-namespace {
-void num(std::string& s, double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  s.append(buf, r.ptr);
-}
-}  // namespace
-
 std::string control_csv(const ControlResult& r) { return control_csv(r.tr, r.cycles); }
 
 std::string control_csv(const Trajectory& tr, const std::vector<CycleRecord>& cycles) {
@@ -575,7 +568,7 @@ std::string control_csv(const Trajectory& tr, const std::vector<CycleRecord>& cy
       out += c.comm;
       for (double v : {c.read_s, c.validate_s, c.update_s, c.write_s, c.cycle_s}) {
         out += ',';
-        num(out, v);
+        append_number(out, v);
       }
     }
     out += '\n';

@@ -23,6 +23,7 @@
 #include "r2r/error.hpp"
 #include "r2r/fieldbus/register_map.hpp"
 #include "r2r/plant.hpp"
+#include "append_number.hpp"
 #include "util/clock.hpp"
 
 namespace r2r::fieldbus {
@@ -46,11 +47,6 @@ void ServerSettings::validate() const {
 }
 
 namespace {
-void append_num(std::string& s, double v) {
-  char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
-  s.append(buf, r.ptr);
-}
 }  // namespace
 
 struct LineServer::Impl {
@@ -445,21 +441,21 @@ std::string LineServer::log_csv() const {
   for (const ServerLogRow& r : impl_->log) {
     s += std::to_string(r.k);
     s += ',';
-    append_num(s, r.t);
+    append_number(s, r.t);
     s += ',';
-    append_num(s, r.v0);
+    append_number(s, r.v0);
     for (int i = 0; i < 2 * n; ++i) {
       s += ',';
-      append_num(s, r.x[i]);
+      append_number(s, r.x[i]);
     }
     for (int i = 0; i < n; ++i) {
       s += ',';
-      append_num(s, r.u[i]);
+      append_number(s, r.u[i]);
     }
     s += r.source == 'c' ? ",controller," : r.source == 'h' ? ",held," : ",safe,";
     s += std::to_string(r.status);
     s += ',';
-    append_num(s, r.late_s);
+    append_number(s, r.late_s);
     s += '\n';
   }
   return s;
