@@ -65,30 +65,6 @@ inline CLI::Validator seed_at_most(std::int64_t max, std::string_view why) {
       "SEED");
 }
 
-/// The output directory of a command that writes fixed file names into it (`r2r wins`): missing
-/// (created, with its parents) or an existing directory, also through a symbolic link; anything
-/// else (a regular file, a FIFO, a dangling link) is refused with ConfigError (exit 2) naming
-/// `what`. Then every `files` entry inside it is checked by io::check_output_path against `inputs`
-/// (an output that is an input, a directory, a socket...: refused before any work).
-inline void check_output_directory(const std::string& dir, const std::vector<std::string>& files,
-                                   const std::vector<std::string>& inputs, std::string_view what) {
-  namespace fs = std::filesystem;
-  const std::string name = std::string(what) + " " + check::quote(dir);
-  if (dir.empty()) throw ConfigError(std::string(what) + ": the path is empty; give a directory");
-  std::error_code ec;
-  const fs::file_status st = fs::status(dir, ec);
-  if (fs::exists(st)) {
-    if (!fs::is_directory(st)) throw ConfigError(name + ": exists and is not a directory; give a directory");
-  } else if (fs::is_symlink(fs::symlink_status(dir, ec))) {
-    throw ConfigError(name + ": is a symbolic link to a missing directory");
-  } else {
-    fs::create_directories(dir, ec);
-    if (ec || !fs::is_directory(dir, ec))
-      throw ConfigError(name + ": cannot create the directory: " + (ec ? ec.message() : std::string("not a directory")));
-  }
-  for (const std::string& f : files) io::check_output_path((fs::path(dir) / f).string(), inputs, what);
-}
-
 /// A finite number; > 0 when positive, else >= 0.
 inline CLI::Validator finite_number(bool positive) {
   return CLI::Validator(

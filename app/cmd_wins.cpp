@@ -1,11 +1,10 @@
-// r2r wins: the "where does MPPI win" suite (docs/where-mppi-wins.md): the flags; the engine is
-// study::run_wins (src/study/wins.cpp).
+// r2r wins: the "where does MPPI win" suite (docs/where-mppi-wins.md): the flags; study::run_wins
+// (src/study/wins.cpp) runs it as a study with layout "wins".
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
-#include "cli_checks.hpp"
 #include "commands.hpp"
 #include "r2r/study.hpp"
 #include "summary.hpp"
@@ -32,13 +31,16 @@ void register_wins(CLI::App& app) {
     int seeds = 10;
     int workers = 2;
     std::string band;  // --band: replaces each scenario's [quality] band
+    std::string shard = "1/1";
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
       "wins",
       "Where MPPI wins: scenario files x controllers x seeds (common random numbers), the paper's metrics\n"
       "and the quality criteria (band steps, limit violations, max deviation, offset). Writes\n"
-      "OUT/summary.csv and OUT/tables.md. See docs/where-mppi-wins.md.");
+      "OUT/summary.csv and OUT/tables.md, and as a study (layout \"wins\", docs/study.md) OUT/runs/*.csv and\n"
+      "OUT/manifest.txt; with --shard I/N only the I-th of N slices runs, `r2r merge` combines them.\n"
+      "See docs/where-mppi-wins.md.");
   sub->add_option("-s,--scenario", o->scenarios, "Scenario files (TOML)")->required();
   sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+oracle' = with +effects, the plant's true hidden states (an upper bound no real line has), '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
       ->capture_default_str();
@@ -46,19 +48,21 @@ void register_wins(CLI::App& app) {
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output directory")->required();
   sub->add_option("--band", o->band, kBandFlagHelp);
+  sub->add_option("--shard", o->shard, "Run only the I-th of N deterministic slices (runs and manifest only)")
+      ->capture_default_str();
   sub->callback([o] {
-    const std::vector<std::string> kinds = split(o->controllers);
-    study::check_wins_kinds(kinds);
-    // The outputs: a directory (made if missing) whose summary.csv and tables.md are no input, no
-    // FIFO without a reader etc. (io::write_output_file's rules), checked before any run.
-    cli::check_output_directory(o->out, {"summary.csv", "tables.md"}, o->scenarios, "--out");
+    // The output is a study's (staged beside OUT and moved into place; inputs in it refused).
     study::WinsOptions wo;
     wo.scenarios = o->scenarios;
-    wo.kinds = kinds;
+    wo.kinds = split(o->controllers);
+    wo.shard = io::parse_shard(o->shard);
     wo.seeds = o->seeds;
     wo.workers = o->workers;
     wo.out = o->out;
-    if (!o->band.empty()) wo.adjust_scenario = [band = o->band](io::ScenarioFile& f) { set_band(f, band); };
+    if (!o->band.empty()) {
+      wo.adjust_scenario = [band = o->band](io::ScenarioFile& f) { set_band(f, band); };
+      wo.adjust_note = " band=" + o->band;
+    }
     (void)study::run_wins(wo);
   });
 }

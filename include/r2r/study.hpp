@@ -14,6 +14,7 @@
 #include "r2r/io/output_file.hpp"
 #include "r2r/io/suite.hpp"
 #include "r2r/metrics.hpp"
+#include "r2r/quality.hpp"
 
 namespace r2r::study {
 
@@ -23,6 +24,17 @@ struct RunRecord {
   std::uint64_t seed = 0;
   bool diverged = false;  ///< non-finite states somewhere in the run
   RunMetrics metrics;
+  /// The quality criteria of the scenario's [quality] on the true state (include/r2r/quality.hpp;
+  /// the wins layout's band steps, limit violations and offset); zeros for a diverged run.
+  QualityMetrics quality;
+  double wall_time_s = 0;  ///< [s] controller construction + run + metrics (a wall time)
+};
+
+/// What the report knows of a scenario besides its name.
+struct ManifestScenario {
+  std::string name;
+  std::string criterion = "l1";  ///< [quality] criterion (the wins layout's tables)
+  double duration = 0;           ///< [s] simulated time (the wins layout's real-time factor)
 };
 
 /// The r_scale a calibrated row (match_amplitude) uses on one scenario.
@@ -42,7 +54,7 @@ struct StudyManifest {
   int seeds = 0;
   io::Shard shard;
   std::size_t total_jobs = 0;
-  std::vector<std::string> scenarios;
+  std::vector<ManifestScenario> scenarios;
   std::vector<ManifestRow> rows;
   std::vector<Calibration> calibrations;  ///< those this shard computed (all, when unsharded)
   std::vector<RunRecord> runs;            ///< this shard's runs, in job order
@@ -97,37 +109,41 @@ StudyResult run_study(const io::Suite& suite, const StudyOptions& opt);
 StudyResult merge_studies(const std::vector<std::string>& dirs, const std::string& out, bool no_plots,
                           const std::string& plot_script = "", bool quiet = false);
 
-// ---- r2r wins (src/study/wins.cpp; docs/where-mppi-wins.md) ----
+// ---- r2r wins: the study with layout = "wins" (src/study/wins.cpp; docs/where-mppi-wins.md) ----
 
 /// `r2r wins` after its flags: scenario files x controller kinds x seeds 1..seeds (common random
-/// numbers), the paper's metrics and the quality criteria, written to out/summary.csv and
-/// out/tables.md through io::write_output_file (the scenario files are its inputs).
+/// numbers) as a study (wins_suite + run_suite: the same plan, seeded factory, runner, staging,
+/// manifest and shards as `r2r study`); its report (layout "wins": the paper's metrics and the
+/// quality criteria per scenario x controller) is out/summary.csv and out/tables.md.
 struct WinsOptions {
   std::vector<std::string> scenarios;  ///< scenario files; each name once
   std::vector<std::string> kinds;      ///< controller kinds (the grammar of make_controller), each once
   int seeds = 10;
   int workers = 2;
-  std::string out;  ///< an existing directory (the CLI checks and makes it)
+  std::string out;  ///< the output directory (made if missing; staged beside it, as a study's)
+  io::Shard shard;  ///< --shard I/N: runs and manifest only; `r2r merge` reports
   /// Applied to each scenario after loading (`r2r wins --band`); may be empty.
   std::function<void(io::ScenarioFile&)> adjust_scenario;
-  bool quiet = false;  ///< no progress or "wrote" line
-};
-struct WinsResult {
-  std::string summary_csv, tables_md;  ///< the paths written
-  std::size_t runs = 0;
-  double wall_s = 0;
+  std::string adjust_note;  ///< what adjust_scenario does (part of the study's fingerprint)
+  bool quiet = false;       ///< no progress, tables or "wrote" line
 };
 /// Refuses (ConfigError "--controllers: ...") an empty list or a kind given twice.
 void check_wins_kinds(const std::vector<std::string>& kinds);
-WinsResult run_wins(const WinsOptions& opt);
+/// The suite `r2r wins` runs: one scenario per file (adjusted), one row per kind (label = kind),
+/// layout "wins". Throws ConfigError for a duplicate kind or scenario name.
+io::Suite wins_suite(const WinsOptions& opt);
+StudyResult run_wins(const WinsOptions& opt);
 
 // ---- pieces (src/study/*.cpp) ----
 std::string manifest_text(const StudyManifest& m);
 StudyManifest parse_manifest(const std::string& text, const std::string& path);
 inline constexpr const char* kManifestName = "manifest.txt";
 
+/// The report of a manifest, by its layout ("plain", "paper"; "wins": wins_summary_csv/wins_tables_md).
 std::string summary_csv(const StudyManifest& m);
 std::string tables_md(const StudyManifest& m);
+std::string wins_summary_csv(const StudyManifest& m);
+std::string wins_tables_md(const StudyManifest& m);
 
 /// Run CSV name of a job: <scenario>__<row>__seed<k>.csv
 std::string run_file_name(const std::string& scenario, const std::string& row, std::uint64_t seed);

@@ -80,7 +80,7 @@ if _r2r.HAVE_NMPC:
 from ._r2r import excite, identify  # noqa: F401  (identification, issue 21: docs/identification.md)
 from ._r2r import controller_sections, settings_keys, settings_sections  # noqa: F401  (the key tables)
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
-from ._study import merge_suite, run_suite  # noqa: F401  (the study engine, docs/study.md)
+from ._study import Study, merge_suite, run_suite, wins  # noqa: F401  (the study engine, docs/study.md)
 
 __version__ = _r2r.__version__
 HAVE_NMPC = _r2r.HAVE_NMPC

@@ -19,7 +19,8 @@ namespace r2r::study {
 namespace {
 
 constexpr const char* kMagic = "r2r-study-manifest";
-constexpr int kVersion = 2;  ///< 2: torque activity and the line's max |e| (docs/metrics.md)
+constexpr int kVersion = 3;  ///< 2: torque activity and the line's max |e| (docs/metrics.md); 3: each run's quality
+                              ///< criteria and wall time, each scenario's criterion and duration (the wins layout)
 constexpr std::int64_t kMaxSeeds = 100000;    ///< as in suite files
 constexpr std::int64_t kMaxShards = 100000;   ///< as --shard
 constexpr std::int64_t kMaxSpans = 100000;
@@ -41,6 +42,11 @@ void run_fields(RunMetrics& m, F&& f) {
   f(c.non_ok_status);
   // Version 2 (appended, so that readers of the first fields, e.g. scripts/plot_scaling.py, keep them):
   f(m.max_abs_deviation); f(m.mean_torque_tv); f(m.du_max); f(m.torque_limit_steps);
+}
+/// Version 3: after the run's metrics and spans (so that the fields above keep their places).
+template <class F>
+void record_fields(RunRecord& r, F&& f) {
+  f(r.wall_time_s); f(r.quality.band_steps); f(r.quality.limit_violations); f(r.quality.final_offset);
 }
 
 std::string escape(const std::string& s) {
@@ -80,6 +86,7 @@ struct Writer {
     os << '\t' << b;
   }
   void operator()(int v) { os << '\t' << v; }
+  void operator()(long v) { os << '\t' << v; }
   void operator()(bool v) { os << '\t' << (v ? 1 : 0); }
 };
 
@@ -100,6 +107,7 @@ class Reader {
   }
   // Integers are read exactly (64 bits, no wrap, no narrowing) and range-checked by field.
   void operator()(int& v) { v = static_cast<int>(integer(0, INT_MAX)); }  // counts
+  void operator()(long& v) { v = static_cast<long>(integer(0, LONG_MAX)); }
   void operator()(bool& v) { v = integer(0, 1) != 0; }
   std::int64_t integer(std::int64_t lo, std::int64_t hi) {
     const std::string& s = next();
@@ -148,7 +156,11 @@ std::string manifest_text(const StudyManifest& m) {
      << "suite\t" << escape(m.suite) << "\ntitle\t" << escape(m.title) << "\nlayout\t" << m.layout << "\nplots\t"
      << m.plots << "\nbaseline\t" << escape(m.baseline) << "\nfingerprint\t" << m.fingerprint << "\nseeds\t" << m.seeds
      << "\nshard\t" << m.shard.index << '\t' << m.shard.count << "\njobs\t" << m.total_jobs << '\n';
-  for (const auto& s : m.scenarios) os << "scenario\t" << escape(s) << '\n';
+  for (const auto& s : m.scenarios) {
+    Writer w;
+    w(s.duration);
+    os << "scenario\t" << escape(s.name) << '\t' << escape(s.criterion) << w.os.str() << '\n';
+  }
   for (const auto& r : m.rows)
     os << "row\t" << escape(r.label) << '\t' << escape(r.paper_row) << '\t' << escape(r.match_amplitude) << '\t'
        << escape(r.description) << '\n';
@@ -163,6 +175,8 @@ std::string manifest_text(const StudyManifest& m) {
     run_fields(met, w);
     w(static_cast<int>(met.spans.size()));
     for (auto& s : met.spans) span_fields(s, w);
+    RunRecord rec = r;
+    record_fields(rec, w);
     os << "run\t" << escape(r.scenario) << '\t' << escape(r.row) << '\t' << r.seed << '\t' << (r.diverged ? 1 : 0)
        << w.os.str() << '\n';
   }
@@ -212,7 +226,8 @@ StudyManifest parse_manifest(const std::string& text, const std::string& path) {
     else if (key == "title") { need(2); once(); m.title = unescape(t[1]); }
     else if (key == "layout") {
       need(2); once(); m.layout = t[1];
-      if (m.layout != "plain" && m.layout != "paper") throw ConfigError(where + ": layout: must be plain or paper");
+      if (m.layout != "plain" && m.layout != "paper" && m.layout != "wins")
+        throw ConfigError(where + ": layout: must be plain, paper or wins");
     } else if (key == "plots") {
       need(2); once(); m.plots = t[1];
       if (m.plots != "none" && m.plots != "paper") throw ConfigError(where + ": plots: must be none or paper");
@@ -234,10 +249,13 @@ StudyManifest parse_manifest(const std::string& text, const std::string& path) {
       Reader r(t, 1, where + ": jobs");
       m.total_jobs = static_cast<std::size_t>(r.integer(0, INT64_MAX));
     } else if (key == "scenario") {
-      need(2); before_runs();
-      m.scenarios.push_back(name(t[1], where));
-      if (!scenario_index.emplace(m.scenarios.back(), m.scenarios.size() - 1).second)
-        throw ConfigError(where + ": scenario " + check::quote(m.scenarios.back(), 64) + ": given twice");
+      need(4); before_runs();
+      ManifestScenario sc{name(t[1], where), unescape(t[2])};
+      Reader r(t, 3, where + ": scenario");
+      r(sc.duration);
+      m.scenarios.push_back(sc);
+      if (!scenario_index.emplace(sc.name, m.scenarios.size() - 1).second)
+        throw ConfigError(where + ": scenario " + check::quote(sc.name, 64) + ": given twice");
     } else if (key == "row") {
       need(5); before_runs();
       m.rows.push_back({name(t[1], where), unescape(t[4]), unescape(t[2]), unescape(t[3])});
@@ -277,6 +295,7 @@ StudyManifest parse_manifest(const std::string& text, const std::string& path) {
       if (nspans > kMaxSpans) throw ConfigError(where + ": run: bad span count");
       rec.metrics.spans.resize(static_cast<std::size_t>(nspans));
       for (auto& s : rec.metrics.spans) span_fields(s, r);
+      record_fields(rec, r);
       if (!r.done()) throw ConfigError(where + ": run: extra fields");
       m.runs.push_back(std::move(rec));
     } else if (key == "end") { need(1); ended = true; }

@@ -112,18 +112,19 @@ StudyResult merge_studies(const std::vector<std::string>& dirs, const std::strin
   auto index_of = [](const std::vector<std::string>& v, const std::string& s) {
     return static_cast<std::size_t>(std::find(v.begin(), v.end(), s) - v.begin());
   };
-  std::vector<std::string> labels;
+  std::vector<std::string> labels, scenarios;
   for (const auto& r : m.rows) labels.push_back(r.label);
+  for (const auto& sc : m.scenarios) scenarios.push_back(sc.name);
   std::map<std::tuple<std::size_t, std::size_t, std::uint64_t>, std::pair<RunRecord, std::size_t>> runs;
   std::map<std::pair<std::size_t, std::size_t>, Calibration> cals;
   for (std::size_t k = 0; k < parts.size(); ++k) {
     for (auto& r : parts[k].runs) {
-      const auto key = std::make_tuple(index_of(m.scenarios, r.scenario), index_of(labels, r.row), r.seed);
+      const auto key = std::make_tuple(index_of(scenarios, r.scenario), index_of(labels, r.row), r.seed);
       if (!runs.emplace(key, std::make_pair(r, k)).second)
         throw ConfigError(check::printable(dirs[k]) + ": run " + run_file_name(r.scenario, r.row, r.seed) + " is in two shards");
     }
     for (const auto& c : parts[k].calibrations) {
-      const auto key = std::make_pair(index_of(m.scenarios, c.scenario), index_of(labels, c.row));
+      const auto key = std::make_pair(index_of(scenarios, c.scenario), index_of(labels, c.row));
       const auto [it, fresh] = cals.emplace(key, c);
       if (!fresh && !(same_bits(it->second.r_scale, c.r_scale) && same_bits(it->second.target_amplitude, c.target_amplitude) &&
                       same_bits(it->second.matched_amplitude, c.matched_amplitude)))

@@ -30,7 +30,7 @@ namespace fs = std::filesystem;
 
 namespace {
 const std::regex& run_re() {
-  static const std::regex re(R"(^[A-Za-z0-9_.-]+__[A-Za-z0-9_.-]+__seed[0-9]+\.csv$)");
+  static const std::regex re(R"(^[A-Za-z0-9_.+-]+__[A-Za-z0-9_.+-]+__seed[0-9]+\.csv$)");
   return re;
 }
 const std::regex& figure_re() {

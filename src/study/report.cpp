@@ -28,8 +28,9 @@ std::map<std::pair<std::string, std::string>, Group> groups(const StudyManifest&
   std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> runs;
   for (const auto& r : m.runs) runs[{r.scenario, r.row}].push_back(&r);
   std::map<std::pair<std::string, std::string>, Group> g;
-  for (const auto& sc : m.scenarios)
+  for (const auto& scenario : m.scenarios)
     for (const auto& row : m.rows) {
+      const std::string& sc = scenario.name;
       const auto it = runs.find({sc, row.label});
       if (it == runs.end()) throw ConfigError("study report: no runs of " + sc + " x " + row.label);
       std::vector<const RunMetrics*> met;
@@ -67,14 +68,16 @@ std::string amplitude_sentence(const StudyManifest& m, const Calibration& c) {
 }  // namespace
 
 std::string summary_csv(const StudyManifest& m) {
+  if (m.layout == "wins") return wins_summary_csv(m);
   const auto g = groups(m);
   std::ostringstream csv;
   csv << "scenario,controller,span,convergence_time_s,max_deviation_pct,convergence_time_std,max_deviation_std,"
          "convergence_time_min,convergence_time_max,max_deviation_min,max_deviation_max,unsettled_runs,"
          "iae_mean,rms_deviation_mean,time_outside_band_mean,effort_max_mean,seeds,diverged_runs,"
          "max_abs_dev_mean,torque_tv_mean,du_max_mean,torque_limit_steps_mean\n";
-  for (const auto& sc : m.scenarios)
+  for (const auto& scenario : m.scenarios)
     for (const auto& row : m.rows) {
+      const std::string& sc = scenario.name;
       const Group& grp = g.at({sc, row.label});
       const RunMetricsStats& st = grp.stats;
       for (const auto& sp : st.spans)
@@ -90,6 +93,7 @@ std::string summary_csv(const StudyManifest& m) {
 }
 
 std::string tables_md(const StudyManifest& m) {
+  if (m.layout == "wins") return wins_tables_md(m);
   const auto g = groups(m);
   const bool paper = m.layout == "paper";
   std::ostringstream md;
@@ -97,7 +101,8 @@ std::string tables_md(const StudyManifest& m) {
      << "Seeds: " << m.seeds << " (common random numbers: every controller of a seed sees the same plant noise). "
      << "Entries are mean ± standard deviation over seeds"
      << (paper ? "; the paper's value follows in brackets.\n\n" : ".\n\n");
-  for (const auto& sc : m.scenarios) {
+  for (const auto& scenario : m.scenarios) {
+    const std::string& sc = scenario.name;
     const PaperTable* pt = paper ? paper_table(sc) : nullptr;
     md << "## " << (pt ? std::string(pt->title) : sc) << "\n\n";
     for (const auto& c : m.calibrations)
@@ -177,8 +182,8 @@ std::string tables_md(const StudyManifest& m) {
     md << "Diverged runs (non-finite states; their metrics are not meaningful):\n\n";
     for (const auto& sc : m.scenarios)
       for (const auto& row : m.rows)
-        if (const int d = g.at({sc, row.label}).diverged; d > 0)
-          md << "- " << sc << " x `" << row.label << "`: " << d << " of " << g.at({sc, row.label}).stats.runs << "\n";
+        if (const int d = g.at({sc.name, row.label}).diverged; d > 0)
+          md << "- " << sc.name << " x `" << row.label << "`: " << d << " of " << g.at({sc.name, row.label}).stats.runs << "\n";
     md << "\n";
   }
   md << "Controllers:\n\n";

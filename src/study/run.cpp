@@ -18,6 +18,7 @@
 #include "r2r/experiment.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/io/quality_config.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/memory_estimate.hpp"
 #include "r2r/study.hpp"
@@ -94,6 +95,8 @@ struct Plan {
   /// row with `sections` sees it through io::scenario_for_row, made when its controller is made
   /// (a transient copy per controller, never one per row x scenario kept for the whole study).
   std::vector<std::shared_ptr<const io::ScenarioFile>> files;
+  /// Each scenario's [quality] (its band the scenario's): every run's quality criteria (RunRecord).
+  std::vector<QualitySettings> quality;
   std::vector<Job> jobs;
 
   /// The seeded factory of row x scenario (io::seeded_controller_factory, the rule of `r2r run
@@ -135,6 +138,12 @@ Plan make_plan(const io::Suite& suite, const StudyOptions& opt) {
       throw ConfigError(ss.where + ": scenario \"" + ss.file.scenario.name + "\": " + e.what());
     }
     p.files.emplace_back(std::shared_ptr<const io::ScenarioFile>(), &ss.file);  // aliasing: not owned
+    try {
+      p.quality.push_back(io::read_quality_settings(ss.file));
+    } catch (const ConfigError& e) {
+      throw ConfigError(ss.where + ": scenario \"" + ss.file.scenario.name + "\": " + e.what());
+    }
+    p.quality.back().band = ss.file.scenario.band;
     for (std::size_t r = 0; r < suite.rows.size(); ++r) {
       const io::SuiteRow& row = suite.rows[r];
       try {
@@ -235,7 +244,17 @@ void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::s
     for (std::size_t k = a; k < b; ++k) {
       const Job& j = jobs[k];
       JobResult& jr = res.runs[k - a];
-      RunRecord rec{jr.scenario, jr.controller, jr.seed, jr.diverged, jr.metrics};
+      RunRecord rec;
+      rec.scenario = jr.scenario;
+      rec.row = jr.controller;
+      rec.seed = jr.seed;
+      rec.diverged = jr.diverged;
+      rec.metrics = jr.metrics;
+      rec.wall_time_s = jr.wall_time_s;
+      if (!jr.diverged) {
+        const Scenario& sc = p.suite->scenarios[j.scenario].file.scenario;
+        rec.quality = quality_metrics(jr.trajectory, sc.event_time, sc.dt, p.quality[j.scenario]);
+      }
       if (shard.owns(j.index))
         io::write_trajectory_csv((fs::path(runs_dir) / run_file_name(jr.scenario, jr.controller, jr.seed)).string(),
                                  jr.trajectory, copt);
@@ -286,7 +305,8 @@ StudyResult run_study(const io::Suite& suite, const StudyOptions& opt) {
   Fingerprint fp;
   fp.add(file_bytes(suite.path));
   for (const auto& sc : suite.scenarios) {
-    m.scenarios.push_back(sc.file.scenario.name);
+    m.scenarios.push_back({sc.file.scenario.name, to_string(p.quality[m.scenarios.size()].criterion),
+                           sc.file.scenario.duration});
     if (sc.generate)
       fp.add("generate " + std::to_string(sc.generate->spans) + " " + sc.generate->event + " " +
              std::to_string(sc.generate->seed));

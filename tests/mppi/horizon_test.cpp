@@ -14,19 +14,12 @@
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
+#include "two_span_scenario.hpp"
 
 namespace r2r {
 namespace {
 
-const char* kBase = R"(
-[line]
-n = 2
-[reference]
-v0 = 0.01
-tension = [30, 20]
-)";
-
-io::ScenarioFile scenario(const std::string& extra) { return io::parse_scenario(std::string(kBase) + extra, "h.toml"); }
+io::ScenarioFile scenario(const std::string& extra) { return r2r_test::two_span_scenario(extra, "h.toml"); }
 
 ReferencePoint hold_point(const LineModel& m) {
   const Equilibrium e = m.equilibrium(Eigen::Vector2d(30.0, 20.0), 0.01);

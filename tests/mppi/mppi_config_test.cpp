@@ -6,20 +6,13 @@
 #include "r2r/error.hpp"
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "two_span_scenario.hpp"
 
 namespace r2r::io {
 namespace {
 
-const char* kBase = R"(
-[line]
-n = 2
-[reference]
-v0 = 0.01
-tension = [30, 20]
-)";
-
 void read(const std::string& extra, MppiSettings& s, CostSpec& c) {
-  const ScenarioFile f = parse_scenario(std::string(kBase) + extra, "test.toml");
+  const ScenarioFile f = r2r_test::two_span_scenario(extra, "test.toml");
   read_mppi_config(f, s, c);
 }
 

@@ -16,6 +16,7 @@
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
+#include "two_span_scenario.hpp"
 
 namespace r2r {
 namespace {
@@ -303,10 +304,10 @@ TEST(MppiUncertainty, ImpossibleValuesAreRefused) {
 }
 
 TEST(MppiUncertainty, ScenarioKeysAreReadAndCheckedWithTheFile) {
-  const std::string base = "[line]\nn = 2\n[reference]\nv0 = 0.01\ntension = [30, 20]\n[mppi]\n";
+  const std::string base = "[mppi]\n";
   MppiSettings s;
   CostSpec c;
-  io::read_mppi_config(io::parse_scenario(base + "uncertainty_ea = [0.1, 0.2]\nuncertainty_distribution = \"uniform\"\n"
+  io::read_mppi_config(r2r_test::two_span_scenario(base + "uncertainty_ea = [0.1, 0.2]\nuncertainty_distribution = \"uniform\"\n"
                                                  "parameter_samples = 8\nrisk = \"cvar\"\ncvar_alpha = 0.8\n",
                                           "u.toml"),
                        s, c);
@@ -323,7 +324,7 @@ TEST(MppiUncertainty, ScenarioKeysAreReadAndCheckedWithTheFile) {
            {"risk = \"worst\"\n", "mppi.risk"}}) {
     try {
       MppiSettings t;
-      io::read_mppi_config(io::parse_scenario(base + text, "u.toml"), t, c);
+      io::read_mppi_config(r2r_test::two_span_scenario(base + text, "u.toml"), t, c);
       ADD_FAILURE() << text << " accepted";
     } catch (const ConfigError& e) {
       const std::string w = e.what();

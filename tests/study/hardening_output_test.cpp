@@ -1,4 +1,4 @@
-// Issue 18, items 2, 3 (wins), 4 and 10: `r2r wins` writes through the safe output path and shows
+// Issue 18, items 2, 3 (wins), 4 and 10: `r2r wins` writes through the study's staging and shows
 // diverged runs and duplicates; a study's move into place keeps the whole old output or the whole
 // new one, takes a lock, refuses inputs it would replace; messages quote user text on one line.
 #include <gtest/gtest.h>
@@ -53,21 +53,26 @@ TEST_F(HardeningWins, SummaryThatLinksToTheScenarioIsRefusedAndTheInputKept) {
   EXPECT_EQ(slurp(dir_ / "s.toml"), before) << "the scenario was overwritten";
 }
 
-TEST_F(HardeningWins, FifoWithoutAReaderIsRefusedNotWaitedOn) {
+// `r2r wins` writes as a study does (issue 17: wins is a layout of the study): the new output is
+// staged beside DIR and moved into place, so an entry named like an output (a FIFO, a link to
+// /dev/full) is replaced by the new file, never opened, waited on or written through.
+TEST_F(HardeningWins, AFifoNamedLikeAnOutputIsReplacedNotWaitedOn) {
   fs::create_directories(dir_ / "w");
   ASSERT_EQ(::mkfifo((dir_ / "w" / "tables.md").c_str(), 0600), 0);
   const auto r = r2r("wins -s " + quote(kStep) + " -c pi --seeds 1 -o w", 30);
-  EXPECT_EQ(r.status, 2) << "status " << r.status << " (124/137: blocked) " << r.err;
-  EXPECT_NE(r.err.find("FIFO"), std::string::npos) << r.err;
+  EXPECT_EQ(r.status, 0) << "status " << r.status << " (124/137: blocked) " << r.err;
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(dir_ / "w" / "tables.md")));
+  EXPECT_NE(slurp(dir_ / "w" / "tables.md").find("### tiny-step"), std::string::npos);
 }
 
-TEST_F(HardeningWins, AFailedWriteIsAnErrorNotAnEmptyTable) {
+TEST_F(HardeningWins, ALinkNamedLikeAnOutputIsReplacedNotWrittenThrough) {
   if (!fs::exists("/dev/full")) GTEST_SKIP() << "no /dev/full";
   fs::create_directories(dir_ / "w");
   fs::create_symlink("/dev/full", dir_ / "w" / "tables.md");
   const auto r = r2r("wins -s " + quote(kStep) + " -c pi --seeds 1 -o w");
-  EXPECT_NE(r.status, 0) << r.out;
-  EXPECT_NE(r.err.find("tables.md"), std::string::npos) << r.err;
+  EXPECT_EQ(r.status, 0) << r.err;
+  EXPECT_TRUE(fs::is_regular_file(fs::symlink_status(dir_ / "w" / "tables.md")));
+  EXPECT_NE(slurp(dir_ / "w" / "tables.md").find("| pi | 0 |"), std::string::npos);
 }
 
 TEST_F(HardeningWins, DivergedRunsAreCountedAndNotShownAsZeros) {

@@ -173,8 +173,8 @@ std::string file_component_rule(const std::string& name) {
   if (name.size() > 64) return "must be at most 64 characters (used as a file-name component)";
   for (const char c : name) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_' ||
-                    c == '-' || c == '.';
-    if (!ok) return "may hold only letters, digits, '_', '-' and '.' (used as a file-name component)";
+                    c == '-' || c == '.' || c == '+';
+    if (!ok) return "may hold only letters, digits, '_', '-', '.' and '+' (used as a file-name component)";
   }
   if (name.front() == '.') return "must not start with '.' (used as a file-name component)";
   if (name.find("__") != std::string::npos) return "must not contain \"__\" (the run-file separator)";
@@ -253,7 +253,7 @@ Suite load_suite(const std::string& path) {
   if (const std::string rule = file_component_rule(s.name); !rule.empty()) head->fail("name", rule);
   s.title = head->string("title", s.name, {});
   s.seeds = static_cast<int>(bounded(*head, "seeds", 10, 1, kMaxSeeds));
-  s.layout = head->string("layout", "plain", {"plain", "paper"});
+  s.layout = head->string("layout", "plain", {"plain", "paper", "wins"});
   s.plots = head->string("plots", "none", {"none", "paper"});
   s.baseline = head->string("baseline", "", {});
 
