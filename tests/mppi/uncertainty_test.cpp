@@ -307,9 +307,10 @@ TEST(MppiUncertainty, ScenarioKeysAreReadAndCheckedWithTheFile) {
   const std::string base = "[mppi]\n";
   MppiSettings s;
   CostSpec c;
-  io::read_mppi_config(r2r_test::two_span_scenario(base + "uncertainty_ea = [0.1, 0.2]\nuncertainty_distribution = \"uniform\"\n"
-                                                 "parameter_samples = 8\nrisk = \"cvar\"\ncvar_alpha = 0.8\n",
-                                          "u.toml"),
+  io::read_mppi_config(r2r_test::two_span_scenario(base + "uncertainty_ea = [0.1, 0.2]\nuncertainty_distribution = "
+                                                          "\"uniform\"\nparameter_samples = 8\nrisk = \"cvar\"\n"
+                                                          "cvar_alpha = 0.8\n",
+                                                   "u.toml"),
                        s, c);
   EXPECT_EQ(s.uncertainty_ea, (std::vector<double>{0.1, 0.2}));
   EXPECT_EQ(s.parameter_samples, 8);

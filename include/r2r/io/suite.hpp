@@ -69,7 +69,8 @@ ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row);
 /// line generator is not part of this build.
 ScenarioFile generated_scenario(const GeneratedLineSpec& spec, const std::string& where);
 
-/// A name used as a file-name component: 1-64 of [A-Za-z0-9_.-], not starting with '.', no "__".
+/// A name used as a file-name component: 1-64 of [A-Za-z0-9_.+-], not starting with '.', no "__"
+/// ('+': a controller kind such as mppi+kf is a row label of `r2r wins`).
 /// Returns "" when valid, else the rule it breaks.
 std::string file_component_rule(const std::string& name);
 
