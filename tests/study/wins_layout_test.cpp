@@ -20,10 +20,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-using r2r_test::quote;
-using r2r_test::run_r2r;
-using r2r_test::slurp;
-using r2r_test::text_lines;
+using namespace r2r_test;  // quote, run_r2r, slurp, text_lines (hardening_cli_util.hpp)
 
 const std::string kStep = std::string(R2R_SOURCE_DIR) + "/tests/study/data/tiny-step.toml";
 
