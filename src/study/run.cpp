@@ -53,7 +53,11 @@ struct Fingerprint {
   }
 };
 
+/// A regular file's bytes; "" for anything else (a FIFO or pipe, e.g. `r2r wins -s <(...)`, was read
+/// once by the scenario reader and is not opened again: a named FIFO would block).
 std::string file_bytes(const std::string& path) {
+  std::error_code ec;
+  if (!fs::is_regular_file(path, ec)) return "";
   std::ifstream in(path, std::ios::binary);
   std::ostringstream ss;
   ss << in.rdbuf();
