@@ -20,7 +20,7 @@ namespace r2r::study {
 
 namespace {
 
-struct Row {
+struct WinsRow {
   std::string scenario, controller, criterion;
   int runs = 0;      ///< every seed's run
   int diverged = 0;  ///< runs whose states became non-finite: not in the statistics
@@ -32,8 +32,8 @@ struct Row {
   int misses = 0;
 };
 
-/// "mean ± std" over the runs that did not diverge; "diverged" when none is left.
-std::string pm(const Stat& s, int prec) {
+/// "mean ± std" with prec decimals over the runs that did not diverge; "diverged" when none is left.
+std::string pm_fixed(const Stat& s, int prec) {
   if (s.n == 0) return "diverged";
   std::ostringstream os;
   os << std::fixed << std::setprecision(prec) << s.mean << " ± " << s.std;
@@ -41,14 +41,14 @@ std::string pm(const Stat& s, int prec) {
 }
 
 /// One row per scenario x controller (manifest order), over its runs in seed order.
-std::vector<Row> wins_rows(const StudyManifest& m) {
+std::vector<WinsRow> wins_rows(const StudyManifest& m) {
   std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> runs;
   for (const auto& r : m.runs) runs[{r.scenario, r.row}].push_back(&r);
-  std::vector<Row> rows;
+  std::vector<WinsRow> rows;
   for (const ManifestScenario& sc : m.scenarios)
     for (const ManifestRow& mr : m.rows) {
       std::vector<double> iae, band, lim, mx, off, conv, cmed, cp99, rt, emax, tv, dmax, atl;
-      Row r;
+      WinsRow r;
       r.scenario = sc.name;
       r.controller = mr.label;
       r.criterion = sc.criterion;
@@ -152,7 +152,7 @@ StudyResult run_wins(const WinsOptions& opt) {
 }
 
 std::string wins_summary_csv(const StudyManifest& m) {
-  const std::vector<Row> rows = wins_rows(m);
+  const std::vector<WinsRow> rows = wins_rows(m);
   std::ostringstream c;
   c << std::setprecision(10);
   c << "scenario,controller,criterion,runs,diverged_runs,iae_mean,iae_std,band_steps_mean,band_steps_std,"
@@ -161,7 +161,7 @@ std::string wins_summary_csv(const StudyManifest& m) {
        "torque_tv_std,du_max_mean,du_max_std,torque_limit_steps_mean,torque_limit_steps_std\n";
   // Every metric is over the runs that did not diverge (nan when none is left).
   const auto v = [](double x, const Stat& s) { return s.n == 0 ? std::numeric_limits<double>::quiet_NaN() : x; };
-  for (const Row& r : rows)
+  for (const WinsRow& r : rows)
     c << r.scenario << "," << r.controller << "," << r.criterion << "," << r.runs << "," << r.diverged << ","
       << v(r.iae.mean, r.iae) << "," << v(r.iae.std, r.iae) << "," << v(r.band.mean, r.band) << "," << v(r.band.std, r.band)
       << "," << v(r.limits.mean, r.limits) << "," << v(r.limits.std, r.limits) << "," << v(r.maxdev.mean, r.maxdev)
@@ -175,10 +175,10 @@ std::string wins_summary_csv(const StudyManifest& m) {
 }
 
 std::string wins_tables_md(const StudyManifest& m) {
-  const std::vector<Row> rows = wins_rows(m);
+  const std::vector<WinsRow> rows = wins_rows(m);
   std::ostringstream md;
   std::string cur;
-  for (const Row& r : rows) {
+  for (const WinsRow& r : rows) {
     if (r.scenario != cur) {
       cur = r.scenario;
       md << "\n### " << cur << " (criterion: " << r.criterion << ", " << r.runs
@@ -187,19 +187,19 @@ std::string wins_tables_md(const StudyManifest& m) {
            "compute median / p99 [ms] | x real time | max\\|u-u_eq\\| [N m] | torque TV [N m] | du max [N m] | at limit [steps] |\n"
            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     }
-    md << "| " << r.controller << " | " << r.diverged << " | " << pm(r.iae, 3) << " | " << pm(r.band, 0) << " | "
-      << pm(r.limits, 1) << " | " << pm(r.maxdev, 2) << " | " << pm(r.offset, 3) << " | " << pm(r.conv, 2) << " | ";
+    md << "| " << r.controller << " | " << r.diverged << " | " << pm_fixed(r.iae, 3) << " | " << pm_fixed(r.band, 0) << " | "
+      << pm_fixed(r.limits, 1) << " | " << pm_fixed(r.maxdev, 2) << " | " << pm_fixed(r.offset, 3) << " | " << pm_fixed(r.conv, 2) << " | ";
     if (r.cmed.n == 0)
       md << "diverged | diverged |";
     else
       md << std::fixed << std::setprecision(3) << r.cmed.mean << " / " << r.cp99.mean << " | " << std::setprecision(0)
         << r.rt.mean << " |";
-    md << " " << pm(r.effort_max, 2) << " | " << pm(r.torque_tv, 1) << " | " << pm(r.du_max, 2) << " | " << pm(r.at_limit, 1)
+    md << " " << pm_fixed(r.effort_max, 2) << " | " << pm_fixed(r.torque_tv, 1) << " | " << pm_fixed(r.du_max, 2) << " | " << pm_fixed(r.at_limit, 1)
       << " |\n";
   }
   // "+oracle" rows are labelled for what they are (docs/mppi.md "Hidden states").
   // (A suite's label need not be a kind: only labels that are +oracle kinds, as `r2r wins` gives.)
-  const auto oracle = [](const Row& r) {
+  const auto oracle = [](const WinsRow& r) {
     try {
       return io::parse_controller_kind(r.controller).oracle;
     } catch (const ConfigError&) {

@@ -15,14 +15,18 @@
 #include "hardening_cli_util.hpp"
 #include "r2r/error.hpp"
 #include "r2r/study.hpp"
+#include "study/study_data.hpp"
 #include "temp_dir_test.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using namespace r2r_test;  // quote, run_r2r, slurp, text_lines (hardening_cli_util.hpp)
+using r2r_test::quote;
+using r2r_test::run_r2r;
+using r2r_test::slurp;
+using r2r_test::text_lines;
 
-const std::string kStep = std::string(R2R_SOURCE_DIR) + "/tests/study/data/tiny-step.toml";
+const std::string kWinsScenario = study_data::kData + "/tiny-step.toml";
 
 /// summary.csv's cells without the wall-clock columns (compute times, misses, real-time factor).
 std::vector<std::vector<std::string>> cells_without_timing(const std::string& csv) {
@@ -53,7 +57,7 @@ class WinsLayout : public r2r_test::TempDirTest {
  protected:
   WinsLayout() : TempDirTest("wins-layout") {}
   r2r_test::CliResult r2r(const std::string& args) const { return run_r2r(args, dir_, 120); }
-  const std::string wins_ = "wins -s " + quote(kStep) + " -c pi,lmpc+kf --seeds 2 --workers 2 ";
+  const std::string wins_ = "wins -s " + quote(kWinsScenario) + " -c pi,lmpc+kf --seeds 2 --workers 2 ";
 };
 
 TEST_F(WinsLayout, ShardsMergeToTheUnshardedReportAndTheRunFilesNameTheKinds) {
@@ -84,7 +88,7 @@ TEST_F(WinsLayout, ShardsMergeToTheUnshardedReportAndTheRunFilesNameTheKinds) {
 }
 
 TEST_F(WinsLayout, ASuiteWithLayoutWinsReportsWhatTheCommandReports) {
-  fs::copy_file(kStep, dir_ / "tiny-step.toml");
+  fs::copy_file(kWinsScenario, dir_ / "tiny-step.toml");
   std::ofstream(dir_ / "suite.toml") << "[suite]\nname = \"w\"\nseeds = 2\nlayout = \"wins\"\n\n"
                                         "[[scenario]]\nfile = \"tiny-step.toml\"\n\n"
                                         "[[controller]]\nlabel = \"pi\"\nkind = \"pi\"\n\n"
