@@ -244,8 +244,7 @@ void run_jobs(const Plan& p, const std::vector<Job>& jobs, const std::map<std::s
     for (std::size_t k = a; k < b; ++k) {
       const Job& j = jobs[k];
       JobResult& jr = res.runs[k - a];
-      RunRecord rec{.scenario = jr.scenario, .row = jr.controller, .seed = jr.seed, .diverged = jr.diverged,
-                    .metrics = jr.metrics, .wall_time_s = jr.wall_time_s};
+      RunRecord rec{jr.scenario, jr.controller, jr.seed, jr.diverged, jr.metrics, QualityMetrics{}, jr.wall_time_s};
       if (!jr.diverged) {
         const Scenario& sc = p.suite->scenarios[j.scenario].file.scenario;
         rec.quality = quality_metrics(jr.trajectory, sc.event_time, sc.dt, p.quality[j.scenario]);

@@ -144,8 +144,12 @@ io::Suite wins_suite(const WinsOptions& opt) {
 }
 
 StudyResult run_wins(const WinsOptions& opt) {
-  const StudyOptions so{
-      .out = opt.out, .workers = opt.workers, .shard = opt.shard, .quiet = opt.quiet, .overrides_note = opt.adjust_note};
+  StudyOptions so;
+  so.out = opt.out;
+  so.workers = opt.workers;
+  so.shard = opt.shard;
+  so.quiet = opt.quiet;
+  so.overrides_note = opt.adjust_note;
   // Controllers that are not thread-safe (nmpc, nmpc+kf: Ipopt's MUMPS) are serialised by the
   // runner (Controller::thread_safe()), whatever their kind's spelling.
   return run_suite(wins_suite(opt), so);
