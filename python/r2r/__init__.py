@@ -17,6 +17,7 @@ from . import _r2r
 from ._r2r import (  # noqa: F401  (re-exported API)
     AntiWindup,
     CallbackError,
+    CollapseRemedy,
     ComputeTimeStats,
     ConfigError,
     Controller,
@@ -36,8 +37,10 @@ from ._r2r import (  # noqa: F401  (re-exported API)
     LineParams,
     LmpcController,
     LmpcSettings,
+    LmpcSolver,
     LmpcVariant,
     MetricOptions,
+    MppiBackend,
     MppiController,
     MppiIsa,
     MppiSettings,
@@ -61,6 +64,8 @@ from ._r2r import (  # noqa: F401  (re-exported API)
     TensionBand,
     TensionLimits,
     Trajectory,
+    UncertaintyDistribution,
+    UncertaintyRisk,
     aggregate,
     bryson_q,
     controller_kinds,
@@ -80,7 +85,7 @@ if _r2r.HAVE_NMPC:
 from ._r2r import excite, identify  # noqa: F401  (identification, issue 21: docs/identification.md)
 from ._r2r import controller_sections, settings_keys, settings_sections  # noqa: F401  (the key tables)
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
-from ._study import merge_suite, run_suite  # noqa: F401  (the study engine, docs/study.md)
+from ._study import Study, merge_suite, run_suite, wins  # noqa: F401  (the study engine, docs/study.md)
 
 __version__ = _r2r.__version__
 HAVE_NMPC = _r2r.HAVE_NMPC
