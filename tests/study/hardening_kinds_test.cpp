@@ -183,11 +183,16 @@ TEST(HardeningKinds, NmpcWithTwoWorkersEqualsOneWorker) {
 // ---- item 3: one controller instance handed to parallel jobs ------------------------------------
 
 // A controller that steps another one it does not own (a factory sharing one instance). Its
-// first step waits (at most 5 s) until the factory has been called `gate` times, so that parallel
-// jobs overlap whatever the scheduling.
+// first step waits (at most 5 s) until the factory has been called `wait_for` times and
+// `wait_finished` jobs have finished (the refused one: run_experiment's progress), so that the
+// running job outlives the other job's registration whatever the scheduling (a job that finished
+// first would free or release the shared pointer before the other registers it).
 struct Gate {
-  std::atomic<int> made{0};
-  int wait_for = 0;
+  std::atomic<int> made{0}, finished{0};
+  int wait_for = 0, wait_finished = 0;
+  ProgressCallback progress() {
+    return [this](const ExperimentProgress& p) { finished = p.done; };
+  }
 };
 
 class Borrowing final : public Controller {
@@ -199,7 +204,8 @@ class Borrowing final : public Controller {
   void reset() override { c_->reset(); }
   const ControlOutput& step(const ControlInput& in) override {
     const auto t0 = std::chrono::steady_clock::now();
-    while (gate_->made.load() < gate_->wait_for && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
+    while ((gate_->made.load() < gate_->wait_for || gate_->finished.load() < gate_->wait_finished) &&
+           std::chrono::steady_clock::now() - t0 < std::chrono::seconds(5))
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return c_->step(in);
   }
@@ -215,6 +221,7 @@ TEST(HardeningKinds, SharedControllerInstanceLiveInTwoJobsIsRefused) {
   auto shared = std::shared_ptr<Controller>(io::make_controller("pi", f));
   auto gate = std::make_shared<Gate>();
   gate->wait_for = 2;
+  gate->wait_finished = 1;
   ControllerFactory borrow = [shared, gate] {
     ++gate->made;
     return std::make_unique<Borrowing>(shared.get(), gate);
@@ -223,6 +230,7 @@ TEST(HardeningKinds, SharedControllerInstanceLiveInTwoJobsIsRefused) {
   ExperimentOptions o;
   o.workers = 2;
   o.stop_on_error = false;
+  o.progress = gate->progress();
   const ExperimentResult r = run_experiment(jobs, o);
   // Exactly one of the two overlapping jobs runs; the other is refused before its first step.
   ASSERT_EQ(r.failed(), 1);
@@ -230,6 +238,7 @@ TEST(HardeningKinds, SharedControllerInstanceLiveInTwoJobsIsRefused) {
   EXPECT_NE(bad.error.find("same controller instance"), std::string::npos) << bad.error;
   EXPECT_NE(bad.error.find("shared"), std::string::npos) << bad.error;
   gate->made = 0;
+  gate->finished = 0;
   o.stop_on_error = true;
   EXPECT_THROW((void)run_experiment(jobs, o), ConfigError);
   // Fresh instances are fine (the address of a freed controller may be reused by the next job).
@@ -243,6 +252,7 @@ TEST(HardeningKinds, SamePointerReturnedTwiceIsRefused) {
   const io::ScenarioFile f = short_file();
   auto gate = std::make_shared<Gate>();
   gate->wait_for = 2;
+  gate->wait_finished = 1;
   std::unique_ptr<Controller> pi = io::make_controller("pi", f);
   Borrowing* raw = new Borrowing(pi.get(), gate);
   ControllerFactory same = [raw, gate] {
@@ -252,6 +262,7 @@ TEST(HardeningKinds, SamePointerReturnedTwiceIsRefused) {
   ExperimentOptions o;
   o.workers = 2;
   o.stop_on_error = false;
+  o.progress = gate->progress();
   const ExperimentResult r = run_experiment(make_jobs({f.scenario}, {{"same", same}}, seed_range(2)), o);
   ASSERT_EQ(r.failed(), 1);
   const JobResult& bad = r.runs[0].ok ? r.runs[1] : r.runs[0];
