@@ -87,6 +87,12 @@ from ._r2r import controller_sections, settings_keys, settings_sections  # noqa:
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
 from ._study import Study, merge_suite, run_suite, wins  # noqa: F401  (the study engine, docs/study.md)
 
+from ._settings_view import read_only_settings as _read_only_settings
+
+for _cls in (MppiController, LmpcController, PiController) + ((NmpcController,) if _r2r.HAVE_NMPC else ()):
+    if hasattr(_cls, "settings"):
+        _read_only_settings(_cls)
+
 __version__ = _r2r.__version__
 HAVE_NMPC = _r2r.HAVE_NMPC
 #: Trajectory.status codes -> names (r2r::ControlStatus).
