@@ -47,6 +47,11 @@ endif()
 if(R2R_NATIVE)
   target_compile_options(r2r_flags INTERFACE -march=native)
 endif()
+if(CMAKE_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # In a unity build (the asan preset) GCC takes each included source for a header and warns that a
+  # class of a public header (NmpcController::Impl) holds a type of the source's anonymous namespace.
+  target_compile_options(r2r_flags INTERFACE -Wno-subobject-linkage)
+endif()
 # The libraries are position-independent so that the Python module links them (python/). GCC:
 # without semantic interposition -fPIC inlines and optimises as -fPIE (Debian's default), so the
 # CLI's code and results are those of a non-PIC build.
