@@ -267,7 +267,7 @@ std::string flag_toml_value(const FlagKey& fk, const std::string& text, const st
       double v = 0;
       const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
       if (r.ec != std::errc() || r.ptr != text.data() + text.size() || !std::isfinite(v)) return bad("must be a finite number");
-      if (f.positive ? !(v > 0) : !(v >= 0)) return bad(f.positive ? "must be > 0" : "must be >= 0");
+      if (!keeps_rule(v, f.positive ? Rule::kPositive : Rule::kNonNegative)) return bad(f.positive ? "must be > 0" : "must be >= 0");
       return check::fmt(v);  // the shortest text that reads back exactly; valid TOML
     }
     case RunFlag::Type::kBool:
@@ -322,10 +322,13 @@ std::optional<SectionValue> flag_section_value(const RunFlag& f, const std::stri
     if (k.flag.name == f.name) found.push_back(k.section);
   if (found.empty()) throw std::logic_error("flag_section_value: " + f.name + " is not a flag of the key tables");
   const std::string section = section_for_kind(found, kind);
+  // The text is checked with the rule whatever the kind: with the kind's section's key, or the
+  // first section's where the kind reads none of them (`-c pi --horizon 9`: no value).
+  const std::string& checked = section.empty() ? found[0] : section;
   for (const FlagKey& k : flag_keys())
-    if (k.flag.name == f.name && (k.section == section || (section.empty() && k.section == found[0]))) {
-      std::string value = flag_toml_value(k, text, where);  // the rule applies whatever the kind
-      if (section.empty()) return std::nullopt;  // a kind that reads none of its sections (`-c pi --horizon 9`)
+    if (k.flag.name == f.name && k.section == checked) {
+      std::string value = flag_toml_value(k, text, where);
+      if (section.empty()) return std::nullopt;
       return SectionValue{section, k.key, std::move(value)};
     }
   return std::nullopt;
@@ -351,12 +354,10 @@ void boundaries_of(const std::vector<Key<S>>& keys, const std::string& section, 
       bool inside;
     };
     std::vector<Try> tries;
-    bool integer = false;
     std::visit(
         [&](auto&& f) {
           using F = std::decay_t<decltype(f)>;
           if constexpr (std::is_same_v<F, int& (*)(S&)> || std::is_same_v<F, std::uint64_t& (*)(S&)>) {
-            integer = true;
             if (!(std::is_same_v<F, std::uint64_t& (*)(S&)> && k.min == 0))
               tries.push_back({std::to_string(k.min - 1), static_cast<double>(k.min - 1), false});
             tries.push_back({std::to_string(k.min), static_cast<double>(k.min), true});
@@ -406,7 +407,6 @@ void boundaries_of(const std::vector<Key<S>>& keys, const std::string& section, 
         b.core = e.what();
         if (b.core.empty()) b.core = "refused";
       }
-      (void)integer;
       out.push_back(std::move(b));
     }
   }

@@ -40,9 +40,7 @@ std::string field_value_text(const FieldValue& v) {
 
 namespace {
 
-bool keeps(double x, Rule r) {
-  return std::isfinite(x) && (r != Rule::kPositive || x > 0) && (r != Rule::kNonNegative || x >= 0);
-}
+bool keeps(double x, Rule r) { return std::isfinite(x) && keeps_rule(x, r); }
 
 /// A number given as a FieldValue: a double, or an integer (exactly representable or not, as a
 /// TOML reader would take `3` for a number key); nullopt for any other type.

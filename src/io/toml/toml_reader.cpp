@@ -53,10 +53,8 @@ namespace {
 void apply_rule(const TableReader& r, const toml::node* n, std::string_view key, double v, Rule rule,
                 const std::string& what) {
   if (!std::isfinite(v)) r.fail_node(n, key, what + "must be finite (got " + check::fmt(v) + ")");
-  if (rule == Rule::kPositive && !(v > 0))
-    r.fail_node(n, key, what + "must be > 0 (got " + check::fmt(v) + ")");
-  if (rule == Rule::kNonNegative && !(v >= 0))
-    r.fail_node(n, key, what + "must be >= 0 (got " + check::fmt(v) + ")");
+  if (!keeps_rule(v, rule))
+    r.fail_node(n, key, what + (rule == Rule::kPositive ? "must be > 0" : "must be >= 0") + " (got " + check::fmt(v) + ")");
 }
 
 std::optional<double> as_number(const toml::node& n) {

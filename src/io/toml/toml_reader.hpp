@@ -16,6 +16,11 @@ namespace r2r::io {
 
 enum class Rule { kAny, kPositive, kNonNegative };
 
+/// Whether v keeps the sign rule (finiteness is checked apart, with its own message).
+inline bool keeps_rule(double v, Rule rule) {
+  return (rule != Rule::kPositive || v > 0) && (rule != Rule::kNonNegative || v >= 0);
+}
+
 class TableReader {
  public:
   TableReader(const toml::table& table, std::string file, std::string prefix);
