@@ -5,6 +5,7 @@
 #include <optional>
 #include <string>
 
+#include "r2r/io/controller_settings.hpp"
 #include "r2r/simulation.hpp"
 
 namespace r2r::io {

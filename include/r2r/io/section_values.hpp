@@ -11,13 +11,6 @@
 
 namespace r2r::io {
 
-/// One key of a controller section and its value as a TOML literal ("0.3", "[1, 2, 3]", "\"clamping\"").
-struct SectionValue {
-  std::string section;  ///< controller, cost, mppi, lmpc, lmpc_l1, pi, quality or estimator
-  std::string key;
-  std::string toml_value;
-};
-
 /// The controller sections of a scenario file, in the order messages list them: controller, cost,
 /// mppi, lmpc, lmpc_l1, pi, quality, estimator.
 const std::vector<std::string>& controller_sections();

@@ -7,38 +7,12 @@
 #include <vector>
 
 #include "r2r/cost.hpp"
+#include "r2r/io/controller_settings.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/line.hpp"
 #include "toml/toml_reader.hpp"
 
 namespace r2r::io {
-
-/// [cost]. The defaults are the paper's (section 5.1): Bryson's rule with |T - T_ref| <= 30 N
-/// (weight 3e5) and |v - v_ref| <= 0.01 m/s (weight 1), q_L1 = 100 Q_11.
-struct CostSettings {
-  double tension_max = 30.0;      // [N]
-  double tension_weight = 3e5;
-  double velocity_max = 0.01;     // [m/s]
-  double velocity_weight = 1.0;
-  std::vector<double> q_tension;  // explicit Q entries (1 or N); empty = Bryson
-  std::vector<double> q_velocity;
-  bool l1 = false;
-  std::optional<double> q_l1;     // explicit q_L1; absent = q_l1_factor * Q_11
-  double q_l1_factor = 100.0;
-  std::optional<double> band;     // TensionBand term if given
-  double band_weight = 1.0;
-  bool band_count = false;
-  std::optional<double> t_min, t_max;  // TensionLimits term if either is given
-  double limits_weight = 1e4;
-  double terminal_weight = 1.0;
-};
-
-/// [controller]: what every controller shares unless its own section says otherwise.
-struct SharedSettings {
-  std::vector<double> u_min = {-50.0}, u_max = {50.0};  // [N m]
-  bool torque_limits = true;
-  int model_substeps = 0;  // prediction model sub-steps per period; 0 = auto (prediction_config.hpp)
-};
 
 /// Q (2N: tensions, then speeds) and q_L1 from [cost]: the one set of tracking weights.
 struct TrackingWeights {
