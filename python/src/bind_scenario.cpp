@@ -262,7 +262,7 @@ void edit_scenario(PyScenario& s, Edit&& edit) {
   Scenario sc = s.file.scenario;
   edit(sc);
   validate_edit(sc);
-  s.file.scenario = std::move(sc);
+  s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read again for it
 }
 
 /// One property per entry of io::settings_fields<S>() on a view class V of the scenario (the key

@@ -110,7 +110,7 @@ struct Plan {
     if (r_scale)
       if (auto v = io::flag_section_value(*io::find_run_flag("r_scale"), check::fmt(*r_scale), r.kind, "r_scale"))
         extra.push_back(std::move(*v));
-    if (r.sections || !r.values.empty() || !extra.empty())
+    if (!r.sections.empty() || !r.values.empty() || !extra.empty())
       f = std::make_shared<const io::ScenarioFile>(io::scenario_for_row(*f, r, extra));
     return io::seeded_controller_factory(r.parsed, std::move(f));
   }

@@ -63,7 +63,7 @@ TEST(ScenarioFile, ShippedTensionStepIsPaperTensionStep) {
   EXPECT_EQ(f.scenario.tension[5].at(2.0), 32.0);
   EXPECT_EQ(f.scenario.v0.at(1.0), 0.01);
   EXPECT_EQ(f.scenario.steps(), 300);
-  EXPECT_NE(f.document, nullptr);
+  EXPECT_EQ(f.controllers.n, f.scenario.line.n());
 }
 
 TEST(ScenarioFile, ShippedSpeedUpIsPaperSpeedUp) {
@@ -206,12 +206,17 @@ TEST(ScenarioFile, InitialGiven) {
 }
 
 TEST(ScenarioFile, ControllerSectionsAreKeptForTheFactoryAndValidatedAtLoad) {
-  // [mppi] etc. are read by the controller factory from the kept document, and validated with the
-  // factory's rules when the scenario loads (issue 9: whichever command runs).
+  // [mppi] etc. are read once, when the scenario loads, into plain settings the controller factory
+  // builds from, and validated with the factory's rules then (issue 9: whichever command runs).
   const std::string text =
       "[reference]\nv0 = 0.01\ntension = 30\n[mppi]\nsamples = 64\n[cost]\nq_tension = 1\n[lmpc]\n[pi]\n";
   const auto f = r2r::io::parse_scenario(text, "c.toml");
-  EXPECT_NE(f.document, nullptr);
+  EXPECT_EQ(f.controllers.mppi.samples, 64);
+  EXPECT_EQ(f.controllers.cost.q_tension, std::vector<double>(static_cast<std::size_t>(f.scenario.line.n()), 1.0));
+  EXPECT_TRUE(f.controllers.has("lmpc"));
+  EXPECT_FALSE(f.controllers.has("lmpc_l1"));
+  EXPECT_FALSE(f.controllers.has("mppi.seed"));
+  EXPECT_EQ(r2r::io::make_mppi_settings(f).samples, 64);
   EXPECT_THROW((void)r2r::io::parse_scenario(text + "q = 1\n", "c.toml"), r2r::ConfigError);  // [pi] q: unknown
 }
 

@@ -92,7 +92,10 @@ TEST_F(SuiteFile, ReadsTheTinySuite) {
   EXPECT_EQ(s.rows[0].match_amplitude, "mppi");
   EXPECT_EQ(row_value(s.rows[1], "mppi", "samples"), "300");
   EXPECT_EQ(row_value(s.rows[2], "cost", "l1"), "true");  // cost = "quadratic+l1"
-  EXPECT_TRUE(s.rows[2].sections != nullptr);
+  ASSERT_EQ(s.rows[2].sections.size(), 1u);  // sections.mppi = { horizon = 6 }
+  EXPECT_EQ(s.rows[2].sections[0].section, "mppi");
+  EXPECT_EQ(s.rows[2].sections[0].key, "horizon");
+  EXPECT_EQ(s.rows[2].sections[0].toml_value, "6");
 }
 
 TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
@@ -110,7 +113,7 @@ TEST_F(SuiteFile, ShippedPaperSuiteLoads) {
   // The eq.-8-consistent row (R follows the ESS temperature) sits beside the weights-only one.
   const auto eq8 = std::find_if(s.rows.begin(), s.rows.end(), [](const auto& r) { return r.label == "mppi_l1_ess_eq8"; });
   ASSERT_NE(eq8, s.rows.end());
-  EXPECT_TRUE(eq8->sections != nullptr);
+  EXPECT_FALSE(eq8->sections.empty());
 }
 
 // The scaling study's suites (scripts/scaling_suites.py, docs/scaling.md): every N loads, with 10
@@ -144,8 +147,8 @@ TEST_F(SuiteFile, ShippedNormalsSuitePairsEveryRow) {
   EXPECT_EQ(s.scenarios.size(), 2u);
   for (std::size_t i = 0; i < s.rows.size(); i += 2) {
     EXPECT_EQ(s.rows[i + 1].label, s.rows[i].label + "_icdf16");
-    EXPECT_TRUE(s.rows[i].sections == nullptr) << s.rows[i].label;
-    ASSERT_TRUE(s.rows[i + 1].sections != nullptr) << s.rows[i + 1].label;
+    EXPECT_TRUE(s.rows[i].sections.empty()) << s.rows[i].label;
+    ASSERT_FALSE(s.rows[i + 1].sections.empty()) << s.rows[i + 1].label;
     const auto f = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[i + 1]);
     EXPECT_EQ(r2r::io::make_mppi_settings(f).normals, r2r::NormalTransform::kIcdf16) << s.rows[i + 1].label;
     EXPECT_EQ(r2r::io::make_mppi_settings(r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[i])).normals,
@@ -155,10 +158,17 @@ TEST_F(SuiteFile, ShippedNormalsSuitePairsEveryRow) {
 
 TEST_F(SuiteFile, RowSectionsReplaceScenarioKeys) {
   const auto s = r2r::io::load_suite(kData + "/tiny.toml");
-  const auto f = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[2]);
-  EXPECT_NE(f.document, s.scenarios[0].file.document);
-  const auto g = r2r::io::scenario_for_row(s.scenarios[0].file, s.rows[3]);
-  EXPECT_EQ(g.document, s.scenarios[0].file.document);
+  const r2r::io::ScenarioFile& file = s.scenarios[0].file;
+  const auto f = r2r::io::scenario_for_row(file, s.rows[2]);  // sections.mppi = { horizon = 6 }
+  EXPECT_NE(file.controllers.mppi.horizon, 6);
+  EXPECT_EQ(f.controllers.mppi.horizon, 6);
+  EXPECT_EQ(r2r::io::make_mppi_settings(f).horizon, 6);
+  EXPECT_TRUE(f.controllers.has("mppi.horizon"));
+  ASSERT_FALSE(f.values.empty());
+  EXPECT_EQ(f.text, file.text);  // the file's own text is kept; the row's keys are set over it
+  const auto g = r2r::io::scenario_for_row(file, s.rows[3]);  // no sections, no keys: the file as read
+  EXPECT_TRUE(g.values.empty());
+  EXPECT_EQ(g.controllers.mppi.horizon, file.controllers.mppi.horizon);
 }
 
 TEST_F(SuiteFile, StrictValidationNamesFileLineAndKey) {

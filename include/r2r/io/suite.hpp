@@ -42,10 +42,10 @@ struct SuiteRow {
   std::string match_amplitude;
   int calibration_seeds = 3;  ///< first seeds used by the calibration
   std::string paper_row;      ///< layout "paper": the paper's row shown in brackets ("lmpc", "mppi", "mppi_l1")
-  /// `sections = { mppi = {...}, ... }`: keys of the scenario's controller sections ([mppi], [cost],
-  /// [lmpc], [lmpc_l1], [pi]) that this row replaces (a toml::table of tables; opaque outside
-  /// r2r_io). Null when none.
-  std::shared_ptr<const void> sections;
+  /// `sections = { mppi = {...}, ... }`: keys of the scenario's controller sections ([controller],
+  /// [mppi], [cost], [lmpc], [lmpc_l1], [pi]) that this row replaces, in the file's order, set before
+  /// `values`.
+  std::vector<SectionValue> sections;
 };
 
 struct Suite {

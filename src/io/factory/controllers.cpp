@@ -48,11 +48,6 @@ class FeedForward final : public Controller {
   ControlOutput out_;
 };
 
-bool section_has(const ScenarioFile& f, const char* section, const char* key) {
-  const auto* t = document_of(f)[section].as_table();
-  return t != nullptr && t->contains(key);
-}
-
 std::string mb(double bytes) { return check::fmt(std::ceil(bytes / 1e6)) + " MB"; }
 
 }  // namespace
@@ -78,9 +73,10 @@ double lmpc_bytes(const LmpcSettings& s, int n) {
 // that is never built must not refuse a large line); make_controller checks the one it builds.
 void check_memory(const ScenarioFile& f, const char* section, const char* key, const std::string& what, double bytes) {
   if (bytes <= limits::kMaxMemoryBytes) return;
-  if (!document_of(f)[section].as_table()) return;
+  if (!controller_settings(f).has(section)) return;
   std::string where = f.path;
-  if (const auto* t = document_of(f)[section].as_table()) {
+  const toml::table doc = controller_document(f);  // for the key's line
+  if (const auto* t = doc[section].as_table()) {
     const toml::node* n = t->get(key);
     const auto line = (n ? n->source() : t->source()).begin.line;
     if (line > 0) where += ":" + std::to_string(line);
@@ -97,34 +93,30 @@ void validate_controller_sections(const ScenarioFile& file) {
   try {
     validate_sections(file);
   } catch (const ConfigError& e) {
-    throw_located(document_of(file), file.path, e.what());
+    throw_located(file, e.what());
   }
 }
 
 namespace {
 void validate_sections(const ScenarioFile& file) {
   const int n = file.scenario.line.n();
-  MppiSettings ms;
-  CostSpec cost;
-  read_mppi_config(file, ms, cost);
+  const ControllerSettings& c = controller_settings(file);
+  const MppiSettings& ms = c.mppi;
   check_memory(file, "mppi", "samples", "MPPI with K = " + std::to_string(ms.samples) + ", H = " +
                                             std::to_string(mppi_steps(ms)) + ", N = " + std::to_string(n),
                mppi_workspace_bytes(ms, n));
   for (const LmpcVariant v : {LmpcVariant::kQuadratic, LmpcVariant::kL1}) {
-    const LmpcSettings ls = read_lmpc_settings(file, v);
+    const LmpcSettings& ls = v == LmpcVariant::kL1 ? c.lmpc_l1 : c.lmpc;
     // LMPC-L1's memory at load only where the file has [lmpc_l1]: [lmpc]'s horizon alone (or
     // `-c lmpc --horizon`, a section value of [lmpc]) must not refuse an LMPC-L1 that is not built;
     // make_controller checks the one it builds (check_controller_memory).
-    if (v == LmpcVariant::kL1 && !document_of(file)["lmpc_l1"].as_table()) continue;
-    check_memory(file, v == LmpcVariant::kL1 && section_has(file, "lmpc_l1", "horizon") ? "lmpc_l1" : "lmpc",
+    if (v == LmpcVariant::kL1 && !c.has("lmpc_l1")) continue;
+    check_memory(file, v == LmpcVariant::kL1 && c.has("lmpc_l1.horizon") ? "lmpc_l1" : "lmpc",
                  "horizon",
                  std::string(v == LmpcVariant::kL1 ? "LMPC-L1" : "LMPC") + " with H = " + std::to_string(ls.horizon) +
                      ", N = " + std::to_string(n),
                  lmpc_bytes(ls, n));
   }
-  (void)read_pi_settings(file);
-  (void)read_estimator_settings(file);
-  (void)read_quality_settings(file);
 }
 }  // namespace
 
@@ -243,7 +235,7 @@ std::unique_ptr<Controller> make_controller(const std::string& kind, const Scena
 ControllerFactory seeded_controller_factory(const ControllerKind& kind, std::shared_ptr<const ScenarioFile> file) {
   return [kind, file = std::move(file)](std::uint64_t seed) {
     // As `r2r run --seed`: the run seed keys the controller's sampling. A copy of the ScenarioFile
-    // shares the parsed document (nothing is re-read).
+    // carries its settings as read (nothing is re-read).
     return make_controller(kind, with_run_seed(*file, seed));
   };
 }
@@ -274,7 +266,7 @@ std::unique_ptr<Controller> build_located(const std::string& kind, const Scenari
   } catch (const ConfigError& e) {
     // Core validation (constructors, settings) names the key; add the file and line.
     if (std::string(e.what()).rfind("--", 0) == 0) throw;  // a command-line flag
-    throw_located(document_of(file), file.path, e.what());
+    throw_located(file, e.what());
   }
 }
 
@@ -334,7 +326,7 @@ std::unique_ptr<Controller> build(const std::string& kind, const ScenarioFile& f
     }
     // [quality] lmpc_exact: the criterion's exact form, weighted by the scale of [cost]'s q_L1.
     if (qs.lmpc_exact)
-      apply_exact_criterion(qs, tracking_weights(read_cost_settings(document_of(file), file.path, model.n()), model.n()).q_l1,
+      apply_exact_criterion(qs, tracking_weights(controller_settings(file).cost, model.n()).q_l1,
                             s, model.n());
     if (kind != "nmpc") return std::make_unique<LmpcController>(model, dt, s);
 #ifdef R2R_HAVE_NMPC

@@ -16,6 +16,7 @@
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/memory_estimate.hpp"
+#include "settings/cost_config.hpp"
 #include "settings/schema.hpp"
 #include "toml/toml_reader.hpp"
 
@@ -216,9 +217,10 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
   ScenarioFile f;
   f.path = name;
   f.scenario = read_document(doc, name);
-  f.document = std::make_shared<const toml::table>(std::move(doc));
+  f.controllers = read_controller_settings(doc, name, f.scenario);
+  f.text = text;
   validate_controller_sections(f);
-  f.scenario.band = read_quality_settings(f).band;  // the band the run is judged by (band.hpp)
+  f.scenario.band = f.controllers.quality.band;  // the band the run is judged by (band.hpp)
   return f;
 }
 

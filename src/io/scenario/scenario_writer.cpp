@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "r2r/error.hpp"
+#include "settings/cost_config.hpp"
 #include "toml/toml_text.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/line_generator.hpp"
@@ -188,6 +189,15 @@ std::string generated_scenario_toml(const LineGeneratorSettings& s, double durat
   const std::string desc = "Generated: " + std::to_string(s.spans) + "-span heterogeneous line, " +
                            to_string(s.event) + " at t = 0.5 s, seed " + std::to_string(s.seed) + " (r2r scenario)";
   return scenario_to_toml(sc, desc, kGeneratedControllerSections);
+}
+
+std::string other_sections_toml(const ScenarioFile& file) {
+  toml::table rest = controller_document(file);
+  for (const char* key : {"name", "description", "line", "simulation", "plant", "effects", "reference", "initial"}) rest.erase(key);
+  if (rest.empty()) return "";
+  std::ostringstream os;
+  os << toml::toml_formatter{rest};
+  return os.str();
 }
 
 }  // namespace r2r::io

@@ -138,7 +138,6 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
     r.fail("match_amplitude", "calibrates the LMPC's r_scale: needs kind = \"lmpc\" or \"lmpc-l1\" (got \"" +
                                   row.kind + "\")");
   if (!row.match_amplitude.empty() && r.has("r_scale")) r.fail("r_scale", "cannot be combined with match_amplitude");
-  auto sections = std::make_shared<toml::table>();
   if (std::optional<TableReader> st = r.table("sections")) {
     for (const auto& [key, node] : *t.get("sections")->as_table()) {
       const std::string section(key.str());
@@ -150,19 +149,26 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
                               did_you_mean(section, kSections));
       }
       std::optional<TableReader> one = st->table(section);  // checks that it is a table
-      sections->insert_or_assign(section, *node.as_table());
+      for (const auto& [name, value] : *node.as_table()) {
+        const std::string entry(name.str());
+        std::optional<std::string> literal = toml_literal(value);
+        if (!literal) one->fail(entry, "must be a number, integer, bool, string or array (got a date or time)");
+        row.sections.push_back({section, entry, std::move(*literal)});
+      }
     }
   }
-  if (!sections->empty()) row.sections = sections;
   r.finish();
   return row;
 }
 
 /// The source line of the scenario's `name` (or its first line).
 std::string name_where(const ScenarioFile& f) {
-  const auto* doc = static_cast<const toml::table*>(f.document.get());
-  const toml::node* n = doc ? doc->get("name") : nullptr;
-  return at_line(f.path, n);
+  try {
+    const toml::table doc = toml::parse(f.text, f.path);
+    return at_line(f.path, doc.get("name"));
+  } catch (const toml::parse_error&) {
+    return f.path;
+  }
 }
 
 }  // namespace
@@ -196,25 +202,10 @@ ScenarioFile generated_scenario(const GeneratedLineSpec& spec, const std::string
 }
 
 ScenarioFile scenario_for_row(const ScenarioFile& file, const SuiteRow& row, const std::vector<SectionValue>& extra) {
-  ScenarioFile out = file;
-  if (row.sections) {
-    const auto& doc = *static_cast<const toml::table*>(file.document.get());
-    const auto& over = *static_cast<const toml::table*>(row.sections.get());
-    auto merged = std::make_shared<toml::table>(doc);
-    for (const auto& [sec, node] : over) {
-      toml::table* target = (*merged)[sec].as_table();
-      if (target == nullptr) {
-        merged->insert_or_assign(sec, toml::table{});
-        target = (*merged)[sec].as_table();
-      }
-      for (const auto& [key, value] : *node.as_table()) target->insert_or_assign(key, value);
-    }
-    out.document = merged;
-  }
-  if (row.values.empty() && extra.empty()) return out;
-  std::vector<SectionValue> values = row.values;
+  std::vector<SectionValue> values = row.sections;
+  values.insert(values.end(), row.values.begin(), row.values.end());
   values.insert(values.end(), extra.begin(), extra.end());
-  return with_section_values(out, values, "the row's keys");
+  return with_section_values(file, values, "the row's keys");
 }
 
 Shard parse_shard(const std::string& text) {

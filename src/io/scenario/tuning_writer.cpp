@@ -8,6 +8,7 @@
 #include <toml++/toml.h>
 
 #include "r2r/error.hpp"
+#include "settings/cost_config.hpp"
 #include "toml/toml_text.hpp"
 #include "r2r/io/scenario_writer.hpp"
 
@@ -15,37 +16,11 @@ namespace r2r::io {
 
 namespace {
 
-const toml::table& doc_of(const ScenarioFile& f) {
-  if (!f.document) throw ConfigError(f.path + ": tune: the scenario has no parsed document");
-  return *static_cast<const toml::table*>(f.document.get());
-}
-
 std::string float_text(double v) { return toml_text::number(v, true); }  // a float stays a float
 using toml_text::quoted;
 
-std::string value(const toml::node& v);
-
-std::string inline_table(const toml::table& t) {
-  std::string s = "{ ";
-  bool first = true;
-  for (const auto& [k, v] : t) {
-    s += (first ? "" : ", ") + quoted(std::string(k.str())) + " = " + value(v);
-    first = false;
-  }
-  return s + " }";
-}
-
 std::string value(const toml::node& v) {
-  if (const auto* x = v.as_floating_point()) return float_text(x->get());
-  if (const auto* x = v.as_integer()) return std::to_string(x->get());
-  if (const auto* x = v.as_boolean()) return x->get() ? "true" : "false";
-  if (const auto* x = v.as_string()) return quoted(x->get());
-  if (const auto* a = v.as_array()) {
-    std::string s = "[";
-    for (std::size_t i = 0; i < a->size(); ++i) s += (i ? ", " : "") + value(*a->get(i));
-    return s + "]";
-  }
-  if (const auto* t = v.as_table()) return inline_table(*t);
+  if (std::optional<std::string> s = toml_literal(v)) return *s;
   throw ConfigError("tune: a value of this type (date or time) cannot be carried over");
 }
 
@@ -78,7 +53,7 @@ void section(std::ostringstream& os, const std::string& name, const toml::table*
 
 TuningOptions tuning_options(const ScenarioFile& file) {
   TuningOptions o;
-  const toml::table& doc = doc_of(file);
+  const toml::table doc = controller_document(file);  // the file as written, with the keys set over it
   if (const auto* m = doc["mppi"].as_table()) {
     if (const auto l = (*m)["lambda"].value<double>()) o.lambda = *l;
     if (const auto k = (*m)["samples"].value<std::int64_t>()) o.mppi_samples = static_cast<int>(*k);
@@ -87,7 +62,7 @@ TuningOptions tuning_options(const ScenarioFile& file) {
 }
 
 std::string tuned_scenario_toml(const ScenarioFile& file, const TunedSettings& t) {
-  const toml::table& doc = doc_of(file);
+  const toml::table doc = controller_document(file);  // the file as written, with the keys set over it
   const int n = file.scenario.line.n();
   if (static_cast<int>(t.kp.size()) != n || static_cast<int>(t.du_max.size()) != n)
     throw ConfigError("tune: the tuned settings are for " + std::to_string(t.kp.size()) + " spans, the file has " +

@@ -37,6 +37,8 @@ void validate_in(const S& s, int n, const toml::table& doc, const std::string& f
   }
 }
 
+}  // namespace
+
 LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int n, LmpcVariant variant) {
   LmpcSettings s;
   s.variant = variant;
@@ -63,6 +65,8 @@ PiSettings pi_from_doc(const toml::table& doc, const std::string& file, int n) {
   return s;
 }
 
+namespace {
+
 toml::table parse_text(const std::string& text, const std::string& name) {
   try {
     return toml::parse(text, name);
@@ -75,12 +79,11 @@ toml::table parse_text(const std::string& text, const std::string& name) {
 }  // namespace
 
 LmpcSettings read_lmpc_settings(const ScenarioFile& file, LmpcVariant variant) {
-  return lmpc_from_doc(document_of(file), file.path, file.scenario.line.n(), variant);
+  const ControllerSettings& c = controller_settings(file);
+  return variant == LmpcVariant::kL1 ? c.lmpc_l1 : c.lmpc;
 }
 
-PiSettings read_pi_settings(const ScenarioFile& file) {
-  return pi_from_doc(document_of(file), file.path, file.scenario.line.n());
-}
+PiSettings read_pi_settings(const ScenarioFile& file) { return controller_settings(file).pi; }
 
 LmpcSettings parse_lmpc_settings(const std::string& toml_text, const std::string& name, int n, LmpcVariant variant) {
   const toml::table doc = parse_text(toml_text, name);

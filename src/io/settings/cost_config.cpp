@@ -10,18 +10,8 @@
 
 namespace r2r::io {
 
-const toml::table& document_of(const ScenarioFile& file) {
-  if (!file.document) throw ConfigError(file.path + ": scenario document missing (load it with load_scenario)");
-  return *static_cast<const toml::table*>(file.document.get());
-}
-
 std::optional<TableReader> section_reader(const toml::table& doc, const std::string& file, const char* name) {
   return TableReader(doc, file, "").table(name);
-}
-
-std::optional<TableReader> section_reader(const ScenarioFile& file, const char* name) {
-  if (!file.document) return std::nullopt;
-  return section_reader(document_of(file), file.path, name);
 }
 
 CostSettings read_cost_settings(const toml::table& doc, const std::string& file, int n) {

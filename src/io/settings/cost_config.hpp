@@ -33,11 +33,28 @@ void shared_torque_limits(const SharedSettings& shared, std::vector<double>& u_m
 /// A controller section's u_min / u_max (each overrides its side) and torque_limits = false (none).
 void read_torque_limits(TableReader& section, int n, std::vector<double>& u_min, std::vector<double>& u_max);
 
-const toml::table& document_of(const ScenarioFile& file);
 /// A reader of the section [name] of a document (TableReader::table on its root); nullopt if the
 /// document has none. Throws ConfigError "file:line: name: must be a table (got ...)" if the key
-/// holds something else. The ScenarioFile form also gives nullopt for a file without a document.
+/// holds something else.
 std::optional<TableReader> section_reader(const toml::table& doc, const std::string& file, const char* name);
-std::optional<TableReader> section_reader(const ScenarioFile& file, const char* name);
+
+/// The section readers (one per section; each reads its keys over the shared ones and validates,
+/// ConfigError "file:line: section.key: rule"). Only read_controller_settings calls them.
+MppiSettings mppi_from_doc(const toml::table& doc, const std::string& file, int n);
+LmpcSettings lmpc_from_doc(const toml::table& doc, const std::string& file, int n, LmpcVariant variant);
+PiSettings pi_from_doc(const toml::table& doc, const std::string& file, int n);
+QualitySettings quality_from_doc(const toml::table& doc, const std::string& file, int n);
+EstimatorSettings estimator_from_doc(const toml::table& doc, const std::string& file, const Scenario& sc);
+
+/// Every controller section of a document, read for scenario `sc` (the one read of them).
+ControllerSettings read_controller_settings(const toml::table& doc, const std::string& file, const Scenario& sc);
+/// The file's controller settings; ConfigError when they were read for another span count than its
+/// line's (the scenario was edited without io::with_scenario) or never read.
+const ControllerSettings& controller_settings(const ScenarioFile& file);
+/// The file's document with the keys set over it (ScenarioFile::values): what its controller
+/// sections were read from. For the writers and for locating a message's key.
+toml::table controller_document(const ScenarioFile& file);
+/// throw_located on the file's document: "file:line: key: rule" where the key is in it.
+[[noreturn]] void throw_located(const ScenarioFile& file, const std::string& msg);
 
 }  // namespace r2r::io

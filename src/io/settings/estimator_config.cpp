@@ -14,8 +14,9 @@
 
 namespace r2r::io {
 
-EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
-  const Scenario& sc = f.scenario;
+EstimatorSettings read_estimator_settings(const ScenarioFile& f) { return controller_settings(f).estimator; }
+
+EstimatorSettings estimator_from_doc(const toml::table& doc, const std::string& file, const Scenario& sc) {
   const int n = sc.line.n();
   EstimatorSettings s;
   // Defaults from the sensors: the load cells' sigma, the encoder quantum q / sqrt(12) with
@@ -32,7 +33,7 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
       s.speed_sigma[static_cast<std::size_t>(i)] = std::max(1e-4, q / std::sqrt(12.0));
     }
   }
-  std::optional<TableReader> section = section_reader(f, "estimator");
+  std::optional<TableReader> section = section_reader(doc, file, "estimator");
   if (!section) return s;
   TableReader& r = *section;
   read_keys(r, estimator_keys(), n, s);
@@ -40,7 +41,7 @@ EstimatorSettings read_estimator_settings(const ScenarioFile& f) {
   try {
     s.validate(n);
   } catch (const ConfigError& e) {
-    throw ConfigError(f.path + ": " + e.what());
+    throw ConfigError(file + ": " + e.what());
   }
   return s;
 }

@@ -22,7 +22,7 @@ std::string numbers(const PredictionCheck& c, double dt) {
 PredictionModelChoice prediction_model(const ScenarioFile& file) {
   const Scenario& sc = file.scenario;
   const LineModel model(sc.line);
-  const SharedSettings shared = read_shared_settings(document_of(file), file.path, model.n());
+  const SharedSettings& shared = controller_settings(file).controller;
   const long asked = shared.model_substeps;
   const std::string where = file.path + ": controller.model_substeps";
   const Reference ref = sc.reference();

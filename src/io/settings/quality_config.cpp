@@ -10,12 +10,14 @@
 
 namespace r2r::io {
 
-QualitySettings read_quality_settings(const ScenarioFile& f) {
+QualitySettings read_quality_settings(const ScenarioFile& f) { return controller_settings(f).quality; }
+
+QualitySettings quality_from_doc(const toml::table& doc, const std::string& file, int n) {
   QualitySettings q;
-  std::optional<TableReader> section = section_reader(f, "quality");
+  std::optional<TableReader> section = section_reader(doc, file, "quality");
   if (!section) return q;
   TableReader& r = *section;
-  read_keys(r, quality_keys(), f.scenario.line.n(), q);
+  read_keys(r, quality_keys(), n, q);
   // One width for every span when the entries are equal (band = 0.5 reads as N copies).
   std::vector<double>& w = q.band.width;
   if (std::adjacent_find(w.begin(), w.end(), std::not_equal_to<>()) == w.end()) w.resize(1);

@@ -2,13 +2,12 @@
 #include "r2r/io/section_values.hpp"
 
 #include <algorithm>
-#include <memory>
 
 #include "r2r/error.hpp"
 #include "r2r/io/controllers.hpp"
-#include "r2r/io/quality_config.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/io/suggest.hpp"
+#include "settings/cost_config.hpp"
 #include "toml/toml_reader.hpp"
 
 namespace r2r::io {
@@ -66,8 +65,6 @@ std::string section_of_key(std::string_view key, const std::string& kind, const 
 ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<SectionValue>& values,
                                  const std::string& where) {
   if (values.empty()) return file;
-  const auto& doc = *static_cast<const toml::table*>(file.document.get());
-  auto merged = std::make_shared<toml::table>(doc);
   for (const SectionValue& v : values) {
     if (std::find(controller_sections().begin(), controller_sections().end(), v.section) == controller_sections().end())
       throw ConfigError(where + ": unknown section '" + v.section + "' (one of " + join(controller_sections()) + ")" +
@@ -76,27 +73,21 @@ ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<Sec
     if (std::find(keys.begin(), keys.end(), v.key) == keys.end())
       throw ConfigError(where + ": " + v.section + "." + v.key + ": unknown key of [" + v.section + "]" +
                         did_you_mean(v.key, keys));
-    toml::table one;
     try {
-      one = toml::parse("v = " + v.toml_value, where);
+      (void)toml::parse("v = " + v.toml_value, where);
     } catch (const toml::parse_error& e) {
       throw ConfigError(where + ": " + v.section + "." + v.key + ": not a value (" + std::string(e.description()) + ")");
     }
-    toml::table* target = (*merged)[v.section].as_table();
-    if (target == nullptr) {
-      merged->insert_or_assign(v.section, toml::table{});
-      target = (*merged)[v.section].as_table();
-    }
-    target->insert_or_assign(v.key, *one.get("v"));
   }
   ScenarioFile out = file;
-  out.document = merged;
+  out.values.insert(out.values.end(), values.begin(), values.end());
   try {
+    out.controllers = read_controller_settings(controller_document(out), out.path, out.scenario);
     validate_controller_sections(out);
   } catch (const ConfigError& e) {
     throw ConfigError(where + ": " + e.what());
   }
-  out.scenario.band = read_quality_settings(out).band;  // a [quality] band given here judges the run too
+  out.scenario.band = out.controllers.quality.band;  // a [quality] band given here judges the run too
   return out;
 }
 

@@ -1,4 +1,5 @@
 #include "toml/toml_reader.hpp"
+#include "toml/toml_text.hpp"
 
 #include "r2r/io/suggest.hpp"
 
@@ -210,6 +211,31 @@ void throw_located(const toml::table& doc, const std::string& file, const std::s
     m = rest.rfind(' ', 0) == 0 ? rest.substr(1) : rest;                         // "file: key ..." -> locate
   }
   throw ConfigError(file + source_line(doc, m) + ": " + m);
+}
+
+std::optional<std::string> toml_literal(const toml::node& v) {
+  if (const auto* x = v.as_floating_point()) return toml_text::number(x->get(), true);  // a float stays a float
+  if (const auto* x = v.as_integer()) return std::to_string(x->get());
+  if (const auto* x = v.as_boolean()) return std::string(x->get() ? "true" : "false");
+  if (const auto* x = v.as_string()) return toml_text::quoted(x->get());
+  std::string s;
+  if (const auto* a = v.as_array()) {
+    for (std::size_t i = 0; i < a->size(); ++i) {
+      const std::optional<std::string> e = toml_literal(*a->get(i));
+      if (!e) return std::nullopt;
+      s += (i ? ", " : "") + *e;
+    }
+    return "[" + s + "]";
+  }
+  if (const auto* t = v.as_table()) {
+    for (const auto& [k, x] : *t) {
+      const std::optional<std::string> e = toml_literal(x);
+      if (!e) return std::nullopt;
+      s += (s.empty() ? "" : ", ") + toml_text::quoted(std::string(k.str())) + " = " + *e;
+    }
+    return "{ " + s + " }";
+  }
+  return std::nullopt;
 }
 
 void TableReader::finish() const {

@@ -71,4 +71,8 @@ std::string source_line(const toml::table& doc, const std::string& msg);
 /// starts with "file:line:" is kept; "file: msg" gets its line).
 [[noreturn]] void throw_located(const toml::table& doc, const std::string& file, const std::string& msg);
 
+/// A value as a TOML literal that reads back as the same value (floats as %.17g, kept floats; tables
+/// inline); nullopt for a date or time.
+std::optional<std::string> toml_literal(const toml::node& v);
+
 }  // namespace r2r::io
