@@ -100,24 +100,25 @@ void register_run(CLI::App& app) {
     io::ScenarioFile f = io::load_scenario(o->scenario);
     // --set, then the flags: section values of the kind's sections, read and validated by the
     // sections' readers (a later value of the same key wins: a flag over --set).
+    const io::ControllerKind kind = io::parse_controller_kind(o->controller);  // the grammar, parsed once
     std::vector<io::SectionValue> values;
     std::string where;
     if (!o->set.empty()) {
-      values = parse_set_flags(o->set, o->controller);
+      values = parse_set_flags(o->set, kind);
       where = "--set";
     }
     for (const io::RunFlag& flag : io::run_flags())
       if (const std::optional<std::string>& text = o->flags[flag.name]) {
         where += (where.empty() ? "" : "/") + flag.flag;
-        if (auto v = io::flag_section_value(flag, *text, o->controller, flag.flag)) values.push_back(std::move(*v));
+        if (auto v = io::flag_section_value(flag, *text, kind, flag.flag)) values.push_back(std::move(*v));
       }
     if (!values.empty()) f = io::with_section_values(f, values, where);
     if (!o->band.empty()) set_band(f, o->band);
     if (o->seed) f = io::with_run_seed(std::move(f), *o->seed);
     if (o->noise == "off") f.scenario.plant.noise = false;
-    auto ctrl = io::make_controller(o->controller, f);
+    auto ctrl = io::make_controller(kind, f);
     if (const std::string note = lmpc_note(*ctrl); !note.empty()) std::cerr << "r2r: note: " << note << "\n";
-    if (const io::ControllerKind kind = io::parse_controller_kind(o->controller); kind.kf || (kind.base != "pi" && kind.base != "ff")) {
+    if (kind.kf || (kind.base != "pi" && kind.base != "ff")) {
       const std::string note = io::prediction_model_note(io::prediction_model(f), f.scenario.dt);
       if (!note.empty()) std::cerr << "r2r: note: " << note << "\n";
     }

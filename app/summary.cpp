@@ -15,7 +15,7 @@ void set_band(io::ScenarioFile& f, const std::string& text) {
   f.scenario.band = std::move(b);
 }
 
-std::vector<io::SectionValue> parse_set_flags(const std::vector<std::string>& items, const std::string& kind) {
+std::vector<io::SectionValue> parse_set_flags(const std::vector<std::string>& items, const io::ControllerKind& kind) {
   std::vector<io::SectionValue> out;
   for (const std::string& item : items) {
     const std::size_t eq = item.find('=');

@@ -15,7 +15,7 @@ inline constexpr const char* kBandFlagHelp =
     "outside the band, the band criterion and its MPPI term): 0.5 [N], 2% (of each set-point), 0.5,1,1 (one per "
     "span) or 1,2,2%";
 /// The --set items ("[section.]key=value", value as TOML) for controller kind `kind`.
-std::vector<io::SectionValue> parse_set_flags(const std::vector<std::string>& items, const std::string& kind);
+std::vector<io::SectionValue> parse_set_flags(const std::vector<std::string>& items, const io::ControllerKind& kind);
 /// Parses --band (r2r::parse_band) and makes it the scenario's band; ConfigError naming --band.
 void set_band(io::ScenarioFile& f, const std::string& text);
 

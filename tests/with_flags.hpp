@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "r2r/error.hpp"
+#include "r2r/io/controller_kind.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_keys.hpp"
@@ -20,7 +21,7 @@ inline r2r::io::ScenarioFile with_flags(const r2r::io::ScenarioFile& file,
   for (const auto& [name, text] : flags) {
     const r2r::io::RunFlag* flag = r2r::io::find_run_flag(name);
     if (flag == nullptr) throw r2r::ConfigError("with_flags: no flag named " + name);
-    if (auto v = r2r::io::flag_section_value(*flag, text, kind, flag->flag)) values.push_back(std::move(*v));
+    if (auto v = r2r::io::flag_section_value(*flag, text, r2r::io::parse_controller_kind(kind), flag->flag)) values.push_back(std::move(*v));
   }
   return r2r::io::with_section_values(file, values, "flags");
 }

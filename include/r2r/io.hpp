@@ -3,6 +3,7 @@
 // output files. Link r2r::io (it brings r2r::core). tests/umbrella_headers.sh checks this list.
 #include "r2r/r2r.hpp"
 #include "r2r/io/baseline_config.hpp"
+#include "r2r/io/controller_kind.hpp"
 #include "r2r/io/controller_settings.hpp"
 #include "r2r/io/controllers.hpp"
 #include "r2r/io/csv.hpp"

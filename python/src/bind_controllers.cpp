@@ -262,7 +262,7 @@ std::vector<std::string> kinds() { return io::controller_kinds(); }
 
 // The keywords that are flags (io::run_flags, as `r2r run`'s, with its rules) as section values of
 // the kind's sections (io::flag_section_value), and seed (the run seed: ScenarioFile::run_seed).
-std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const std::string& kind,
+std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const io::ControllerKind& kind,
                                                std::optional<std::uint64_t>& seed) {
   std::vector<io::SectionValue> out;
   for (auto item : kw) {
@@ -344,7 +344,7 @@ std::string toml_literal(const py::handle& v, const std::string& where) {
 }
 }  // namespace
 
-Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw) {
+Settings settings_from(const io::ScenarioFile& file, const io::ControllerKind& kind, const py::dict& kw) {
   Settings out;
   py::dict flags;
   std::vector<io::SectionValue> values;  // the other keys, then the flags (a later one wins, as before)
@@ -533,8 +533,9 @@ void bind_controllers(py::module_& m) {
   m.def(
       "_make_controller",
       [](const PyScenario& s, const std::string& kind, const py::dict& kw) {
-        const Settings st = settings_from(s.file, kind, kw);
-        std::unique_ptr<Controller> c = io::make_controller(kind, st.file);
+        const io::ControllerKind k = io::parse_controller_kind(kind);  // the grammar, parsed once
+        const Settings st = settings_from(s.file, k, kw);
+        std::unique_ptr<Controller> c = io::make_controller(k, st.file);
         return py::cast(std::move(c));
       },
       py::arg("scenario"), py::arg("kind"), py::arg("overrides"));

@@ -57,9 +57,9 @@ ControllerFactory factory_of(const PyScenario& s, const py::handle& spec, const 
                              const std::shared_ptr<ReturnedControllers>& returned) {
   if (py::isinstance<py::tuple>(spec) && py::len(spec) == 2 && py::isinstance<py::str>(spec[py::int_(0)])) {
     const auto kind = spec[py::int_(0)].cast<std::string>();
-    const Settings st = settings_from(s.file, kind, spec[py::int_(1)].cast<py::dict>());
     // The kind parsed once; validated once here (clear error before any thread starts), like the CLI.
     const io::ControllerKind k = io::parse_controller_kind(kind);
+    const Settings st = settings_from(s.file, k, spec[py::int_(1)].cast<py::dict>());
     (void)io::make_controller(k, st.file);
     // The seeded factory of r2r study / wins (io::seeded_controller_factory): the run seed keys the
     // controller's sampling, as `r2r run --seed` does.

@@ -60,7 +60,7 @@ std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const std::st
 struct Settings {
   io::ScenarioFile file;
 };
-Settings settings_from(const io::ScenarioFile& file, const std::string& kind, const py::dict& kw);
+Settings settings_from(const io::ScenarioFile& file, const io::ControllerKind& kind, const py::dict& kw);
 std::vector<std::string> kinds();
 
 }  // namespace r2r::python

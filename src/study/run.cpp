@@ -108,7 +108,7 @@ struct Plan {
     const io::SuiteRow& r = suite->rows[row];
     std::vector<io::SectionValue> extra;
     if (r_scale)
-      if (auto v = io::flag_section_value(*io::find_run_flag("r_scale"), check::fmt(*r_scale), r.kind, "r_scale"))
+      if (auto v = io::flag_section_value(*io::find_run_flag("r_scale"), check::fmt(*r_scale), r.parsed, "r_scale"))
         extra.push_back(std::move(*v));
     if (!r.sections.empty() || !r.values.empty() || !extra.empty())
       f = std::make_shared<const io::ScenarioFile>(io::scenario_for_row(*f, r, extra));
@@ -274,7 +274,7 @@ std::optional<std::string> flag_text(const io::SuiteRow& row, std::string_view f
 }
 /// Sets (or replaces) a row's flag key, as the suite file's key would.
 void set_flag(io::SuiteRow& row, std::string_view flag, const std::string& text) {
-  auto v = io::flag_section_value(*io::find_run_flag(flag), text, row.kind, std::string(flag));
+  auto v = io::flag_section_value(*io::find_run_flag(flag), text, row.parsed, std::string(flag));
   if (!v) return;
   std::erase_if(row.values, [&](const io::SectionValue& o) { return o.section == v->section && o.key == v->key; });
   row.values.push_back(std::move(*v));

@@ -248,23 +248,23 @@ TEST(SettingsSchema, OverridesFollowTheKeyRules) {
   auto text = [](const std::optional<SectionValue>& v) { return v ? v->section + "." + v->key + " = " + v->toml_value : "none"; };
   for (const RunFlag& f : run_flags()) {
     if (f.name == "lambda") {
-      expect_config_error([&] { (void)flag_section_value(f, "0", "mppi", "--lambda"); }, "--lambda: must be > 0", "lambda 0");
-      expect_config_error([&] { (void)flag_section_value(f, "nan", "pi", "--lambda"); }, "finite", "lambda nan");
-      EXPECT_EQ(text(flag_section_value(f, "2.5", "mppi", "--lambda")), "mppi.lambda = 2.5");
+      expect_config_error([&] { (void)flag_section_value(f, "0", parse_controller_kind("mppi"), "--lambda"); }, "--lambda: must be > 0", "lambda 0");
+      expect_config_error([&] { (void)flag_section_value(f, "nan", parse_controller_kind("pi"), "--lambda"); }, "finite", "lambda nan");
+      EXPECT_EQ(text(flag_section_value(f, "2.5", parse_controller_kind("mppi"), "--lambda")), "mppi.lambda = 2.5");
     }
     if (f.name == "horizon") {
-      expect_config_error([&] { (void)flag_section_value(f, "1", "lmpc", "--horizon"); }, "integer in [2, 10000]", "horizon 1");
+      expect_config_error([&] { (void)flag_section_value(f, "1", parse_controller_kind("lmpc"), "--horizon"); }, "integer in [2, 10000]", "horizon 1");
       // One rule (section_for_kind) says where it lands for each kind.
-      EXPECT_EQ(text(flag_section_value(f, "7", "mppi+kf", "--horizon")), "mppi.horizon = 7");
-      EXPECT_EQ(text(flag_section_value(f, "7", "lmpc", "--horizon")), "lmpc.horizon = 7");
-      EXPECT_EQ(text(flag_section_value(f, "7", "lmpc-l1+drive", "--horizon")), "lmpc_l1.horizon = 7");
-      EXPECT_EQ(text(flag_section_value(f, "7", "nmpc", "--horizon")), "lmpc.horizon = 7");
-      EXPECT_EQ(text(flag_section_value(f, "7", "pi", "--horizon")), "none");  // pi has no horizon: not applied
+      EXPECT_EQ(text(flag_section_value(f, "7", parse_controller_kind("mppi+kf"), "--horizon")), "mppi.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", parse_controller_kind("lmpc"), "--horizon")), "lmpc.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", parse_controller_kind("lmpc-l1+drive"), "--horizon")), "lmpc_l1.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", ControllerKind{.base = "nmpc"}, "--horizon")), "lmpc.horizon = 7");
+      EXPECT_EQ(text(flag_section_value(f, "7", parse_controller_kind("pi"), "--horizon")), "none");  // pi has no horizon: not applied
     }
     if (f.name == "cost") {
-      expect_config_error([&] { (void)flag_section_value(f, "l1", "mppi", "--cost"); }, "must be one of", "cost l1");
-      EXPECT_EQ(text(flag_section_value(f, "quadratic+l1", "mppi", "--cost")), "cost.l1 = true");
-      EXPECT_EQ(text(flag_section_value(f, "quadratic", "mppi", "--cost")), "cost.l1 = false");
+      expect_config_error([&] { (void)flag_section_value(f, "l1", parse_controller_kind("mppi"), "--cost"); }, "must be one of", "cost l1");
+      EXPECT_EQ(text(flag_section_value(f, "quadratic+l1", parse_controller_kind("mppi"), "--cost")), "cost.l1 = true");
+      EXPECT_EQ(text(flag_section_value(f, "quadratic", parse_controller_kind("mppi"), "--cost")), "cost.l1 = false");
     }
   }
 }
@@ -681,7 +681,7 @@ std::vector<std::string> table_keys(const std::string& section) {
 std::string flag_text_of(const RunFlag& rf, const std::string& kind, const std::string& toml_value) {
   if (rf.type != RunFlag::Type::kChoice) return toml_value;
   for (const std::string& word : rf.choices) {
-    const std::optional<SectionValue> v = flag_section_value(rf, word, kind, rf.flag);
+    const std::optional<SectionValue> v = flag_section_value(rf, word, parse_controller_kind(kind), rf.flag);
     if (v && v->toml_value == toml_value) return word;
   }
   ADD_FAILURE() << rf.flag << ": no word of the flag gives " << toml_value;
@@ -742,7 +742,7 @@ TEST(SettingsSchema, EveryDocumentedKeyIsRead) {
         try {
           const std::string kind = kind_reading(section);
           const std::optional<SectionValue> v =
-              flag_section_value(*key_flag, flag_text_of(*key_flag, kind, c.value), kind, key_flag->flag);
+              flag_section_value(*key_flag, flag_text_of(*key_flag, kind, c.value), parse_controller_kind(kind), key_flag->flag);
           ASSERT_TRUE(v.has_value()) << name << ": " << key_flag->flag << " does not apply to " << kind;
           EXPECT_EQ(v->section + "." + v->key, name) << key_flag->flag << " for " << kind;
           const ScenarioFile set = with_section_values(file_of(c, without), {*v}, key_flag->flag);
@@ -849,7 +849,7 @@ TEST(SettingsSchema, EveryRunFlagReachesItsSettings) {
     SCOPED_TRACE(rf.flag + " " + it->second.text);
     const ScenarioFile base = scenario(it->second.file);
     const FileFor with = [&](const std::string& kind) {
-      const std::optional<SectionValue> v = flag_section_value(rf, it->second.text, kind, rf.flag);
+      const std::optional<SectionValue> v = flag_section_value(rf, it->second.text, parse_controller_kind(kind), rf.flag);
       EXPECT_TRUE(v.has_value()) << rf.flag << " does not apply to " << kind;
       return v ? with_section_values(base, {*v}, rf.flag) : base;
     };

@@ -10,39 +10,11 @@
 
 #include "r2r/controller.hpp"
 #include "r2r/experiment.hpp"
+#include "r2r/io/controller_kind.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "r2r/mppi.hpp"
 
 namespace r2r::io {
-
-/// Base names accepted by make_controller (without suffixes).
-std::vector<std::string> controller_kinds();
-
-/// A controller kind, parsed: "<base>[+suffix]...", base one of controller_kinds(), suffixes
-/// "+kf" (on a Kalman estimate), "+drive" (plans with [effects.drive]; lmpc, lmpc-l1, mppi
-/// only) and "+effects" (models the scenario's [effects.*]: lmpc, lmpc-l1, mppi; implies what
-/// "+drive" plans with, where the scenario has it), each at most once, in any order; at most
-/// kMaxLength characters.
-struct ControllerKind {
-  static constexpr std::size_t kMaxLength = 64;
-  std::string base;    ///< "mppi", "lmpc", "lmpc-l1", "pi", "ff", "nmpc"
-  bool drive = false;  ///< "+drive"
-  bool kf = false;     ///< "+kf"
-  bool effects = false;  ///< "+effects" (issue 19: the line effects in the controller's model)
-  bool startup = false;  ///< "+startup": the start-up-from-slack sequence around the controller
-  /// "+oracle" (needs "+effects"): the controller reads the plant's TRUE hidden states of the
-  /// effects instead of reconstructing them (ControlInput::plant_effects): an upper bound that no
-  /// real line has; only run_closed_loop (r2r run, wins, study) fills them.
-  bool oracle = false;
-  /// base, then "+drive", "+effects", "+oracle", "+kf", then "+startup" (the order make_controller
-  /// builds them in).
-  std::string canonical() const;
-};
-/// The rule `kind` breaks ("" when valid); fills *out (when given) with the parsed kind. Iterative:
-/// linear in the length, whatever the input.
-std::string controller_kind_rule(const std::string& kind, ControllerKind* out = nullptr);
-/// Parses a kind; throws ConfigError "<what> = 'kind': rule" (the kind quoted, cut to 40 characters).
-ControllerKind parse_controller_kind(const std::string& kind, const std::string& what = "--controller");
 
 /// Reads and validates every controller section of the file ([mppi], [cost], [lmpc], [lmpc_l1],
 /// [pi]) with the rules make_controller applies, including the memory each controller's settings

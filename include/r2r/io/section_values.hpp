@@ -7,6 +7,7 @@
 #include <string_view>
 #include <vector>
 
+#include "r2r/io/controller_kind.hpp"
 #include "r2r/io/scenario_file.hpp"
 
 namespace r2r::io {
@@ -18,14 +19,14 @@ const std::vector<std::string>& controller_sections();
 std::vector<std::string> controller_sections_with_key(std::string_view key);
 /// Where a key that several controller sections have (`found`, e.g. [mppi], [lmpc], [lmpc_l1] for
 /// horizon) lands for controller kind `kind`: the only section, else the kind's own among them
-/// ([lmpc_l1] then [lmpc] for lmpc-l1, [lmpc] for nmpc); "" when none is the kind's. The one rule of
-/// bare keys (section_of_key) and of flags (io::flag_section_value).
-std::string section_for_kind(const std::vector<std::string>& found, const std::string& kind);
+/// (ControllerKind::own_sections: [lmpc_l1] then [lmpc] for lmpc-l1, [lmpc] for nmpc); "" when none
+/// is the kind's. The one rule of bare keys (section_of_key) and of flags (io::flag_section_value).
+std::string section_for_kind(const std::vector<std::string>& found, const ControllerKind& kind);
 /// The section a bare key of controller kind `kind` ("pi", "lmpc+kf", ...) belongs to: the only
 /// controller section with it, else the kind's own section among several ([pi] for pi, [lmpc_l1]
 /// then [lmpc] for lmpc-l1, ...). ConfigError naming `where`, the key and the candidates when none or
 /// several fit.
-std::string section_of_key(std::string_view key, const std::string& kind, const std::string& where);
+std::string section_of_key(std::string_view key, const ControllerKind& kind, const std::string& where);
 /// A copy of `file` with the values set in its controller sections, then validated like the file
 /// (validate_controller_sections): ConfigError "<where>: section.key: rule" on any problem.
 ScenarioFile with_section_values(const ScenarioFile& file, const std::vector<SectionValue>& values,

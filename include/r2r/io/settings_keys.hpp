@@ -50,7 +50,7 @@ std::vector<std::pair<std::string, std::string>> flag_keys_of(std::string_view n
 /// literal (or the key's value of the flag's word: --cost quadratic+l1 is [cost] l1 = true). None
 /// when the kind reads none of the flag's sections (`-c pi --horizon 9`). The text is checked with
 /// the flag's rule first: ConfigError "<where>: must be ... (got ...)".
-std::optional<SectionValue> flag_section_value(const RunFlag& flag, const std::string& text, const std::string& kind,
+std::optional<SectionValue> flag_section_value(const RunFlag& flag, const std::string& text, const ControllerKind& kind,
                                                const std::string& where);
 
 /// One boundary of a numeric key's rule in its table (integers: min - 1, min, max, max + 1;

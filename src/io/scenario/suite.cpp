@@ -125,7 +125,7 @@ SuiteRow read_row(const toml::table& t, const std::string& file, std::size_t k) 
       case RunFlag::Type::kChoice: text = r.string(f.name, "", f.choices); break;
     }
     try {
-      if (auto v = flag_section_value(f, text, row.kind, f.name)) row.values.push_back(std::move(*v));
+      if (auto v = flag_section_value(f, text, row.parsed, f.name)) row.values.push_back(std::move(*v));
     } catch (const ConfigError& e) {
       const std::string m = e.what();  // "name: rule (got ...)": located at the key
       r.fail(f.name, m.substr(f.name.size() + 2));

@@ -315,7 +315,7 @@ const RunFlag* find_run_flag(std::string_view name) {
   return nullptr;
 }
 
-std::optional<SectionValue> flag_section_value(const RunFlag& f, const std::string& text, const std::string& kind,
+std::optional<SectionValue> flag_section_value(const RunFlag& f, const std::string& text, const ControllerKind& kind,
                                                const std::string& where) {
   std::vector<std::string> found;
   for (const FlagKey& k : flag_keys())

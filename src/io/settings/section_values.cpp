@@ -35,19 +35,15 @@ std::vector<std::string> controller_sections_with_key(std::string_view key) {
   return out;
 }
 
-std::string section_for_kind(const std::vector<std::string>& found, const std::string& kind) {
+std::string section_for_kind(const std::vector<std::string>& found, const ControllerKind& kind) {
   if (found.size() == 1) return found[0];
   // Several sections have it: the kind's own section decides ([lmpc_l1] before [lmpc] for lmpc-l1).
-  std::string base = kind.substr(0, kind.find('+'));
-  std::replace(base.begin(), base.end(), '-', '_');
-  std::vector<std::string> own = {base};
-  if (base == "lmpc_l1" || base == "nmpc") own.push_back("lmpc");
-  for (const std::string& s : own)
+  for (const std::string& s : kind.own_sections())
     if (std::find(found.begin(), found.end(), s) != found.end()) return s;
   return "";
 }
 
-std::string section_of_key(std::string_view key, const std::string& kind, const std::string& where) {
+std::string section_of_key(std::string_view key, const ControllerKind& kind, const std::string& where) {
   const std::vector<std::string> found = controller_sections_with_key(key);
   if (found.empty()) {
     std::vector<std::string> all;
