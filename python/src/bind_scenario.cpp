@@ -41,8 +41,8 @@ PyScenario load(const std::string& path) {
 /// and MPPI settings as `r2r run -s scenarios/<which>.toml`); the scenario data is the C++ one.
 PyScenario paper(const std::string& which, const std::string& text) {
   PyScenario s = parse(text, "<" + which + ">");
-  if (which == "paper-tension-step") s.file.scenario = paper_tension_step();
-  else if (which == "paper-speed-up") s.file.scenario = paper_speed_up();
+  if (which == "paper-tension-step") s.file = io::with_scenario(s.file, paper_tension_step());
+  else if (which == "paper-speed-up") s.file = io::with_scenario(s.file, paper_speed_up());
   else throw py::value_error("unknown paper scenario " + which);
   s.origin = which;
   return s;
@@ -83,7 +83,7 @@ PyScenario setstate(const py::tuple& t) {
   if (t.size() != 13 && t.size() != 14) throw py::value_error("Scenario: bad pickle state");  // 13: before dt was settable
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
-  Scenario& sc = s.file.scenario;
+  Scenario sc = s.file.scenario;
   sc.name = t[3].cast<std::string>();
   sc.duration = t[4].cast<double>();
   sc.event_time = t[5].cast<double>();
@@ -97,6 +97,7 @@ PyScenario setstate(const py::tuple& t) {
   if (t[12].is_none()) sc.plant.params.reset();
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
+  s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read again for it
   return s;
 }
 

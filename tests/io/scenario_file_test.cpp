@@ -6,7 +6,10 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/estimator_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/line_generator.hpp"
 #include "r2r/simulation.hpp"
 
 namespace {
@@ -218,6 +221,33 @@ TEST(ScenarioFile, ControllerSectionsAreKeptForTheFactoryAndValidatedAtLoad) {
   EXPECT_FALSE(f.controllers.has("mppi.seed"));
   EXPECT_EQ(r2r::io::make_mppi_settings(f).samples, 64);
   EXPECT_THROW((void)r2r::io::parse_scenario(text + "q = 1\n", "c.toml"), r2r::ConfigError);  // [pi] q: unknown
+}
+
+// The controller sections are read once, for the scenario as read: a scenario edited to another span
+// count without io::with_scenario is refused by the factory (not built with settings sized for the
+// old line), and with_scenario reads them again for the new one, from the file's text and its keys.
+TEST(ScenarioFile, SettingsAreReadForTheLineAndWithScenarioReadsThemAgain) {
+  const auto f = r2r::io::parse_scenario("[reference]\nv0 = 0.01\ntension = 30\n[mppi]\nsamples = 64\n[estimator]\noutput_offset = false\n", "six.toml");
+  ASSERT_EQ(f.controllers.n, 6);
+  r2r::LineGeneratorSettings g;
+  g.spans = 3;
+  const Scenario three = r2r::generate_line(g);
+  r2r::io::ScenarioFile edited = f;
+  edited.scenario = three;
+  try {
+    (void)r2r::io::make_controller("mppi", edited);
+    ADD_FAILURE() << "settings read for 6 spans built a 3-span controller";
+  } catch (const r2r::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("read for 6 spans and the line has 3"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("io::with_scenario"), std::string::npos) << e.what();
+  }
+  const r2r::io::ScenarioFile again = r2r::io::with_scenario(f, three);
+  EXPECT_EQ(again.controllers.n, 3);
+  EXPECT_EQ(again.controllers.mppi.samples, 64);                 // the file's keys, read again
+  EXPECT_FALSE(r2r::io::read_estimator_settings(again).output_offset);
+  EXPECT_EQ(r2r::io::read_estimator_settings(again).tension_sigma.size(), 3u);  // defaults for the new line
+  EXPECT_EQ(r2r::io::make_controller("mppi", again)->n(), 3);
+  EXPECT_EQ(r2r::io::make_controller("lmpc", again)->n(), 3);
 }
 
 }  // namespace

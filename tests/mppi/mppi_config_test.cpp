@@ -4,6 +4,7 @@
 #include <string>
 
 #include "r2r/error.hpp"
+#include "r2r/io/controllers.hpp"
 #include "r2r/io/mppi_config.hpp"
 #include "r2r/io/scenario_file.hpp"
 #include "two_span_scenario.hpp"
@@ -14,6 +15,17 @@ namespace {
 void read(const std::string& extra, MppiSettings& s, CostSpec& c) {
   const ScenarioFile f = r2r_test::two_span_scenario(extra, "test.toml");
   read_mppi_config(f, s, c);
+}
+
+// The run seed (`r2r run --seed S`, a study's seed) keys the sampling unless the file fixes [mppi]
+// seed; without a run seed the file's or MppiSettings' own seed is used.
+TEST(MppiConfig, TheRunSeedKeysTheSamplingUnlessTheFileGivesASeed) {
+  const ScenarioFile plain = r2r_test::two_span_scenario("", "plain.toml");
+  const ScenarioFile fixed = r2r_test::two_span_scenario("[mppi]\nseed = 9\n", "fixed.toml");
+  EXPECT_EQ(make_mppi_settings(plain).seed, MppiSettings{}.seed);
+  EXPECT_EQ(make_mppi_settings(with_run_seed(plain, 3)).seed, 3 * 0x9E3779B97F4A7C15ull + 1);
+  EXPECT_EQ(make_mppi_settings(fixed).seed, 9u);
+  EXPECT_EQ(make_mppi_settings(with_run_seed(fixed, 3)).seed, 9u);
 }
 
 TEST(MppiConfig, ReadsEveryKey) {
