@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "../mppi/cuda_case.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
 #include "r2r/line.hpp"
@@ -29,46 +30,7 @@ namespace {
     if (mppi_cuda_devices(&why) == 0) GTEST_SKIP() << "no CUDA device: " << why; \
   } while (0)
 
-ReferencePoint eq_point(const LineModel& model, const Eigen::VectorXd& t_ref, double v0, double t = 0.0) {
-  const Equilibrium e = model.equilibrium(t_ref, v0);
-  ReferencePoint p;
-  p.t = t;
-  p.v0 = v0;
-  p.T = e.T;
-  p.v = e.v;
-  p.u_eq = e.u;
-  return p;
-}
-
-struct Case {
-  LineModel model{LineParams::paper(6)};
-  double dt = 0.01;
-  std::vector<ReferencePoint> refs;
-  Eigen::VectorXd x;
-  explicit Case(int h) {
-    Eigen::VectorXd t(6);
-    t << 28, 36, 20, 40, 24, 32;
-    for (int i = 0; i < h; ++i) {
-      Eigen::VectorXd ti = t;
-      if (i >= 2) ti[2] = 26.0;
-      refs.push_back(eq_point(model, ti, 0.01 + 0.001 * i, 0.01 * i));
-    }
-    x = Eigen::VectorXd(12);
-    x.head(6) = refs[0].T;
-    x.tail(6) = refs[0].v;
-    x[2] += 3.0;
-    x[7] -= 2e-4;
-  }
-  CostSpec cost(bool all_terms) const {
-    const Eigen::VectorXd q = bryson_q(6, 30.0, 3e5, 0.01, 1.0);
-    if (!all_terms) return CostSpec::quadratic(q);
-    CostSpec c = CostSpec::quadratic_l1(q, q[0]);
-    c.add(std::make_shared<TensionBand>(0.5), 3.0);
-    c.add(std::make_shared<TensionBand>(0.5, true), 2.0);
-    c.add(std::make_shared<TensionLimits>(21.0, 39.0), 50.0);
-    return c;
-  }
-};
+using Case = test::CudaCase;
 
 struct Variant {
   const char* name;
@@ -78,22 +40,10 @@ struct Variant {
 };
 
 MppiSettings settings_of(const Variant& v, MppiBackend b) {
-  MppiSettings s;
-  s.samples = 30000;
-  s.horizon = 8;  // H = 9
-  s.seed = 7;
+  MppiSettings s = test::cuda_settings(30000, 9, 7, v.icdf16, v.limits ? 3.0 : 0.0, v.drive ? 100.0 : 0.0);
   s.backend = b;
   s.iterations = v.iterations;
   s.target_ess = v.target_ess;
-  s.normals = v.icdf16 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
-  if (v.limits) {
-    s.u_min = {-3.0};
-    s.u_max = {3.0};
-  }
-  if (v.drive) {
-    s.rate_limit = {100.0};
-    s.input_delay = true;
-  }
   return s;
 }
 

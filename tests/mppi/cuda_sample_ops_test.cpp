@@ -20,6 +20,7 @@
 #include "mppi/kernels.hpp"
 #include "mppi/sampling.hpp"
 #include "mppi/workspace.hpp"
+#include "cuda_case.hpp"
 #include "mppi_test_util.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
@@ -117,33 +118,10 @@ TEST(CudaSampleOps, GroupNormalsAreTheDocumentedStream) {
 
 // ---- a small line and its workspace: the rollouts ----
 
-struct OpsCase {
-  LineModel model{LineParams::paper(6)};
-  double dt = 0.01;
-  std::vector<ReferencePoint> refs;
-  Eigen::VectorXd x;
-  explicit OpsCase(int h) {
-    for (int i = 0; i < h; ++i) {
-      Eigen::VectorXd t = test::paper_tensions();
-      if (i >= 2) t[2] = 26.0;  // the set-point moves inside the horizon
-      refs.push_back(test::eq_point(model, t, 0.01 + 0.001 * i, 0.01 * i));
-    }
-    x = Eigen::VectorXd(12);
-    x.head(6) = refs[0].T;
-    x.tail(6) = refs[0].v;
-    x[2] += 3.0;
-    x[7] -= 2e-4;
-  }
-  CostSpec cost(bool all_terms) const {
-    const Eigen::VectorXd q = bryson_q(6, 30.0, 3e5, 0.01, 1.0);
-    if (!all_terms) return CostSpec::quadratic(q);
-    CostSpec c = CostSpec::quadratic_l1(q, q[0]);
-    c.add(std::make_shared<TensionBand>(0.5), 3.0);
-    c.add(std::make_shared<TensionBand>(0.5, true), 2.0);
-    c.add(std::make_shared<TensionLimits>(21.0, 39.0), 50.0);
-    c.terminal_weight = 2.0;
-    return c;
-  }
+/// The host tests' case: CudaCase, every term's cost with terminal weight 2.
+struct OpsCase : test::CudaCase {
+  using CudaCase::CudaCase;
+  CostSpec cost(bool all_terms) const { return CudaCase::cost(all_terms, 2.0); }
 };
 
 /// The per-step rows the device kernels read (the controller's prepare_step / prepare_nominal,
@@ -201,33 +179,34 @@ struct RolloutVariant {
   bool all_terms = false, limits = false, drive = false, icdf16 = false, literal = false, absolute = false;
 };
 
-class CudaRollout : public ::testing::TestWithParam<RolloutVariant> {};
-
-// S_k of every sample from rollout_sample (the device's per-thread work) against the oracle's
-// double-precision costs and the fast controller's, on the same noise and nominal; the parts sum
-// to S; applied_du (the update's regenerated perturbation) is the CPU sampling phase's.
-TEST_P(CudaRollout, CostsMatchTheCpuControllersOnTheSameNoise) {
-  const RolloutVariant v = GetParam();
-  const int h = 6;
-  OpsCase c(h);
-  MppiSettings s;
-  s.samples = 256;
-  s.horizon = h - 1;  // h = Algorithm 1's H
-  s.seed = 42;
-  s.normals = v.icdf16 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
+/// A variant's settings (test::cuda_settings): torque limits +-2 N m, the drive's rate limit
+/// 150 N m/s (1.5 N m per step) with the input delay, the literal cost integration (lambda 200),
+/// the absolute control cost.
+MppiSettings variant_settings(const RolloutVariant& v, int h, int samples, std::uint64_t seed) {
+  MppiSettings s = test::cuda_settings(samples, h, seed, v.icdf16, v.limits ? 2.0 : 0.0, v.drive ? 150.0 : 0.0);
   if (v.literal) {
     s.cost_integration = CostIntegration::kLiteral;
     s.lambda = 200.0;
   }
   if (v.absolute) s.control_cost = ControlCostReference::kAbsolute;
-  if (v.limits) {
-    s.u_min = {-2.0};
-    s.u_max = {2.0};
-  }
-  if (v.drive) {
-    s.rate_limit = {150.0};  // 1.5 N m per step
-    s.input_delay = true;
-  }
+  return s;
+}
+
+/// The parameterised tests over the variants, on the case of h = 6 points.
+class CudaVariantTest : public ::testing::TestWithParam<RolloutVariant> {
+ protected:
+  static constexpr int h = 6;
+  const RolloutVariant v = GetParam();
+  OpsCase c{h};
+};
+
+class CudaRollout : public CudaVariantTest {};
+
+// S_k of every sample from rollout_sample (the device's per-thread work) against the oracle's
+// double-precision costs and the fast controller's, on the same noise and nominal; the parts sum
+// to S; applied_du (the update's regenerated perturbation) is the CPU sampling phase's.
+TEST_P(CudaRollout, CostsMatchTheCpuControllersOnTheSameNoise) {
+  const MppiSettings s = variant_settings(v, h, 256, 42);
   const CostSpec cost = c.cost(v.all_terms);
   md::Workspace ws(c.model, c.dt, s, cost);
   const mc::EngineConfig cfg = mc::make_engine_config(ws);
@@ -436,35 +415,20 @@ struct SerialDeviceStep {
   }
 };
 
-class CudaSerialStep : public ::testing::TestWithParam<RolloutVariant> {};
+class CudaSerialStep : public CudaVariantTest {};
 
 // The serial form of the device step against MppiController (CPU) over three steps, each from the
 // CPU's nominal and last torque: the plan within 2e-3 (1 + |u|) N m, ESS 1e-3, the minimum 1e-4
 // (the fast controller against the oracle: tests/mppi/mppi_test.cpp). every_term also searches the
 // ESS temperature (target 60) with 2 iterations.
 TEST_P(CudaSerialStep, ComposesIntoTheCpuStep) {
-  const RolloutVariant v = GetParam();
-  const int h = 6;
-  OpsCase c(h);
-  MppiSettings s;
-  s.samples = 1500;
-  s.horizon = h - 1;  // h = Algorithm 1's H
-  s.seed = 3;
-  s.normals = v.icdf16 ? NormalTransform::kIcdf16 : NormalTransform::kBoxMuller;
+  MppiSettings s = variant_settings(v, h, 1500, 3);
   const bool search = v.all_terms && !v.drive;
   if (search) {
     s.target_ess = 60.0;
     s.iterations = 2;
   }
-  if (v.limits) {
-    s.u_min = {-2.0};
-    s.u_max = {2.0};
-  }
-  if (v.drive) {
-    s.rate_limit = {150.0};
-    s.input_delay = true;
-    s.iterations = 2;
-  }
+  if (v.drive) s.iterations = 2;
   const CostSpec cost = c.cost(v.all_terms);
   md::Workspace ws(c.model, c.dt, s, cost);
   const SerialDeviceStep dev(ws);

@@ -1,17 +1,18 @@
 #pragma once
 // Private to r2r_core: the vectorisable kernels of the fast MPPI (Philox4x32-10, Box-Muller with
 // float polynomial log/sin/cos, exp). Written as plain loops over sample lanes that GCC/Clang
-// vectorise with the project's -O3 -march=native (no -ffast-math needed: no libm calls). Every
+// vectorise with the project's -O3 -march=native (no -ffast-math needed: no libm calls); the scalar
+// transforms are backend/scalar_kernels.hpp's, which the CUDA backend shares. Every
 // CPU backend (backend.hpp) and the shared phase code use them; the AVX-512 backend's intrinsic
 // forms of the same kernels are in backend/avx512/simd.hpp.
 #include <bit>
 #include <cmath>
 #include <cstdint>
 
+#include "backend/scalar_kernels.hpp"  // fast_log, fast_sqrt, fast_sincos_2pi, fast_exp_neg
 #include "icdf16_table.hpp"
 
 namespace r2r::mppi_detail {
-
 
 inline constexpr std::uint32_t kPhiloxM0 = 0xD2511F53u;
 inline constexpr std::uint32_t kPhiloxM1 = 0xCD9E8D57u;
@@ -19,91 +20,9 @@ inline constexpr std::uint32_t kPhiloxW0 = 0x9E3779B9u;
 inline constexpr std::uint32_t kPhiloxW1 = 0xBB67AE85u;
 inline constexpr int kPhiloxRounds = 10;
 
-/// Uniform in (0, 1] from the top 24 bits (for the logarithm).
-inline float uniform_open0(std::uint32_t w) { return static_cast<float>((w >> 8) + 1u) * 0x1.0p-24f; }
-/// Uniform in [0, 1) from the top 24 bits (for the angle).
-inline float uniform_open1(std::uint32_t w) { return static_cast<float>(w >> 8) * 0x1.0p-24f; }
+/// The double forms of scalar_kernels.hpp's uniform_open0 / uniform_open1 (the oracle's stream).
 inline double uniform_open0_d(std::uint32_t w) { return static_cast<double>((w >> 8) + 1u) * 0x1.0p-24; }
 inline double uniform_open1_d(std::uint32_t w) { return static_cast<double>(w >> 8) * 0x1.0p-24; }
-
-/// Natural log for x in [2^-24, 1] (Cephes logf polynomial, ~1 ulp), branch-free.
-inline float fast_log(float x) {
-  const std::uint32_t bits = std::bit_cast<std::uint32_t>(x);
-  float e = static_cast<float>(static_cast<int>(bits >> 23) - 126);
-  float m = std::bit_cast<float>((bits & 0x007fffffu) | 0x3f000000u);  // [0.5, 1)
-  const bool small = m < 0.707106781186547524f;
-  e = small ? e - 1.0f : e;
-  m = small ? m + m - 1.0f : m - 1.0f;
-  const float z = m * m;
-  float y = 7.0376836292e-2f;
-  y = y * m - 1.1514610310e-1f;
-  y = y * m + 1.1676998740e-1f;
-  y = y * m - 1.2420140846e-1f;
-  y = y * m + 1.4249322787e-1f;
-  y = y * m - 1.6668057665e-1f;
-  y = y * m + 2.0000714765e-1f;
-  y = y * m - 2.4999993993e-1f;
-  y = y * m + 3.3333331174e-1f;
-  y = y * m * z;
-  y += -2.12194440e-4f * e;
-  y += -0.5f * z;
-  return m + y + 0.693359375f * e;
-}
-
-/// sqrt(y) for y >= 0 via three Newton steps on the reciprocal square root (vectorises without
-/// -fno-math-errno). Relative error ~1e-7; sqrt(0) = 0.
-inline float fast_sqrt(float y) {
-  float r = std::bit_cast<float>(0x5f3759dfu - (std::bit_cast<std::uint32_t>(y) >> 1));
-  // Relative error of the initial guess up to 3.4e-2 -> 1.7e-3 -> 4.5e-6 -> 3e-11 (float-limited).
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
-  return y * r;
-}
-
-/// cos(2 pi u) and sin(2 pi u) for u in [0, 1): fold to |b| <= 1/4, Taylor to degree 12/11.
-inline void fast_sincos_2pi(float u, float& c, float& s) {
-  float a = u - 0.5f;  // cos(2 pi u) = -cos(2 pi a), sin(2 pi u) = -sin(2 pi a)
-  const bool hi = a > 0.25f, lo = a < -0.25f;
-  const float b = hi ? 0.5f - a : (lo ? -0.5f - a : a);  // sin(2 pi b) = sin(2 pi a)
-  const float sign_c = (hi || lo) ? 1.0f : -1.0f;         // cos(2 pi u) = sign_c cos(2 pi b)
-  const float t = b * 6.28318530717958648f;
-  const float t2 = t * t;
-  float sp = -2.5052108385e-8f;  // -1/11!
-  sp = sp * t2 + 2.7557319224e-6f;
-  sp = sp * t2 - 1.9841269841e-4f;
-  sp = sp * t2 + 8.3333333333e-3f;
-  sp = sp * t2 - 1.6666666667e-1f;
-  sp = sp * t2 + 1.0f;
-  float cp = 2.0876756988e-9f;  // 1/12!
-  cp = cp * t2 - 2.7557319224e-7f;
-  cp = cp * t2 + 2.4801587302e-5f;
-  cp = cp * t2 - 1.3888888889e-3f;
-  cp = cp * t2 + 4.1666666667e-2f;
-  cp = cp * t2 - 0.5f;
-  cp = cp * t2 + 1.0f;
-  s = -(t * sp);
-  c = sign_c * cp;
-}
-
-/// exp(x) for x <= 0 (Cephes expf); returns 0 below -87 (and for -inf).
-inline float fast_exp_neg(float x) {
-  const bool under = !(x >= -87.0f);  // also NaN -> 0
-  x = under ? 0.0f : x;
-  const float n = std::floor(x * 1.44269504088896341f + 0.5f);
-  float r = x - n * 0.693359375f;
-  r = r - n * -2.12194440e-4f;
-  const float z = r * r;
-  float p = 1.9875691500e-4f;
-  p = p * r + 1.3981999507e-3f;
-  p = p * r + 8.3334519073e-3f;
-  p = p * r + 4.1665795894e-2f;
-  p = p * r + 1.6666665459e-1f;
-  p = p * r + 5.0000001201e-1f;
-  p = p * z + r + 1.0f;
-  const float scale = std::bit_cast<float>(static_cast<std::uint32_t>(static_cast<int>(n) + 127) << 23);
-  return under ? 0.0f : p * scale;
-}
 
 /// The icdf16 normal of the low 16 bits h of w: Phi^-1((h + 1/2) / 65536) by the octave
 /// polynomials of icdf16_table.hpp (within 1.5e-6 of the exact quantile; exactly odd:

@@ -5,19 +5,8 @@
 namespace r2r::mppi_detail::avx512 {
 
 const CpuBackend& backend() {
-  static const CpuBackend table = {
-      .name = "avx512",
-      .sample_noise = &sample_noise,
-      .rollout_nominal = &rollout_block_fused,
-      .block_weights = &block_weights,
-      .weighted_row_sums = &weighted_row_sums,
-      .ess_at = &ess_at,
-      .regenerate_weighted_sums = &regenerate_weighted_sums,
-      .mppi_normals_fast = &mppi_normals_fast,
-      .icdf16_words16 = &icdf16_words16,
-      .box_muller_words16 = &box_muller_words16,
-      .philox_lanes = &philox_lanes,
-  };
+  static const CpuBackend table =
+      cpu_backend_table("avx512", &rollout_block_fused, &weighted_row_sums, &regenerate_weighted_sums);
   return table;
 }
 

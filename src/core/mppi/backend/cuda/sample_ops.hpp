@@ -6,25 +6,21 @@
 // allocates, throws or touches CUDA's runtime API, so this header builds with or without nvcc.
 //
 //  * noise: Philox4x32-10 through Random123 (the CPU path's counters, (k, g, iteration, step),
-//    key = seed), then the CPU portable path's float transforms (Box-Muller with the Cephes
-//    logf polynomial, Newton rsqrt and the Taylor sin/cos; icdf16 by the octave polynomials);
+//    key = seed), then the CPU's float transforms (Box-Muller with the Cephes logf polynomial,
+//    Newton rsqrt and the Taylor sin/cos: the very functions, ../scalar_kernels.hpp; icdf16 by the
+//    octave polynomials);
 //  * the clamped perturbation of a flat row (torque limits; the rate limit / input delay along
 //    the sequence);
 //  * one rollout of a sample: every built-in cost term (quadratic, l1_tension, band, band_count,
 //    limits), the control part of q~ (eq. 13), explicit Euler on eq. (10), phi at x_H;
-//  * the weight of one sample (fast_exp_neg, as the CPU) and the ESS temperature search
-//    (temperature_for_ess of common.hpp, the same operations, for a device-side ESS).
+//  * the weight of one sample (fast_exp_neg) and the ESS temperature search (temperature_search,
+//    which common.hpp's temperature_for_ess is), both the CPU's functions (../scalar_kernels.hpp).
 #include <Random123/philox.h>
 
 #include <cstdint>
 #include <cstring>
 
-#if defined(__CUDACC__)
-#define R2R_HD __host__ __device__ inline
-#else
-#include <cmath>
-#define R2R_HD inline
-#endif
+#include "../scalar_kernels.hpp"  // R2R_HD; the float transforms, the weights' exp, the ESS search
 
 namespace r2r::mppi_cuda {
 
@@ -88,25 +84,9 @@ struct StepView {
   std::uint32_t step = 0, iteration = 0;
 };
 
-// ---- bit helpers (no std::bit_cast / countl_zero in device code) ----
-R2R_HD std::uint32_t float_bits(float x) {
-#if defined(__CUDA_ARCH__)
-  return __float_as_uint(x);
-#else
-  std::uint32_t u;
-  std::memcpy(&u, &x, sizeof u);
-  return u;
-#endif
-}
-R2R_HD float bits_float(std::uint32_t u) {
-#if defined(__CUDA_ARCH__)
-  return __uint_as_float(u);
-#else
-  float x;
-  std::memcpy(&x, &u, sizeof x);
-  return x;
-#endif
-}
+// ---- bit helpers (no countl_zero in device code) ----
+using mppi_detail::bits_float;
+using mppi_detail::float_bits;
 /// Index of the highest set bit of x > 0.
 R2R_HD int bit_length_minus1(std::uint32_t x) {
 #if defined(__CUDA_ARCH__)
@@ -129,72 +109,12 @@ R2R_HD void philox_words(std::uint32_t sample, std::uint32_t g, std::uint32_t it
   out[3] = r[3];
 }
 
-/// Natural log for x in [2^-24, 1] (the CPU's fast_log: Cephes logf polynomial).
-R2R_HD float hd_log(float x) {
-  const std::uint32_t bits = float_bits(x);
-  float e = static_cast<float>(static_cast<int>(bits >> 23) - 126);
-  float m = bits_float((bits & 0x007fffffu) | 0x3f000000u);
-  const bool small = m < 0.707106781186547524f;
-  e = small ? e - 1.0f : e;
-  m = small ? m + m - 1.0f : m - 1.0f;
-  const float z = m * m;
-  float y = 7.0376836292e-2f;
-  y = y * m - 1.1514610310e-1f;
-  y = y * m + 1.1676998740e-1f;
-  y = y * m - 1.2420140846e-1f;
-  y = y * m + 1.4249322787e-1f;
-  y = y * m - 1.6668057665e-1f;
-  y = y * m + 2.0000714765e-1f;
-  y = y * m - 2.4999993993e-1f;
-  y = y * m + 3.3333331174e-1f;
-  y = y * m * z;
-  y += -2.12194440e-4f * e;
-  y += -0.5f * z;
-  return m + y + 0.693359375f * e;
-}
-
-/// sqrt(y), y >= 0 (the CPU's fast_sqrt: three Newton steps on the reciprocal square root).
-R2R_HD float hd_sqrt(float y) {
-  float r = bits_float(0x5f3759dfu - (float_bits(y) >> 1));
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
-  r = r * (1.5f - 0.5f * y * r * r);
-  return y * r;
-}
-
-/// cos(2 pi u), sin(2 pi u) for u in [0, 1) (the CPU's fast_sincos_2pi).
-R2R_HD void hd_sincos_2pi(float u, float& c, float& s) {
-  const float a = u - 0.5f;
-  const bool hi = a > 0.25f, lo = a < -0.25f;
-  const float b = hi ? 0.5f - a : (lo ? -0.5f - a : a);
-  const float sign_c = (hi || lo) ? 1.0f : -1.0f;
-  const float t = b * 6.28318530717958648f;
-  const float t2 = t * t;
-  float sp = -2.5052108385e-8f;
-  sp = sp * t2 + 2.7557319224e-6f;
-  sp = sp * t2 - 1.9841269841e-4f;
-  sp = sp * t2 + 8.3333333333e-3f;
-  sp = sp * t2 - 1.6666666667e-1f;
-  sp = sp * t2 + 1.0f;
-  float cp = 2.0876756988e-9f;
-  cp = cp * t2 - 2.7557319224e-7f;
-  cp = cp * t2 + 2.4801587302e-5f;
-  cp = cp * t2 - 1.3888888889e-3f;
-  cp = cp * t2 + 4.1666666667e-2f;
-  cp = cp * t2 - 0.5f;
-  cp = cp * t2 + 1.0f;
-  s = -(t * sp);
-  c = sign_c * cp;
-}
-
 /// Box-Muller of one word pair: zc = sqrt(-2 ln u1) cos(2 pi u2), zs = ... sin, with
 /// u1 = ((a >> 8) + 1) 2^-24 in (0, 1], u2 = (b >> 8) 2^-24 in [0, 1).
 R2R_HD void box_muller(std::uint32_t a, std::uint32_t b, float& zc, float& zs) {
-  const float u1 = static_cast<float>((a >> 8) + 1u) * 0x1.0p-24f;
-  const float u2 = static_cast<float>(b >> 8) * 0x1.0p-24f;
-  const float rad = hd_sqrt(-2.0f * hd_log(u1));
+  const float rad = mppi_detail::fast_sqrt(-2.0f * mppi_detail::fast_log(mppi_detail::uniform_open0(a)));
   float c, s;
-  hd_sincos_2pi(u2, c, s);
+  mppi_detail::fast_sincos_2pi(mppi_detail::uniform_open1(b), c, s);
   zc = rad * c;
   zs = rad * s;
 }
@@ -388,23 +308,7 @@ R2R_HD float applied_du(const Problem& p, const StepView& s, std::uint32_t k, in
 
 // ---- weights ----
 /// exp(x) for x <= 0 (the CPU's fast_exp_neg, Cephes expf); 0 below -87, for -inf and NaN.
-R2R_HD float exp_neg(float x) {
-  const bool under = !(x >= -87.0f);
-  x = under ? 0.0f : x;
-  const float nn = floorf(x * 1.44269504088896341f + 0.5f);
-  float r = x - nn * 0.693359375f;
-  r = r - nn * -2.12194440e-4f;
-  const float z = r * r;
-  float q = 1.9875691500e-4f;
-  q = q * r + 1.3981999507e-3f;
-  q = q * r + 8.3334519073e-3f;
-  q = q * r + 4.1665795894e-2f;
-  q = q * r + 1.6666665459e-1f;
-  q = q * r + 5.0000001201e-1f;
-  q = q * z + r + 1.0f;
-  const float scale = bits_float(static_cast<std::uint32_t>(static_cast<int>(nn) + 127) << 23);
-  return under ? 0.0f : q * scale;
-}
+R2R_HD float exp_neg(float x) { return mppi_detail::fast_exp_neg(x); }
 
 /// Eq. (11) weight of one sample relative to the minimum m at 1/T = inv_t (0 for S = +inf).
 R2R_HD float sample_weight(float cost, float m, float inv_t) { return exp_neg(-(cost - m) * inv_t); }
@@ -445,100 +349,8 @@ R2R_HD void clamp_nominal_roller(int n, int h, int r, double* nominal, const dou
   }
 }
 
-// ---- the ESS temperature search (common.hpp's temperature_for_ess, the same operations) ----
-R2R_HD double ess_log(double x) {
-#if defined(__CUDA_ARCH__)
-  return ::log(x);
-#else
-  return std::log(x);
-#endif
-}
-R2R_HD double ess_exp(double x) {
-#if defined(__CUDA_ARCH__)
-  return ::exp(x);
-#else
-  return std::exp(x);
-#endif
-}
-
-/// Temperature T with ESS(T) ~ target: the Illinois regula falsi on ln T of
-/// mppi_detail::temperature_for_ess (started at T = spread, bracketed by x10, x100, ... within
-/// [spread 1e-6, spread 1e6], |f| < 1e-4 or bracket < 1e-7, at most 40 evaluations). In a kernel
-/// every thread of the block runs it with the same values (ess_of is a block reduction).
-template <class EssOf>
-R2R_HD double temperature_search(double target, double spread, EssOf& ess_of) {
-  const double kTol = 1e-4;
-  if (!(spread > 0.0) || !(spread <= 1.7976931348623157e308)) return 1.0;  // also NaN, inf
-  const double lt = ess_log(target);
-  auto f = [&](double y) {
-    const double e = ess_of(ess_exp(y));
-    return (e > 0.0 ? ess_log(e) : -1e300) - lt;
-  };
-  double a = ess_log(spread * 1e-6), b = ess_log(spread * 1e6);
-  const double y0 = ess_log(spread);
-  const double f0 = f(y0);
-  int evals = 1;
-  double fa = 0.0, fb = 0.0;
-  if (f0 == 0.0) return ess_exp(y0);
-  const double ln10 = ess_log(10.0);
-  if (f0 > 0.0) {
-    b = y0;
-    fb = f0;
-    double step = ln10, y = y0;
-    for (;;) {
-      y = y - step > a ? y - step : a;
-      const double fy = f(y);
-      ++evals;
-      if (fy <= 0.0 || y <= a) {
-        a = y;
-        fa = fy;
-        break;
-      }
-      b = y;
-      fb = fy;
-      step *= 2.0;
-    }
-    if (fa > 0.0) return ess_exp(a);
-  } else {
-    a = y0;
-    fa = f0;
-    double step = ln10, y = y0;
-    for (;;) {
-      y = y + step < b ? y + step : b;
-      const double fy = f(y);
-      ++evals;
-      if (fy >= 0.0 || y >= b) {
-        b = y;
-        fb = fy;
-        break;
-      }
-      a = y;
-      fa = fy;
-      step *= 2.0;
-    }
-    if (fb < 0.0) return ess_exp(b);
-  }
-  int side = 0;
-  double y = 0.5 * (a + b);
-  while (evals < 40) {
-    y = (fa * b - fb * a) / (fa - fb);
-    if (!(y > a && y < b)) y = 0.5 * (a + b);
-    const double fy = f(y);
-    ++evals;
-    if ((fy < 0.0 ? -fy : fy) < kTol || b - a < 1e-7) break;
-    if ((fy < 0.0) == (fa < 0.0)) {
-      a = y;
-      fa = fy;
-      if (side == -1) fb *= 0.5;
-      side = -1;
-    } else {
-      b = y;
-      fb = fy;
-      if (side == 1) fa *= 0.5;
-      side = 1;
-    }
-  }
-  return ess_exp(y);
-}
+// ---- the ESS temperature search: the CPU's (scalar_kernels.hpp); in a kernel every thread of
+// the block runs it with the same values (ess_of is a block reduction) ----
+using mppi_detail::temperature_search;
 
 }  // namespace r2r::mppi_cuda

@@ -7,19 +7,9 @@
 namespace r2r::mppi_detail::portable {
 
 const CpuBackend& backend() {
-  static const CpuBackend table = {
-      .name = "portable",
-      .sample_noise = &sample_noise,
-      .rollout_nominal = &rollout_block_generic,
-      .block_weights = &block_weights,
-      .weighted_row_sums = &weighted_row_sums_reference,
-      .ess_at = &ess_at,
-      .regenerate_weighted_sums = nullptr,  // the ESS path re-samples the needed lane groups
-      .mppi_normals_fast = &mppi_normals_fast,
-      .icdf16_words16 = &icdf16_words16,
-      .box_muller_words16 = &box_muller_words16,
-      .philox_lanes = &philox_lanes,
-  };
+  // The ESS path has no regeneration here: it re-samples the needed lane groups.
+  static const CpuBackend table =
+      cpu_backend_table("portable", &rollout_block_generic, &weighted_row_sums_reference, nullptr);
   return table;
 }
 
