@@ -24,6 +24,7 @@
 
 #include "csv_cells.hpp"
 
+#include "cli_run.hpp"
 #include "shell_util.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "temp_dir_test.hpp"
@@ -32,7 +33,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kCli = R2R_CLI_PATH;
+const std::string kCli = r2r_test::cli_path();
 const std::string kTensionStep = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-tension-step.toml";
 const std::string kSpeedUp = std::string(R2R_SOURCE_DIR) + "/scenarios/paper-speed-up.toml";
 
@@ -40,33 +41,16 @@ using r2r_test::quote;
 
 using r2r_test::slurp;
 
-struct Result {
-  int status = -1;  ///< exit status (or -1 if not exited normally)
-  std::string out, err;
-};
+using Result = r2r_test::CliResult;
 
-class Cli : public r2r_test::TempDirTest {
+class Cli : public r2r_test::CliTest {
  protected:
-  Cli() : TempDirTest("cli") {}
+  Cli() : CliTest("cli", 0) {}
   std::string path(const std::string& name) const { return (dir_ / name).string(); }
   std::string write(const std::string& name, const std::string& text) const {
     const std::string p = path(name);
     std::ofstream(p, std::ios::binary) << text;
     return p;
-  }
-  // Runs `r2r <args>` inside the temp dir; args are passed through the shell as written.
-  Result r2r(const std::string& args) const {
-    const std::string out = path(".stdout"), err = path(".stderr");
-    const std::string cmd = "cd " + quote(dir_.string()) + " && " + quote(kCli) + " " + args + " >" + quote(out) +
-                            " 2>" + quote(err);
-    const int raw = std::system(cmd.c_str());
-    Result r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    fs::remove(out);
-    fs::remove(err);
-    return r;
   }
   // Asserts the bad-input contract for a simulate/run invocation writing to `out`.
   void expect_bad_input(const std::string& args, const std::string& out, const std::vector<std::string>& pieces) {
@@ -104,26 +88,18 @@ struct Csv {
   std::vector<std::string> header;
   std::vector<std::vector<double>> rows;
   std::vector<std::vector<std::string>> cells;
-  int col(const std::string& name) const {
-    for (std::size_t c = 0; c < header.size(); ++c)
-      if (header[c] == name) return static_cast<int>(c);
-    ADD_FAILURE() << "no column " << name;
-    return 0;
-  }
+  int col(const std::string& name) const { return r2r::test::column_of(header, name); }
 };
 
-using r2r::test::split_csv_line;
-
+/// The file's cells, and each as a number (rows).
 Csv read_csv(const std::string& path) {
+  r2r::test::CsvCells t = r2r::test::read_csv_cells(path);
   Csv csv;
-  std::ifstream in(path);
-  std::string line;
-  if (!std::getline(in, line)) return csv;
-  csv.header = split_csv_line(line);
-  while (std::getline(in, line)) {
-    csv.cells.push_back(split_csv_line(line));
+  csv.header = std::move(t.header);
+  csv.cells = std::move(t.rows);
+  for (const auto& cells : csv.cells) {
     std::vector<double> row;
-    for (const auto& c : csv.cells.back()) row.push_back(std::strtod(c.c_str(), nullptr));
+    for (const auto& c : cells) row.push_back(std::strtod(c.c_str(), nullptr));
     csv.rows.push_back(row);
   }
   return csv;

@@ -8,6 +8,7 @@
 #include <string>
 #include <sys/wait.h>
 
+#include "cli_run.hpp"
 #include "r2r/mppi.hpp"
 #include "shell_util.hpp"
 #include "temp_dir_test.hpp"
@@ -16,16 +17,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-class CudaBackendCli : public r2r_test::TempDirTest {
+class CudaBackendCli : public r2r_test::CliTest {
  protected:
-  CudaBackendCli() : TempDirTest("cuda_cli") {}
+  CudaBackendCli() : CliTest("cuda_cli", 0) {}
   int run(const std::string& args, std::string& err) const {
-    const fs::path e = dir_ / ".stderr";
-    const std::string cmd = "cd " + r2r_test::quote(dir_.string()) + " && " + r2r_test::quote(R2R_CLI_PATH) + " " + args +
-                            " >/dev/null 2>" + r2r_test::quote(e.string());
-    const int raw = std::system(cmd.c_str());
-    err = r2r_test::slurp(e);
-    return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    const r2r_test::CliResult r = r2r(args);
+    err = r.err;
+    return r.status;
   }
 };
 

@@ -3,6 +3,7 @@
 // in-limit torques.
 #include <gtest/gtest.h>
 
+#include "effects/effects_test_util.hpp"
 #include "with_flags.hpp"
 
 #include <cmath>
@@ -41,31 +42,18 @@ TEST(EffectsKind, Grammar) {
   EXPECT_NE(rule("mppi+efects").find("+effects"), std::string::npos);  // the suggestion
 }
 
-io::ScenarioFile short_file(const std::string& name, int steps) {
-  io::ScenarioFile f = io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
-  f.scenario.duration = steps * f.scenario.dt;
-  return f;
-}
+using effects_test::shipped_scenario;
 
 // No rollout effect in the scenario (the paper's, and one with only a rate limit and a delay,
 // which +effects plans with as +drive does): the same trajectory bit for bit.
 TEST(EffectsKind, NoEffectIsMppiBitForBit) {
-  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "256"}}); };
-  const io::ScenarioFile paper = short_file("paper-tension-step.toml", 60);
-  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", ov(paper)));
-  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects", ov(paper)));
-  EXPECT_EQ(a.u, b.u);
-  EXPECT_EQ(a.x, b.x);
-  const io::ScenarioFile drive = short_file("real-drive-rate-delay.toml", 60);
-  const Trajectory c = run_closed_loop(drive.scenario, *io::make_controller("mppi+drive", ov(drive)));
-  const Trajectory d = run_closed_loop(drive.scenario, *io::make_controller("mppi+effects", ov(drive)));
-  EXPECT_EQ(c.u, d.u);
-  EXPECT_EQ(c.x, d.x);
+  effects_test::expect_same_run(shipped_scenario("paper-tension-step.toml", 60), "mppi", "mppi+effects");
+  effects_test::expect_same_run(shipped_scenario("real-drive-rate-delay.toml", 60), "mppi+drive", "mppi+effects");
 }
 
 TEST(EffectsKind, SettingsItBuilds) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "64"}}); };
-  const io::ScenarioFile f = short_file("real-backlash.toml", 5);
+  const io::ScenarioFile f = shipped_scenario("real-backlash.toml", 5);
   auto c = io::make_controller("mppi+effects", ov(f));
   const auto* m = dynamic_cast<const MppiController*>(c.get());
   ASSERT_NE(m, nullptr);
@@ -80,7 +68,7 @@ TEST(EffectsKind, SettingsItBuilds) {
 TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "128"}}); };
   for (const char* name : {"real-backlash.toml", "real-slack-startup.toml", "real-rewind.toml"}) {
-    io::ScenarioFile f = short_file(name, 80);
+    io::ScenarioFile f = shipped_scenario(name, 80);
     f.scenario.event_time = std::min(f.scenario.event_time, 0.2);
     for (const char* kind : {"mppi+effects", "mppi+effects+kf"}) {
       auto c = io::make_controller(kind, ov(f));
@@ -97,7 +85,7 @@ TEST(EffectsKind, ClosedLoopsStayFiniteAndInLimits) {
 // EstimatingController clamped it.
 TEST(EffectsKind, KalmanOffsetCorrectionStaysInLimits) {
   const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "128"}}); };
-  const io::ScenarioFile f = short_file("real-slack-startup.toml", 500);
+  const io::ScenarioFile f = shipped_scenario("real-slack-startup.toml", 500);
   for (const char* kind : {"mppi+kf", "lmpc+kf", "mppi+effects+kf"}) {
     auto c = io::make_controller(kind, ov(f));
     const TorqueBounds lim = c->torque_limits();

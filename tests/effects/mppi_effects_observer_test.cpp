@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "effects/effects_test_util.hpp"
 #include "model/plant_effects.hpp"
 #include "r2r/effects_model.hpp"
 #include "r2r/line.hpp"
@@ -14,35 +15,7 @@
 namespace r2r {
 namespace {
 
-struct LineRun {
-  LineModel model{LineParams::paper(6)};
-  double dt = 0.01, v0 = 0.01;
-  LineEffects fx;
-  Eigen::VectorXd x0, u_eq;
-  LineRun() {
-    Eigen::VectorXd t(6);
-    t << 28, 36, 20, 40, 24, 32;
-    const Equilibrium e = model.equilibrium(t, v0);
-    x0.resize(12);
-    x0.head(6) = e.T;
-    x0.tail(6) = e.v;
-    u_eq = e.u;
-  }
-  // Runs `steps` periods with commands u(k, y); calls check(k, plant, observer) at each step.
-  template <class U, class C>
-  void go(int steps, U&& u, C&& check, int substeps = 20) {
-    detail::EffectsPlant plant(model, fx, true, substeps, false, 1);
-    plant.reset(x0);
-    EffectsObserver obs(model.params(), fx, dt);
-    for (int k = 0; k < steps; ++k) {
-      obs.update(plant.measured(), plant.rewind_radius(), v0);
-      check(k, plant, obs.state());
-      const Eigen::VectorXd c = u(k, plant.measured());
-      obs.commanded(c);
-      plant.advance(c, v0, dt, k);
-    }
-  }
-};
+using effects_test::LineRun;
 
 /// The equilibrium torque plus a slow wave of amplitude a per roller.
 Eigen::VectorXd holding(const LineRun& r, int k, double a = 0.3) {

@@ -5,6 +5,7 @@
 // drive's rate limit of the output).
 #include <gtest/gtest.h>
 
+#include "effects/effects_test_util.hpp"
 #include "with_flags.hpp"
 
 #include <algorithm>
@@ -28,8 +29,7 @@ namespace r2r {
 namespace {
 
 io::ScenarioFile short_oracle_file(const std::string& name, int steps) {
-  io::ScenarioFile f = io::load_scenario(std::string(R2R_SOURCE_DIR) + "/scenarios/" + name);
-  f.scenario.duration = steps * f.scenario.dt;
+  io::ScenarioFile f = effects_test::shipped_scenario(name, steps);
   f.scenario.event_time = std::min(f.scenario.event_time, 0.5 * f.scenario.duration);
   return f;
 }
@@ -137,12 +137,7 @@ TEST(OracleKind, HiddenStatesAreThePlantsOnEveryRealScenario) {
 
 // Without an effect in the rollouts the oracle has nothing to read: mppi+effects+oracle = mppi.
 TEST(OracleKind, EffectFreeIsMppiBitForBit) {
-  const auto ov = [](const auto& file) { return r2r_test::with_flags(file, {{"samples", "256"}}); };
-  const io::ScenarioFile paper = short_oracle_file("paper-tension-step.toml", 60);
-  const Trajectory a = run_closed_loop(paper.scenario, *io::make_controller("mppi", ov(paper)));
-  const Trajectory b = run_closed_loop(paper.scenario, *io::make_controller("mppi+effects+oracle", ov(paper)));
-  EXPECT_EQ(a.u, b.u);
-  EXPECT_EQ(a.x, b.x);
+  effects_test::expect_same_run(short_oracle_file("paper-tension-step.toml", 60), "mppi", "mppi+effects+oracle");
 }
 
 // A +oracle controller outside the simulation (no plant_effects): the safe torque, kInvalidState.
@@ -209,19 +204,8 @@ TEST(OracleKind, KalmanWrapperHoldsTheRateLimit) {
 // The motor encoder: the backlash twist integrated from (motor - roller) speed from the loaded
 // initial state, against the plant's true twist, with a torque wave that reverses rollers 3 and 4
 // through the dead band (the gap opens: the loaded assumption is then wrong).
-struct BacklashRun {
-  LineModel model{LineParams::paper(6)};
-  double dt = 0.01, v0 = 0.01;
-  LineEffects fx;
-  Eigen::VectorXd x0, u_eq;
+struct BacklashRun : effects_test::LineRun {
   BacklashRun() {
-    Eigen::VectorXd t(6);
-    t << 28, 36, 20, 40, 24, 32;
-    const Equilibrium e = model.equilibrium(t, v0);
-    x0.resize(12);
-    x0.head(6) = e.T;
-    x0.tail(6) = e.v;
-    u_eq = e.u;
     fx.backlash.rollers = {3, 4};
     fx.backlash.gap = 0.005;
   }

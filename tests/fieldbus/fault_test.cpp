@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cmath>
 #include <deque>
+#include <memory>
 #include <thread>
 
 #include "fieldbus_test_util.hpp"
@@ -32,6 +33,30 @@ class FieldbusFaults : public r2r_test::TempDirTest {
  protected:
   FieldbusFaults() : TempDirTest("fieldbus-faults") {}
   std::string p(const char* name) const { return (dir_ / name).string(); }
+  /// `r2r line-server -s sc` on a port the OS picks (port: read back from its port file, <= 0 when
+  /// it never bound) with the flags `extra`, logging to server.csv.
+  std::unique_ptr<Child> line_server(const std::string& sc, const std::vector<std::string>& extra, int& port) const {
+    std::vector<std::string> args{"line-server", "-s", sc, "--listen", "127.0.0.1:0"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    args.insert(args.end(), {"--port-file", p("port"), "--log", p("server.csv")});
+    auto server = std::make_unique<Child>(args, dir_ / "s.out", dir_ / "s.err");
+    port = wait_port(dir_ / "port");
+    return server;
+  }
+  /// `r2r control -c kind` against the line server on `port` (writing control.csv), sent `sig`
+  /// 350 ms after the server saw it connect; null (a failure) when it never connected.
+  std::unique_ptr<Child> control_signalled(const std::string& sc, const std::string& kind, int port, int sig) const {
+    auto control = std::make_unique<Child>(std::vector<std::string>{"control", "-s", sc, "-c", kind, "--connect",
+                                                                    "127.0.0.1:" + std::to_string(port), "-o", p("control.csv")},
+                                           dir_ / "c.out", dir_ / "c.err");
+    if (!wait_text(dir_ / "s.err", "controller connected")) {
+      ADD_FAILURE() << "the controller never connected";
+      return nullptr;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(350));
+    control->signal(sig);
+    return control;
+  }
 };
 
 /// Every torque column of a CSV (`u1..uN`) finite and within +-limit.
@@ -175,18 +200,13 @@ TEST_F(FieldbusFaults, ServerKilledAndRestartedMidRun) {
 
 TEST_F(FieldbusFaults, ClientKilledMidRunTheWatchdogTakesOver) {
   const std::string sc = scenario("paper-tension-step.toml");
-  Child server({"line-server", "-s", sc, "--listen", "127.0.0.1:0", "--duration", "1", "--watchdog", "0.05", "--port-file",
-                p("port"), "--log", p("server.csv")},
-               dir_ / "s.out", dir_ / "s.err");
-  const int port = wait_port(dir_ / "port");
+  int port = 0;
+  const std::unique_ptr<Child> server = line_server(sc, {"--duration", "1", "--watchdog", "0.05"}, port);
   ASSERT_GT(port, 0);
-  Child control({"control", "-s", sc, "-c", "pi", "--connect", "127.0.0.1:" + std::to_string(port), "-o", p("control.csv")},
-                dir_ / "c.out", dir_ / "c.err");
-  ASSERT_TRUE(wait_text(dir_ / "s.err", "controller connected"));
-  std::this_thread::sleep_for(std::chrono::milliseconds(350));
-  control.signal(SIGKILL);
-  EXPECT_EQ(control.wait(5), 128 + SIGKILL);
-  ASSERT_EQ(server.wait(10), 0) << slurp(dir_ / "s.err");
+  const std::unique_ptr<Child> control = control_signalled(sc, "pi", port, SIGKILL);
+  ASSERT_NE(control, nullptr);
+  EXPECT_EQ(control->wait(5), 128 + SIGKILL);
+  ASSERT_EQ(server->wait(10), 0) << slurp(dir_ / "s.err");
   EXPECT_NE(slurp(dir_ / "s.err").find("watchdog trip"), std::string::npos) << slurp(dir_ / "s.err");
   EXPECT_NE(slurp(dir_ / "s.out").find("1 watchdog trips"), std::string::npos) << slurp(dir_ / "s.out");
   const Csv s = read_csv(dir_ / "server.csv");
@@ -204,18 +224,13 @@ TEST_F(FieldbusFaults, ClientKilledMidRunTheWatchdogTakesOver) {
 
 TEST_F(FieldbusFaults, ClientStoppedBySigtermSendsTheSafeCommandAndACompleteCsv) {
   const std::string sc = scenario("paper-tension-step.toml");
-  Child server({"line-server", "-s", sc, "--listen", "127.0.0.1:0", "--duration", "0.8", "--port-file", p("port"), "--log",
-                p("server.csv")},
-               dir_ / "s.out", dir_ / "s.err");
-  const int port = wait_port(dir_ / "port");
+  int port = 0;
+  const std::unique_ptr<Child> server = line_server(sc, {"--duration", "0.8"}, port);
   ASSERT_GT(port, 0);
-  Child control({"control", "-s", sc, "-c", "lmpc", "--connect", "127.0.0.1:" + std::to_string(port), "-o", p("control.csv")},
-                dir_ / "c.out", dir_ / "c.err");
-  ASSERT_TRUE(wait_text(dir_ / "s.err", "controller connected"));
-  std::this_thread::sleep_for(std::chrono::milliseconds(350));
-  control.signal(SIGTERM);
-  ASSERT_EQ(control.wait(5), 0) << slurp(dir_ / "c.err");
-  ASSERT_EQ(server.wait(10), 0) << slurp(dir_ / "s.err");
+  const std::unique_ptr<Child> control = control_signalled(sc, "lmpc", port, SIGTERM);
+  ASSERT_NE(control, nullptr);
+  ASSERT_EQ(control->wait(5), 0) << slurp(dir_ / "c.err");
+  ASSERT_EQ(server->wait(10), 0) << slurp(dir_ / "s.err");
   EXPECT_NE(slurp(dir_ / "c.err").find("sent the safe command"), std::string::npos) << slurp(dir_ / "c.err");
   const Csv c = read_csv(dir_ / "control.csv");
   ASSERT_GE(c.rows.size(), 10u);
@@ -229,10 +244,8 @@ TEST_F(FieldbusFaults, ClientStoppedBySigtermSendsTheSafeCommandAndACompleteCsv)
 
 TEST_F(FieldbusFaults, RepliesDelayedPastTheDeadlineThroughAProxy) {
   const std::string sc = scenario("paper-tension-step.toml");
-  Child server({"line-server", "-s", sc, "--listen", "127.0.0.1:0", "--duration", "1", "--watchdog", "0.2", "--port-file",
-                p("port"), "--log", p("server.csv")},
-               dir_ / "s.out", dir_ / "s.err");
-  const int port = wait_port(dir_ / "port");
+  int port = 0;
+  const std::unique_ptr<Child> server = line_server(sc, {"--duration", "1", "--watchdog", "0.2"}, port);
   ASSERT_GT(port, 0);
   DelayProxy proxy(port, 0.012);  // > the 5 ms budget, < the 20 ms response timeout
   Child control({"control", "-s", sc, "-c", "lmpc", "--connect", "127.0.0.1:" + std::to_string(proxy.port()), "-o",
@@ -244,7 +257,7 @@ TEST_F(FieldbusFaults, RepliesDelayedPastTheDeadlineThroughAProxy) {
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
   proxy.active = false;
   ASSERT_EQ(control.wait(20), 0) << slurp(dir_ / "c.err");
-  ASSERT_EQ(server.wait(10), 0) << slurp(dir_ / "s.err");
+  ASSERT_EQ(server->wait(10), 0) << slurp(dir_ / "s.err");
   EXPECT_GT(proxy.delayed.load(), 5);
   const Csv c = read_csv(dir_ / "control.csv");
   EXPECT_GE(column_count(c, "comm", "late") + column_count(c, "comm", "skipped"), 3);

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -21,6 +22,8 @@
 #include "r2r/controller.hpp"
 #include "r2r/fieldbus/control_service.hpp"
 #include "r2r/fieldbus/line_server.hpp"
+#include "r2r/io/controllers.hpp"
+#include "r2r/io/scenario_file.hpp"
 #include "shell_util.hpp"
 
 namespace r2r_test::fieldbus {
@@ -59,6 +62,22 @@ struct InProcessLoop {
     }
     stop = true;
     t.join();
+  }
+};
+
+/// The paper's tension-step line for `duration` s with the controller `kind` (r2r run's grammar)
+/// against a realtime LineServer, in process.
+struct RealtimePaperRun {
+  r2r::io::ScenarioFile f;
+  std::unique_ptr<r2r::Controller> ctrl;
+  InProcessLoop loop;
+  RealtimePaperRun(const std::string& kind, double duration)
+      : f(paper_file(duration)), ctrl(r2r::io::make_controller(kind, f)),
+        loop(f.scenario, r2r::fieldbus::ServerMode::kRealtime, *ctrl) {}
+  static r2r::io::ScenarioFile paper_file(double duration) {
+    r2r::io::ScenarioFile f = r2r::io::load_scenario(scenario("paper-tension-step.toml"));
+    f.scenario.duration = duration;
+    return f;
   }
 };
 
@@ -137,31 +156,13 @@ inline bool wait_text(const std::filesystem::path& file, const std::string& text
   return false;
 }
 
-/// A CSV file as a header and rows of cells.
-struct Csv {
-  std::vector<std::string> header;
-  std::vector<std::vector<std::string>> rows;
-  int col(const std::string& name) const {
-    for (std::size_t i = 0; i < header.size(); ++i)
-      if (header[i] == name) return static_cast<int>(i);
-    ADD_FAILURE() << "no column " << name;
-    return 0;
-  }
+/// A CSV file as a header and rows of cells, and a cell as a number.
+struct Csv : r2r::test::CsvCells {
   double num(std::size_t row, const std::string& name) const { return std::strtod(rows[row][static_cast<std::size_t>(col(name))].c_str(), nullptr); }
 };
 inline Csv read_csv(const std::filesystem::path& p) {
   Csv c;
-  std::ifstream in(p);
-  std::string line;
-  bool first = true;
-  while (std::getline(in, line)) {
-    if (first) {
-      c.header = r2r::test::split_csv_line(line);
-      first = false;
-    } else {
-      c.rows.push_back(r2r::test::split_csv_line(line));
-    }
-  }
+  static_cast<r2r::test::CsvCells&>(c) = r2r::test::read_csv_cells(p);
   return c;
 }
 

@@ -24,13 +24,10 @@ double quantile(std::vector<double> v, double q) {
 }  // namespace
 
 TEST(FieldbusRealtime, TenSecondsOfLmpcWithJitterAndDeadlineStatistics) {
-  r2r::io::ScenarioFile f = r2r::io::load_scenario(scenario("paper-tension-step.toml"));
-  f.scenario.duration = 10.0;
-  auto ctrl = r2r::io::make_controller("lmpc", f);
-  const InProcessLoop loop(f.scenario, fb::ServerMode::kRealtime, *ctrl);
-  const fb::LineServer& server = loop.server;
-  const fb::ControlResult& r = loop.result;
-  const double dt = f.scenario.dt;
+  const RealtimePaperRun run("lmpc", 10.0);
+  const fb::LineServer& server = run.loop.server;
+  const fb::ControlResult& r = run.loop.result;
+  const double dt = run.f.scenario.dt;
   const fb::JitterStats j = fb::period_jitter(r, dt);
   std::vector<double> late, compute;
   long from_controller = 0;

@@ -19,13 +19,10 @@ namespace fb = r2r::fieldbus;
 TEST(FieldbusSoak, ThreeMinutesRealtimeMppi) {
   const char* on = std::getenv("R2R_SOAK");
   if (!on || std::string(on) != "1") GTEST_SKIP() << "soak test: set R2R_SOAK=1 (ctest -L soak)";
-  r2r::io::ScenarioFile f = r2r::io::load_scenario(scenario("paper-tension-step.toml"));
-  f.scenario.duration = 180.0;
-  auto ctrl = r2r::io::make_controller("mppi", f);
-  const InProcessLoop loop(f.scenario, fb::ServerMode::kRealtime, *ctrl);
-  const fb::LineServer& server = loop.server;
-  const fb::ControlResult& r = loop.result;
-  const fb::JitterStats j = fb::period_jitter(r, f.scenario.dt);
+  const RealtimePaperRun run("mppi", 180.0);
+  const fb::LineServer& server = run.loop.server;
+  const fb::ControlResult& r = run.loop.result;
+  const fb::JitterStats j = fb::period_jitter(r, run.f.scenario.dt);
   std::cout << "[ soak ] " << r.tr.steps() << " periods, jitter median " << j.median * 1e3 << " ms p99 " << j.p99 * 1e3
             << " ms max " << j.max * 1e3 << " ms, " << r.deadline_misses << " misses, " << server.stats().held_steps
             << " held, " << server.stats().safe_steps << " safe steps\n";

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ident/ident_test_util.hpp"
 #include "r2r/error.hpp"
 #include "r2r/ident/identification.hpp"
 #include "r2r/io/csv.hpp"
@@ -24,32 +25,19 @@ struct Case {
 
 // The truth: a generated heterogeneous line; the prior: E, J, f 30 % off (alternating sign).
 Case make_case(double duration, double amplitude, bool noise = true, bool excite = true) {
-  r2r::LineGeneratorSettings g;
-  g.spans = 6;
-  g.seed = 11;
   Case c;
-  c.sc = r2r::generate_line(g);
-  c.truth = c.sc.line;
-  for (std::size_t i = 0; i < 6; ++i) {
+  c.sc = r2r::ident_test::mistuned_line(6, 11, duration, [](std::size_t i) {
     const double off = i % 2 == 0 ? 1.3 : 0.7;
-    c.sc.line.E[i] *= off;
-    c.sc.line.J[i] *= 2.0 - off;
-    c.sc.line.f[i] *= off;
-  }
-  c.sc.plant.params = c.truth;
+    return std::array<double, 3>{off, 2.0 - off, off};
+  });
+  c.truth = *c.sc.plant.params;
   c.sc.plant.noise = noise;
-  c.sc.duration = duration;
-  c.sc.event_time = 0.0;
   r2r::TorqueSchedule torque;
   if (excite) {
     r2r::ident::ExcitationSettings s;
     s.duration = duration;
     s.amplitude = amplitude;
-    const auto e = r2r::ident::design_excitation(c.sc, s, {-50.0}, {50.0});
-    torque = [e](double t) {
-      const long k = std::clamp<long>(std::lround(t / e.dt), 0, e.u.rows() - 1);
-      return Eigen::VectorXd(e.u.row(k).transpose());
-    };
+    torque = r2r::ident_test::excitation_torque(r2r::ident::design_excitation(c.sc, s, {-50.0}, {50.0}));
   }
   const r2r::Trajectory tr = r2r::simulate_open_loop(c.sc, torque);
   c.log = r2r::ident::parse_log_csv(r2r::io::trajectory_csv(tr), "sim.csv", 6);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "ident/ident_test_util.hpp"
 #include "r2r/error.hpp"
 #include "r2r/ident/identification.hpp"
 #include "r2r/io/csv.hpp"
@@ -22,31 +23,16 @@ struct OptionsCase {
 };
 
 OptionsCase make(double duration, bool noise, r2r::Integrator integrator = r2r::Integrator::kEuler, int substeps = 1) {
-  r2r::LineGeneratorSettings g;
-  g.spans = 4;
-  g.seed = 21;
   OptionsCase c;
-  c.sc = r2r::generate_line(g);
-  c.truth = c.sc.line;
-  for (std::size_t i = 0; i < 4; ++i) {
-    c.sc.line.E[i] *= 0.75;
-    c.sc.line.J[i] *= 1.25;
-    c.sc.line.f[i] *= 1.25;
-  }
-  c.sc.plant.params = c.truth;
+  c.sc = r2r::ident_test::mistuned_line(4, 21, duration, [](std::size_t) { return std::array<double, 3>{0.75, 1.25, 1.25}; });
+  c.truth = *c.sc.plant.params;
   c.sc.plant.noise = noise;
   c.sc.plant.integrator = integrator;
   c.sc.plant.substeps = substeps;
-  c.sc.duration = duration;
-  c.sc.event_time = 0.0;
   r2r::ident::ExcitationSettings s;
   s.duration = duration;
   s.amplitude = 1.5;
-  const auto e = r2r::ident::design_excitation(c.sc, s);
-  c.tr = r2r::simulate_open_loop(c.sc, [e](double t) {
-    const long k = std::clamp<long>(std::lround(t / e.dt), 0, e.u.rows() - 1);
-    return Eigen::VectorXd(e.u.row(k).transpose());
-  });
+  c.tr = r2r::simulate_open_loop(c.sc, r2r::ident_test::excitation_torque(r2r::ident::design_excitation(c.sc, s)));
   return c;
 }
 

@@ -13,7 +13,7 @@
 #include "r2r/io/input_file.hpp"
 #include "r2r/io/output_file.hpp"
 #include "r2r/error.hpp"
-#include "../study/hardening_cli_util.hpp"
+#include "cli_run.hpp"
 #include "temp_dir_test.hpp"
 
 namespace {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "config_error.hpp"
+#include "metrics/metrics_fixture.hpp"
 #include "r2r/band.hpp"
 #include "r2r/cost.hpp"
 #include "r2r/error.hpp"
@@ -53,28 +54,11 @@ TEST(Band, ParsesTheFlagFormsAndRefusesTheRest) {
 
 // Two spans at 30 and 60 N; span 1 off by 0.8 N and span 2 by 1.0 N for 3 rows after the event.
 Trajectory two_spans() {
-  const int n = 2, steps = 20;
-  const double dt = 0.1;
-  Trajectory tr;
-  tr.n = n;
-  tr.x.resize(steps, 2 * n);
-  tr.x_ref.resize(steps, 2 * n);
-  tr.u.setZero(steps, n);
-  for (int k = 0; k < steps; ++k) {
-    tr.t.push_back(k * dt);
-    tr.v0.push_back(0.01);
-    const double T[] = {30.0, 60.0};
-    for (int i = 0; i < n; ++i) {
-      tr.x(k, i) = tr.x_ref(k, i) = T[i];
-      tr.x(k, n + i) = tr.x_ref(k, n + i) = 0.01;
-    }
-  }
+  Trajectory tr = metrics_fixture::on_setpoints({30.0, 60.0}, {0.0, 0.0}, 20, 0.1, 0.01);
   for (int k = 6; k < 9; ++k) {
     tr.x(k, 0) += 0.8;
     tr.x(k, 1) -= 1.0;
   }
-  tr.compute_time_s.assign(steps, 0.0);
-  tr.status.assign(steps, ControlStatus::kOk);
   return tr;
 }
 
@@ -155,23 +139,9 @@ TEST(Band, QualitySectionSetsTheScenariosBand) {
   EXPECT_NE(e3.find("band_unit"), std::string::npos) << e3;
   // The scenario's band reaches the metrics computed with it.
   const Scenario& sc = f.scenario;
-  Trajectory tr;
-  tr.n = 3;
-  const int steps = 10;
-  tr.x.resize(steps, 6);
-  tr.x_ref.resize(steps, 6);
-  tr.u.setZero(steps, 3);
-  for (int k = 0; k < steps; ++k) {
-    tr.t.push_back(k * sc.dt);
-    tr.v0.push_back(0.01);
-    for (int i = 0; i < 3; ++i) {
-      tr.x_ref(k, i) = 30.0 + 10.0 * i;
-      tr.x(k, i) = tr.x_ref(k, i) + 0.7;  // outside 2 % of 30 N (0.6), inside 2 % of 40 and 50 N
-      tr.x(k, 3 + i) = tr.x_ref(k, 3 + i) = 0.01;
-    }
-  }
-  tr.compute_time_s.assign(steps, 0.0);
-  tr.status.assign(steps, ControlStatus::kOk);
+  Trajectory tr = metrics_fixture::on_setpoints({30.0, 40.0, 50.0}, {0.0, 0.0, 0.0}, 10, sc.dt, 0.01);
+  for (int k = 0; k < tr.steps(); ++k)
+    for (int i = 0; i < 3; ++i) tr.x(k, i) += 0.7;  // outside 2 % of 30 N (0.6), inside 2 % of 40 and 50 N
   MetricOptions o;
   o.event_time = 0.0;
   const RunMetrics m = compute_metrics(tr, sc, o);

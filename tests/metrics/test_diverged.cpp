@@ -44,10 +44,15 @@ class Torque final : public Controller {
   ControlOutput out_;
 };
 
+/// small() in closed loop with Torque(2, from_step).
+Trajectory torque_run(int from_step) {
+  Torque c(2, from_step);
+  return run_closed_loop(small(), c);
+}
+
 TEST(Diverged, BlownUpRunHasNanMetricsNotPerfectOnes) {
   const Scenario sc = small();
-  Torque c(2, 10);
-  const Trajectory tr = run_closed_loop(sc, c);
+  const Trajectory tr = torque_run(10);
   ASSERT_FALSE(tr.x.allFinite()) << "the plant was meant to blow up";
   const RunMetrics m = compute_metrics(tr, sc);
   EXPECT_TRUE(m.diverged);
@@ -66,8 +71,7 @@ TEST(Diverged, BlownUpRunHasNanMetricsNotPerfectOnes) {
 
 TEST(Diverged, FiniteRunIsNotDiverged) {
   const Scenario sc = small();
-  Torque c(2, -1);
-  const RunMetrics m = compute_metrics(run_closed_loop(sc, c), sc);
+  const RunMetrics m = compute_metrics(torque_run(-1), sc);
   EXPECT_FALSE(m.diverged);
   EXPECT_TRUE(std::isnan(m.diverged_time));
   EXPECT_TRUE(std::isfinite(m.mean_convergence_time));
@@ -75,8 +79,7 @@ TEST(Diverged, FiniteRunIsNotDiverged) {
 
 TEST(Diverged, NonFiniteTorqueAloneMarksTheRunDiverged) {
   const Scenario sc = small();
-  Torque c(2, -1);
-  Trajectory tr = run_closed_loop(sc, c);
+  Trajectory tr = torque_run(-1);
   tr.u(tr.steps() - 1, 1) = std::numeric_limits<double>::quiet_NaN();
   const RunMetrics m = compute_metrics(tr, sc);
   EXPECT_TRUE(m.diverged);

@@ -11,7 +11,7 @@
 namespace r2r {
 namespace {
 
-using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2()
+using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2(), on_setpoints()
 
 // Paper Table 2 line (f = 10, R = 0.04): u_eq_i = f v_i / R + R (T_i - T_{i+1}), T_{N+1} = 0.
 double u_eq_by_hand(const std::vector<double>& T, int i) {
@@ -21,24 +21,9 @@ double u_eq_by_hand(const std::vector<double>& T, int i) {
 
 // A trajectory sitting exactly on constant references T_ref with equilibrium torques.
 Trajectory flat(const std::vector<double>& T_ref) {
-  const int n = static_cast<int>(T_ref.size());
-  Trajectory tr;
-  tr.n = n;
-  tr.x.resize(kSteps, 2 * n);
-  tr.x_ref.resize(kSteps, 2 * n);
-  tr.u.resize(kSteps, n);
-  for (int k = 0; k < kSteps; ++k) {
-    tr.t.push_back(k * kDt);
-    tr.v0.push_back(kV);
-    for (int i = 0; i < n; ++i) {
-      tr.x(k, i) = tr.x_ref(k, i) = T_ref[static_cast<std::size_t>(i)];
-      tr.x(k, n + i) = tr.x_ref(k, n + i) = kV;
-      tr.u(k, i) = u_eq_by_hand(T_ref, i);
-    }
-  }
-  tr.compute_time_s.assign(kSteps, 0.0);
-  tr.status.assign(kSteps, ControlStatus::kOk);
-  return tr;
+  std::vector<double> u;
+  for (int i = 0; i < static_cast<int>(T_ref.size()); ++i) u.push_back(u_eq_by_hand(T_ref, i));
+  return on_setpoints(T_ref, u);
 }
 
 TEST(Metrics, NeverLeavesBandGivesZeroConvergence) {

@@ -19,30 +19,10 @@
 namespace r2r {
 namespace {
 
-using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2()
+using namespace metrics_fixture;  // kDt, kSteps, kEvent, kV, opts(), model2(), on_setpoints()
 
 // Two spans of the paper line at T_ref = 30 N: u_eq = f v / R + R (T_i - T_{i+1}) = 2.5 and 3.7 N m.
-Trajectory flat2() {
-  const int n = 2;
-  Trajectory tr;
-  tr.n = n;
-  tr.x.resize(kSteps, 2 * n);
-  tr.x_ref.resize(kSteps, 2 * n);
-  tr.u.resize(kSteps, n);
-  for (int k = 0; k < kSteps; ++k) {
-    tr.t.push_back(k * kDt);
-    tr.v0.push_back(kV);
-    for (int i = 0; i < n; ++i) {
-      tr.x(k, i) = tr.x_ref(k, i) = 30.0;
-      tr.x(k, n + i) = tr.x_ref(k, n + i) = kV;
-    }
-    tr.u(k, 0) = 2.5;
-    tr.u(k, 1) = 3.7;
-  }
-  tr.compute_time_s.assign(kSteps, 0.0);
-  tr.status.assign(kSteps, ControlStatus::kOk);
-  return tr;
-}
+Trajectory flat2() { return on_setpoints({30.0, 30.0}, {2.5, 3.7}); }
 
 // Roller 1: 10 N m at rows 2-3 (before the event: ignored), then 4.5, 3.5 at rows 5, 6 and back to
 // 2.5 from row 7. Changes in the window (k = 5..19, each from row k - 1): +2 (row 5, the reaction

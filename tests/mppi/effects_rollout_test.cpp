@@ -72,22 +72,8 @@ TEST_P(MppiEffectsFastVsOracle, SameNoiseSameResult) {
   in.reference = refs;
   in.rewind_radius = v.rewind ? 0.06 : 0.0;
   double worst = 0.0;
-  for (int step = 0; step < 3; ++step) {
-    fast.set_nominal(oracle.nominal());
-    const Eigen::VectorXd uf = fast.step(in).u;
-    const Eigen::VectorXd ur = oracle.step(in).u;
-    ASSERT_EQ(fast.last_diagnostics().status, ControlStatus::kOk) << v.name;
-    const auto Sf = fast.last_costs();
-    const auto& Sr = oracle.last_costs();
-    int finite = 0;
-    for (std::size_t k = 0; k < Sf.size(); ++k) {
-      ASSERT_NEAR(Sf[k], Sr[k], 2e-4 * std::abs(Sr[k]) + 1e-4) << v.name << " step " << step << " k " << k;
-      finite += std::isfinite(Sr[k]);
-      worst = std::max(worst, std::abs(Sf[k] - Sr[k]) / (std::abs(Sr[k]) + 1e-12));
-    }
-    EXPECT_EQ(finite, s.samples) << v.name;
-    for (int r = 0; r < 6; ++r) EXPECT_NEAR(uf[r], ur[r], 5e-3 * (1.0 + std::abs(ur[r]))) << v.name << " r " << r;
-  }
+  ASSERT_NO_FATAL_FAILURE(test::expect_fast_matches_oracle(fast, oracle, in, v.name, &worst));
+  ASSERT_EQ(fast.last_costs().size(), static_cast<std::size_t>(s.samples));
   RecordProperty("worst_relative_cost_error", std::to_string(worst));
 }
 

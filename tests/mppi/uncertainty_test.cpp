@@ -106,17 +106,7 @@ TEST_P(MppiUncertaintyFastVsOracle, SameNoiseSameDrawsSameResult) {
   MppiController fast(p.model, 0.01, s, cost);
   MppiReferenceController oracle(p.model, 0.01, s, cost);
   const ControlInput in = p.input();
-  for (int step = 0; step < 3; ++step) {
-    fast.set_nominal(oracle.nominal());
-    const Eigen::VectorXd uf = fast.step(in).u;
-    const Eigen::VectorXd ur = oracle.step(in).u;
-    ASSERT_EQ(fast.last_diagnostics().status, ControlStatus::kOk) << v.name;
-    const auto Sf = fast.last_costs();
-    const auto& Sr = oracle.last_costs();
-    for (std::size_t k = 0; k < Sf.size(); ++k)
-      ASSERT_NEAR(Sf[k], Sr[k], 2e-4 * std::abs(Sr[k]) + 1e-4) << v.name << " step " << step << " k " << k;
-    for (int r = 0; r < 6; ++r) EXPECT_NEAR(uf[r], ur[r], 5e-3 * (1.0 + std::abs(ur[r]))) << v.name << " r " << r;
-  }
+  test::expect_fast_matches_oracle(fast, oracle, in, v.name);
 }
 
 INSTANTIATE_TEST_SUITE_P(Uncertainty, MppiUncertaintyFastVsOracle,

@@ -21,12 +21,7 @@ namespace {
 using r2r::LineEffects;
 using r2r::LineModel;
 using r2r::detail::EffectsPlant;
-using r2r::prop::coin;
-using r2r::prop::int_in;
-using r2r::prop::kEps;
-using r2r::prop::log_uniform;
-using r2r::prop::random_line;
-using r2r::prop::uniform;
+using namespace r2r::prop;  // the generators of property_util.hpp (coin, int_in, uniform, ...)
 
 /// A period short enough for the explicit integrators on this line: h omega <= 0.2 for the
 /// fastest tension-speed oscillation, omega^2 <= EA/L (R_i^2/J_i + R_{i-1}^2/J_{i-1}). With an
@@ -67,6 +62,21 @@ std::vector<double> per_roller(int n, double lo, double hi, bool zeros) {
   return v;
 }
 
+/// The ideal plant (no effect) with a random integrator, 1-3 sub-steps, noise on or off.
+r2r::PlantOptions random_ideal_plant() {
+  r2r::PlantOptions o;
+  o.integrator = coin() ? r2r::Integrator::kEuler : r2r::Integrator::kRk4;
+  o.substeps = int_in(1, 3);
+  o.noise = coin();
+  return o;
+}
+
+/// u with each torque moved by up to 5 % of 1 + |u_i| (the web stays taut).
+Eigen::VectorXd near_torque(Eigen::VectorXd u) {
+  for (int i = 0; i < u.size(); ++i) u[i] += uniform(-0.05, 0.05) * (1.0 + std::abs(u[i]));
+  return u;
+}
+
 bool near(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double rel) {
   if (a.size() != b.size()) return false;
   for (int i = 0; i < a.size(); ++i)
@@ -79,10 +89,7 @@ bool near(const Eigen::VectorXd& a, const Eigen::VectorXd& b, double rel) {
 R2R_PROPERTY(PropertyEffects, SlackOnWhileTautIsTheIdealPlant, 200, ()) {
   const int n = int_in(1, 4);
   const Line l = random_equilibrium(n);
-  r2r::PlantOptions ideal;
-  ideal.integrator = coin() ? r2r::Integrator::kEuler : r2r::Integrator::kRk4;
-  ideal.substeps = int_in(1, 3);
-  ideal.noise = coin();
+  r2r::PlantOptions ideal = random_ideal_plant();
   ideal.seed = static_cast<std::uint64_t>(int_in(1, 1 << 20));
   r2r::PlantOptions slack = ideal;
   slack.effects.slack.enabled = true;
@@ -91,8 +98,7 @@ R2R_PROPERTY(PropertyEffects, SlackOnWhileTautIsTheIdealPlant, 200, ()) {
   b.reset(l.eq.x());
   const double dt = stable_dt(l.model, ideal.substeps, log_uniform(1e-4, 1e-2));
   for (int k = 0; k < 10; ++k) {
-    Eigen::VectorXd u = l.eq.u;
-    for (int i = 0; i < n; ++i) u[i] += uniform(-0.05, 0.05) * (1.0 + std::abs(u[i]));
+    const Eigen::VectorXd u = near_torque(l.eq.u);
     a.advance(u, l.v0, dt);
     b.advance(u, l.v0, dt);
     // The case is about a taut web: well clear of 0 at the period's end, so also within it.
@@ -203,10 +209,7 @@ R2R_PROPERTY(PropertyEffects, LagApproachesTheCommandWithoutOvershoot, 200, ()) 
 R2R_PROPERTY(PropertyEffects, DelayIsTheIdealPlantOnThePreviousCommand, 200, ()) {
   const int n = int_in(1, 4);
   const Line l = random_equilibrium(n);
-  r2r::PlantOptions ideal;
-  ideal.integrator = coin() ? r2r::Integrator::kEuler : r2r::Integrator::kRk4;
-  ideal.substeps = int_in(1, 3);
-  ideal.noise = coin();
+  r2r::PlantOptions ideal = random_ideal_plant();
   r2r::PlantOptions delayed = ideal;
   delayed.effects.drive.delay = true;
   r2r::Plant a(l.model.params(), ideal), b(l.model.params(), delayed);
@@ -217,8 +220,7 @@ R2R_PROPERTY(PropertyEffects, DelayIsTheIdealPlantOnThePreviousCommand, 200, ())
   Eigen::VectorXd prev = l.model.equilibrium_torque(x0.head(n), x0.tail(n));
   const double dt = stable_dt(l.model, ideal.substeps, log_uniform(1e-4, 1e-2));
   for (int k = 0; k < 10; ++k) {
-    Eigen::VectorXd u = l.eq.u;
-    for (int i = 0; i < n; ++i) u[i] += uniform(-0.05, 0.05) * (1.0 + std::abs(u[i]));
+    const Eigen::VectorXd u = near_torque(l.eq.u);
     a.advance(prev, l.v0, dt);
     b.advance(u, l.v0, dt);
     RC_LOG() << std::setprecision(17) << "k " << k << "\nideal " << a.state().transpose() << "\ndelayed " << b.state().transpose() << "\n";
@@ -239,16 +241,27 @@ r2r::BacklashSettings random_backlash(int n) {
   return bl;
 }
 
+/// A random line at a random equilibrium with random backlash (and no other effect), its plant
+/// (explicit Euler, one sub-step, no noise) reset there.
+struct BacklashLine {
+  int n = int_in(1, 4);
+  Line l = random_equilibrium(n);
+  LineEffects fx = with_backlash(random_backlash(n));
+  EffectsPlant p{l.model, fx, false, 1, false, 1};
+  BacklashLine() { p.reset(l.eq.x()); }
+  static LineEffects with_backlash(const r2r::BacklashSettings& bl) {
+    LineEffects f;
+    f.backlash = bl;
+    return f;
+  }
+};
+
 // Backlash at any dead band holds an equilibrium (reset() twists each shaft to transmit the holding
 // torque): the extended state's drift vanishes to the round-off of its terms.
 R2R_PROPERTY(PropertyEffects, BacklashHoldsTheEquilibriumForAnyDeadBand, 250, ()) {
-  const int n = int_in(1, 4);
-  const Line l = random_equilibrium(n);
-  LineEffects fx;
-  fx.backlash = random_backlash(n);
+  BacklashLine c;
+  auto& [n, l, fx, p] = c;
   const r2r::BacklashSettings& bl = fx.backlash;
-  EffectsPlant p(l.model, fx, false, 1, false, 1);
-  p.reset(l.eq.x());
   Eigen::VectorXd dz;
   p.derivative(p.extended(), l.eq.u, l.v0, dz);
   RC_ASSERT(dz.size() == 2 * n + 2 * static_cast<int>(bl.rollers.size()));
@@ -277,13 +290,9 @@ R2R_PROPERTY(PropertyEffects, BacklashHoldsTheEquilibriumForAnyDeadBand, 250, ()
 // outside it the shaft is a spring-damper, tau = k (d - gap sign d) + c (w_m - w_l), that pushes but
 // never pulls (tau never of the sign opposite to d; docs/model.md) -- with gap = 0 a compliant shaft.
 R2R_PROPERTY(PropertyEffects, BacklashDecouplesInsideTheDeadBandAndIsALinearShaftOutside, 250, ()) {
-  const int n = int_in(1, 4);
-  const Line l = random_equilibrium(n);
-  LineEffects fx;
-  fx.backlash = random_backlash(n);
+  BacklashLine c;
+  auto& [n, l, fx, p] = c;
   const r2r::BacklashSettings& bl = fx.backlash;
-  EffectsPlant p(l.model, fx, false, 1, false, 1);
-  p.reset(l.eq.x());
   Eigen::VectorXd z = p.extended();
   for (int i = 0; i < n; ++i) z[n + i] *= uniform(0.9, 1.1);
   std::vector<bool> inside(bl.rollers.size());

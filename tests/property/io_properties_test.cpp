@@ -24,10 +24,7 @@
 
 namespace {
 
-using r2r::prop::coin;
-using r2r::prop::int_in;
-using r2r::prop::log_uniform;
-using r2r::prop::uniform;
+using namespace r2r::prop;  // the generators of property_util.hpp (coin, int_in, uniform, ...)
 
 /// Any double: ordinary, huge, tiny, subnormal, +-0, +-inf, NaN; finite only if `finite`.
 double any_double(bool finite) {

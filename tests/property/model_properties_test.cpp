@@ -12,12 +12,7 @@
 namespace {
 
 using r2r::LineModel;
-using r2r::prop::coin;
-using r2r::prop::int_in;
-using r2r::prop::kEps;
-using r2r::prop::log_uniform;
-using r2r::prop::random_line;
-using r2r::prop::uniform;
+using namespace r2r::prop;  // the generators of property_util.hpp (coin, int_in, uniform, ...)
 
 /// A valid state: 0 <= T_i <= 0.3 min_j E_j A_j (no span holds more than the next could take up),
 /// |v_i| <= 5 m/s.
@@ -179,24 +174,21 @@ R2R_PROPERTY(PropertyModel, JacobiansMatchCentralDifferences, 300, ()) {
                               p.R[k] * p.R[k] / p.J[k] * x.head(n).cwiseAbs().maxCoeff());
   }
   const double size = x1.cwiseAbs().maxCoeff() + x.cwiseAbs().maxCoeff() + dt * rate + 1.0;
-  for (int j = 0; j < m.nx(); ++j) {
-    const double h = 1e-3 * (1.0 + std::abs(x[j]));
-    Eigen::VectorXd xp = x, xm = x;
-    xp[j] += h;
-    xm[j] -= h;
-    const Eigen::VectorXd col = (m.step(xp, u, v0, dt) - m.step(xm, u, v0, dt)) / (2 * h);
-    for (int r = 0; r < m.nx(); ++r)
-      RC_ASSERT(std::abs(col[r] - A(r, j)) <= 64 * kEps * size / h + 1e-12 * std::abs(A(r, j)));
-  }
-  for (int j = 0; j < n; ++j) {
-    const double h = 1e-2 * (1.0 + std::abs(u[j]));
-    Eigen::VectorXd up = u, um = u;
-    up[j] += h;
-    um[j] -= h;
-    const Eigen::VectorXd col = (m.step(x, up, v0, dt) - m.step(x, um, v0, dt)) / (2 * h);
-    for (int r = 0; r < m.nx(); ++r)
-      RC_ASSERT(std::abs(col[r] - B(r, j)) <= 64 * kEps * size / h + 1e-12 * std::abs(B(r, j)));
-  }
+  // Column j of J against the central difference of step_at (the step as a function of w alone)
+  // at h = h_rel (1 + |w_j|).
+  const auto expect_columns = [&](const Eigen::VectorXd& w, double h_rel, const Eigen::MatrixXd& J, const auto& step_at) {
+    for (int j = 0; j < w.size(); ++j) {
+      const double h = h_rel * (1.0 + std::abs(w[j]));
+      Eigen::VectorXd wp = w, wm = w;
+      wp[j] += h;
+      wm[j] -= h;
+      const Eigen::VectorXd col = (step_at(wp) - step_at(wm)) / (2 * h);
+      for (int r = 0; r < m.nx(); ++r)
+        RC_ASSERT(std::abs(col[r] - J(r, j)) <= 64 * kEps * size / h + 1e-12 * std::abs(J(r, j)));
+    }
+  };
+  expect_columns(x, 1e-3, A, [&](const Eigen::VectorXd& xs) { return m.step(xs, u, v0, dt); });
+  expect_columns(u, 1e-2, B, [&](const Eigen::VectorXd& us) { return m.step(x, us, v0, dt); });
 }
 
 }  // namespace

@@ -21,10 +21,7 @@
 
 namespace {
 
-using r2r::prop::coin;
-using r2r::prop::int_in;
-using r2r::prop::log_uniform;
-using r2r::prop::uniform;
+using namespace r2r::prop;  // the generators of property_util.hpp (coin, int_in, uniform, ...)
 using r2r::util::kInf;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 

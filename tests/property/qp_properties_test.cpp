@@ -9,15 +9,14 @@
 #include <vector>
 
 #include "property/property_util.hpp"
+#include "qp/sparse_test_problem.hpp"
 #include "r2r/qp.hpp"
 #include "r2r/sparse_qp.hpp"
 #include "util/infinity.hpp"
 
 namespace {
 
-using r2r::prop::coin;
-using r2r::prop::int_in;
-using r2r::prop::uniform;
+using namespace r2r::prop;  // the generators of property_util.hpp (coin, int_in, uniform, ...)
 using r2r::qp::QpProblem;
 using r2r::qp::QpStatus;
 using r2r::util::kInf;
@@ -132,12 +131,7 @@ R2R_PROPERTY(PropertyQp, DenseHotStartEndsAtTheColdSolution, 300, ()) {
 
 // ---- sparse solver ----
 
-struct SparseProblem {
-  int n = 0;
-  Eigen::VectorXd h, g, beq, lb, ub, c;
-  r2r::qp::SparseRowMatrix aeq;
-  std::vector<r2r::qp::SparseQpSolver::Pair> pairs;
-};
+using SparseProblem = r2r_test::SparseTestProblem;
 
 /// n_val value variables, n_pairs of them paired with an extra bound variable each (z_k >= |z_j - c|),
 /// m equality rows on the value variables (2-3 nonzeros each), all consistent with a point z0.
@@ -185,35 +179,6 @@ SparseProblem random_sparse(int n_val, int n_pairs, int m) {
   return p;
 }
 
-/// The same problem for the dense solver: H = diag(h), the equalities as rows lA = uA = beq, each
-/// pair as two rows z_k - z_j >= -c and z_k + z_j >= c.
-QpProblem as_dense(const SparseProblem& s) {
-  QpProblem p;
-  const int m = static_cast<int>(s.aeq.rows()), np = static_cast<int>(s.pairs.size());
-  p.H = s.h.asDiagonal();
-  p.g = s.g;
-  p.lb = s.lb;
-  p.ub = s.ub;
-  p.A = Eigen::MatrixXd::Zero(m + 2 * np, s.n);
-  p.lA.resize(m + 2 * np);
-  p.uA.resize(m + 2 * np);
-  p.A.topRows(m) = Eigen::MatrixXd(s.aeq);
-  p.lA.head(m) = s.beq;
-  p.uA.head(m) = s.beq;
-  for (int q = 0; q < np; ++q) {
-    const int j = s.pairs[static_cast<std::size_t>(q)].value, k = s.pairs[static_cast<std::size_t>(q)].bound;
-    p.A(m + 2 * q, k) = 1.0;
-    p.A(m + 2 * q, j) = -1.0;
-    p.lA[m + 2 * q] = -s.c[q];
-    p.uA[m + 2 * q] = kInf;
-    p.A(m + 2 * q + 1, k) = 1.0;
-    p.A(m + 2 * q + 1, j) = 1.0;
-    p.lA[m + 2 * q + 1] = s.c[q];
-    p.uA[m + 2 * q + 1] = kInf;
-  }
-  return p;
-}
-
 r2r::qp::SparseQpSettings sparse_settings() {
   r2r::qp::SparseQpSettings st;
   st.max_iter = 200;
@@ -258,7 +223,7 @@ R2R_PROPERTY(PropertyQp, DenseAndSparseSolversAgree, 300, ()) {
   r2r::qp::SparseQpSolver s(sp.n, sp.pairs, sparse_settings());
   s.set_equalities(sp.aeq);
   RC_ASSERT(s.solve(sp.h, sp.g, sp.beq, sp.lb, sp.ub, sp.c).status == QpStatus::kSolved);
-  const QpProblem dp = as_dense(sp);
+  const QpProblem dp = r2r_test::dense_form(sp);
   r2r::qp::DenseQpSolver d(sp.n, static_cast<int>(dp.A.rows()));
   RC_ASSERT(d.solve(dp).status == QpStatus::kSolved);
   assert_kkt(dp, d.x(), d.y_bounds(), d.y_rows());

@@ -106,14 +106,19 @@ TEST(Qp, HandDerivedSingleRow) {
   EXPECT_EQ(info.iterations, 1);
 }
 
-TEST(Qp, HandDerivedBoxOnly) {
-  // H = diag(2, 4), g = (-4, 4): unconstrained z = (2, -1). Box z1 <= 1, z2 >= 0. Separable, so
-  // z = (1, 0); y1 = -(2*1 - 4) = 2 (upper active, > 0), y2 = -(4*0 + 4) = -4 (lower active, < 0).
+// H = diag(2, 4), g = (-4, 4): unconstrained z = (2, -1). Box z1 <= 1, z2 >= 0. Separable, so
+// z = (1, 0); y1 = -(2*1 - 4) = 2 (upper active, > 0), y2 = -(4*0 + 4) = -4 (lower active, < 0).
+QpProblem box_example() {
   QpProblem p = empty_problem(2, 0);
   p.H = Eigen::Vector2d(2.0, 4.0).asDiagonal();
   p.g << -4.0, 4.0;
   p.ub(0) = 1.0;
   p.lb(1) = 0.0;
+  return p;
+}
+
+TEST(Qp, HandDerivedBoxOnly) {
+  const QpProblem p = box_example();
   DenseQpSolver s(2, 0);
   const auto& info = s.solve(p);
   ASSERT_EQ(info.status, QpStatus::kSolved);
@@ -300,11 +305,7 @@ TEST(Qp, NonConvexAndInvalidInputAreReported) {
 
 TEST(Qp, IterationLimitIsReported) {
   // The box example needs two additions; one iteration is not enough.
-  QpProblem p = empty_problem(2, 0);
-  p.H = Eigen::Vector2d(2.0, 4.0).asDiagonal();
-  p.g << -4.0, 4.0;
-  p.ub(0) = 1.0;
-  p.lb(1) = 0.0;
+  const QpProblem p = box_example();
   r2r::qp::QpSettings st;
   st.max_iter = 1;
   DenseQpSolver s(2, 0, st);

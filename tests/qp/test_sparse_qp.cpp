@@ -12,6 +12,7 @@
 #include "r2r/qp.hpp"
 #include "r2r/sparse_qp.hpp"
 
+#include "qp/sparse_test_problem.hpp"
 #include "qp/splitmix_rng.hpp"
 #include "util/infinity.hpp"
 
@@ -27,12 +28,7 @@ using r2r_test::Rng;
 // A random feasible banded problem: n variables of which the last np are L1 bounds paired with the
 // first np; m equality rows with entries within `band` columns of a moving centre (on the
 // non-slack variables), consistent with a point z0 inside the bounds.
-struct Random {
-  int n = 0;
-  Eigen::VectorXd h, g, beq, lb, ub, c;
-  r2r::qp::SparseRowMatrix aeq;
-  std::vector<SparseQpSolver::Pair> pairs;
-};
+using Random = r2r_test::SparseTestProblem;
 
 Random random_problem(Rng& rng, int nv, int np, int m, int band) {
   Random r;
@@ -71,33 +67,6 @@ Random random_problem(Rng& rng, int nv, int np, int m, int band) {
   return r;
 }
 
-QpProblem dense_of(const Random& r) {
-  QpProblem p;
-  const int m = static_cast<int>(r.aeq.rows()), np = static_cast<int>(r.pairs.size());
-  p.H = r.h.asDiagonal();
-  p.g = r.g;
-  p.lb = r.lb;
-  p.ub = r.ub;
-  p.A.setZero(m + 2 * np, r.n);
-  p.A.topRows(m) = Eigen::MatrixXd(r.aeq);
-  p.lA.resize(m + 2 * np);
-  p.uA.resize(m + 2 * np);
-  p.lA.head(m) = r.beq;
-  p.uA.head(m) = r.beq;
-  for (int q = 0; q < np; ++q) {
-    const int j = r.pairs[q].value, k = r.pairs[q].bound;
-    p.A(m + 2 * q, k) = 1.0;  // z_k - z_j >= -c
-    p.A(m + 2 * q, j) = -1.0;
-    p.lA(m + 2 * q) = -r.c(q);
-    p.uA(m + 2 * q) = kInf;
-    p.A(m + 2 * q + 1, k) = 1.0;  // z_k + z_j >= c
-    p.A(m + 2 * q + 1, j) = 1.0;
-    p.lA(m + 2 * q + 1) = r.c(q);
-    p.uA(m + 2 * q + 1) = kInf;
-  }
-  return p;
-}
-
 TEST(SparseQp, MatchesDenseActiveSetOnRandomBandedQps) {
   Rng rng{42};
   for (int rep = 0; rep < 30; ++rep) {
@@ -110,7 +79,7 @@ TEST(SparseQp, MatchesDenseActiveSetOnRandomBandedQps) {
     const auto& info = s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c);
     ASSERT_EQ(info.status, QpStatus::kSolved) << "rep " << rep << " it " << info.iterations;
     r2r::qp::DenseQpSolver d(r.n, m + 2 * np);
-    const auto& di = d.solve(dense_of(r));
+    const auto& di = d.solve(r2r_test::dense_form(r));
     ASSERT_EQ(di.status, QpStatus::kSolved) << rep;
     EXPECT_LT((s.x() - d.x()).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + d.x().cwiseAbs().maxCoeff())) << "rep " << rep;
     EXPECT_NEAR(info.objective, di.objective, 1e-7 * (1.0 + std::abs(di.objective))) << rep;
@@ -137,7 +106,7 @@ TEST(SparseQp, StiffHessianWithZeroGradientConverges) {
     ASSERT_EQ(info.status, QpStatus::kSolved) << "rep " << rep << " it " << info.iterations;
     EXPECT_LT(info.iterations, 30) << rep;
     r2r::qp::DenseQpSolver d(r.n, 20);
-    const auto& di = d.solve(dense_of(r));
+    const auto& di = d.solve(r2r_test::dense_form(r));
     ASSERT_EQ(di.status, QpStatus::kSolved) << rep;
     EXPECT_LT((s.x() - d.x()).cwiseAbs().maxCoeff(), 1e-6 * (1.0 + d.x().cwiseAbs().maxCoeff())) << "rep " << rep;
   }
@@ -151,7 +120,7 @@ TEST(SparseQp, MatchesIpoptOnRandomBandedQps) {
     SparseQpSolver s(r.n, r.pairs);
     s.set_equalities(r.aeq);
     ASSERT_EQ(s.solve(r.h, r.g, r.beq, r.lb, r.ub, r.c).status, QpStatus::kSolved);
-    const auto ip = r2r::test::solve_with_ipopt(dense_of(r));
+    const auto ip = r2r::test::solve_with_ipopt(r2r_test::dense_form(r));
     ASSERT_TRUE(ip.solved);
     EXPECT_LT((s.x() - ip.x).cwiseAbs().maxCoeff(), 1e-5 * (1.0 + ip.x.cwiseAbs().maxCoeff())) << rep;
   }

@@ -10,17 +10,14 @@
 #include <fstream>
 #include <string>
 
-#include "hardening_cli_util.hpp"
+#include "cli_run.hpp"
 #include "temp_dir_test.hpp"
 #include "study/study_data.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using r2r_test::quote;
-using r2r_test::run_r2r;
-using r2r_test::slurp;
-using r2r_test::text_lines;
+using namespace r2r_test;  // the CLI harness (cli_run.hpp): run_r2r, quote, slurp, text_lines, ...
 
 using study_data::kTiny;
 

@@ -12,27 +12,23 @@
 #include <fstream>
 #include <string>
 
-#include "hardening_cli_util.hpp"
+#include "cli_run.hpp"
 #include "temp_dir_test.hpp"
 #include "study/study_data.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
-using r2r_test::quote;
-using r2r_test::run_r2r;
-using r2r_test::slurp;
-using r2r_test::text_lines;
+using namespace r2r_test;  // the CLI harness (cli_run.hpp): run_r2r, quote, slurp, text_lines, ...
 
 using study_data::kData;
 const std::string kStep = kData + "/tiny-step.toml";
 const std::string kBlowup = kData + "/blowup.toml";
 using study_data::kTiny;
 
-class HardeningWins : public r2r_test::TempDirTest {
+class HardeningWins : public r2r_test::CliTest {
  protected:
-  HardeningWins() : TempDirTest("hard-wins") {}
-  r2r_test::CliResult r2r(const std::string& args, int limit_s = 120) const { return run_r2r(args, dir_, limit_s); }
+  HardeningWins() : CliTest("hard-wins") {}
 };
 
 TEST_F(HardeningWins, OutThatIsAnExistingFileExitsTwoWithAClearMessage) {
@@ -118,10 +114,9 @@ TEST_F(HardeningWins, DuplicateControllersAndScenariosAreRefused) {
   }
 }
 
-class HardeningStudyOutput : public r2r_test::TempDirTest {
+class HardeningStudyOutput : public r2r_test::CliTest {
  protected:
-  HardeningStudyOutput() : TempDirTest("hard-study") {}
-  r2r_test::CliResult r2r(const std::string& args, int limit_s = 120) const { return run_r2r(args, dir_, limit_s); }
+  HardeningStudyOutput() : CliTest("hard-study") {}
   void old_output() const {
     fs::create_directories(dir_ / "o" / "runs");
     std::ofstream(dir_ / "o" / "summary.csv") << "OLD summary\n";

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <string>
 
+#include "cli_run.hpp"
 #include "r2r/error.hpp"
 #include "r2r/memory_estimate.hpp"
 #include "r2r/simulation.hpp"
@@ -65,12 +66,9 @@ class HardeningValidationCli : public r2r_test::TempDirTest {
  protected:
   HardeningValidationCli() : TempDirTest("study-hardening") {}
   int r2r(const std::string& args, std::string* err, const std::string& env = "") const {
-    const fs::path e = dir_ / ".err";
-    const std::string cmd = "cd " + r2r_test::quote(dir_.string()) + " && " + env + " " + r2r_test::quote(R2R_CLI_PATH) +
-                            " " + args + " >/dev/null 2>" + r2r_test::quote(e.string());
-    const int raw = std::system(cmd.c_str());
-    *err = r2r_test::slurp(e);
-    return WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    const r2r_test::CliResult r = r2r_test::run_r2r(args, dir_, 0, env);
+    *err = r.err;
+    return r.status;
   }
   void write(const std::string& name, const std::string& text) const { std::ofstream(dir_ / name) << text; }
 };

@@ -24,6 +24,7 @@
 #include "csv_cells.hpp"
 #include "r2r/mppi.hpp"
 
+#include "cli_run.hpp"
 #include "shell_util.hpp"
 #include "study/study_data.hpp"
 
@@ -31,25 +32,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-const std::string kCli = R2R_CLI_PATH;
+const std::string kCli = r2r_test::cli_path();
 using study_data::kData;
 using study_data::kTiny;
 
 using r2r_test::quote;
 
 using r2r_test::slurp;
+using r2r_test::text_lines;
 
-std::vector<std::string> lines(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);) out.push_back(l);
-  return out;
-}
 
-struct Result {
-  int status = -1;
-  std::string out, err;
-};
+using Result = r2r_test::CliResult;
 
 class Study : public ::testing::Test {
  protected:
@@ -62,19 +55,7 @@ class Study : public ::testing::Test {
     std::error_code ec;
     fs::remove_all(base(), ec);
   }
-  static Result run(const std::string& args, const fs::path& cwd) {
-    const fs::path out = cwd / ".stdout", err = cwd / ".stderr";
-    const std::string cmd = "cd " + quote(cwd.string()) + " && " + quote(kCli) + " " + args + " >" +
-                            quote(out.string()) + " 2>" + quote(err.string());
-    const int raw = std::system(cmd.c_str());
-    Result r;
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    fs::remove(out);
-    fs::remove(err);
-    return r;
-  }
+  static Result run(const std::string& args, const fs::path& cwd) { return r2r_test::run_r2r(args, cwd, 0); }
   void SetUp() override {
     dir_ = base() / ::testing::UnitTest::GetInstance()->current_test_info()->name();
     fs::create_directories(dir_);
@@ -110,7 +91,7 @@ class Study : public ::testing::Test {
 std::string without_compute_time(const std::string& csv) {
   std::string out;
   int col = -1;
-  for (const auto& l : lines(csv)) {
+  for (const auto& l : text_lines(csv)) {
     auto cells = r2r::test::split_csv_line(l);
     if (col < 0)
       for (std::size_t i = 0; i < cells.size(); ++i)
@@ -125,7 +106,7 @@ std::string without_compute_time(const std::string& csv) {
 // Drops the step-time columns of tables.md (median, p99, deadline misses: wall times).
 std::string without_step_times(const std::string& md) {
   std::string out;
-  for (const auto& l : lines(md)) {
+  for (const auto& l : text_lines(md)) {
     std::string k = l;
     if (l.rfind("| ", 0) == 0 && std::count(l.begin(), l.end(), '|') == 9 && l.find("IAE") == std::string::npos) {
       std::size_t pos = 0;
@@ -190,8 +171,8 @@ TEST_F(Study, SummaryMatchesTheCheckedInGolden) {
   // The golden's MPPI rows come from the avx512 backend; the portable one rounds differently.
   if (std::string(r2r::mppi_backend()) != "avx512")
     GTEST_SKIP() << "the golden summary is the avx512 backend's; this build is " << r2r::mppi_backend();
-  const auto got = lines(slurp(full() / "summary.csv"));
-  const auto want = lines(slurp(kData + "/tiny-summary.csv"));
+  const auto got = text_lines(slurp(full() / "summary.csv"));
+  const auto want = text_lines(slurp(kData + "/tiny-summary.csv"));
   ASSERT_EQ(got.size(), want.size());
   ASSERT_EQ(got.size(), 1u + 2 * 4 * 6);
   EXPECT_EQ(got[0], want[0]);
@@ -291,7 +272,7 @@ std::string tree_diff(const std::map<std::string, std::string>& got, const std::
 // every line but the "run" ones, and of those the scenario, row and seed.
 std::string without_run_metrics(const std::string& manifest) {
   std::string out;
-  for (const auto& l : lines(manifest)) {
+  for (const auto& l : text_lines(manifest)) {
     if (l.rfind("run\t", 0) != 0) {
       out += l + "\n";
       continue;
@@ -362,7 +343,7 @@ TEST_F(Study, InterruptedStudyRemovesItsStagingDirectory) {
     expect_no_staging_dir(".o.tmp");
     const std::string summary = slurp(dir_ / "o" / "summary.csv");
     if (summary != "OLD\n") {
-      EXPECT_EQ(lines(summary).size(), 1u + 2 * 4 * 40) << "partial summary";
+      EXPECT_EQ(text_lines(summary).size(), 1u + 2 * 4 * 40) << "partial summary";
     }
   }
 }
@@ -411,7 +392,7 @@ TEST_F(Study, DivergedRunsAreCountedPerRow) {
   ASSERT_EQ(r.status, 0) << r.err;
   const std::string summary = slurp(dir_ / "o" / "summary.csv");
   EXPECT_NE(summary.find(",seeds,diverged_runs,"), std::string::npos);
-  const auto all = lines(summary);
+  const auto all = text_lines(summary);
   ASSERT_FALSE(all.empty());
   const auto head = r2r::test::split_csv_line(all[0]);
   const auto col = [&](const std::string& name) {

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "csv_cells.hpp"
-#include "hardening_cli_util.hpp"
+#include "cli_run.hpp"
 #include "r2r/error.hpp"
 #include "r2r/study.hpp"
 #include "study/study_data.hpp"
@@ -21,10 +21,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-using r2r_test::quote;
-using r2r_test::run_r2r;
-using r2r_test::slurp;
-using r2r_test::text_lines;
+using namespace r2r_test;  // the CLI harness (cli_run.hpp): run_r2r, quote, slurp, text_lines, ...
 
 const std::string kWinsScenario = study_data::kData + "/tiny-step.toml";
 
@@ -53,10 +50,9 @@ std::vector<std::string> names_in(const fs::path& dir) {
   return v;
 }
 
-class WinsLayout : public r2r_test::TempDirTest {
+class WinsLayout : public r2r_test::CliTest {
  protected:
-  WinsLayout() : TempDirTest("wins-layout") {}
-  r2r_test::CliResult r2r(const std::string& args) const { return run_r2r(args, dir_, 120); }
+  WinsLayout() : CliTest("wins-layout") {}
   const std::string wins_ = "wins -s " + quote(kWinsScenario) + " -c pi,lmpc+kf --seeds 2 --workers 2 ";
 };
 
