@@ -8,6 +8,7 @@
 #include "cli_checks.hpp"
 #include "r2r/io/controllers.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "stop_signal.hpp"
 #include "summary.hpp"
 #include "supervisor_flags.hpp"
@@ -34,14 +35,14 @@ void register_control(CLI::App& app) {
       "A controller as a service against a Modbus TCP line (`r2r line-server` or a PLC/drive gateway\n"
       "with the register map of docs/fieldbus.md): read -> validate -> update (under a deadline) ->\n"
       "supervise -> write, every period. Writes `r2r run`'s CSV plus fallback and communication columns.");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML): the controller's model and set-points")->required();
+  cli::add_scenario_flag(sub, o->scenario, "Scenario file (TOML): the controller's model and set-points");
   sub->add_option("-c,--controller", o->controller, "Controller, as `r2r run -c`: mppi, lmpc, lmpc-l1, pi (+kf, +drive, +effects, +startup; not +oracle)")
       ->capture_default_str();
   sub->add_option("--connect", o->connect, "HOST:PORT of the line")->capture_default_str();
-  sub->add_option("-o,--out", o->out, "Output CSV path")->required();
+  cli::add_out_flag(sub, o->out, "Output CSV path");
   sub->add_option("--duration", o->s.duration, "Stop after this much plant time [s] (0: when the line's run ends)")
       ->check(cli::finite_number(false));
-  sub->add_option("--seed", o->seed, "Controller seed (MPPI sampling; overrides simulation.seed)")->check(cli::seed_value());
+  cli::add_seed_flag(sub, o->seed, "Controller seed (MPPI sampling; overrides simulation.seed)");
   sub->add_option("--budget", o->s.budget_fraction, "The controller's deadline as a fraction of dt")
       ->check(cli::finite_number(true))->capture_default_str();
   sub->add_option("--deadline", o->deadline, "auto (enforce in realtime, measure in lockstep), enforce or measure")

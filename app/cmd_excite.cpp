@@ -5,6 +5,7 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/error.hpp"
 #include "r2r/ident/identification.hpp"
 #include "r2r/io/controllers.hpp"
@@ -27,15 +28,15 @@ void register_excite(CLI::App& app) {
       "`r2r simulate --torque` reads): each roller's torque is the reference's equilibrium torque plus\n"
       "a PRBS or multisine in the band of the line's time constants (from the eigenvalues of the\n"
       "linearised prior model), inside the controllers' torque limits and the drive's rate limit.");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML): the prior model")->required();
+  cli::add_scenario_flag(sub, o->scenario, "Scenario file (TOML): the prior model");
   sub->add_option("--duration", o->duration, "Test length [s]")->required()->check(CLI::Range(1e-6, 1e5));
-  sub->add_option("-o,--out", o->out, "Output torque CSV")->required();
+  cli::add_out_flag(sub, o->out, "Output torque CSV");
   sub->add_option("--signal", o->signal, "prbs | multisine")->check(CLI::IsMember({"prbs", "multisine"}))->capture_default_str();
   sub->add_option("--amplitude", o->amplitude,
                   "Peak deviation from the equilibrium torque [N m] (default: derived so that the prior model's tension "
                   "stays within 50 % of the smallest set-point)")
       ->check(CLI::Range(1e-9, 1e6));
-  sub->add_option("--seed", o->seed, "PRBS start / multisine phases")->check(cli::seed_value())->capture_default_str();
+  cli::add_seed_flag(sub, o->seed, "PRBS start / multisine phases")->capture_default_str();
   sub->callback([o] {
     io::check_output_path(o->out, {o->scenario}, "--out");
     const io::ScenarioFile f = io::load_scenario(o->scenario);

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/error.hpp"
 #include "r2r/ident/identification.hpp"
 #include "r2r/io/output_file.hpp"
@@ -25,8 +26,8 @@ void register_identify(CLI::App& app) {
       "validation on the held-out end of the record. Writes the prior scenario with the fitted [line].\n"
       "Data: the CSV of `r2r simulate` / `r2r run`, or the minimal t,v0,T1..TN,v1..vN,u1..uN.");
   sub->add_option("--data", o->data, "Logged record (CSV)")->required();
-  sub->add_option("-s,--scenario", o->scenario, "Prior scenario (TOML): the start and the fixed parameters")->required();
-  sub->add_option("-o,--out", o->out, "Fitted scenario (TOML)")->required();
+  cli::add_scenario_flag(sub, o->scenario, "Prior scenario (TOML): the start and the fixed parameters");
+  cli::add_out_flag(sub, o->out, "Fitted scenario (TOML)");
   sub->add_option("--free", o->s.free, "Free parameters: EA (E, A: the product), L, R, J, f, each optionally [i]")
       ->capture_default_str();
   sub->add_option("--report", o->report, "Markdown report (the figure is written beside it as <report>-worst-span.svg)");

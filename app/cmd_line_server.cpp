@@ -5,6 +5,7 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "stop_signal.hpp"
 #include "r2r/error.hpp"
 #include "r2r/fieldbus/line_server.hpp"
@@ -35,9 +36,9 @@ void parse_host_port(const std::string& s, std::string& host, int& port, const c
 
 void register_line_server(CLI::App& app) {
   struct Opts {
-    std::string scenario, listen = "127.0.0.1:1502", mode = "realtime", noise = "on", safe = "hold";
+    std::string scenario, listen = "127.0.0.1:1502", mode = "realtime", safe = "hold";
     std::string port_file, log;
-    std::optional<std::uint64_t> seed;
+    cli::PlantFlags plant;  // --seed, --noise
     std::optional<double> duration;
     fieldbus::ServerSettings s;
   };
@@ -47,12 +48,10 @@ void register_line_server(CLI::App& app) {
       "The plant of a scenario behind a Modbus TCP server (register map: docs/fieldbus.md). realtime\n"
       "advances one period per dt of wall time; lockstep one period per command. Serves one controller\n"
       "at a time; a heartbeat watchdog applies the safe action. Binds to loopback unless told otherwise.");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
+  cli::add_scenario_flag(sub, o->scenario);
   sub->add_option("--listen", o->listen, "HOST:PORT to listen on (port 0: the OS picks one, printed)")->capture_default_str();
   sub->add_option("--mode", o->mode, "realtime or lockstep")->check(CLI::IsMember({"realtime", "lockstep"}))->capture_default_str();
-  sub->add_option("--seed", o->seed, "Plant noise seed (overrides simulation.seed; give `r2r control` the same)")
-      ->check(cli::seed_value());
-  sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
+  o->plant.add(sub, "Plant noise seed (overrides simulation.seed; give `r2r control` the same)");
   sub->add_option("--duration", o->duration, "Run length [s] (default: simulation.duration)")->check(cli::finite_number(true));
   sub->add_option("--watchdog", o->s.watchdog_s, "Heartbeat timeout [s] before the safe action")
       ->check(cli::finite_number(true))->capture_default_str();
@@ -76,8 +75,7 @@ void register_line_server(CLI::App& app) {
     if (!o->log.empty()) io::check_output_path(o->log, {o->scenario}, "--log");
     if (!o->port_file.empty()) io::check_output_path(o->port_file, {o->scenario}, "--port-file");
     io::ScenarioFile f = io::load_scenario(o->scenario);
-    if (o->seed) f.scenario.plant.seed = *o->seed;
-    if (o->noise == "off") f.scenario.plant.noise = false;
+    o->plant.apply(f.scenario);
     if (o->duration) f.scenario.duration = *o->duration;
     install_stop_handlers();
     fieldbus::LineServer server(f.scenario, o->s);

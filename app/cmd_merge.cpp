@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "data_dir.hpp"
 #include "r2r/study.hpp"
 
@@ -21,7 +22,7 @@ void register_merge(CLI::App& app) {
       "Combines the outputs of `r2r study/paper --shard I/N` for I = 1..N into DIR: the run CSVs, and\n"
       "summary.csv and tables.md identical to those of one unsharded run.");
   sub->add_option("dirs", o->dirs, "Shard output directories (each with manifest.txt)")->required();
-  sub->add_option("-o,--out", o->out, "Output directory")->required();
+  cli::add_out_flag(sub, o->out, "Output directory");
   sub->add_flag("--no-plots", o->no_plots, "Do not call the plotting script");
   sub->callback([o] { (void)study::merge_studies(o->dirs, o->out, o->no_plots, plot_script()); });
 }

@@ -9,6 +9,7 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/io/limits.hpp"
 #include "r2r/io/output_file.hpp"
 #include "r2r/error.hpp"
@@ -70,19 +71,18 @@ void register_run(CLI::App& app) {
       "Closed-loop run of a scenario with a controller. Controller settings come from the scenario's\n"
       "sections ([mppi], [cost], [lmpc], [pi]); the flags below override the common ones. Writes the\n"
       "`simulate` CSV schema plus compute_time_s,status columns.");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML)")->required();
+  cli::add_scenario_flag(sub, o->scenario);
   sub->add_option("-c,--controller", o->controller, "Controller: mppi, lmpc, lmpc-l1, pi, ff, nmpc (Ipopt; slow, offline bound; where built); suffixes +kf (Kalman estimate), +drive (plans with [effects.drive]), +effects (models the scenario's [effects.*]), +oracle (with +effects: reads the plant's TRUE hidden states of the effects instead of reconstructing them; an upper bound no real line has), +startup (start-up-from-slack sequence); docs/scenarios.md")
       ->capture_default_str();
   sub->add_option("-o,--out", o->out, "Output CSV path (without it the run prints its summary only)");
-  sub->add_option("--seed", o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)")
-      ->check(cli::seed_value());
+  cli::add_seed_flag(sub, o->seed, "Run seed: plant noise and controller sampling (overrides simulation.seed)");
   sub->add_option("--band", o->band, kBandFlagHelp);
   sub->add_option("--set", o->set,
                   "Set any key of a controller section ([pi], [mppi], [lmpc], [cost], ...; `r2r keys`) for this run: "
                   "--set pi.kp=0.3, --set 'pi.kp=[1,2,3]', or a bare key where one section has it (--set kp=0.3); "
                   "the value is TOML, read with the file's rules; repeatable")
       ->take_all();
-  sub->add_option("--noise", o->noise, "Plant noise on|off")->check(CLI::IsMember({"on", "off"}));
+  cli::add_noise_flag(sub, o->noise);
   add_settings_flags(sub, o->flags);
   // --- issue 22 (fieldbus): the safety supervisor (docs/fieldbus.md, "Safety supervisor") ---
   CLI::Option* sup_flag = sub->add_flag("--supervise", o->supervise,
@@ -114,7 +114,7 @@ void register_run(CLI::App& app) {
     if (!values.empty()) f = io::with_section_values(f, values, where);
     if (!o->band.empty()) set_band(f, o->band);
     if (o->seed) f = io::with_run_seed(std::move(f), *o->seed);
-    if (o->noise == "off") f.scenario.plant.noise = false;
+    cli::apply_noise_flag(f.scenario, o->noise);
     auto ctrl = io::make_controller(o->controller, f);
     if (const std::string note = lmpc_note(*ctrl); !note.empty()) std::cerr << "r2r: note: " << note << "\n";
     if (const io::ControllerKind kind = io::parse_controller_kind(o->controller); kind.kf || (kind.base != "pi" && kind.base != "ff")) {

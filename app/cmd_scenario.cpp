@@ -5,6 +5,7 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
@@ -37,7 +38,7 @@ void register_scenario(CLI::App& app) {
   sub->add_option("--duration", o->duration, "Run length [s] (the event stays at 0.5 s)")
       ->check(CLI::Range(0.01, 1e5))
       ->capture_default_str();
-  sub->add_option("-o,--out", o->out, "Output TOML path")->required();
+  cli::add_out_flag(sub, o->out, "Output TOML path");
   sub->callback([o] {
     LineGeneratorSettings s;
     s.spans = o->spans;

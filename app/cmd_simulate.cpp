@@ -5,6 +5,7 @@
 
 #include "cli_checks.hpp"
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/io/output_file.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/scenario_file.hpp"
@@ -15,8 +16,7 @@ namespace r2r::app {
 void register_simulate(CLI::App& app) {
   struct Opts {
     std::string scenario, torque, out;
-    std::optional<std::uint64_t> seed;
-    std::string noise = "on";
+    cli::PlantFlags plant;  // --seed, --noise
   };
   auto o = std::make_shared<Opts>();
   CLI::App* sub = app.add_subcommand(
@@ -25,21 +25,16 @@ void register_simulate(CLI::App& app) {
       "row held until the next) or, without one, is the reference's equilibrium torque (eq. 15).\n"
       "Writes one CSV row per control period: t,v0,T1..TN,v1..vN,u1..uN,Tref1..TrefN,vref1..vrefN\n"
       "(SI units; the row at t holds the state at t and the torque applied from t to t+dt).");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario file (TOML), e.g. scenarios/paper-tension-step.toml")
-      ->required();
+  cli::add_scenario_flag(sub, o->scenario, "Scenario file (TOML), e.g. scenarios/paper-tension-step.toml");
   sub->add_option("--torque", o->torque, "Torque schedule CSV with header t,u1..uN");
-  sub->add_option("-o,--out", o->out, "Output CSV path")->required();
-  sub->add_option("--seed", o->seed, "Plant noise seed (overrides simulation.seed)")
-      ->check(cli::seed_value());
-  sub->add_option("--noise", o->noise, "Plant noise on|off (overrides plant.noise)")
-      ->check(CLI::IsMember({"on", "off"}));
+  cli::add_out_flag(sub, o->out, "Output CSV path");
+  o->plant.add(sub, "Plant noise seed (overrides simulation.seed)", "Plant noise on|off (overrides plant.noise)");
   sub->callback([o] {
     const std::vector<std::string> inputs{o->scenario, o->torque};
     io::check_output_path(o->out, inputs, "--out");
     io::ScenarioFile f = io::load_scenario(o->scenario);
     Scenario& sc = f.scenario;
-    if (o->seed) sc.plant.seed = *o->seed;
-    if (o->noise == "off") sc.plant.noise = false;
+    o->plant.apply(sc);
     TorqueSchedule torque;
     if (!o->torque.empty()) {
       auto table = std::make_shared<io::TorqueTable>(io::read_torque_csv(o->torque, sc.line.n()));

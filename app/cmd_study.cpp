@@ -3,6 +3,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "data_dir.hpp"
 #include "r2r/study.hpp"
 
@@ -22,7 +23,7 @@ void register_study(CLI::App& app) {
       "DIR/summary.csv, DIR/tables.md and DIR/manifest.txt. With --shard I/N only the I-th of N\n"
       "deterministic slices runs (runs and manifest only); `r2r merge` combines the shards.");
   sub->add_option("suite", o->suite, "Suite file (TOML)")->required();
-  sub->add_option("-o,--out", o->out, "Output directory")->required();
+  cli::add_out_flag(sub, o->out, "Output directory");
   sub->add_option("--seeds", o->seeds, "Seeds 1..N (default: the suite's)")->check(CLI::Range(1, 100000));
   sub->add_option("--shard", o->shard, "Run only the I-th of N deterministic slices")->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel runs (0: all cores)")->check(CLI::Range(0, 256));

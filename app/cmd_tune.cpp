@@ -4,6 +4,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/error.hpp"
 #include "r2r/ident/identification.hpp"
 #include "r2r/io/output_file.hpp"
@@ -25,7 +26,7 @@ void register_tune(CLI::App& app) {
       "scales ([cost]), the LMPCs' R ([lmpc] du_max), the PI gains by pole placement ([pi]) and MPPI's\n"
       "temperature by target ESS unless [mppi] lambda is given. Writes the scenario with the tuned\n"
       "sections as TOML (stdout without -o); the rules applied go to stderr.");
-  sub->add_option("-s,--scenario", o->scenario, "Scenario (TOML)")->required();
+  cli::add_scenario_flag(sub, o->scenario, "Scenario (TOML)");
   sub->add_option("-o,--out", o->out, "Tuned scenario (TOML); refused when it is the input unless --in-place");
   sub->add_flag("--in-place", o->in_place, "Replace the input file (atomically) with the tuned one");
   sub->add_option("--estimate-b", o->log,

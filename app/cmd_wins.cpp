@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "common_flags.hpp"
 #include "r2r/study.hpp"
 #include "summary.hpp"
 
@@ -41,12 +42,12 @@ void register_wins(CLI::App& app) {
       "OUT/summary.csv and OUT/tables.md, and as a study (layout \"wins\", docs/study.md) OUT/runs/*.csv and\n"
       "OUT/manifest.txt; with --shard I/N only the I-th of N slices runs, `r2r merge` combines them.\n"
       "See docs/where-mppi-wins.md.");
-  sub->add_option("-s,--scenario", o->scenarios, "Scenario files (TOML)")->required();
+  cli::add_scenario_flag(sub, o->scenarios, "Scenario files (TOML)");
   sub->add_option("-c,--controllers", o->controllers, "Comma-separated controller kinds (any of `r2r run`'s, '+kf' = with the estimator, '+drive' = knows [effects.drive], '+effects' = models the scenario's [effects.*], '+oracle' = with +effects, the plant's true hidden states (an upper bound no real line has), '+startup' = the start-up-from-slack sequence, 'nmpc' = Ipopt offline bound)")
       ->capture_default_str();
   sub->add_option("--seeds", o->seeds, "Seeds 1..n")->check(CLI::Range(1, 1000))->capture_default_str();
   sub->add_option("--workers", o->workers, "Parallel jobs")->check(CLI::Range(1, 256))->capture_default_str();
-  sub->add_option("-o,--out", o->out, "Output directory")->required();
+  cli::add_out_flag(sub, o->out, "Output directory");
   sub->add_option("--band", o->band, kBandFlagHelp);
   sub->add_option("--shard", o->shard, "Run only the I-th of N deterministic slices (runs and manifest only)")
       ->capture_default_str();

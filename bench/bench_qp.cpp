@@ -154,18 +154,29 @@ BENCHMARK(BM_QpGrowth)
 // pairs. One benchmark iteration = one control step (warm-started from the previous one). Counters:
 // per-step median / p99 / max [us] wall clock, median / p99 thread CPU time [us] and mean QP
 // iterations. warm = 0: LmpcSettings::warm_start off (the sparse path then starts cold every step).
-void BM_LmpcPath(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
+/// The generated N-span tension-step line of the LMPC benchmarks (r2r scenario rules, seed 1).
+r2r::Scenario generated_line(int n) {
   r2r::LineGeneratorSettings gs;
   gs.spans = n;
-  const r2r::Scenario sc = r2r::generate_line(gs);
-  const r2r::LineModel model(sc.line);
+  return r2r::generate_line(gs);
+}
+
+/// Their LMPC: with the exact L1 term where l1, warm-started where warm.
+r2r::LmpcSettings bench_lmpc(bool l1, r2r::LmpcSolver solver, bool warm) {
   r2r::LmpcSettings s;
-  s.variant = state.range(1) ? r2r::LmpcVariant::kL1 : r2r::LmpcVariant::kQuadratic;
-  s.solver = state.range(2) ? r2r::LmpcSolver::kSparse : r2r::LmpcSolver::kDense;
+  s.variant = l1 ? r2r::LmpcVariant::kL1 : r2r::LmpcVariant::kQuadratic;
+  s.solver = solver;
+  s.warm_start = warm;
+  return s;
+}
+
+void BM_LmpcPath(benchmark::State& state) {
+  const r2r::Scenario sc = generated_line(static_cast<int>(state.range(0)));
+  const r2r::LineModel model(sc.line);
+  r2r::LmpcSettings s = bench_lmpc(state.range(1) != 0, state.range(2) ? r2r::LmpcSolver::kSparse : r2r::LmpcSolver::kDense,
+                                   state.range(3) != 0);
   s.u_min = {-20.0};
   s.u_max = {20.0};
-  s.warm_start = state.range(3) != 0;
   r2r::LmpcController c(model, sc.dt, s);
   const r2r::Reference ref = sc.reference();
   const r2r::ReferencePoint after = ref.at(1.0);
@@ -203,15 +214,9 @@ BENCHMARK(BM_LmpcPath)
 // scaling study do it. Counters per control step: median / p99 step time [us] (wall), mean QP
 // iterations, the share of steps that re-linearised.
 void BM_LmpcScenario(benchmark::State& state) {
-  const int n = static_cast<int>(state.range(0));
-  r2r::LineGeneratorSettings gs;
-  gs.spans = n;
-  const r2r::Scenario sc = r2r::generate_line(gs);
+  const r2r::Scenario sc = generated_line(static_cast<int>(state.range(0)));
   const r2r::LineModel model(sc.line);
-  r2r::LmpcSettings s;
-  s.variant = state.range(1) ? r2r::LmpcVariant::kL1 : r2r::LmpcVariant::kQuadratic;
-  s.solver = r2r::LmpcSolver::kSparse;
-  s.warm_start = state.range(2) != 0;
+  const r2r::LmpcSettings s = bench_lmpc(state.range(1) != 0, r2r::LmpcSolver::kSparse, state.range(2) != 0);
   r2r::LmpcController c(model, sc.dt, s);
   Recorder rec(c);
   for (auto _ : state) {

@@ -23,6 +23,25 @@ struct Series {
 
 inline double lerp(double a, double b, double tau) { return a + tau * (b - a); }
 
+/// One sample period of y' = rate(tau, y) over `substeps` steps of hs, tau in [0, 1) the
+/// position within the period (explicit Euler, or RK4 where rk4).
+template <class S, class Rate>
+S integrate_period(S y, const Rate& rate, double hs, int substeps, bool rk4) {
+  for (int m = 0; m < substeps; ++m) {
+    const double tau = static_cast<double>(m) / substeps, dtau = 1.0 / substeps;
+    if (!rk4) {
+      y = y + hs * rate(tau, y);
+    } else {
+      const S k1 = rate(tau, y);
+      const S k2 = rate(tau + 0.5 * dtau, y + (0.5 * hs) * k1);
+      const S k3 = rate(tau + 0.5 * dtau, y + (0.5 * hs) * k2);
+      const S k4 = rate(tau + dtau, y + hs * k3);
+      y = y + (hs / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+  }
+  return y;
+}
+
 /// Parameter kinds; index i has 5 entries: spans' [EA, L], rollers' [J, f, R].
 enum Kind { kEA = 0, kL = 1, kJ = 2, kF = 3, kR = 4, kKinds = 5 };
 
@@ -46,18 +65,7 @@ struct SpanSegment {
         const double vi = lerp(d->at(d->v, row, i), d->at(d->v, row + 1, i), tau);
         return span_rate<S>(ea, len, S(tp), S(vp), Ti, S(vi));
       };
-      for (int m = 0; m < substeps; ++m) {
-        const double tau = static_cast<double>(m) / substeps, dtau = 1.0 / substeps;
-        if (!rk4) {
-          T = T + hs * rate(tau, T);
-        } else {
-          const S k1 = rate(tau, T);
-          const S k2 = rate(tau + 0.5 * dtau, T + (0.5 * hs) * k1);
-          const S k3 = rate(tau + 0.5 * dtau, T + (0.5 * hs) * k2);
-          const S k4 = rate(tau + dtau, T + hs * k3);
-          T = T + (hs / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-      }
+      T = integrate_period(T, rate, hs, substeps, rk4);
       r[j] = (T - d->at(d->T, row + 1, i)) / sigma;
     }
     return true;
@@ -84,18 +92,7 @@ struct RollerSegment {
         const double tn = i + 1 < n ? lerp(d->at(d->T, row, i + 1), d->at(d->T, row + 1, i + 1), tau) : 0.0;
         return roller_rate<S>(radius, inertia, friction, S(ti), S(tn), vi, S(u));
       };
-      for (int m = 0; m < substeps; ++m) {
-        const double tau = static_cast<double>(m) / substeps, dtau = 1.0 / substeps;
-        if (!rk4) {
-          v = v + hs * rate(tau, v);
-        } else {
-          const S k1 = rate(tau, v);
-          const S k2 = rate(tau + 0.5 * dtau, v + (0.5 * hs) * k1);
-          const S k3 = rate(tau + 0.5 * dtau, v + (0.5 * hs) * k2);
-          const S k4 = rate(tau + dtau, v + hs * k3);
-          v = v + (hs / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
-        }
-      }
+      v = integrate_period(v, rate, hs, substeps, rk4);
       r[j] = (v - d->at(d->v, row + 1, i)) / sigma;
     }
     return true;

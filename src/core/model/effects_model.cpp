@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "model/plant_effects.hpp"
 #include "r2r/error.hpp"
 
 namespace r2r {
@@ -114,11 +115,7 @@ const EffectsState& EffectsObserver::update(const Eigen::VectorXd& y, double rew
     const DriveSettings& d = fx_.drive;
     const Eigen::VectorXd cmd = have_cmd_ ? cmd_ : cmd_prev_;
     for (int i = 0; i < n; ++i) {
-      double u = d.delay ? cmd_prev_[i] : cmd[i];
-      cmd_prev_[i] = cmd[i];
-      const double rl = per_roller_value(d.rate_limit, i);
-      if (rl > 0.0) u = std::clamp(u, urate_[i] - rl * dt_, urate_[i] + rl * dt_);
-      urate_[i] = u;
+      const double u = detail::drive_command(d, i, cmd[i], cmd_prev_[i], urate_[i], dt_);
       const double tau = per_roller_value(d.lag, i);
       s_.applied[i] = tau > 0.0 ? u + (s_.applied[i] - u) * std::exp(-dt_ / tau) : u;
     }

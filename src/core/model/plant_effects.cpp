@@ -218,14 +218,7 @@ void EffectsPlant::advance(const Eigen::VectorXd& u_cmd, double v0, double dt, l
   const DriveSettings& d = fx_.drive;
   v0_last_ = v0;
   // Delay, then the slew-rate limit (per period), then the current-loop lag (per sub-step).
-  for (int i = 0; i < n_; ++i) {
-    double u = d.delay ? ucmd_prev_[i] : u_cmd[i];
-    ucmd_prev_[i] = u_cmd[i];
-    const double rl = per_roller_value(d.rate_limit, i);
-    if (rl > 0.0) u = std::clamp(u, urate_[i] - rl * dt, urate_[i] + rl * dt);
-    urate_[i] = u;
-    target_[i] = u;
-  }
+  for (int i = 0; i < n_; ++i) target_[i] = drive_command(d, i, u_cmd[i], ucmd_prev_[i], urate_[i], dt);
   const double h = dt / m_;
   const double sh = std::sqrt(h);
   const int n = n_;

@@ -7,6 +7,7 @@
 // with T^v the virtual tension (= T while the web is taut, the slack length when negative and
 // slack is on).
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -24,6 +25,19 @@ namespace r2r::detail {
 /// in contact can push but not pull: when the gap reopens faster than the spring relaxes, the
 /// contact is lost instead; Nordin & Gutman 2002, "physical model").
 double backlash_shaft_torque(const BacklashSettings& bl, double d, double dd);
+
+/// Roller i's command of one period of dt through the drive's delay and slew-rate limit, as the
+/// plant applies it (EffectsPlant::advance) and the observer mirrors it (EffectsObserver): under
+/// delay the period before's command, then within rate_limit dt of the last limited torque. prev
+/// (the command) and last (the limited torque) are updated; the current loop's lag follows the result.
+inline double drive_command(const DriveSettings& d, int i, double cmd, double& prev, double& last, double dt) {
+  double u = d.delay ? prev : cmd;
+  prev = cmd;
+  const double rl = per_roller_value(d.rate_limit, i);
+  if (rl > 0.0) u = std::clamp(u, last - rl * dt, last + rl * dt);
+  last = u;
+  return u;
+}
 
 class EffectsPlant {
  public:
