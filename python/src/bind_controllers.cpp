@@ -52,6 +52,17 @@ py::object own_attr(py::handle self, const char* attr) {
   return v;
 }
 
+/// The Python subclass's own integer attribute `attr` of controller c, at least lo (lo when it has
+/// none, or c is no Python object).
+int own_int_at_least(const Controller* c, const char* attr, int lo) {
+  py::gil_scoped_acquire gil;
+  py::handle self = self_of(c);
+  if (!self) return lo;
+  py::object v = own_attr(self, attr);
+  if (v.is_none()) return lo;
+  return std::max(lo, v.cast<int>());
+}
+
 ReferenceWindow window_of(std::span<const ReferencePoint> ref) {
   ReferenceWindow w;
   const auto h = static_cast<py::ssize_t>(ref.size());
@@ -214,23 +225,9 @@ std::string PyController::name() const {
   return py::type::of(self).attr("__name__").cast<std::string>();
 }
 
-int PyController::n() const {
-  py::gil_scoped_acquire gil;
-  py::handle self = self_of(this);
-  if (!self) return 0;
-  py::object v = own_attr(self, "n");
-  if (v.is_none()) return 0;
-  return std::max(0, v.cast<int>());
-}
+int PyController::n() const { return own_int_at_least(this, "n", 0); }
 
-int PyController::horizon() const {
-  py::gil_scoped_acquire gil;
-  py::handle self = self_of(this);
-  if (!self) return 1;
-  py::object v = own_attr(self, "horizon");
-  if (v.is_none()) return 1;
-  return std::max(1, v.cast<int>());
-}
+int PyController::horizon() const { return own_int_at_least(this, "horizon", 1); }
 
 void PyController::reset() {
   py::gil_scoped_acquire gil;
@@ -314,6 +311,25 @@ std::vector<io::SectionValue> flag_values_from(const py::dict& kw, const std::st
 }
 
 namespace {
+/// The __repr__ of a controller with settings: "Name(<repr of its settings>)".
+auto controller_repr(std::string name) {
+  return [name = std::move(name)](const py::object& self) {
+    return name + "(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
+  };
+}
+
+/// A controller class built as C(model, dt, settings=S()), its settings readable, its repr
+/// controller_repr's.
+template <class C, class S>
+py::class_<C, Controller> bind_controller_with_settings(py::module_& m, const char* name, const char* doc) {
+  py::class_<C, Controller> cls(m, name, doc, py::dynamic_attr());
+  cls.def(py::init([](const LineModel& model, double dt, const S& s) { return std::make_unique<C>(model, dt, s); }),
+          py::arg("model"), py::arg("dt"), py::arg("settings") = S{})
+      .def_property_readonly("settings", &C::settings)
+      .def("__repr__", controller_repr(name));
+  return cls;
+}
+
 // A Python value as a TOML literal (for a controller-section key given as a keyword).
 std::string toml_literal(const py::handle& v, const std::string& where) {
   if (py::isinstance<py::bool_>(v)) return v.cast<bool>() ? "true" : "false";
@@ -469,35 +485,15 @@ void bind_controllers(py::module_& m) {
            },
            "S_k of every sample of the last iteration (K,)")
       .def("nominal", [](const MppiController& c) { return to_array(c.nominal()); })
-      .def("__repr__", [](const py::object& self) {
-        return "MppiController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
-      });
+      .def("__repr__", controller_repr("MppiController"));
 
-  py::class_<LmpcController, Controller>(m, "LmpcController",
-                                         "LmpcController(model, dt, settings=LmpcSettings()): linear MPC (lmpc / lmpc-l1).",
-                                         py::dynamic_attr())
-      .def(py::init([](const LineModel& model, double dt, const LmpcSettings& s) {
-             return std::make_unique<LmpcController>(model, dt, s);
-           }),
-           py::arg("model"), py::arg("dt"), py::arg("settings") = LmpcSettings{})
-      .def_property_readonly("settings", &LmpcController::settings)
+  bind_controller_with_settings<LmpcController, LmpcSettings>(
+      m, "LmpcController", "LmpcController(model, dt, settings=LmpcSettings()): linear MPC (lmpc / lmpc-l1).")
       .def_property_readonly("r_diag", [](const LmpcController& c) { return to_array(c.r_diag()); })
-      .def_property_readonly("q_diag", [](const LmpcController& c) { return to_array(c.q_diag()); })
-      .def("__repr__", [](const py::object& self) {
-        return "LmpcController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
-      });
+      .def_property_readonly("q_diag", [](const LmpcController& c) { return to_array(c.q_diag()); });
 
-  py::class_<PiController, Controller>(m, "PiController",
-                                       "PiController(model, dt, settings=PiSettings()): decentralised PI + feed-forward.",
-                                       py::dynamic_attr())
-      .def(py::init([](const LineModel& model, double dt, const PiSettings& s) {
-             return std::make_unique<PiController>(model, dt, s);
-           }),
-           py::arg("model"), py::arg("dt"), py::arg("settings") = PiSettings{})
-      .def_property_readonly("settings", &PiController::settings)
-      .def("__repr__", [](const py::object& self) {
-        return "PiController(" + py::repr(self.attr("settings")).cast<std::string>() + ")";
-      });
+  bind_controller_with_settings<PiController, PiSettings>(
+      m, "PiController", "PiController(model, dt, settings=PiSettings()): decentralised PI + feed-forward.");
 
 #ifdef R2R_HAVE_NMPC
   py::class_<NmpcController, Controller>(m, "NmpcController",
