@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "lmpc_oracle.hpp"
+#include "config_error.hpp"
 #include "r2r/error.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/simulation.hpp"
@@ -22,12 +23,7 @@ using r2r::LmpcVariant;
 
 std::string config_error(const LmpcSettings& s, double dt = 0.01) {
   const r2r::LineModel model(r2r::LineParams::paper(6));
-  try {
-    LmpcController c(model, dt, s);
-  } catch (const r2r::ConfigError& e) {
-    return e.what();
-  }
-  return "";
+  return r2r_test::config_error_of([&] { LmpcController c(model, dt, s); });
 }
 
 std::vector<r2r::ReferencePoint> reference_points(const r2r::Scenario& sc, double t, int count) {

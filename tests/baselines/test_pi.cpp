@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "config_error.hpp"
 #include "r2r/error.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/simulation.hpp"
@@ -22,12 +23,7 @@ std::vector<r2r::ReferencePoint> ref_at(const r2r::Scenario& sc, double t) { ret
 
 std::string config_error(const PiSettings& s) {
   const r2r::LineModel model(r2r::LineParams::paper(6));
-  try {
-    PiController c(model, 0.01, s);
-  } catch (const r2r::ConfigError& e) {
-    return e.what();
-  }
-  return "";
+  return r2r_test::config_error_of([&] { PiController c(model, 0.01, s); });
 }
 
 TEST(Pi, ControlLawByHand) {
