@@ -4,7 +4,9 @@
 // is one summary.csv row per scenario x controller and one table per scenario: the paper's metrics
 // and the quality criteria (include/r2r/quality.hpp) on the true state, from the manifest alone.
 #include <algorithm>
+#include <cstddef>
 #include <iomanip>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -40,6 +42,28 @@ std::string pm_fixed(const Stat& s, int prec) {
   return os.str();
 }
 
+/// Each statistic of a wins row and the value of one (not diverged) run that it summarises.
+struct WinsColumn {
+  Stat WinsRow::*stat;
+  double (*of)(const RunRecord& run, const ManifestScenario& sc);
+};
+const WinsColumn kWinsColumns[] = {
+    {&WinsRow::iae, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.mean_iae; }},
+    {&WinsRow::band, [](const RunRecord& j, const ManifestScenario&) { return static_cast<double>(j.quality.band_steps); }},
+    {&WinsRow::limits, [](const RunRecord& j, const ManifestScenario&) { return static_cast<double>(j.quality.limit_violations); }},
+    // = quality.max_deviation (the max criterion)
+    {&WinsRow::maxdev, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.max_abs_deviation; }},
+    {&WinsRow::offset, [](const RunRecord& j, const ManifestScenario&) { return j.quality.final_offset; }},
+    {&WinsRow::conv, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.mean_convergence_time; }},
+    {&WinsRow::cmed, [](const RunRecord& j, const ManifestScenario&) { return 1e3 * j.metrics.compute.median; }},
+    {&WinsRow::cp99, [](const RunRecord& j, const ManifestScenario&) { return 1e3 * j.metrics.compute.p99; }},
+    {&WinsRow::rt, [](const RunRecord& j, const ManifestScenario& sc) { return sc.duration / j.wall_time_s; }},
+    {&WinsRow::effort_max, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.effort_max; }},
+    {&WinsRow::torque_tv, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.mean_torque_tv; }},
+    {&WinsRow::du_max, [](const RunRecord& j, const ManifestScenario&) { return j.metrics.du_max; }},
+    {&WinsRow::at_limit, [](const RunRecord& j, const ManifestScenario&) { return static_cast<double>(j.metrics.torque_limit_steps); }},
+};
+
 /// One row per scenario x controller (manifest order), over its runs in seed order.
 std::vector<WinsRow> wins_rows(const StudyManifest& m) {
   std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> runs;
@@ -47,7 +71,7 @@ std::vector<WinsRow> wins_rows(const StudyManifest& m) {
   std::vector<WinsRow> rows;
   for (const ManifestScenario& sc : m.scenarios)
     for (const ManifestRow& mr : m.rows) {
-      std::vector<double> iae, band, lim, mx, off, conv, cmed, cp99, rt, emax, tv, dmax, atl;
+      std::vector<std::vector<double>> values(std::size(kWinsColumns));
       WinsRow r;
       r.scenario = sc.name;
       r.controller = mr.label;
@@ -60,35 +84,10 @@ std::vector<WinsRow> wins_rows(const StudyManifest& m) {
           ++r.diverged;
           continue;
         }
-        const RunMetrics& met = j->metrics;
-        iae.push_back(met.mean_iae);
-        band.push_back(static_cast<double>(j->quality.band_steps));
-        lim.push_back(static_cast<double>(j->quality.limit_violations));
-        mx.push_back(met.max_abs_deviation);  // = quality.max_deviation (the max criterion)
-        off.push_back(j->quality.final_offset);
-        conv.push_back(met.mean_convergence_time);
-        cmed.push_back(1e3 * met.compute.median);
-        cp99.push_back(1e3 * met.compute.p99);
-        rt.push_back(sc.duration / j->wall_time_s);
-        emax.push_back(met.effort_max);
-        tv.push_back(met.mean_torque_tv);
-        dmax.push_back(met.du_max);
-        atl.push_back(static_cast<double>(met.torque_limit_steps));
-        r.misses += met.compute.deadline_misses;
+        for (std::size_t c = 0; c < std::size(kWinsColumns); ++c) values[c].push_back(kWinsColumns[c].of(*j, sc));
+        r.misses += j->metrics.compute.deadline_misses;
       }
-      r.iae = summarize(iae);
-      r.effort_max = summarize(emax);
-      r.torque_tv = summarize(tv);
-      r.du_max = summarize(dmax);
-      r.at_limit = summarize(atl);
-      r.band = summarize(band);
-      r.limits = summarize(lim);
-      r.maxdev = summarize(mx);
-      r.offset = summarize(off);
-      r.conv = summarize(conv);
-      r.cmed = summarize(cmed);
-      r.cp99 = summarize(cp99);
-      r.rt = summarize(rt);
+      for (std::size_t c = 0; c < std::size(kWinsColumns); ++c) r.*(kWinsColumns[c].stat) = summarize(values[c]);
       rows.push_back(r);
     }
   return rows;
