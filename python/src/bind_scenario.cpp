@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 
 #include "common.hpp"
 #include "settings.hpp"
@@ -72,15 +73,20 @@ LineParams line_from_state(const py::handle& h) {
   return p;
 }
 
+// The effects and layouts as pickle state (defined with their views below).
+py::tuple parts_state(const Scenario& sc);
+void set_parts_state(Scenario& sc, const py::handle& h);
+
 py::tuple getstate(const PyScenario& s) {
   const Scenario& sc = s.file.scenario;
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
                         sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
-                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt);
+                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt, parts_state(sc));
 }
 
 PyScenario setstate(const py::tuple& t) {
-  if (t.size() != 13 && t.size() != 14) throw py::value_error("Scenario: bad pickle state");  // 13: before dt was settable
+  // 13: before dt was settable; 14: before the effects and layouts were
+  if (t.size() < 13 || t.size() > 15) throw py::value_error("Scenario: bad pickle state");
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
   Scenario& sc = s.file.scenario;
@@ -97,6 +103,7 @@ PyScenario setstate(const py::tuple& t) {
   if (t[12].is_none()) sc.plant.params.reset();
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
+  if (t.size() > 14) set_parts_state(sc, t[14]);
   return s;
 }
 
@@ -341,12 +348,172 @@ void bind_views(py::module_& m) {
       });
 }
 
+// ---- sc.effects.<effect>, sc.layout.<layout>: views that write through (issue 17) ---------------
+// One view class per [effects.*] / [layout.*] section: an attribute per key of its table
+// (view_table_properties) and the fields behind its hand-read keys, every assignment validated as
+// a whole scenario before it takes effect (edit_scenario). sc.effects.slack = r2r.SlackSettings(...)
+// replaces a section's settings the same way.
+template <class S>
+struct PartView {
+  PyScenario* s;
+};
+template <class S>
+struct Part;
+#define R2R_PART(S, member, path)                          \
+  template <>                                              \
+  struct Part<S> {                                         \
+    template <class Sc>                                    \
+    static auto& of(Sc& sc) { return sc.plant.member; }    \
+    static constexpr const char* prefix = "Scenario." path "."; \
+  };
+R2R_PART(SlackSettings, effects.slack, "effects.slack")
+R2R_PART(DriveSettings, effects.drive, "effects.drive")
+R2R_PART(MeasurementSettings, effects.measurement, "effects.measurement")
+R2R_PART(RewindSettings, effects.rewind, "effects.rewind")
+R2R_PART(BacklashSettings, effects.backlash, "effects.backlash")
+R2R_PART(DancerSettings, layout.dancer, "layout.dancer")
+R2R_PART(UnwindSettings, layout.unwind, "layout.unwind")
+R2R_PART(RewindLoopSettings, layout.rewind, "layout.rewind")
+R2R_PART(LeadRollSettings, layout.lead, "layout.lead")
+#undef R2R_PART
+
+template <class S>
+const S& part_of(const PartView<S>& v) {
+  return Part<S>::of(v.s->file.scenario);
+}
+
+/// A value of a hand-bound field as Python reads it from a view: numbers as read-only arrays (no
+/// silent edit of a copy), integers as a tuple.
+template <class T>
+py::object view_value(const T& x) {
+  if constexpr (std::is_same_v<T, std::vector<double>>) return read_only(x);
+  else if constexpr (std::is_same_v<T, std::vector<int>>) return py::tuple(py::cast(x));
+  else return py::cast(x);
+}
+
+/// A hand-bound field of a part view (a key its section's reader reads by hand): get, and set
+/// validated as a whole scenario.
+template <class S, class T>
+void part_field(py::class_<PartView<S>>& c, const char* name, T S::*member, const std::string& doc) {
+  const std::string where = std::string(Part<S>::prefix) + name;
+  c.def_property(
+      name, [member](const PartView<S>& v) { return view_value(part_of(v).*member); },
+      [member, where](PartView<S>& v, const py::handle& value) {
+        T x;
+        try {
+          x = value.cast<T>();
+        } catch (const py::cast_error&) {
+          raise(config_error, where + " = " + std::string(py::repr(value)) + ": wrong type (must be like " +
+                                  std::string(py::repr(view_value(part_of(v).*member))) + ")");
+        }
+        edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc).*member = x; });
+      },
+      (doc + "; settable: validated as a whole scenario").c_str());
+}
+
+template <class S>
+py::class_<PartView<S>> part_view(py::module_& m, const char* name, const char* settings_class) {
+  const std::string doc = std::string("A scenario's [") + (Part<S>::prefix + 9) + "] (sc." + (Part<S>::prefix + 9) +
+                          "): one attribute per key of its table and the fields\nbehind its hand-read keys, as r2r." +
+                          settings_class + "; assignments write through to the scenario and are\nvalidated as a whole "
+                          "scenario (ConfigError naming the field); copy() gives a detached r2r." + settings_class + ".";
+  py::class_<PartView<S>> c(m, name, doc.c_str());
+  view_table_properties<S>(
+      c, [](const PartView<S>& v) -> const S& { return part_of(v); },
+      [](PartView<S>& v, const auto& change) { edit_scenario(*v.s, [&](Scenario& sc) { change(Part<S>::of(sc)); }); },
+      [](const PartView<S>&) { return std::string(Part<S>::prefix); });
+  c.def("copy", [](const PartView<S>& v) { return part_of(v); }, "copy() -> a detached settings object")
+      .def("__repr__", [](const PartView<S>& v) {
+        return std::string("sc.") + (Part<S>::prefix + 9) + ": " + std::string(py::repr(py::cast(part_of(v))));
+      });
+  return c;
+}
+
+/// Property `name` of a group view G (sc.effects, sc.layout): the part's view, settable with the
+/// part's settings class (validated as a whole scenario).
+template <class S, class G>
+void part_property(py::class_<G>& g, const char* name) {
+  g.def_property(
+      name, [](py::object self) { return py::cast(PartView<S>{self.cast<G&>().s}, py::return_value_policy::move, self); },
+      [](G& v, const S& x) { edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc) = x; }); },
+      (std::string("sc.") + (Part<S>::prefix + 9) + ": a view that writes through; settable with its settings class").c_str());
+}
+
+struct EffectsView {
+  PyScenario* s;
+};
+struct LayoutView {
+  PyScenario* s;
+};
+
+void bind_part_views(py::module_& m) {
+  part_view<SlackSettings>(m, "ScenarioSlack", "SlackSettings");
+  part_view<DriveSettings>(m, "ScenarioDrive", "DriveSettings");
+  part_view<MeasurementSettings>(m, "ScenarioMeasurement", "MeasurementSettings");
+  auto rw = part_view<RewindSettings>(m, "ScenarioRewind", "RewindSettings");
+  part_field(rw, "radius", &RewindSettings::radius, "[m] R(0), the wound radius at the start ([effects.rewind] radius)");
+  auto bl = part_view<BacklashSettings>(m, "ScenarioBacklash", "BacklashSettings");
+  part_field(bl, "rollers", &BacklashSettings::rollers, "1-based rollers with backlash ([effects.backlash] rollers)");
+  auto da = part_view<DancerSettings>(m, "ScenarioDancer", "DancerSettings");
+  part_field(da, "load", &DancerSettings::load, "[N] F, the arm's load ([layout.dancer] load)");
+  auto uw = part_view<UnwindSettings>(m, "ScenarioUnwind", "UnwindSettings");
+  part_field(uw, "radius", &UnwindSettings::radius, "[m] R_0(0), the roll's radius at the start ([layout.unwind] radius)");
+  part_view<RewindLoopSettings>(m, "ScenarioRewindLoop", "RewindLoopSettings");
+  part_view<LeadRollSettings>(m, "ScenarioLeadRoll", "LeadRollSettings");
+
+  py::class_<EffectsView> fx(m, "ScenarioEffects",
+                             "A scenario's line effects (sc.effects): slack, drive, measurement, rewind, backlash, each a "
+                             "view of its\n[effects.*] section that writes through (validated as a whole scenario).");
+  part_property<SlackSettings>(fx, "slack");
+  part_property<DriveSettings>(fx, "drive");
+  part_property<MeasurementSettings>(fx, "measurement");
+  part_property<RewindSettings>(fx, "rewind");
+  part_property<BacklashSettings>(fx, "backlash");
+  fx.def("__repr__", [](const EffectsView& v) {
+    return std::string("sc.effects: ") + (v.s->file.scenario.plant.effects.any() ? "on" : "all off");
+  });
+  py::class_<LayoutView> ly(m, "ScenarioLayout",
+                            "A scenario's line layouts (sc.layout): dancer, unwind, rewind, lead, each a view of its "
+                            "[layout.*]\nsection that writes through (validated as a whole scenario).");
+  part_property<DancerSettings>(ly, "dancer");
+  part_property<UnwindSettings>(ly, "unwind");
+  part_property<RewindLoopSettings>(ly, "rewind");
+  part_property<LeadRollSettings>(ly, "lead");
+  ly.def("__repr__", [](const LayoutView& v) {
+    return std::string("sc.layout: ") + (v.s->file.scenario.plant.layout.any() ? "on" : "all off");
+  });
+}
+
+/// The effects and layouts of a scenario as pickle state (each part by its settings class's own
+/// pickle), so edits through sc.effects / sc.layout travel to Dask workers.
+py::tuple parts_state(const Scenario& sc) {
+  const LineEffects& fx = sc.plant.effects;
+  const LineLayout& ly = sc.plant.layout;
+  return py::make_tuple(fx.slack, fx.drive, fx.measurement, fx.rewind, fx.backlash, ly.dancer, ly.unwind, ly.rewind, ly.lead);
+}
+void set_parts_state(Scenario& sc, const py::handle& h) {
+  const auto t = h.cast<py::tuple>();
+  if (t.size() != 9) throw py::value_error("Scenario: bad pickle state (effects and layouts)");
+  LineEffects& fx = sc.plant.effects;
+  LineLayout& ly = sc.plant.layout;
+  fx.slack = t[0].cast<SlackSettings>();
+  fx.drive = t[1].cast<DriveSettings>();
+  fx.measurement = t[2].cast<MeasurementSettings>();
+  fx.rewind = t[3].cast<RewindSettings>();
+  fx.backlash = t[4].cast<BacklashSettings>();
+  ly.dancer = t[5].cast<DancerSettings>();
+  ly.unwind = t[6].cast<UnwindSettings>();
+  ly.rewind = t[7].cast<RewindLoopSettings>();
+  ly.lead = t[8].cast<LeadRollSettings>();
+}
+
 }  // namespace
 
 void bind_scenario(py::module_& m) {
   bind_reference_point(m);
   bind_trajectory(m);
   bind_views(m);
+  bind_part_views(m);
 
   py::class_<PyScenario> scenario(m, "Scenario",
                          "A scenario: the line, set-point schedules, plant options, and the controller sections "
@@ -382,6 +549,14 @@ void bind_scenario(py::module_& m) {
       .def_property_readonly(
           "plant", [](PyScenario& s) { return PlantView{&s}; }, py::keep_alive<0, 1>(),
           "the plant's options: a ScenarioPlant view (settable fields, validated)")
+      .def_property_readonly(
+          "effects", [](PyScenario& s) { return EffectsView{&s}; }, py::keep_alive<0, 1>(),
+          "the line effects ([effects.*]): a ScenarioEffects view; sc.effects.drive.lag = [...] takes effect (validated) "
+          "or raises")
+      .def_property_readonly(
+          "layout", [](PyScenario& s) { return LayoutView{&s}; }, py::keep_alive<0, 1>(),
+          "the line layouts ([layout.*]): a ScenarioLayout view; sc.layout.dancer.mass = 4.0 takes effect (validated) "
+          "or raises")
       .def("model", [](const PyScenario& s) { return LineModel(s.file.scenario.line); }, "model() -> LineModel of the line")
       .def("initial_state", [](const PyScenario& s) { return to_array(s.file.scenario.initial_state()); },
            "initial_state() -> x0 (2N,): [initial] or the equilibrium at t = 0")

@@ -104,6 +104,7 @@ namespace r2r::python {
 void bind_ident(py::module_& m);  // bind_ident.cpp (issue 21)
 void bind_keys(py::module_& m);   // bind_keys.cpp (the key tables)
 void bind_run_suite(py::module_& m);  // bind_run_suite.cpp (issue 17: the study engine)
+void bind_section_settings(py::module_& m);  // bind_sections.cpp (issue 17: [controller], [cost], [effects.*], ...)
 }
 
 PYBIND11_MODULE(_r2r, m) {
@@ -136,6 +137,7 @@ PYBIND11_MODULE(_r2r, m) {
     }
   });
   bind_model(m);
+  bind_section_settings(m);  // before bind_scenario: its views take and return these classes
   bind_scenario(m);
   bind_cost(m);
   bind_settings(m);

@@ -15,19 +15,28 @@
 #include <vector>
 
 #include "r2r/error.hpp"
+#include "r2r/estimator.hpp"
+#include "r2r/io/controller_settings.hpp"
 #include "r2r/io/settings_fields.hpp"
 #include "r2r/io/settings_keys.hpp"
+#include "r2r/line_effects.hpp"
+#include "r2r/line_layout.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/plant.hpp"
+#include "r2r/quality.hpp"
 #include "r2r/simulation.hpp"
 
 namespace r2r::io {
 namespace {
 
 // Keys their section's reader reads by hand (no field in the struct: a [controller] fallback, two
-// keys filling one field, a count or a table). Python binds the struct fields behind them by hand.
+// keys filling one field, a count or a table, an optional number, a rule joining two keys, a
+// default from another section). Python binds the struct fields behind them by hand
+// (tests/python/test_settings_classes.py and test_scenario_views.py check each is an attribute
+// whose value lands where the file's key does). [reference] and [initial] (schedules and states,
+// read by hand) have no struct of their own: the scenario's reference_at / initial_state read them.
 const std::map<std::string, std::set<std::string>> kHandRead = {
     {"mppi", {"u_min", "u_max", "torque_limits"}},
     {"lmpc", {"q_tension", "q_velocity", "u_min", "u_max", "torque_limits"}},
@@ -36,7 +45,22 @@ const std::map<std::string, std::set<std::string>> kHandRead = {
     {"line", {"n", "EA"}},
     {"plant", {"line"}},
     {"simulation", {}},
+    {"controller", {}},
+    {"cost", {"q_l1", "band", "t_min", "t_max"}},
+    {"quality", {"t_max"}},
+    {"estimator", {}},
+    {"effects.slack", {}},
+    {"effects.drive", {}},
+    {"effects.measurement", {}},
+    {"effects.rewind", {"radius"}},
+    {"effects.backlash", {"rollers"}},
+    {"layout.dancer", {"load"}},
+    {"layout.unwind", {"radius"}},
+    {"layout.rewind", {}},
+    {"layout.lead", {}},
 };
+// Sections with no struct view: every key is read by hand (see above).
+const std::set<std::string> kNoView = {"reference", "initial"};
 
 template <class S>
 std::set<std::string> view_keys(const std::string& section) {
@@ -80,7 +104,33 @@ TEST(SettingsFields, EveryKeyOfTheTablesIsInTheView) {
   expect_view_is_the_table<LineParams>({"line"});
   expect_view_is_the_table<PlantOptions>({"plant"});
   expect_view_is_the_table<Scenario>({"simulation"});
+  expect_view_is_the_table<SharedSettings>({"controller"});
+  expect_view_is_the_table<CostSettings>({"cost"});
+  expect_view_is_the_table<QualitySettings>({"quality"});
+  expect_view_is_the_table<EstimatorSettings>({"estimator"});
+  expect_view_is_the_table<SlackSettings>({"effects.slack"});
+  expect_view_is_the_table<DriveSettings>({"effects.drive"});
+  expect_view_is_the_table<MeasurementSettings>({"effects.measurement"});
+  expect_view_is_the_table<RewindSettings>({"effects.rewind"});
+  expect_view_is_the_table<BacklashSettings>({"effects.backlash"});
+  expect_view_is_the_table<DancerSettings>({"layout.dancer"});
+  expect_view_is_the_table<UnwindSettings>({"layout.unwind"});
+  expect_view_is_the_table<RewindLoopSettings>({"layout.rewind"});
+  expect_view_is_the_table<LeadRollSettings>({"layout.lead"});
   EXPECT_GT(settings_fields<MppiSettings>().size(), 25u);
+}
+
+// Every section with a key table (settings_sections(), the list `r2r keys` and the docs walk) is
+// one of the views above or a named section with no struct: a new section fails here until it has
+// a view (and so a Python class and scenario attributes) or is listed.
+TEST(SettingsFields, EverySectionWithATableHasAView) {
+  const std::vector<std::string> sections = settings_sections();
+  for (const std::string& section : sections)
+    EXPECT_TRUE(kHandRead.count(section) || kNoView.count(section))
+        << "[" << section << "] has a key table but no settings_fields view in this test (and so no Python attributes)";
+  for (const auto& [section, keys] : kHandRead)
+    EXPECT_NE(std::find(sections.begin(), sections.end(), section), sections.end()) << section << " has no table any more";
+  EXPECT_EQ(sections.size(), kHandRead.size() + kNoView.size());
 }
 
 // The message of a refused set: where, the value, the rule and the table's key.
@@ -148,6 +198,19 @@ TEST(SettingsFields, SetKeepsTheTablesRuleAndType) {
   expect_sets_keep_the_rules<LineParams>();
   expect_sets_keep_the_rules<PlantOptions>();
   expect_sets_keep_the_rules<Scenario>();
+  expect_sets_keep_the_rules<SharedSettings>();
+  expect_sets_keep_the_rules<CostSettings>();
+  expect_sets_keep_the_rules<QualitySettings>();
+  expect_sets_keep_the_rules<EstimatorSettings>();
+  expect_sets_keep_the_rules<SlackSettings>();
+  expect_sets_keep_the_rules<DriveSettings>();
+  expect_sets_keep_the_rules<MeasurementSettings>();
+  expect_sets_keep_the_rules<RewindSettings>();
+  expect_sets_keep_the_rules<BacklashSettings>();
+  expect_sets_keep_the_rules<DancerSettings>();
+  expect_sets_keep_the_rules<UnwindSettings>();
+  expect_sets_keep_the_rules<RewindLoopSettings>();
+  expect_sets_keep_the_rules<LeadRollSettings>();
 }
 
 template <class S>
@@ -182,6 +245,33 @@ TEST(SettingsFields, SetWritesTheFieldOfItsKey) {
   EXPECT_THROW(field<MppiSettings>("samples").set(m, FieldValue{std::int64_t{0}}, "w"), ConfigError);
   EXPECT_THROW(field<MppiSettings>("threads").set(m, FieldValue{std::int64_t{257}}, "w"), ConfigError);  // above its max
   EXPECT_EQ(m.samples, 4096);  // a refused set changes nothing
+  DancerSettings d;
+  field<DancerSettings>("span").set(d, FieldValue{std::int64_t{2}}, "w");
+  field<DancerSettings>("travel").set(d, FieldValue{0.03}, "w");
+  EXPECT_EQ(d.span, 2);
+  EXPECT_EQ(d.travel, 0.03);
+  EXPECT_EQ(field<DancerSettings>("span").section, "layout.dancer");
+  QualitySettings q;
+  field<QualitySettings>("band_unit").set(q, FieldValue{std::string("%")}, "w");
+  field<QualitySettings>("band").set(q, FieldValue{std::vector<double>{1.0, 2.0}}, "w");
+  EXPECT_TRUE(q.band.percent);
+  EXPECT_EQ(q.band.width, (std::vector<double>{1.0, 2.0}));
+  CostSettings c;
+  field<CostSettings>("q_tension").set(c, FieldValue{std::vector<double>{5.0}}, "w");
+  EXPECT_EQ(c.q_tension, std::vector<double>{5.0});
+  EXPECT_THROW(field<CostSettings>("tension_max").set(c, FieldValue{0.0}, "w"), ConfigError);  // > 0
+}
+
+TEST(SettingsFields, TomlLiteralsReadBackAsTheValue) {
+  EXPECT_EQ(field_value_toml(FieldValue{0.1}, "w"), "0.1");
+  EXPECT_EQ(field_value_toml(FieldValue{3.0}, "w"), "3.0");
+  EXPECT_EQ(field_value_toml(FieldValue{1e-5}, "w"), "1e-05");
+  EXPECT_EQ(field_value_toml(FieldValue{std::int64_t{-7}}, "w"), "-7");
+  EXPECT_EQ(field_value_toml(FieldValue{true}, "w"), "true");
+  EXPECT_EQ(field_value_toml(FieldValue{std::vector<double>{1.0, 2.5}}, "w"), "[1.0, 2.5]");
+  EXPECT_EQ(field_value_toml(FieldValue{std::string("a\"b")}, "w"), "\"a\\\"b\"");
+  EXPECT_THROW(field_value_toml(FieldValue{INFINITY}, "w"), ConfigError);
+  EXPECT_THROW(field_value_toml(FieldValue{std::string("a\nb")}, "w"), ConfigError);
 }
 
 }  // namespace

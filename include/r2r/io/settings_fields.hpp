@@ -7,7 +7,9 @@
 // walking these lists (python/src/bind_settings.cpp; docs/python.md, "Settings classes").
 //
 // Keys a section's reader reads by hand (no field: u_min, u_max and torque_limits, LMPC q_tension
-// and q_velocity) are not in the lists.
+// and q_velocity, [cost] q_l1, band, t_min and t_max, [quality] t_max, [effects.rewind] and
+// [layout.unwind] radius, [effects.backlash] rollers, [layout.dancer] load) are not in the lists;
+// Python binds the struct fields behind them by hand.
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -21,9 +23,23 @@ struct PiSettings;
 struct LineParams;
 struct PlantOptions;
 struct Scenario;
+struct QualitySettings;
+struct EstimatorSettings;
+struct SlackSettings;
+struct DriveSettings;
+struct MeasurementSettings;
+struct RewindSettings;
+struct BacklashSettings;
+struct DancerSettings;
+struct UnwindSettings;
+struct RewindLoopSettings;
+struct LeadRollSettings;
 }  // namespace r2r
 
 namespace r2r::io {
+
+struct CostSettings;
+struct SharedSettings;
 
 /// A field's value: a number, an integer, a bool, per-roller numbers or a choice's spelling.
 using FieldValue = std::variant<double, std::int64_t, bool, std::vector<double>, std::string>;
@@ -52,11 +68,20 @@ struct SettingsField {
 
 /// The fields of a settings struct, in table order: MppiSettings ([mppi]), LmpcSettings ([lmpc],
 /// then [lmpc_l1]'s own keys), PiSettings ([pi]), LineParams ([line]), PlantOptions ([plant]),
-/// Scenario ([simulation]; [reference] and [initial] are read by hand: no fields).
+/// Scenario ([simulation]; [reference] and [initial] are read by hand: no fields), SharedSettings
+/// ([controller]), CostSettings ([cost]), QualitySettings ([quality]), EstimatorSettings
+/// ([estimator]), SlackSettings, DriveSettings, MeasurementSettings, RewindSettings and
+/// BacklashSettings ([effects.slack] ... [effects.backlash]), DancerSettings, UnwindSettings,
+/// RewindLoopSettings and LeadRollSettings ([layout.dancer], [layout.unwind], [layout.rewind],
+/// [layout.lead]).
 template <class S>
 const std::vector<SettingsField<S>>& settings_fields();
 
 /// A value as text for messages: 0.5, 3, true, [1, 2], "dt".
 std::string field_value_text(const FieldValue& v);
+/// A value as a TOML literal that reads back as `v` (every entry, shortest round trip): 0.1, 3,
+/// true, [1.0, 2.5], "dt" (quoted and escaped). ConfigError naming `where` for a non-finite number
+/// (TOML's inf and nan are no value of any key) or a control character.
+std::string field_value_toml(const FieldValue& v, const std::string& where);
 
 }  // namespace r2r::io

@@ -5,6 +5,7 @@
 #include "r2r/io/settings_fields.hpp"
 
 #include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <functional>
 #include <optional>
@@ -12,10 +13,15 @@
 #include <type_traits>
 
 #include "r2r/error.hpp"
+#include "r2r/estimator.hpp"
+#include "r2r/io/controller_settings.hpp"
+#include "r2r/line_effects.hpp"
+#include "r2r/line_layout.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
 #include "r2r/plant.hpp"
+#include "r2r/quality.hpp"
 #include "r2r/simulation.hpp"
 #include "settings/schema.hpp"
 
@@ -33,6 +39,44 @@ std::string field_value_text(const FieldValue& v) {
           std::string s;
           for (std::size_t i = 0; i < x.size() && i < 8; ++i) s += (i ? ", " : "") + check::fmt(x[i]);
           return "[" + s + (x.size() > 8 ? ", ...]" : "]");
+        }
+      },
+      v);
+}
+
+namespace {
+
+std::string toml_number(double x, const std::string& where) {
+  if (!std::isfinite(x)) throw ConfigError(where + " = " + check::fmt(x) + ": must be a finite number");
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, x);  // shortest text that reads back as x
+  std::string s(buf, r.ptr);
+  if (s.find_first_of(".e") == std::string::npos) s += ".0";
+  return s;
+}
+
+}  // namespace
+
+std::string field_value_toml(const FieldValue& v, const std::string& where) {
+  return std::visit(
+      [&](auto&& x) -> std::string {
+        using T = std::decay_t<decltype(x)>;
+        if constexpr (std::is_same_v<T, double>) return toml_number(x, where);
+        else if constexpr (std::is_same_v<T, std::int64_t>) return std::to_string(x);
+        else if constexpr (std::is_same_v<T, bool>) return x ? "true" : "false";
+        else if constexpr (std::is_same_v<T, std::string>) {
+          std::string out = "\"";
+          for (char c : x) {
+            if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f)
+              throw ConfigError(where + " = " + check::quote(x, 60) + ": control characters are not allowed");
+            if (c == '"' || c == '\\') out += '\\';
+            out += c;
+          }
+          return out + "\"";
+        } else {
+          std::string out = "[";
+          for (std::size_t i = 0; i < x.size(); ++i) out += (i ? ", " : "") + toml_number(x[i], where);
+          return out + "]";
         }
       },
       v);
@@ -174,6 +218,26 @@ std::vector<SettingsField<Scenario>> build(const Scenario* /*tag*/) {
   return views(simulation_keys(), Scenario{}, [](std::string_view) { return std::string("simulation"); });
 }
 
+// The structs of one section each: its table, named by the section.
+#define R2R_ONE_SECTION(S, table, name) \
+  std::vector<SettingsField<S>> build(const S* /*tag*/) {                                     \
+    return views(table(), S{}, [](std::string_view) { return std::string(name); });           \
+  }
+R2R_ONE_SECTION(SharedSettings, shared_keys, "controller")
+R2R_ONE_SECTION(CostSettings, cost_keys, "cost")
+R2R_ONE_SECTION(QualitySettings, quality_keys, "quality")
+R2R_ONE_SECTION(EstimatorSettings, estimator_keys, "estimator")
+R2R_ONE_SECTION(SlackSettings, slack_keys, "effects.slack")
+R2R_ONE_SECTION(DriveSettings, drive_keys, "effects.drive")
+R2R_ONE_SECTION(MeasurementSettings, measurement_keys, "effects.measurement")
+R2R_ONE_SECTION(RewindSettings, rewind_keys, "effects.rewind")
+R2R_ONE_SECTION(BacklashSettings, backlash_keys, "effects.backlash")
+R2R_ONE_SECTION(DancerSettings, dancer_keys, "layout.dancer")
+R2R_ONE_SECTION(UnwindSettings, unwind_keys, "layout.unwind")
+R2R_ONE_SECTION(RewindLoopSettings, rewind_loop_keys, "layout.rewind")
+R2R_ONE_SECTION(LeadRollSettings, lead_keys, "layout.lead")
+#undef R2R_ONE_SECTION
+
 }  // namespace
 
 template <class S>
@@ -188,5 +252,18 @@ template const std::vector<SettingsField<PiSettings>>& settings_fields<PiSetting
 template const std::vector<SettingsField<LineParams>>& settings_fields<LineParams>();
 template const std::vector<SettingsField<PlantOptions>>& settings_fields<PlantOptions>();
 template const std::vector<SettingsField<Scenario>>& settings_fields<Scenario>();
+template const std::vector<SettingsField<SharedSettings>>& settings_fields<SharedSettings>();
+template const std::vector<SettingsField<CostSettings>>& settings_fields<CostSettings>();
+template const std::vector<SettingsField<QualitySettings>>& settings_fields<QualitySettings>();
+template const std::vector<SettingsField<EstimatorSettings>>& settings_fields<EstimatorSettings>();
+template const std::vector<SettingsField<SlackSettings>>& settings_fields<SlackSettings>();
+template const std::vector<SettingsField<DriveSettings>>& settings_fields<DriveSettings>();
+template const std::vector<SettingsField<MeasurementSettings>>& settings_fields<MeasurementSettings>();
+template const std::vector<SettingsField<RewindSettings>>& settings_fields<RewindSettings>();
+template const std::vector<SettingsField<BacklashSettings>>& settings_fields<BacklashSettings>();
+template const std::vector<SettingsField<DancerSettings>>& settings_fields<DancerSettings>();
+template const std::vector<SettingsField<UnwindSettings>>& settings_fields<UnwindSettings>();
+template const std::vector<SettingsField<RewindLoopSettings>>& settings_fields<RewindLoopSettings>();
+template const std::vector<SettingsField<LeadRollSettings>>& settings_fields<LeadRollSettings>();
 
 }  // namespace r2r::io
