@@ -84,6 +84,12 @@ if _r2r.HAVE_NMPC:
 
 from ._r2r import excite, identify  # noqa: F401  (identification, issue 21: docs/identification.md)
 from ._r2r import controller_sections, settings_keys, settings_sections  # noqa: F401  (the key tables)
+# The settings of [controller], [cost], [quality], [estimator], [effects.*] and [layout.*] (issue 17).
+from ._r2r import (  # noqa: F401
+    BacklashSettings, CostSettings, Criterion, DancerSettings, DriveSettings, EstimatorSettings, LeadRollSettings,
+    MeasurementSettings, QualitySettings, RewindLoopSettings, RewindSettings, SharedSettings, SlackSettings,
+    UnwindSettings,
+)
 from ._experiment import ControllerSpec, run_experiment, summary  # noqa: F401
 from ._study import Study, merge_suite, run_suite, wins  # noqa: F401  (the study engine, docs/study.md)
 
