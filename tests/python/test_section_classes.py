@@ -214,3 +214,67 @@ def test_a_section_is_set_with_its_class():
     assert again.effects.rewind.radius == 0.05
     # What a run sees: the layout's output names come from the edited scenario.
     assert math.isfinite(r2r.simulate_open_loop(again).T[-1, 0])
+
+
+CONTROLLER_SECTIONS = ["controller", "cost", "quality", "estimator"]
+
+
+def section_candidates(v):
+    return [0.5, 2.0, 40.0] if v is None else candidates(v)  # an optional key not given
+
+
+@pytest.mark.parametrize("section", CONTROLLER_SECTIONS)
+def test_a_value_set_on_a_controller_section_gives_the_struct_of_the_files_key(section):
+    cls = SECTION_CLASSES[section]
+    base = r2r.Scenario.from_toml(BASE, "sections.toml")
+    assert isinstance(getattr(base, section).copy(), cls)
+    for key in r2r.settings_keys(section):
+        attr = attribute(key)
+        accepted = 0
+        for v in section_candidates(getattr(getattr(base, section), attr)):
+            sc = r2r.Scenario.from_toml(BASE, "sections.toml")
+            try:
+                from_file = r2r.Scenario.from_toml(BASE + "[%s]\n%s = %s\n" % (section, key, literal(v)), "sections.toml")
+            except r2r.ScenarioError:
+                from_file = None
+            try:
+                setattr(getattr(sc, section), attr, v)
+            except r2r.ConfigError as e:
+                assert from_file is None, "%s.%s = %r: the view refuses what the file takes (%s)" % (section, attr, v, e)
+                assert state(getattr(sc, section).copy()) == state(getattr(base, section).copy())  # nothing changed
+                continue
+            assert from_file is not None, "%s.%s = %r: the view takes what the file refuses" % (section, attr, v)
+            got = getattr(sc, section).copy()
+            assert state(got) == state(getattr(from_file, section).copy()), (section, key, v)
+            assert plain(getattr(got, attr)) == plain(v)
+            # The detached class sets the same field, and a section set whole with it gives the same.
+            s = getattr(base, section).copy()
+            setattr(s, attr, v)
+            assert state(s) == state(got), (section, key, v)
+            whole = r2r.Scenario.from_toml(BASE, "sections.toml")
+            setattr(whole, section, s)
+            assert state(getattr(whole, section).copy()) == state(got)
+            # The edit travels with the pickle (Dask workers).
+            assert state(getattr(pickle.loads(pickle.dumps(sc)), section).copy()) == state(got)
+            accepted += 1
+        assert accepted, "%s.%s: no candidate value was accepted" % (section, attr)
+
+
+def test_controller_section_edits_reach_the_controllers():
+    sc = r2r.Scenario.from_toml(BASE, "sections.toml")
+    sc.cost.tension_max = 20.0
+    sc.controller.u_max = [40.0]
+    from_file = r2r.Scenario.from_toml(BASE + "[cost]\ntension_max = 20.0\n[controller]\nu_max = [40.0]\n", "f.toml")
+    for kind in ("lmpc", "pi"):
+        a, b = r2r.make_controller(sc, kind).settings, r2r.make_controller(from_file, kind).settings
+        assert state(a) == state(b), kind
+    with pytest.raises(r2r.ConfigError, match=r"Scenario\.cost\.tension_max = 0: must be number > 0"):
+        sc.cost.tension_max = 0.0
+    with pytest.raises(r2r.ConfigError, match="u_min"):  # the reader's joint rule: u_min < u_max
+        sc.controller.u_max = [-60.0]
+    assert sc.cost.tension_max == 20.0 and list(sc.controller.u_max) == [40.0]
+    sc.cost.band = 1.5
+    with pytest.raises(r2r.ConfigError, match="cannot be removed"):
+        sc.cost.band = None
+    with pytest.raises(r2r.ConfigError, match="must be an r2r.CostSettings"):
+        sc.cost = r2r.QualitySettings()
