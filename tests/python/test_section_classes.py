@@ -135,6 +135,10 @@ def test_every_key_is_an_attribute_of_its_class(section):
     assert state(pickle.loads(pickle.dumps(s))) == state(s) == state(copy.copy(s))
     with pytest.raises(r2r.ConfigError, match="unknown setting 'no_such_key'"):
         cls(no_such_key=1)
+    # The scenario's view of the section has the same attributes, each documented with its key.
+    v = view(scenario(section), section) if section in PARTS else getattr(r2r.Scenario.from_toml(BASE, "s.toml"), section)
+    for key in keys:
+        assert "[%s] %s" % (section, key) in getattr(type(v), attribute(key)).__doc__, (section, key)
 
 
 @pytest.mark.parametrize("section", PARTS)
