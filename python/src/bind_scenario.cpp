@@ -10,6 +10,7 @@
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/memory_estimate.hpp"
 
 namespace r2r::python {
@@ -77,19 +78,38 @@ LineParams line_from_state(const py::handle& h) {
 py::tuple parts_state(const Scenario& sc);
 void set_parts_state(Scenario& sc, const py::handle& h);
 
+// The keys set over the file as pickle state: (section, key, TOML literal) each.
+py::list values_state(const std::vector<io::SectionValue>& values) {
+  py::list out;
+  for (const io::SectionValue& v : values) out.append(py::make_tuple(v.section, v.key, v.toml_value));
+  return out;
+}
+std::vector<io::SectionValue> values_from_state(const py::handle& h) {
+  std::vector<io::SectionValue> out;
+  for (const py::handle v : h) {
+    const auto t = v.cast<py::tuple>();
+    if (t.size() != 3) throw py::value_error("Scenario: bad pickle state (section values)");
+    out.push_back({t[0].cast<std::string>(), t[1].cast<std::string>(), t[2].cast<std::string>()});
+  }
+  return out;
+}
+
 py::tuple getstate(const PyScenario& s) {
   const Scenario& sc = s.file.scenario;
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
                         sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
-                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt, parts_state(sc));
+                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt, parts_state(sc),
+                        values_state(s.file.values));
 }
 
 PyScenario setstate(const py::tuple& t) {
-  // 13: before dt was settable; 14: before the effects and layouts were
-  if (t.size() < 13 || t.size() > 15) throw py::value_error("Scenario: bad pickle state");
+  // 13: before dt was settable; 14: before the effects and layouts were; 15: before sc.cost, ... were
+  if (t.size() < 13 || t.size() > 16) throw py::value_error("Scenario: bad pickle state");
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
-  Scenario& sc = s.file.scenario;
+  // The keys set over the file (sc.cost.tension_max = ..., issue 17), in order.
+  if (t.size() > 15) s.file = io::with_section_values(s.file, values_from_state(t[15]), path + " (unpickled)");
+  Scenario sc = s.file.scenario;
   sc.name = t[3].cast<std::string>();
   sc.duration = t[4].cast<double>();
   sc.event_time = t[5].cast<double>();
@@ -104,6 +124,7 @@ PyScenario setstate(const py::tuple& t) {
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
   if (t.size() > 14) set_parts_state(sc, t[14]);
+  s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read for the edited scenario
   return s;
 }
 

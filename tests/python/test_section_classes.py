@@ -61,7 +61,8 @@ def plain(v):
     if hasattr(type(v), "__members__"):
         return v.name
     if isinstance(v, (list, tuple, np.ndarray)):
-        return [float(x) for x in v]
+        v = [float(x) for x in v]
+        return v[:1] if len(set(v)) == 1 else v  # N equal entries mean what one does (a reader may keep one)
     if isinstance(v, (bool, int, float, str)) or v is None:
         return v
     return repr(v)
@@ -223,22 +224,31 @@ def test_a_section_is_set_with_its_class():
 CONTROLLER_SECTIONS = ["controller", "cost", "quality", "estimator"]
 
 
-def section_candidates(v):
-    return [0.5, 2.0, 40.0] if v is None else candidates(v)  # an optional key not given
+def section_candidates(v, entry):
+    if v is None:
+        return [0.5, 2.0, 40.0]  # an optional key not given
+    if isinstance(v, str):  # a choice with no enum: its other spellings
+        return [c for c in entry["choices"] if c != v]
+    return candidates(v)
+
+
+# The keys a rule joins to another: the other key's value in the scenario first.
+CONTEXT = {("quality", "lmpc_exact"): 'criterion = "limits"'}
 
 
 @pytest.mark.parametrize("section", CONTROLLER_SECTIONS)
 def test_a_value_set_on_a_controller_section_gives_the_struct_of_the_files_key(section):
     cls = SECTION_CLASSES[section]
-    base = r2r.Scenario.from_toml(BASE, "sections.toml")
-    assert isinstance(getattr(base, section).copy(), cls)
+    assert isinstance(getattr(r2r.Scenario.from_toml(BASE, "sections.toml"), section).copy(), cls)
     for key in r2r.settings_keys(section):
         attr = attribute(key)
+        context = "[%s]\n%s\n" % (section, CONTEXT.get((section, key), ""))
+        base = r2r.Scenario.from_toml(BASE + context, "sections.toml")
         accepted = 0
-        for v in section_candidates(getattr(getattr(base, section), attr)):
-            sc = r2r.Scenario.from_toml(BASE, "sections.toml")
+        for v in section_candidates(getattr(getattr(base, section), attr), cls._table.get(attr)):
+            sc = r2r.Scenario.from_toml(BASE + context, "sections.toml")
             try:
-                from_file = r2r.Scenario.from_toml(BASE + "[%s]\n%s = %s\n" % (section, key, literal(v)), "sections.toml")
+                from_file = r2r.Scenario.from_toml(BASE + context + "%s = %s\n" % (key, literal(v)), "sections.toml")
             except r2r.ScenarioError:
                 from_file = None
             try:
@@ -255,7 +265,7 @@ def test_a_value_set_on_a_controller_section_gives_the_struct_of_the_files_key(s
             s = getattr(base, section).copy()
             setattr(s, attr, v)
             assert state(s) == state(got), (section, key, v)
-            whole = r2r.Scenario.from_toml(BASE, "sections.toml")
+            whole = r2r.Scenario.from_toml(BASE + context, "sections.toml")
             setattr(whole, section, s)
             assert state(getattr(whole, section).copy()) == state(got)
             # The edit travels with the pickle (Dask workers).
@@ -267,16 +277,16 @@ def test_a_value_set_on_a_controller_section_gives_the_struct_of_the_files_key(s
 def test_controller_section_edits_reach_the_controllers():
     sc = r2r.Scenario.from_toml(BASE, "sections.toml")
     sc.cost.tension_max = 20.0
-    sc.controller.u_max = [40.0]
-    from_file = r2r.Scenario.from_toml(BASE + "[cost]\ntension_max = 20.0\n[controller]\nu_max = [40.0]\n", "f.toml")
+    sc.controller.u_max = [40.0] * N
+    from_file = r2r.Scenario.from_toml(BASE + "[cost]\ntension_max = 20.0\n[controller]\nu_max = [40.0, 40.0, 40.0]\n", "f.toml")
     for kind in ("lmpc", "pi"):
         a, b = r2r.make_controller(sc, kind).settings, r2r.make_controller(from_file, kind).settings
         assert state(a) == state(b), kind
     with pytest.raises(r2r.ConfigError, match=r"Scenario\.cost\.tension_max = 0: must be number > 0"):
         sc.cost.tension_max = 0.0
     with pytest.raises(r2r.ConfigError, match="u_min"):  # the reader's joint rule: u_min < u_max
-        sc.controller.u_max = [-60.0]
-    assert sc.cost.tension_max == 20.0 and list(sc.controller.u_max) == [40.0]
+        sc.controller.u_max = [-60.0] * N
+    assert sc.cost.tension_max == 20.0 and list(sc.controller.u_max) == [40.0] * N
     sc.cost.band = 1.5
     with pytest.raises(r2r.ConfigError, match="cannot be removed"):
         sc.cost.band = None
