@@ -41,6 +41,11 @@ def changed(v, sc):
         return v * 1.25 if v else 0.05
     if isinstance(v, str):
         return v + "-renamed"
+    if type(v).__name__ in ("ScenarioController", "ScenarioCost", "ScenarioQuality", "ScenarioEstimator"):
+        c = v.copy()  # a section's settings: the first plain number of its table changed
+        attr = next(a for a in type(c)._table if type(getattr(c, a)) in (int, float))
+        setattr(c, attr, changed(getattr(c, attr), sc))
+        return c
     if type(v).__name__ == "ScenarioLine" or v is None:
         p = sc.line.copy()
         p.J = [x * 1.3 for x in p.J]
@@ -53,6 +58,9 @@ def value(v):
         return [float(x) for x in v]
     if type(v).__name__ in ("ScenarioLine", "LineParams"):
         return [float(x) for x in v.J]
+    if hasattr(type(v), "_fields") or type(v).__name__.startswith("Scenario"):  # a section's settings (or its view)
+        c = v.copy() if type(v).__name__.startswith("Scenario") else v
+        return {a: value(getattr(c, a)) for a in type(c)._fields}
     return v
 
 
