@@ -354,11 +354,10 @@ void bind_views(py::module_& m) {
           [](PlantView& v, std::uint64_t k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.seed = k; }); })
       .def_property(
           "params",
-          [](py::object self) -> py::object {
-            const PlantView& v = self.cast<const PlantView&>();
+          view_getter([](const PlantView& v) -> py::object {  // keeps the plant's view (and the scenario) alive
             if (!v.s->file.scenario.plant.params) return py::none();
-            return py::cast(LineView{v.s, true}, py::return_value_policy::move, self);
-          },
+            return py::cast(LineView{v.s, true});
+          }),
           [](PlantView& v, std::optional<LineParams> p) {
             edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.params = std::move(p); });
           },
@@ -455,7 +454,7 @@ py::class_<PartView<S>> part_view(py::module_& m, const char* name, const char* 
 template <class S, class G>
 void part_property(py::class_<G>& g, const char* name) {
   g.def_property(
-      name, [](py::object self) { return py::cast(PartView<S>{self.cast<G&>().s}, py::return_value_policy::move, self); },
+      name, view_getter([](const G& v) { return PartView<S>{v.s}; }),  // keeps the group's view (and the scenario) alive
       [](G& v, const S& x) { edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc) = x; }); },
       (std::string("sc.") + (Part<S>::prefix + 9) + ": a view that writes through; settable with its settings class").c_str());
 }
@@ -562,20 +561,19 @@ void bind_scenario(py::module_& m) {
           [](PyScenario& s, bool v) { s.file.scenario.plant.noise = v; }, "plant noise on/off (sc.plant.noise)")
       .def_property_readonly("steps", [](const PyScenario& s) { return s.file.scenario.steps(); }, "control periods")
       .def_property(
-          "line", [](PyScenario& s) { return LineView{&s, false}; },
+          "line", view_getter([](PyScenario& s) { return LineView{&s, false}; }),
           [](PyScenario& s, const LineParams& p) { edit_scenario(s, [&](Scenario& sc) { sc.line = p; }); },
-          py::keep_alive<0, 1>(),
           "the controllers' line ([line]): a ScenarioLine view; sc.line.J = [...] and sc.line = LineParams(...) "
           "take effect (validated) or raise")
       .def_property_readonly(
-          "plant", [](PyScenario& s) { return PlantView{&s}; }, py::keep_alive<0, 1>(),
+          "plant", view_getter([](PyScenario& s) { return PlantView{&s}; }),
           "the plant's options: a ScenarioPlant view (settable fields, validated)")
       .def_property_readonly(
-          "effects", [](PyScenario& s) { return EffectsView{&s}; }, py::keep_alive<0, 1>(),
+          "effects", view_getter([](PyScenario& s) { return EffectsView{&s}; }),
           "the line effects ([effects.*]): a ScenarioEffects view; sc.effects.drive.lag = [...] takes effect (validated) "
           "or raises")
       .def_property_readonly(
-          "layout", [](PyScenario& s) { return LayoutView{&s}; }, py::keep_alive<0, 1>(),
+          "layout", view_getter([](PyScenario& s) { return LayoutView{&s}; }),
           "the line layouts ([layout.*]): a ScenarioLayout view; sc.layout.dancer.mass = 4.0 takes effect (validated) "
           "or raises")
       .def("model", [](const PyScenario& s) { return LineModel(s.file.scenario.line); }, "model() -> LineModel of the line")

@@ -159,7 +159,7 @@ void assign_section(PyScenario& s, const py::object& value, const char* settings
 template <class S>
 void section_property(py::class_<PyScenario>& sc, const char* name, const char* settings_class) {
   sc.def_property(
-      name, [](py::object self) { return py::cast(SectionView<S>{&self.cast<PyScenario&>()}, py::return_value_policy::move, self); },
+      name, view_getter([](PyScenario& s) { return SectionView<S>{&s}; }),  // the view keeps its scenario alive
       [settings_class](PyScenario& s, const py::object& v) { assign_section<S>(s, v, settings_class); },
       (std::string("[") + name + "]: a view whose assignments set the key over the scenario's file (validated by its "
                                  "reader); settable with an r2r." + settings_class)

@@ -17,6 +17,14 @@ std::string settings_repr(const py::object& self, const char* type, const std::v
 void settings_apply(const py::object& self, const char* type, const std::vector<std::string>& fields,
                     const py::kwargs& kw);
 
+/// A view's getter (sc.line, sc.cost, sc.effects.slack, ...): the view returned keeps `self` (its
+/// scenario, or the view it came from) alive. A py::keep_alive given to def_property as an extra
+/// is not applied to a lambda getter, so the getter is made a cpp_function with it here.
+template <class F>
+py::cpp_function view_getter(F&& f) {
+  return py::cpp_function(std::forward<F>(f), py::keep_alive<0, 1>());
+}
+
 /// The Python enum registered (enum_by_name) for a choice's spellings, or None.
 py::object enum_of_choices(const std::vector<std::string>& choices);
 /// Registers an enum's member names for enum_of_choices.

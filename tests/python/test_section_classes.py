@@ -292,3 +292,25 @@ def test_controller_section_edits_reach_the_controllers():
         sc.cost.band = None
     with pytest.raises(r2r.ConfigError, match="must be an r2r.CostSettings"):
         sc.cost = r2r.QualitySettings()
+
+
+def test_views_keep_their_scenario_alive():
+    import gc
+    dancer = scenario("layout.dancer").layout.dancer
+    cost = r2r.Scenario.from_toml(BASE, "sections.toml").cost
+    gc.collect()
+    dancer.mass = 4.0
+    cost.tension_max = 25.0
+    assert dancer.mass == 4.0 and cost.tension_max == 25.0
+
+
+def test_the_older_views_keep_their_scenario_alive_too():
+    import gc
+    text = BASE + "[plant.line]\nJ = 1.2\n"
+    line = r2r.Scenario.from_toml(text, "s.toml").line
+    plant = r2r.Scenario.from_toml(text, "s.toml").plant
+    params = r2r.Scenario.from_toml(text, "s.toml").plant.params
+    gc.collect()
+    others = [r2r.Scenario.from_toml(BASE, "other.toml") for _ in range(20)]  # reuse freed memory, if any
+    assert list(line.J) == list(r2r.LineParams.paper(3).J) and plant.substeps >= 1 and list(params.J) == [1.2] * 3
+    assert others
