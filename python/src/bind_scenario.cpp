@@ -385,6 +385,7 @@ struct Part;
     template <class Sc>                                    \
     static auto& of(Sc& sc) { return sc.plant.member; }    \
     static constexpr const char* prefix = "Scenario." path "."; \
+    static constexpr const char* section = path;             \
   };
 R2R_PART(SlackSettings, effects.slack, "effects.slack")
 R2R_PART(DriveSettings, effects.drive, "effects.drive")
@@ -433,7 +434,7 @@ void part_field(py::class_<PartView<S>>& c, const char* name, T S::*member, cons
 
 template <class S>
 py::class_<PartView<S>> part_view(py::module_& m, const char* name, const char* settings_class) {
-  const std::string doc = std::string("A scenario's [") + (Part<S>::prefix + 9) + "] (sc." + (Part<S>::prefix + 9) +
+  const std::string doc = std::string("A scenario's [") + Part<S>::section + "] (sc." + Part<S>::section +
                           "): one attribute per key of its table and the fields\nbehind its hand-read keys, as r2r." +
                           settings_class + "; assignments write through to the scenario and are\nvalidated as a whole "
                           "scenario (ConfigError naming the field); copy() gives a detached r2r." + settings_class + ".";
@@ -444,7 +445,7 @@ py::class_<PartView<S>> part_view(py::module_& m, const char* name, const char* 
       [](const PartView<S>&) { return std::string(Part<S>::prefix); });
   c.def("copy", [](const PartView<S>& v) { return part_of(v); }, "copy() -> a detached settings object")
       .def("__repr__", [](const PartView<S>& v) {
-        return std::string("sc.") + (Part<S>::prefix + 9) + ": " + std::string(py::repr(py::cast(part_of(v))));
+        return std::string("sc.") + Part<S>::section + ": " + std::string(py::repr(py::cast(part_of(v))));
       });
   return c;
 }
@@ -456,7 +457,7 @@ void part_property(py::class_<G>& g, const char* name) {
   g.def_property(
       name, view_getter([](const G& v) { return PartView<S>{v.s}; }),  // keeps the group's view (and the scenario) alive
       [](G& v, const S& x) { edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc) = x; }); },
-      (std::string("sc.") + (Part<S>::prefix + 9) + ": a view that writes through; settable with its settings class").c_str());
+      (std::string("sc.") + Part<S>::section + ": a view that writes through; settable with its settings class").c_str());
 }
 
 struct EffectsView {

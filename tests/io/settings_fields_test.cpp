@@ -269,6 +269,7 @@ TEST(SettingsFields, TomlLiteralsReadBackAsTheValue) {
   EXPECT_EQ(field_value_toml(FieldValue{std::int64_t{-7}}, "w"), "-7");
   EXPECT_EQ(field_value_toml(FieldValue{true}, "w"), "true");
   EXPECT_EQ(field_value_toml(FieldValue{std::vector<double>{1.0, 2.5}}, "w"), "[1.0, 2.5]");
+  EXPECT_EQ(field_value_toml(FieldValue{std::vector<double>{0.25}}, "w"), "0.25");  // one number for every roller
   EXPECT_EQ(field_value_toml(FieldValue{std::string("a\"b")}, "w"), "\"a\\\"b\"");
   EXPECT_THROW(field_value_toml(FieldValue{INFINITY}, "w"), ConfigError);
   EXPECT_THROW(field_value_toml(FieldValue{std::string("a\nb")}, "w"), ConfigError);

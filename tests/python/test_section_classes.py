@@ -292,6 +292,9 @@ def test_controller_section_edits_reach_the_controllers():
         sc.cost.band = None
     with pytest.raises(r2r.ConfigError, match="must be an r2r.CostSettings"):
         sc.cost = r2r.QualitySettings()
+    sc.estimator = r2r.EstimatorSettings(tension_sigma=[0.1])  # one number: every roller's, as in a file
+    assert list(sc.estimator.tension_sigma) == [0.1] * N
+    assert repr(sc.effects.drive).startswith("sc.effects.drive: DriveSettings(")
 
 
 def test_views_keep_their_scenario_alive():

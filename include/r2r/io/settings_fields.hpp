@@ -80,7 +80,8 @@ const std::vector<SettingsField<S>>& settings_fields();
 /// A value as text for messages: 0.5, 3, true, [1, 2], "dt".
 std::string field_value_text(const FieldValue& v);
 /// A value as a TOML literal that reads back as `v` (every entry, shortest round trip): 0.1, 3,
-/// true, [1.0, 2.5], "dt" (quoted and escaped). ConfigError naming `where` for a non-finite number
+/// true, [1.0, 2.5], "dt" (quoted and escaped); a one-entry list as its number (a file's one value
+/// for every roller: its readers take N entries or one number). ConfigError naming `where` for a non-finite number
 /// (TOML's inf and nan are no value of any key) or a control character.
 std::string field_value_toml(const FieldValue& v, const std::string& where);
 

@@ -74,6 +74,7 @@ std::string field_value_toml(const FieldValue& v, const std::string& where) {
           }
           return out + "\"";
         } else {
+          if (x.size() == 1) return toml_number(x[0], where);  // one entry: the files' one value for every roller
           std::string out = "[";
           for (std::size_t i = 0; i < x.size(); ++i) out += (i ? ", " : "") + toml_number(x[i], where);
           return out + "]";
