@@ -542,7 +542,9 @@ void bind_scenario(py::module_& m) {
                          "Scenario.load(path),\nScenario.from_toml(text) or r2r.paper_tension_step() / "
                          "r2r.paper_speed_up(). Errors raise ScenarioError\nwith the CLI's message "
                          "'file:line: key: rule'.\n[simulation]'s keys (dt, duration, event_time, seed, preview) are "
-                         "attributes, settable and\nvalidated as a whole scenario (with the memory a run needs).");
+                         "attributes, settable and\nvalidated as a whole scenario (with the memory a run needs). sc.effects.<effect>, "
+                         "sc.layout.<layout>,\nsc.controller, sc.cost, sc.quality and sc.estimator are views of those "
+                         "sections that write through (docs/python.md).");
   // [simulation]'s keys from its table (dt, duration, event_time, seed, preview).
   view_table_properties<Scenario>(
       scenario, [](const PyScenario& s) -> const Scenario& { return s.file.scenario; },
