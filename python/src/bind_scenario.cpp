@@ -43,8 +43,8 @@ PyScenario load(const std::string& path) {
 /// and MPPI settings as `r2r run -s scenarios/<which>.toml`); the scenario data is the C++ one.
 PyScenario paper(const std::string& which, const std::string& text) {
   PyScenario s = parse(text, "<" + which + ">");
-  if (which == "paper-tension-step") s.file.scenario = paper_tension_step();
-  else if (which == "paper-speed-up") s.file.scenario = paper_speed_up();
+  if (which == "paper-tension-step") s.file = io::with_scenario(s.file, paper_tension_step());
+  else if (which == "paper-speed-up") s.file = io::with_scenario(s.file, paper_speed_up());
   else throw py::value_error("unknown paper scenario " + which);
   s.origin = which;
   return s;
@@ -124,7 +124,7 @@ PyScenario setstate(const py::tuple& t) {
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
   if (t.size() > 14) set_parts_state(sc, t[14]);
-  s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read for the edited scenario
+  s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read again for it
   return s;
 }
 
