@@ -3,12 +3,14 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <type_traits>
 
 #include "common.hpp"
 #include "settings.hpp"
 #include "r2r/error.hpp"
 #include "r2r/io/csv.hpp"
 #include "r2r/io/limits.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/memory_estimate.hpp"
 
 namespace r2r::python {
@@ -72,17 +74,41 @@ LineParams line_from_state(const py::handle& h) {
   return p;
 }
 
+// The effects and layouts as pickle state (defined with their views below).
+py::tuple parts_state(const Scenario& sc);
+void set_parts_state(Scenario& sc, const py::handle& h);
+
+// The keys set over the file as pickle state: (section, key, TOML literal) each.
+py::list values_state(const std::vector<io::SectionValue>& values) {
+  py::list out;
+  for (const io::SectionValue& v : values) out.append(py::make_tuple(v.section, v.key, v.toml_value));
+  return out;
+}
+std::vector<io::SectionValue> values_from_state(const py::handle& h) {
+  std::vector<io::SectionValue> out;
+  for (const py::handle v : h) {
+    const auto t = v.cast<py::tuple>();
+    if (t.size() != 3) throw py::value_error("Scenario: bad pickle state (section values)");
+    out.push_back({t[0].cast<std::string>(), t[1].cast<std::string>(), t[2].cast<std::string>()});
+  }
+  return out;
+}
+
 py::tuple getstate(const PyScenario& s) {
   const Scenario& sc = s.file.scenario;
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
                         sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
-                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt);
+                        sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt, parts_state(sc),
+                        values_state(s.file.values));
 }
 
 PyScenario setstate(const py::tuple& t) {
-  if (t.size() != 13 && t.size() != 14) throw py::value_error("Scenario: bad pickle state");  // 13: before dt was settable
+  // 13: before dt was settable; 14: before the effects and layouts were; 15: before sc.cost, ... were
+  if (t.size() < 13 || t.size() > 16) throw py::value_error("Scenario: bad pickle state");
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
+  // The keys set over the file (sc.cost.tension_max = ..., issue 17), in order.
+  if (t.size() > 15) s.file = io::with_section_values(s.file, values_from_state(t[15]), path + " (unpickled)");
   Scenario sc = s.file.scenario;
   sc.name = t[3].cast<std::string>();
   sc.duration = t[4].cast<double>();
@@ -97,6 +123,7 @@ PyScenario setstate(const py::tuple& t) {
   if (t[12].is_none()) sc.plant.params.reset();
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
+  if (t.size() > 14) set_parts_state(sc, t[14]);
   s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read again for it
   return s;
 }
@@ -327,11 +354,10 @@ void bind_views(py::module_& m) {
           [](PlantView& v, std::uint64_t k) { edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.seed = k; }); })
       .def_property(
           "params",
-          [](py::object self) -> py::object {
-            const PlantView& v = self.cast<const PlantView&>();
+          view_getter([](const PlantView& v) -> py::object {  // keeps the plant's view (and the scenario) alive
             if (!v.s->file.scenario.plant.params) return py::none();
-            return py::cast(LineView{v.s, true}, py::return_value_policy::move, self);
-          },
+            return py::cast(LineView{v.s, true});
+          }),
           [](PlantView& v, std::optional<LineParams> p) {
             edit_scenario(*v.s, [&](Scenario& sc) { sc.plant.params = std::move(p); });
           },
@@ -342,12 +368,173 @@ void bind_views(py::module_& m) {
       });
 }
 
+// ---- sc.effects.<effect>, sc.layout.<layout>: views that write through (issue 17) ---------------
+// One view class per [effects.*] / [layout.*] section: an attribute per key of its table
+// (view_table_properties) and the fields behind its hand-read keys, every assignment validated as
+// a whole scenario before it takes effect (edit_scenario). sc.effects.slack = r2r.SlackSettings(...)
+// replaces a section's settings the same way.
+template <class S>
+struct PartView {
+  PyScenario* s;
+};
+template <class S>
+struct Part;
+#define R2R_PART(S, member, path)                          \
+  template <>                                              \
+  struct Part<S> {                                         \
+    template <class Sc>                                    \
+    static auto& of(Sc& sc) { return sc.plant.member; }    \
+    static constexpr const char* prefix = "Scenario." path "."; \
+    static constexpr const char* section = path;             \
+  };
+R2R_PART(SlackSettings, effects.slack, "effects.slack")
+R2R_PART(DriveSettings, effects.drive, "effects.drive")
+R2R_PART(MeasurementSettings, effects.measurement, "effects.measurement")
+R2R_PART(RewindSettings, effects.rewind, "effects.rewind")
+R2R_PART(BacklashSettings, effects.backlash, "effects.backlash")
+R2R_PART(DancerSettings, layout.dancer, "layout.dancer")
+R2R_PART(UnwindSettings, layout.unwind, "layout.unwind")
+R2R_PART(RewindLoopSettings, layout.rewind, "layout.rewind")
+R2R_PART(LeadRollSettings, layout.lead, "layout.lead")
+#undef R2R_PART
+
+template <class S>
+const S& part_of(const PartView<S>& v) {
+  return Part<S>::of(v.s->file.scenario);
+}
+
+/// A value of a hand-bound field as Python reads it from a view: numbers as read-only arrays (no
+/// silent edit of a copy), integers as a tuple.
+template <class T>
+py::object view_value(const T& x) {
+  if constexpr (std::is_same_v<T, std::vector<double>>) return read_only(x);
+  else if constexpr (std::is_same_v<T, std::vector<int>>) return py::tuple(py::cast(x));
+  else return py::cast(x);
+}
+
+/// A hand-bound field of a part view (a key its section's reader reads by hand): get, and set
+/// validated as a whole scenario.
+template <class S, class T>
+void part_field(py::class_<PartView<S>>& c, const char* name, T S::*member, const std::string& doc) {
+  const std::string where = std::string(Part<S>::prefix) + name;
+  c.def_property(
+      name, [member](const PartView<S>& v) { return view_value(part_of(v).*member); },
+      [member, where](PartView<S>& v, const py::handle& value) {
+        T x;
+        try {
+          x = value.cast<T>();
+        } catch (const py::cast_error&) {
+          raise(config_error, where + " = " + std::string(py::repr(value)) + ": wrong type (must be like " +
+                                  std::string(py::repr(view_value(part_of(v).*member))) + ")");
+        }
+        edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc).*member = x; });
+      },
+      (doc + "; settable: validated as a whole scenario").c_str());
+}
+
+template <class S>
+py::class_<PartView<S>> part_view(py::module_& m, const char* name, const char* settings_class) {
+  const std::string doc = std::string("A scenario's [") + Part<S>::section + "] (sc." + Part<S>::section +
+                          "): one attribute per key of its table and the fields\nbehind its hand-read keys, as r2r." +
+                          settings_class + "; assignments write through to the scenario and are\nvalidated as a whole "
+                          "scenario (ConfigError naming the field); copy() gives a detached r2r." + settings_class + ".";
+  py::class_<PartView<S>> c(m, name, doc.c_str());
+  view_table_properties<S>(
+      c, [](const PartView<S>& v) -> const S& { return part_of(v); },
+      [](PartView<S>& v, const auto& change) { edit_scenario(*v.s, [&](Scenario& sc) { change(Part<S>::of(sc)); }); },
+      [](const PartView<S>&) { return std::string(Part<S>::prefix); });
+  c.def("copy", [](const PartView<S>& v) { return part_of(v); }, "copy() -> a detached settings object")
+      .def("__repr__", [](const PartView<S>& v) {
+        return std::string("sc.") + Part<S>::section + ": " + std::string(py::repr(py::cast(part_of(v))));
+      });
+  return c;
+}
+
+/// Property `name` of a group view G (sc.effects, sc.layout): the part's view, settable with the
+/// part's settings class (validated as a whole scenario).
+template <class S, class G>
+void part_property(py::class_<G>& g, const char* name) {
+  g.def_property(
+      name, view_getter([](const G& v) { return PartView<S>{v.s}; }),  // keeps the group's view (and the scenario) alive
+      [](G& v, const S& x) { edit_scenario(*v.s, [&](Scenario& sc) { Part<S>::of(sc) = x; }); },
+      (std::string("sc.") + Part<S>::section + ": a view that writes through; settable with its settings class").c_str());
+}
+
+struct EffectsView {
+  PyScenario* s;
+};
+struct LayoutView {
+  PyScenario* s;
+};
+
+void bind_part_views(py::module_& m) {
+  part_view<SlackSettings>(m, "ScenarioSlack", "SlackSettings");
+  part_view<DriveSettings>(m, "ScenarioDrive", "DriveSettings");
+  part_view<MeasurementSettings>(m, "ScenarioMeasurement", "MeasurementSettings");
+  auto rw = part_view<RewindSettings>(m, "ScenarioRewind", "RewindSettings");
+  part_field(rw, "radius", &RewindSettings::radius, "[m] R(0), the wound radius at the start ([effects.rewind] radius)");
+  auto bl = part_view<BacklashSettings>(m, "ScenarioBacklash", "BacklashSettings");
+  part_field(bl, "rollers", &BacklashSettings::rollers, "1-based rollers with backlash ([effects.backlash] rollers)");
+  auto da = part_view<DancerSettings>(m, "ScenarioDancer", "DancerSettings");
+  part_field(da, "load", &DancerSettings::load, "[N] F, the arm's load ([layout.dancer] load)");
+  auto uw = part_view<UnwindSettings>(m, "ScenarioUnwind", "UnwindSettings");
+  part_field(uw, "radius", &UnwindSettings::radius, "[m] R_0(0), the roll's radius at the start ([layout.unwind] radius)");
+  part_view<RewindLoopSettings>(m, "ScenarioRewindLoop", "RewindLoopSettings");
+  part_view<LeadRollSettings>(m, "ScenarioLeadRoll", "LeadRollSettings");
+
+  py::class_<EffectsView> fx(m, "ScenarioEffects",
+                             "A scenario's line effects (sc.effects): slack, drive, measurement, rewind, backlash, each a "
+                             "view of its\n[effects.*] section that writes through (validated as a whole scenario).");
+  part_property<SlackSettings>(fx, "slack");
+  part_property<DriveSettings>(fx, "drive");
+  part_property<MeasurementSettings>(fx, "measurement");
+  part_property<RewindSettings>(fx, "rewind");
+  part_property<BacklashSettings>(fx, "backlash");
+  fx.def("__repr__", [](const EffectsView& v) {
+    return std::string("sc.effects: ") + (v.s->file.scenario.plant.effects.any() ? "on" : "all off");
+  });
+  py::class_<LayoutView> ly(m, "ScenarioLayout",
+                            "A scenario's line layouts (sc.layout): dancer, unwind, rewind, lead, each a view of its "
+                            "[layout.*]\nsection that writes through (validated as a whole scenario).");
+  part_property<DancerSettings>(ly, "dancer");
+  part_property<UnwindSettings>(ly, "unwind");
+  part_property<RewindLoopSettings>(ly, "rewind");
+  part_property<LeadRollSettings>(ly, "lead");
+  ly.def("__repr__", [](const LayoutView& v) {
+    return std::string("sc.layout: ") + (v.s->file.scenario.plant.layout.any() ? "on" : "all off");
+  });
+}
+
+/// The effects and layouts of a scenario as pickle state (each part by its settings class's own
+/// pickle), so edits through sc.effects / sc.layout travel to Dask workers.
+py::tuple parts_state(const Scenario& sc) {
+  const LineEffects& fx = sc.plant.effects;
+  const LineLayout& ly = sc.plant.layout;
+  return py::make_tuple(fx.slack, fx.drive, fx.measurement, fx.rewind, fx.backlash, ly.dancer, ly.unwind, ly.rewind, ly.lead);
+}
+void set_parts_state(Scenario& sc, const py::handle& h) {
+  const auto t = h.cast<py::tuple>();
+  if (t.size() != 9) throw py::value_error("Scenario: bad pickle state (effects and layouts)");
+  LineEffects& fx = sc.plant.effects;
+  LineLayout& ly = sc.plant.layout;
+  fx.slack = t[0].cast<SlackSettings>();
+  fx.drive = t[1].cast<DriveSettings>();
+  fx.measurement = t[2].cast<MeasurementSettings>();
+  fx.rewind = t[3].cast<RewindSettings>();
+  fx.backlash = t[4].cast<BacklashSettings>();
+  ly.dancer = t[5].cast<DancerSettings>();
+  ly.unwind = t[6].cast<UnwindSettings>();
+  ly.rewind = t[7].cast<RewindLoopSettings>();
+  ly.lead = t[8].cast<LeadRollSettings>();
+}
+
 }  // namespace
 
 void bind_scenario(py::module_& m) {
   bind_reference_point(m);
   bind_trajectory(m);
   bind_views(m);
+  bind_part_views(m);
 
   py::class_<PyScenario> scenario(m, "Scenario",
                          "A scenario: the line, set-point schedules, plant options, and the controller sections "
@@ -355,7 +542,9 @@ void bind_scenario(py::module_& m) {
                          "Scenario.load(path),\nScenario.from_toml(text) or r2r.paper_tension_step() / "
                          "r2r.paper_speed_up(). Errors raise ScenarioError\nwith the CLI's message "
                          "'file:line: key: rule'.\n[simulation]'s keys (dt, duration, event_time, seed, preview) are "
-                         "attributes, settable and\nvalidated as a whole scenario (with the memory a run needs).");
+                         "attributes, settable and\nvalidated as a whole scenario (with the memory a run needs). sc.effects.<effect>, "
+                         "sc.layout.<layout>,\nsc.controller, sc.cost, sc.quality and sc.estimator are views of those "
+                         "sections that write through (docs/python.md).");
   // [simulation]'s keys from its table (dt, duration, event_time, seed, preview).
   view_table_properties<Scenario>(
       scenario, [](const PyScenario& s) -> const Scenario& { return s.file.scenario; },
@@ -375,14 +564,21 @@ void bind_scenario(py::module_& m) {
           [](PyScenario& s, bool v) { s.file.scenario.plant.noise = v; }, "plant noise on/off (sc.plant.noise)")
       .def_property_readonly("steps", [](const PyScenario& s) { return s.file.scenario.steps(); }, "control periods")
       .def_property(
-          "line", [](PyScenario& s) { return LineView{&s, false}; },
+          "line", view_getter([](PyScenario& s) { return LineView{&s, false}; }),
           [](PyScenario& s, const LineParams& p) { edit_scenario(s, [&](Scenario& sc) { sc.line = p; }); },
-          py::keep_alive<0, 1>(),
           "the controllers' line ([line]): a ScenarioLine view; sc.line.J = [...] and sc.line = LineParams(...) "
           "take effect (validated) or raise")
       .def_property_readonly(
-          "plant", [](PyScenario& s) { return PlantView{&s}; }, py::keep_alive<0, 1>(),
+          "plant", view_getter([](PyScenario& s) { return PlantView{&s}; }),
           "the plant's options: a ScenarioPlant view (settable fields, validated)")
+      .def_property_readonly(
+          "effects", view_getter([](PyScenario& s) { return EffectsView{&s}; }),
+          "the line effects ([effects.*]): a ScenarioEffects view; sc.effects.drive.lag = [...] takes effect (validated) "
+          "or raises")
+      .def_property_readonly(
+          "layout", view_getter([](PyScenario& s) { return LayoutView{&s}; }),
+          "the line layouts ([layout.*]): a ScenarioLayout view; sc.layout.dancer.mass = 4.0 takes effect (validated) "
+          "or raises")
       .def("model", [](const PyScenario& s) { return LineModel(s.file.scenario.line); }, "model() -> LineModel of the line")
       .def("initial_state", [](const PyScenario& s) { return to_array(s.file.scenario.initial_state()); },
            "initial_state() -> x0 (2N,): [initial] or the equilibrium at t = 0")
