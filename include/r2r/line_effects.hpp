@@ -29,7 +29,8 @@ struct SlackSettings {
 /// Drive realism per roller (entries: 1 value for all rollers or N). 0 = that effect off.
 struct DriveSettings {
   std::vector<double> rate_limit;  ///< [N m/s] max |du/dt| of the applied torque (> 0), 0 = none
-  std::vector<double> lag;         ///< [s] time constant tau of the current loop (>= 0), 0 = none
+  std::vector<double> lag;         ///< [s] time constant tau of the current loop (0 .. kMaxLag), 0 = none
+  static constexpr double kMaxLag = 10.0;  ///< [s] a current loop slower than this is not a drive
   bool delay = false;              ///< the command of period k acts in period k+1
   bool enabled() const;
 };

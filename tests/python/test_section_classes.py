@@ -42,9 +42,10 @@ SECTION_CLASSES = {
 # core_radius set in the file: the view sets one field, the file's default would set two.
 REQUIRED = {"effects.backlash": "rollers = [1]", "layout.dancer": "span = 1", "layout.lead": "roller = 2",
             "effects.rewind": "radius = 0.04"}
-# A rule only the file's reader has (core's LineEffects::validate lacks it, src/core): the view takes
-# the value, the file refuses it. Checked to be still so; drop the entry when core gains the rule.
-READER_ONLY_RULES = {("effects.drive", "lag"): lambda v: max(v) > 10.0}
+# A rule only the file's reader has (core's validate() lacks it): the view takes the value, the file
+# refuses it. Checked to be still so; drop the entry when core gains the rule. None today
+# ([effects.drive] lag <= 10 s is DriveSettings::kMaxLag, checked by LineEffects::validate too).
+READER_ONLY_RULES = {}
 # The other sections' classes are tested in test_settings_classes.py (mppi, lmpc, lmpc_l1, pi) and
 # test_scenario_views.py (line, plant, simulation); [reference] and [initial] (schedules and the
 # initial state, read by hand) have no struct: sc.reference_at() and sc.initial_state() read them.

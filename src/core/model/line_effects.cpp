@@ -44,6 +44,10 @@ double per_roller_value(const std::vector<double>& v, int i) {
 void LineEffects::validate(int n) const {
   check_list("effects.drive.rate_limit", drive.rate_limit, n, 0.0, "");
   check_list("effects.drive.lag", drive.lag, n, 0.0, "");
+  for (std::size_t i = 0; i < drive.lag.size(); ++i)
+    if (drive.lag[i] > DriveSettings::kMaxLag)
+      check::fail("effects.drive.lag[" + std::to_string(i + 1) + "]", drive.lag[i],
+                  "must be <= " + check::fmt(DriveSettings::kMaxLag) + " s");
   check_list("effects.measurement.tension_sigma", measurement.tension_sigma, n, 0.0, "");
   check_list("effects.measurement.encoder_counts", measurement.encoder_counts, n, 16.0,
              "must be 0 (exact speed) or >= 16 counts per revolution");

@@ -17,7 +17,7 @@ void read_line_effects(TableReader& e, int n, LineEffects& fx) {
   if (auto d = e.table("drive")) {
     read_keys(*d, drive_keys(), n, fx.drive);
     for (double v : fx.drive.lag)
-      if (v > 10.0) d->fail("lag", "must be <= 10 s (got " + check::fmt(v) + ")");
+      if (v > DriveSettings::kMaxLag) d->fail("lag", "must be <= " + check::fmt(DriveSettings::kMaxLag) + " s (got " + check::fmt(v) + ")");
     d->finish();
   }
   if (auto m = e.table("measurement")) {
