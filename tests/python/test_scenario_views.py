@@ -8,20 +8,9 @@ import numpy as np
 import pytest
 
 import r2r
+from three_span import three_span_text
 
-TEXT = """
-name = "views"
-[line]
-n = 3
-[simulation]
-duration = 0.2
-event_time = 0.0
-[reference]
-v0 = 0.01
-tension = 30
-[plant.line]
-J = 1.2
-"""
+TEXT = three_span_text("views", "[plant.line]\nJ = 1.2\n")
 
 
 def settable(obj):

@@ -13,19 +13,9 @@ import numpy as np
 import pytest
 
 import r2r
+from three_span import N, three_span_text
 
-BASE = """
-name = "sections"
-[line]
-n = 3
-[simulation]
-duration = 0.2
-event_time = 0.0
-[reference]
-v0 = 0.01
-tension = 30
-"""
-N = 3
+BASE = three_span_text("sections")
 
 # The sections whose struct has its class here, and the scenario view of an [effects.*] / [layout.*]
 # section; the lines a section needs to be given (its required keys).

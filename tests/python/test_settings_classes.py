@@ -10,19 +10,9 @@ import pickle
 import pytest
 
 import r2r
+from three_span import N, three_span_text
 
-BASE = """
-name = "classes"
-[line]
-n = 3
-[simulation]
-duration = 0.2
-event_time = 0.0
-[reference]
-v0 = 0.01
-tension = 30
-"""
-N = 3
+BASE = three_span_text("classes")
 
 # class, the sections whose keys are its attributes, the controller kind that reads each section
 CLASSES = [(r2r.MppiSettings, "mppi", "mppi"), (r2r.LmpcSettings, "lmpc", "lmpc"),
