@@ -15,6 +15,7 @@
 #include "r2r/io/prediction_config.hpp"
 #include "r2r/io/quality_config.hpp"
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/scenario_tables.hpp"
 #include "r2r/io/scenario_writer.hpp"
 #include "r2r/io/section_values.hpp"
 #include "r2r/io/settings_fields.hpp"

@@ -15,6 +15,10 @@
 
 namespace r2r::python {
 
+// [reference] and [initial] as pickle state (bind_scenario_tables.cpp: sc.reference, sc.initial).
+py::tuple reference_state(const Scenario& sc);
+void set_reference_state(Scenario& sc, const py::handle& h);
+
 namespace {
 
 PyScenario parse(const std::string& text, const std::string& name) {
@@ -99,12 +103,13 @@ py::tuple getstate(const PyScenario& s) {
   return py::make_tuple(s.text, s.file.path, s.origin, sc.name, sc.duration, sc.event_time, sc.plant.seed,
                         sc.plant.noise, sc.preview, line_state(sc.line), sc.plant.integrator, sc.plant.substeps,
                         sc.plant.params ? line_state(*sc.plant.params) : py::none(), sc.dt, parts_state(sc),
-                        values_state(s.file.values));
+                        values_state(s.file.values), reference_state(sc));
 }
 
 PyScenario setstate(const py::tuple& t) {
-  // 13: before dt was settable; 14: before the effects and layouts were; 15: before sc.cost, ... were
-  if (t.size() < 13 || t.size() > 16) throw py::value_error("Scenario: bad pickle state");
+  // 13: before dt was settable; 14: before the effects and layouts were; 15: before sc.cost, ... were;
+  // 16: before sc.reference and sc.initial were
+  if (t.size() < 13 || t.size() > 17) throw py::value_error("Scenario: bad pickle state");
   const auto text = t[0].cast<std::string>(), path = t[1].cast<std::string>(), origin = t[2].cast<std::string>();
   PyScenario s = origin.empty() ? parse(text, path) : paper(origin, text);
   // The keys set over the file (sc.cost.tension_max = ..., issue 17), in order.
@@ -124,6 +129,7 @@ PyScenario setstate(const py::tuple& t) {
   else sc.plant.params = line_from_state(t[12]);
   if (t.size() > 13) sc.dt = t[13].cast<double>();
   if (t.size() > 14) set_parts_state(sc, t[14]);
+  if (t.size() > 16) set_reference_state(sc, t[16]);  // edits through sc.reference / sc.initial
   s.file = io::with_scenario(s.file, std::move(sc));  // the controller sections read again for it
   return s;
 }

@@ -106,6 +106,7 @@ void bind_keys(py::module_& m);   // bind_keys.cpp (the key tables)
 void bind_run_suite(py::module_& m);  // bind_run_suite.cpp (issue 17: the study engine)
 void bind_section_settings(py::module_& m);  // bind_sections.cpp (issue 17: [controller], [cost], [effects.*], ...)
 void bind_scenario_sections(py::module_& m);  // bind_scenario_sections.cpp (issue 17: sc.cost, sc.controller, ...)
+void bind_scenario_tables(py::module_& m);  // bind_scenario_tables.cpp (issue 17: sc.reference, sc.initial)
 }
 
 PYBIND11_MODULE(_r2r, m) {
@@ -143,6 +144,7 @@ PYBIND11_MODULE(_r2r, m) {
   bind_cost(m);
   bind_settings(m);
   bind_scenario_sections(m);  // sc.controller, sc.cost, sc.quality, sc.estimator
+  bind_scenario_tables(m);    // sc.reference, sc.initial
   bind_controllers(m);
   bind_metrics(m);
   bind_experiment(m);

@@ -17,6 +17,8 @@
 #include "r2r/error.hpp"
 #include "r2r/estimator.hpp"
 #include "r2r/io/controller_settings.hpp"
+#include "r2r/io/scenario_file.hpp"
+#include "r2r/io/scenario_tables.hpp"
 #include "r2r/io/settings_fields.hpp"
 #include "r2r/io/settings_keys.hpp"
 #include "r2r/line_effects.hpp"
@@ -36,7 +38,7 @@ namespace {
 // default from another section). Python binds the struct fields behind them by hand
 // (tests/python/test_settings_classes.py and test_scenario_views.py check each is an attribute
 // whose value lands where the file's key does). [reference] and [initial] (schedules and states,
-// read by hand) have no struct of their own: the scenario's reference_at / initial_state read them.
+// read by hand) have no struct of their own: kScenarioTables below walks them.
 const std::map<std::string, std::set<std::string>> kHandRead = {
     {"mppi", {"u_min", "u_max", "torque_limits"}},
     {"lmpc", {"q_tension", "q_velocity", "u_min", "u_max", "torque_limits"}},
@@ -59,8 +61,37 @@ const std::map<std::string, std::set<std::string>> kHandRead = {
     {"layout.rewind", {}},
     {"layout.lead", {}},
 };
-// Sections with no struct view: every key is read by hand (see above).
+// Sections with no struct view ([reference], [initial]: every key read by hand into Scenario::v0,
+// tension and x0; Python's sc.reference / sc.initial write a key as the file's TOML and read it with
+// io::read_reference_initial, tests/python/test_reference_initial.py). With no settings_fields to
+// walk, the walk proves each key by its value: one case per key of the section's table (a new key
+// fails ScenarioTablesHaveACasePerKey until it has one), whose table text the file's reader reads
+// into the Scenario differently from the scenario without it, and read_reference_initial (what the
+// Python setters use) reads onto that scenario to the same Scenario.
+struct TableCase {
+  std::string section, key;
+  std::string table;  ///< the section's table text with the key
+};
+const std::vector<TableCase> kScenarioTables = {
+    {"reference", "v0", "v0 = { times = [0.0, 0.5], values = [0.01, 0.2] }"},
+    {"reference", "tension", "tension = [31.0, { step_at = 0.5, from = 30.0, to = 40.0 }, 33.0]"},
+    {"initial", "state", "state = \"given\"\nT = [30.0, 30.0, 30.0]\nv = [0.01, 0.01, 0.01]"},
+    {"initial", "T", "T = [31.0, 32.0, 33.0]\nv = [0.01, 0.01, 0.01]"},
+    {"initial", "v", "T = [30.0, 30.0, 30.0]\nv = [0.02, 0.03, 0.04]"},
+};
 const std::set<std::string> kNoView = {"reference", "initial"};
+
+const char* kTablesBase =
+    "[line]\nn = 3\n[simulation]\nduration = 1.0\n[reference]\nv0 = 0.01\ntension = 30.0\n";
+
+bool same_schedule(const Schedule& a, const Schedule& b) { return a.times() == b.times() && a.values() == b.values(); }
+bool same_tables(const Scenario& a, const Scenario& b) {
+  if (!same_schedule(a.v0, b.v0) || a.tension.size() != b.tension.size() || a.x0.has_value() != b.x0.has_value())
+    return false;
+  for (std::size_t i = 0; i < a.tension.size(); ++i)
+    if (!same_schedule(a.tension[i], b.tension[i])) return false;
+  return !a.x0 || *a.x0 == *b.x0;
+}
 
 template <class S>
 std::set<std::string> view_keys(const std::string& section) {
@@ -131,6 +162,55 @@ TEST(SettingsFields, EverySectionWithATableHasAView) {
   for (const auto& [section, keys] : kHandRead)
     EXPECT_NE(std::find(sections.begin(), sections.end(), section), sections.end()) << section << " has no table any more";
   EXPECT_EQ(sections.size(), kHandRead.size() + kNoView.size());
+}
+
+TEST(SettingsFields, ScenarioTablesHaveACasePerKey) {
+  for (const std::string& section : kNoView) {
+    SCOPED_TRACE(section);
+    const std::vector<std::string> table = settings_section_keys(section);
+    std::set<std::string> cased;
+    for (const TableCase& c : kScenarioTables)
+      if (c.section == section) cased.insert(c.key);
+    EXPECT_EQ(cased, std::set<std::string>(table.begin(), table.end())) << "a key of [" << section << "] without a case";
+  }
+}
+
+TEST(SettingsFields, ScenarioTableKeysAreReadByTheFileAndThePythonReader) {
+  const Scenario base = parse_scenario(kTablesBase, "base.toml").scenario;
+  for (const TableCase& c : kScenarioTables) {
+    SCOPED_TRACE(c.section + "." + c.key);
+    const std::string text = std::string(kTablesBase) + (c.section == "reference" ? "" : "[initial]\n" + c.table + "\n");
+    std::string file_text = text;
+    if (c.section == "reference") {  // the base's [reference] with the key replaced
+      file_text = "[line]\nn = 3\n[simulation]\nduration = 1.0\n[reference]\n" + c.table +
+                  (c.key == "v0" ? "\ntension = 30.0\n" : "\nv0 = 0.01\n");
+    }
+    const Scenario from_file = parse_scenario(file_text, "case.toml").scenario;
+    EXPECT_FALSE(same_tables(from_file, base)) << "the key's value did not reach the Scenario";
+    Scenario from_python = base;
+    read_reference_initial("[" + c.section + "]\n" + c.table + "\n", "Scenario." + c.section + "." + c.key, from_python);
+    EXPECT_TRUE(same_tables(from_python, from_file));
+  }
+  // [initial] state is read: "given" needs T and v, a misspelling is refused; "equilibrium" drops a
+  // given state in read_reference_initial (the Python setter's whole-table write).
+  Scenario sc = base;
+  EXPECT_THROW(read_reference_initial("[initial]\nstate = \"given\"\n", "w", sc), ConfigError);
+  EXPECT_THROW(parse_scenario(std::string(kTablesBase) + "[initial]\nstate = \"given\"\n", "f.toml"), ConfigError);
+  EXPECT_THROW(parse_scenario(std::string(kTablesBase) + "[initial]\nstate = \"gvien\"\n", "f.toml"), ConfigError);
+  read_reference_initial("[initial]\nT = 31.0\nv = 0.01\n", "w", sc);
+  ASSERT_TRUE(sc.x0.has_value());
+  EXPECT_EQ((*sc.x0)[0], 31.0);
+  read_reference_initial("[initial]\nstate = \"equilibrium\"\n", "w", sc);
+  EXPECT_FALSE(sc.x0.has_value());
+  // A value the file refuses is refused, naming where and the key; another table is refused.
+  try {
+    read_reference_initial("[reference]\nv0 = { times = [1.0, 0.5], values = [0.01, 0.02] }\n", "Scenario.reference.v0", sc);
+    ADD_FAILURE() << "a decreasing time was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("Scenario.reference.v0"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("non-decreasing"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(read_reference_initial("[line]\nn = 4\n", "w", sc), ConfigError);
 }
 
 // The message of a refused set: where, the value, the rule and the table's key.

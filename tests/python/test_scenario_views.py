@@ -35,6 +35,10 @@ def changed(v, sc):
         attr = next(a for a in type(c)._table if type(getattr(c, a)) in (int, float))
         setattr(c, attr, changed(getattr(c, attr), sc))
         return c
+    if type(v).__name__ == "ScenarioReference":  # the [reference] table as a dict (test_reference_initial.py)
+        return {"v0": 0.02, "tension": [{"times": [0.0, 0.1], "values": [30.0, 35.0]}, 31.0, 32.0]}
+    if type(v).__name__ == "ScenarioInitial":
+        return {"state": "given", "T": [31.0, 32.0, 33.0], "v": [0.011, 0.012, 0.013]}
     if type(v).__name__ == "ScenarioLine" or v is None:
         p = sc.line.copy()
         p.J = [x * 1.3 for x in p.J]
@@ -44,9 +48,13 @@ def changed(v, sc):
 
 def value(v):
     if isinstance(v, (np.ndarray, list)):
-        return [float(x) for x in v]
+        return [value(x) if isinstance(x, dict) else float(x) for x in v]  # a dict: a schedule (sc.reference)
     if type(v).__name__ in ("ScenarioLine", "LineParams"):
         return [float(x) for x in v.J]
+    if isinstance(v, dict):
+        return {k: value(x) for k, x in v.items()}
+    if type(v).__name__ in ("ScenarioReference", "ScenarioInitial"):
+        return value(v.copy())
     if hasattr(type(v), "_fields") or type(v).__name__.startswith("Scenario"):  # a section's settings (or its view)
         c = v.copy() if type(v).__name__.startswith("Scenario") else v
         return {a: value(getattr(c, a)) for a in type(c)._fields}

@@ -37,10 +37,10 @@ REQUIRED = {"effects.backlash": "rollers = [1]", "layout.dancer": "span = 1", "l
 # ([effects.drive] lag <= 10 s is DriveSettings::kMaxLag, checked by LineEffects::validate too).
 READER_ONLY_RULES = {}
 # The other sections' classes are tested in test_settings_classes.py (mppi, lmpc, lmpc_l1, pi) and
-# test_scenario_views.py (line, plant, simulation); [reference] and [initial] (schedules and the
-# initial state, read by hand) have no struct: sc.reference_at() and sc.initial_state() read them.
-ELSEWHERE = {"mppi", "lmpc", "lmpc_l1", "pi", "line", "plant", "simulation"}
-NO_STRUCT = {"reference", "initial"}
+# test_scenario_views.py (line, plant, simulation) and test_reference_initial.py ([reference] and
+# [initial]: schedules and the initial state, read by hand, no struct; the views sc.reference and
+# sc.initial, a case per key of their tables).
+ELSEWHERE = {"mppi", "lmpc", "lmpc_l1", "pi", "line", "plant", "simulation", "reference", "initial"}
 PARTS = [s for s in SECTION_CLASSES if s.startswith(("effects.", "layout."))]
 
 
@@ -109,7 +109,7 @@ def view(sc, section):
 
 def test_every_section_with_a_table_has_its_class():
     sections = set(r2r.settings_sections())
-    assert sections == set(SECTION_CLASSES) | ELSEWHERE | NO_STRUCT, "a section without a Python class"
+    assert sections == set(SECTION_CLASSES) | ELSEWHERE, "a section without a Python class"
 
 
 @pytest.mark.parametrize("section", sorted(SECTION_CLASSES))

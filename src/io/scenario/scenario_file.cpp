@@ -1,4 +1,5 @@
 #include "r2r/io/scenario_file.hpp"
+#include "r2r/io/scenario_tables.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -78,6 +79,56 @@ Schedule read_schedule(TableReader& parent, std::string_view key, const toml::no
   }
 }
 
+// [reference]'s keys given in `ref` onto sc (a key not given keeps sc's value; sc.tension has N
+// entries): the file's reader and read_reference_initial's (Python's sc.reference).
+void read_reference(TableReader& ref, int n, Scenario& sc) {
+  if (const toml::node* v0 = ref.node("v0")) sc.v0 = read_schedule(ref, "v0", v0, "reference.v0", "reference.v0");
+  if (const toml::node* tn = ref.node("tension")) {
+    if (const auto* arr = tn->as_array()) {
+      if (static_cast<int>(arr->size()) != n)
+        ref.fail_node(tn, "tension", "must have " + std::to_string(n) + " entries, one per span (got " +
+                                           std::to_string(arr->size()) + ")");
+      for (std::size_t i = 0; i < arr->size(); ++i)
+        sc.tension[i] = read_schedule(ref, "tension", arr->get(i), "entry " + std::to_string(i + 1),
+                                      "reference.tension[" + std::to_string(i + 1) + "]");
+    } else {
+      const Schedule s = read_schedule(ref, "tension", tn, "value", "reference.tension");
+      sc.tension.assign(static_cast<std::size_t>(n), s);
+    }
+  }
+  ref.finish();
+}
+
+// An [initial] table onto sc: sc.x0 given (T and v) or none (the equilibrium at t = 0).
+void read_initial(TableReader& init, int n, Scenario& sc) {
+  const std::string mode = init.string("state", "equilibrium", {"equilibrium", "given"});
+  if (mode == "given" || init.has("T") || init.has("v")) {
+    const auto T = init.numbers("T", n, 0.0, Rule::kNonNegative);
+    const auto v = init.numbers("v", n, 0.0, Rule::kAny);
+    if (!init.has("T") || !init.has("v")) init.fail(init.has("T") ? "v" : "T", "is required when the initial state is given (give both T and v)");
+    Eigen::VectorXd x0(2 * n);
+    for (int i = 0; i < n; ++i) {
+      x0[i] = T[static_cast<std::size_t>(i)];
+      x0[n + i] = v[static_cast<std::size_t>(i)];
+    }
+    sc.x0 = x0;
+  } else {
+    sc.x0.reset();
+  }
+  init.finish();
+}
+
+toml::table parse_toml(const std::string& text, const std::string& name) {
+  try {
+    return toml::parse(text, name);
+  } catch (const toml::parse_error& e) {
+    std::ostringstream os;
+    os << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": TOML syntax error: "
+       << e.description();
+    throw ConfigError(os.str());
+  }
+}
+
 Scenario read_document(const toml::table& doc, const std::string& file) {
   TableReader top(doc, file, "");
   Scenario sc;
@@ -131,25 +182,8 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
 
   // [reference]
   sc.tension.assign(static_cast<std::size_t>(n), Schedule(30.0));
-  if (auto ref = top.table("reference")) {
-    if (const toml::node* v0 = ref->node("v0")) sc.v0 = read_schedule(*ref, "v0", v0, "reference.v0", "reference.v0");
-    if (const toml::node* tn = ref->node("tension")) {
-      if (const auto* arr = tn->as_array()) {
-        if (static_cast<int>(arr->size()) != n)
-          ref->fail_node(tn, "tension", "must have " + std::to_string(n) + " entries, one per span (got " +
-                                             std::to_string(arr->size()) + ")");
-        for (std::size_t i = 0; i < arr->size(); ++i)
-          sc.tension[i] = read_schedule(*ref, "tension", arr->get(i), "entry " + std::to_string(i + 1),
-                                        "reference.tension[" + std::to_string(i + 1) + "]");
-      } else {
-        const Schedule s = read_schedule(*ref, "tension", tn, "value", "reference.tension");
-        sc.tension.assign(static_cast<std::size_t>(n), s);
-      }
-    }
-    ref->finish();
-  } else {
-    top.fail("reference", "is required (tension set-points and v0)");
-  }
+  if (auto ref = top.table("reference")) read_reference(*ref, n, sc);
+  else top.fail("reference", "is required (tension set-points and v0)");
 
   // [layout] (line layouts, docs/model.md "Line layouts"; read in line_layout_config.cpp)
   if (auto ly = top.table("layout")) {
@@ -158,21 +192,7 @@ Scenario read_document(const toml::table& doc, const std::string& file) {
   }
 
   // [initial]
-  if (auto init = top.table("initial")) {
-    const std::string mode = init->string("state", "equilibrium", {"equilibrium", "given"});
-    if (mode == "given" || init->has("T") || init->has("v")) {
-      const auto T = init->numbers("T", n, 0.0, Rule::kNonNegative);
-      const auto v = init->numbers("v", n, 0.0, Rule::kAny);
-      if (!init->has("T") || !init->has("v")) init->fail(init->has("T") ? "v" : "T", "is required when the initial state is given (give both T and v)");
-      Eigen::VectorXd x0(2 * n);
-      for (int i = 0; i < n; ++i) {
-        x0[i] = T[static_cast<std::size_t>(i)];
-        x0[n + i] = v[static_cast<std::size_t>(i)];
-      }
-      sc.x0 = x0;
-    }
-    init->finish();
-  }
+  if (auto init = top.table("initial")) read_initial(*init, n, sc);
   top.finish();
 
   // Memory the run implies (r2r::run_memory_bytes: the trajectory, its CSV text, the reference points).
@@ -205,15 +225,7 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
     const std::size_t line = 1 + static_cast<std::size_t>(std::count(text.begin(), text.begin() + static_cast<long>(at), '\n'));
     throw ConfigError(name + ":" + std::to_string(line) + ": contains a NUL byte (scenario files must be text)");
   }
-  toml::table doc;
-  try {
-    doc = toml::parse(text, name);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream os;
-    os << name << ":" << e.source().begin.line << ":" << e.source().begin.column << ": TOML syntax error: "
-       << e.description();
-    throw ConfigError(os.str());
-  }
+  const toml::table doc = parse_toml(text, name);
   ScenarioFile f;
   f.path = name;
   f.scenario = read_document(doc, name);
@@ -222,6 +234,18 @@ ScenarioFile parse_scenario(const std::string& text, const std::string& name) {
   validate_controller_sections(f);
   f.scenario.band = f.controllers.quality.band;  // the band the run is judged by (band.hpp)
   return f;
+}
+
+void read_reference_initial(const std::string& toml_text, const std::string& file, Scenario& sc) {
+  const toml::table doc = parse_toml(toml_text, file);
+  TableReader top(doc, file, "");
+  const int n = sc.line.n();
+  if (sc.tension.size() != static_cast<std::size_t>(n))
+    throw ConfigError(file + ": the scenario has " + std::to_string(sc.tension.size()) + " tension schedules for " +
+                      std::to_string(n) + " spans");
+  if (auto ref = top.table("reference")) read_reference(*ref, n, sc);
+  if (auto init = top.table("initial")) read_initial(*init, n, sc);
+  top.finish();
 }
 
 ScenarioFile with_run_seed(ScenarioFile file, std::uint64_t seed) {
