@@ -79,7 +79,12 @@ const std::vector<TableCase> kScenarioTables = {
     {"initial", "T", "T = [31.0, 32.0, 33.0]\nv = [0.01, 0.01, 0.01]"},
     {"initial", "v", "T = [30.0, 30.0, 30.0]\nv = [0.02, 0.03, 0.04]"},
 };
-const std::set<std::string> kNoView = {"reference", "initial"};
+// The sections walked by their cases (no struct view): [reference], [initial].
+std::set<std::string> cased_sections() {
+  std::set<std::string> out;
+  for (const TableCase& c : kScenarioTables) out.insert(c.section);
+  return out;
+}
 
 const char* kTablesBase =
     "[line]\nn = 3\n[simulation]\nduration = 1.0\n[reference]\nv0 = 0.01\ntension = 30.0\n";
@@ -157,15 +162,16 @@ TEST(SettingsFields, EveryKeyOfTheTablesIsInTheView) {
 TEST(SettingsFields, EverySectionWithATableHasAView) {
   const std::vector<std::string> sections = settings_sections();
   for (const std::string& section : sections)
-    EXPECT_TRUE(kHandRead.count(section) || kNoView.count(section))
-        << "[" << section << "] has a key table but no settings_fields view in this test (and so no Python attributes)";
+    EXPECT_TRUE(kHandRead.count(section) || cased_sections().count(section))
+        << "[" << section << "] has a key table but no settings_fields view nor kScenarioTables cases in this test (and so no Python attributes)";
   for (const auto& [section, keys] : kHandRead)
     EXPECT_NE(std::find(sections.begin(), sections.end(), section), sections.end()) << section << " has no table any more";
-  EXPECT_EQ(sections.size(), kHandRead.size() + kNoView.size());
+  EXPECT_EQ(sections.size(), kHandRead.size() + cased_sections().size());
 }
 
 TEST(SettingsFields, ScenarioTablesHaveACasePerKey) {
-  for (const std::string& section : kNoView) {
+  EXPECT_EQ(cased_sections(), (std::set<std::string>{"reference", "initial"}));
+  for (const std::string& section : cased_sections()) {
     SCOPED_TRACE(section);
     const std::vector<std::string> table = settings_section_keys(section);
     std::set<std::string> cased;
