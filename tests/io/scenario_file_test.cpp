@@ -241,6 +241,20 @@ TEST(ScenarioFile, SettingsAreReadForTheLineAndWithScenarioReadsThemAgain) {
     EXPECT_NE(std::string(e.what()).find("read for 6 spans and the line has 3"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("io::with_scenario"), std::string::npos) << e.what();
   }
+  // The same for what the "+kf" filter's defaults follow: the radii, the period, the sensors.
+  for (int what = 0; what < 3; ++what) {
+    r2r::io::ScenarioFile changed = f;
+    if (what == 0) changed.scenario.line.R[0] *= 1.1;
+    if (what == 1) changed.scenario.dt *= 0.5;
+    if (what == 2) changed.scenario.plant.effects.measurement.encoder_counts = {4096};
+    try {
+      (void)r2r::io::make_controller("lmpc+kf", changed);
+      ADD_FAILURE() << "settings read for another scenario (" << what << ") built a controller";
+    } catch (const r2r::ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("io::with_scenario"), std::string::npos) << e.what();
+    }
+    EXPECT_NO_THROW((void)r2r::io::make_controller("lmpc+kf", r2r::io::with_scenario(f, changed.scenario))) << what;
+  }
   const r2r::io::ScenarioFile again = r2r::io::with_scenario(f, three);
   EXPECT_EQ(again.controllers.n, 3);
   EXPECT_EQ(again.controllers.mppi.samples, 64);                 // the file's keys, read again

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "r2r/estimator.hpp"
+#include "r2r/line_effects.hpp"
 #include "r2r/lmpc.hpp"
 #include "r2r/mppi.hpp"
 #include "r2r/pi.hpp"
@@ -54,6 +55,12 @@ struct SectionValue {
 /// Every controller section of a scenario, read for its line (`n` spans) and its sensors.
 struct ControllerSettings {
   int n = 0;                ///< the spans they were read for
+  /// The rest of the scenario they depend on (the "+kf" filter's defaults: the encoders' quantum
+  /// 2 pi R / (counts dt), the load cells' sigma): the roller radii, the period and the sensors
+  /// they were read for. The factory refuses settings read for another scenario.
+  std::vector<double> read_for_radius;
+  double read_for_dt = 0.0;
+  MeasurementSettings read_for_sensors;
   SharedSettings controller;  ///< [controller]
   CostSettings cost;          ///< [cost]
   /// [mppi] over [controller]'s torque limits, validated. Its seed is the file's (or the default):

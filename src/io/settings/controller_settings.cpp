@@ -13,6 +13,9 @@ ControllerSettings read_controller_settings(const toml::table& doc, const std::s
   const int n = sc.line.n();
   ControllerSettings c;
   c.n = n;
+  c.read_for_radius = sc.line.R;
+  c.read_for_dt = sc.dt;
+  c.read_for_sensors = sc.plant.effects.measurement;
   c.controller = read_shared_settings(doc, file, n);
   c.cost = read_cost_settings(doc, file, n);
   c.mppi = mppi_from_doc(doc, file, n);
@@ -43,6 +46,14 @@ const ControllerSettings& controller_settings(const ScenarioFile& file) {
     throw ConfigError(file.path + ": the controller sections were read for " + std::to_string(file.controllers.n) +
                       " spans and the line has " + std::to_string(n) +
                       " (after editing the scenario, take io::with_scenario: it reads them again)");
+  const Scenario& sc = file.scenario;
+  const MeasurementSettings& m = file.controllers.read_for_sensors;
+  if (file.controllers.read_for_radius != sc.line.R || file.controllers.read_for_dt != sc.dt ||
+      m.tension_sigma != sc.plant.effects.measurement.tension_sigma ||
+      m.encoder_counts != sc.plant.effects.measurement.encoder_counts)
+    throw ConfigError(file.path + ": the controller sections were read for another line.R, simulation.dt or "
+                      "[effects.measurement] than the scenario's (the Kalman filter's defaults follow them; after "
+                      "editing the scenario, take io::with_scenario: it reads them again)");
   return file.controllers;
 }
 
