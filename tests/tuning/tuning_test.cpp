@@ -180,6 +180,26 @@ TEST(Tuning, TunedFileKeepsOtherSectionsAndDropsOverridingKeys) {
 
 // ---- b from a logged run
 
+// The writers re-emit the file's controller sections only: the Scenario's own sections (here
+// [layout.dancer]) are written once, by scenario_to_toml, so the output reads back (a second
+// [layout.dancer] would be a TOML error) with the same layout.
+TEST(Tuning, WritersEmitTheScenariosOwnSectionsOnce) {
+  const std::string file = "scenarios/real-dancer.toml";
+  const r2r::io::ScenarioFile f = r2r::io::parse_scenario(source(file), file);
+  ASSERT_TRUE(f.scenario.plant.layout.any());
+  const std::string tuned = r2r::io::tuned_scenario_toml(f, r2r::tune_line(f.scenario));
+  EXPECT_EQ(tuned.find("\n[layout]\n"), std::string::npos) << tuned;
+  const r2r::io::ScenarioFile t = r2r::io::parse_scenario(tuned, "tuned");
+  EXPECT_EQ(t.scenario.plant.layout.dancer.span, f.scenario.plant.layout.dancer.span);
+  const std::string rest = r2r::io::other_sections_toml(f);
+  EXPECT_EQ(rest.find("layout"), std::string::npos) << rest;
+  EXPECT_NE(rest.find("[cost]"), std::string::npos) << rest;
+  const r2r::io::ScenarioFile again =
+      r2r::io::parse_scenario(r2r::io::scenario_to_toml(f.scenario, "", rest), "identified");
+  EXPECT_EQ(again.scenario.plant.layout.dancer.span, f.scenario.plant.layout.dancer.span);
+  EXPECT_EQ(again.controllers.cost.tension_max, f.controllers.cost.tension_max);
+}
+
 TEST(Tuning, NoiseEstimateRecoversB) {
   r2r::Scenario sc = r2r::paper_tension_step();
   sc.duration = 20.0;  // 2000 periods

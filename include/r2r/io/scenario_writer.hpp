@@ -20,8 +20,9 @@ std::string scenario_to_toml(const Scenario& sc, const std::string& description 
 void write_scenario_toml(const std::string& path, const Scenario& sc, const std::string& description = "",
                          const std::string& extra_sections = "");
 
-/// The sections of `file` that scenario_to_toml does not write (its controller sections, with the keys
-/// set over them), as TOML for its `extra_sections`; "" when it has none.
+/// The sections of `file` that scenario_to_toml does not write: its controller sections
+/// (io::controller_sections), with the keys set over them, as TOML for its `extra_sections`; "" when
+/// it has none.
 std::string other_sections_toml(const ScenarioFile& file);
 
 /// The scenario file of a generated line (r2r::generate_line) with the paper scenarios' controller

@@ -9,6 +9,7 @@
 #include "settings/cost_config.hpp"
 #include "toml/toml_text.hpp"
 #include "r2r/io/csv.hpp"
+#include "r2r/io/section_values.hpp"
 #include "r2r/line_generator.hpp"
 
 namespace r2r::io {
@@ -192,8 +193,10 @@ std::string generated_scenario_toml(const LineGeneratorSettings& s, double durat
 }
 
 std::string other_sections_toml(const ScenarioFile& file) {
-  toml::table rest = controller_document(file);
-  for (const char* key : {"name", "description", "line", "simulation", "plant", "effects", "reference", "initial"}) rest.erase(key);
+  const toml::table doc = controller_document(file);
+  toml::table rest;  // the controller sections: everything else is the Scenario's, written by scenario_to_toml
+  for (const std::string& section : controller_sections())
+    if (const toml::node* t = doc.get(section)) rest.insert(section, *t);
   if (rest.empty()) return "";
   std::ostringstream os;
   os << toml::toml_formatter{rest};

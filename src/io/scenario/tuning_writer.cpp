@@ -1,6 +1,7 @@
 // `r2r tune` output: the scenario with the derived settings (include/r2r/io/tuning.hpp).
 #include "r2r/io/tuning.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <map>
 #include <set>
@@ -11,6 +12,7 @@
 #include "settings/cost_config.hpp"
 #include "toml/toml_text.hpp"
 #include "r2r/io/scenario_writer.hpp"
+#include "r2r/io/section_values.hpp"
 
 namespace r2r::io {
 
@@ -25,10 +27,6 @@ std::string value(const toml::node& v) {
 }
 
 std::string numbers(const std::vector<double>& v) { return toml_text::per_span(v, true); }
-
-/// Sections the scenario writer writes from the Scenario itself.
-const std::set<std::string> kScenarioSections = {"name", "description", "line", "simulation", "plant",
-                                                 "reference", "initial", "effects", "paper"};
 
 using Keys = std::vector<std::pair<std::string, std::string>>;  // key, TOML value (in order)
 
@@ -71,11 +69,13 @@ std::string tuned_scenario_toml(const ScenarioFile& file, const TunedSettings& t
   os << "# ---- Controller settings derived from the line by `r2r tune` (docs/tuning.md):\n";
   for (const auto& note : t.notes) os << "# " << note << "\n";
 
-  // The file's sections that are not tuned, in the file's order.
+  // The file's controller sections that are not tuned (the rest is the Scenario's, written by
+  // scenario_to_toml), in the file's order.
   const std::set<std::string> tuned_sections = {"cost", "lmpc", "lmpc_l1", "mppi", "pi"};
+  const std::vector<std::string>& own = controller_sections();
   for (const auto& [k, v] : doc) {
     const std::string name(k.str());
-    if (kScenarioSections.count(name) || tuned_sections.count(name)) continue;
+    if (std::find(own.begin(), own.end(), name) == own.end() || tuned_sections.count(name)) continue;
     if (const auto* tab = v.as_table()) section(os, name, tab, {}, {});
   }
   const auto* cost = doc["cost"].as_table();
